@@ -1,0 +1,77 @@
+"""Standalone MJCF export at full floating-point precision.
+
+``MjSpec.to_xml`` writes about six significant digits, so a model reloaded from its output
+differs from the compiled spec in the sixth digit: enough to make a chaotic walker's
+trajectory diverge from ours. :func:`spec_to_xml` takes ``to_xml``'s document (which is
+written in the compiled form: ``fromto`` resolved to ``pos``/``quat``/``size``, angles in
+radians) and rewrites the geometric attributes of every body, geom, joint and site with the
+shortest decimal that round-trips the compiled double (Python's ``repr``).
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import mujoco
+import numpy as np
+
+__all__ = ["spec_to_xml"]
+
+
+def _fmt(values) -> str:
+    return " ".join(repr(float(v)) for v in np.atleast_1d(values))
+
+
+def _rewrite(element: ET.Element, attr: str, values: np.ndarray, *, always: bool = False) -> None:
+    """Write ``values`` into ``attr`` at full precision, keeping the number of components.
+
+    ``always`` also adds an attribute that ``to_xml`` left out (it drops values that print
+    as zero at six digits, such as 1e-36): safe for pos/quat/axis, whose compiled values an
+    explicit attribute reproduces exactly; not for ``range``, whose presence means limits.
+    """
+    values = np.atleast_1d(values)
+    if attr in element.attrib:
+        element.attrib[attr] = _fmt(values[: len(element.attrib[attr].split())])
+    elif always:
+        element.attrib[attr] = _fmt(values)
+
+
+def spec_to_xml(spec: mujoco.MjSpec, model: mujoco.MjModel) -> str:
+    """MJCF text of ``spec`` whose geometry reloads bit-for-bit as ``model``.
+
+    Args:
+        spec: a spec that has been compiled into ``model``.
+        model: the compiled model.
+    """
+    root = ET.fromstring(spec.to_xml())
+    worldbody = root.find("worldbody")
+    if worldbody is None:
+        raise ValueError("spec has no worldbody")
+    bodies = list(worldbody.iter("body"))
+    geoms = list(worldbody.iter("geom"))
+    joints = [e for e in worldbody.iter() if e.tag in ("joint", "freejoint")]
+    sites = list(worldbody.iter("site"))
+    counts = (len(bodies), len(geoms), len(joints), len(sites))
+    expected = (model.nbody - 1, model.ngeom, model.njnt, model.nsite)
+    if counts != expected:
+        raise ValueError(f"to_xml element counts {counts} do not match the model {expected}")
+    for b, el in enumerate(bodies, start=1):
+        _rewrite(el, "pos", model.body_pos[b], always=True)
+        _rewrite(el, "quat", model.body_quat[b], always=True)
+    for g, el in enumerate(geoms):
+        _rewrite(el, "pos", model.geom_pos[g], always=True)
+        _rewrite(el, "quat", model.geom_quat[g], always=True)
+        _rewrite(el, "size", model.geom_size[g])
+    for j, el in enumerate(joints):
+        if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE):
+            continue
+        _rewrite(el, "pos", model.jnt_pos[j], always=True)
+        _rewrite(el, "axis", model.jnt_axis[j], always=True)
+        _rewrite(el, "range", model.jnt_range[j])
+        if int(model.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE)):
+            _rewrite(el, "ref", model.qpos0[model.jnt_qposadr[j]], always=True)
+    for s, el in enumerate(sites):
+        _rewrite(el, "pos", model.site_pos[s], always=True)
+        _rewrite(el, "quat", model.site_quat[s], always=True)
+        _rewrite(el, "size", model.site_size[s])
+    return ET.tostring(root, encoding="unicode")
