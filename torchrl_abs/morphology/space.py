@@ -108,7 +108,7 @@ class BodyShapeSpace:
         if np.any(arr <= -1.0):
             raise ValueError(f"delta must be > -1 (a part cannot shrink to zero), got min {arr.min():.6g}")
         worst = float(np.max(np.abs(arr))) if arr.size else 0.0
-        if worst > self.eps * (1.0 + 1e-9):
+        if worst > self.eps * (1.0 + 1e-6):  # slack for float32 inputs such as torch.full(..., eps)
             raise ValueError(f"delta must satisfy |delta| <= eps = {self.eps}, got max |delta| = {worst:.6g}")
         return arr
 

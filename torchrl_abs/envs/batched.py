@@ -1,0 +1,237 @@
+"""A TorchRL env of B worlds, each of which may carry its own body.
+
+    >>> import torch
+    >>> from torchrl_abs.envs import MultiBodyEnv
+    >>> env = MultiBodyEnv("walker2d", num_worlds=4, attack="length", eps=0.05, seed=0)
+    >>> td = env.reset(env.reset_with_delta(torch.zeros(4, 7)))  # every world clean
+    >>> td = env.rand_step(td)
+    >>> td["next", "reward"].shape
+    torch.Size([4, 1])
+
+Per-world perturbations arrive at reset through the TensorDict as ``("morph", "delta")``
+of shape ``[B, D]`` (declared in the state spec); each world reset with a delta is rebuilt
+from the unmodified MJCF (:class:`~torchrl_abs.morphology.BodyShapeSpace`), keeps that body
+until a later reset brings another, and worlds reset without one keep theirs. Partial
+resets (``"_reset"`` of shape ``[B, 1]``) work as TorchRL's collectors expect.
+
+Dynamics, observations, rewards, terminations and truncation are Gymnasium v5's (see
+:mod:`.tasks`). A world whose simulation becomes unstable ends its episode as a fall
+(``terminated``) with ``("info", "unstable")`` set.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from torchrl_abs.envs.tasks import Task, get_task
+from torchrl_abs.envs.worlds import make_worlds
+from torchrl_abs.morphology import BodyShapeSpace
+
+__all__ = ["MultiBodyEnv"]
+
+DELTA_KEY = ("morph", "delta")
+
+
+class MultiBodyEnv(EnvBase):
+    """B MuJoCo worlds of one robot, each with its own body, stepped together in C.
+
+    Args:
+        robot: ``"walker2d"``, ``"ant"`` or ``"humanoid"`` (Gymnasium v5 tasks).
+        num_worlds: B, the batch size.
+        attack: which part attribute ``delta`` scales (``"length"``, ``"thickness"``, ``"both"``).
+        eps: bound of ``|delta|`` accepted at reset.
+        follow_body_height: move the healthy-height window with the root shift of each body
+            (default False: Gymnasium's fixed window, see the README).
+        num_threads: physics threads (default: all CPUs).
+        backend: ``"auto"``, ``"batch"`` (``mujoco.batch``) or ``"threads"``; see :mod:`.worlds`.
+        dtype: dtype of observations and rewards (physics is float64 throughout).
+        seed: seed of the reset noise.
+        device: TorchRL device of the outputs.
+        **task_kwargs: overrides of the task's constants (e.g. ``max_episode_steps=200``).
+    """
+
+    def __init__(
+        self,
+        robot: str = "walker2d",
+        num_worlds: int = 1,
+        *,
+        attack: str = "length",
+        eps: float = 0.1,
+        follow_body_height: bool = False,
+        num_threads: int | None = None,
+        backend: str = "auto",
+        dtype: torch.dtype = torch.float32,
+        seed: int | None = None,
+        device: str | torch.device = "cpu",
+        **task_kwargs,
+    ):
+        if isinstance(num_worlds, bool) or not isinstance(num_worlds, int) or num_worlds < 1:
+            raise ValueError(f"num_worlds must be an int >= 1, got {num_worlds!r}")
+        self.task: Task = get_task(robot, **task_kwargs)
+        super().__init__(device=device, batch_size=torch.Size([num_worlds]))
+        self.robot = robot
+        self.space = BodyShapeSpace(robot, attack, eps)
+        self.follow_body_height = bool(follow_body_height)
+        self._dtype = dtype
+        nominal = self.space.build(np.zeros(self.space.dim))
+        self._nominal_model = nominal.model
+        self.worlds = make_worlds(
+            nominal.model,
+            num_worlds,
+            self.task.fields,
+            post_constraint=self.task.needs_cfrc_ext,
+            num_threads=num_threads,
+            backend=backend,
+        )
+        m = nominal.model
+        self.nq, self.nv, self.nu = m.nq, m.nv, m.nu
+        self.obs_dim = self.task.obs_dim(m.nq, m.nv, m.nbody)
+        self._delta = np.zeros((num_worlds, self.space.dim))
+        self._z_range = np.tile(np.asarray(nominal.healthy_z_range(self.task.healthy_z_range), float), (num_worlds, 1))
+        self._init_qpos = np.tile(m.qpos0, (num_worlds, 1))
+        self._body_mass = np.tile(m.body_mass, (num_worlds, 1))
+        self._steps = np.zeros(num_worlds, dtype=np.int64)
+        self._cache: dict[bytes, tuple] = {}
+        self._rng = np.random.default_rng(seed)
+        self._make_specs(m)
+
+    # ------------------------------------------------------------------ specs
+    def _make_specs(self, m) -> None:
+        B = self.batch_size
+        ctrl = m.actuator_ctrlrange
+        self.action_spec = Bounded(
+            low=torch.as_tensor(ctrl[:, 0], dtype=self._dtype).expand(*B, m.nu),
+            high=torch.as_tensor(ctrl[:, 1], dtype=self._dtype).expand(*B, m.nu),
+            shape=(*B, m.nu),
+            dtype=self._dtype,
+            device=self.device,
+        )
+        info = {k: Unbounded(shape=(*B,), dtype=torch.float64, device=self.device) for k in self.task.info_keys}
+        info["unstable"] = Unbounded(shape=(*B,), dtype=torch.bool, device=self.device)
+        self.observation_spec = Composite(
+            observation=Unbounded(shape=(*B, self.obs_dim), dtype=self._dtype, device=self.device),
+            info=Composite(info, shape=B, device=self.device),
+            shape=B,
+            device=self.device,
+        )
+        self.reward_spec = Unbounded(shape=(*B, 1), dtype=self._dtype, device=self.device)
+        flag = Categorical(2, shape=(*B, 1), dtype=torch.bool, device=self.device)
+        self.done_spec = Composite(
+            done=flag, terminated=flag.clone(), truncated=flag.clone(), shape=B, device=self.device
+        )
+        eps = self.space.eps
+        self.state_spec = Composite(
+            morph=Composite(
+                delta=Bounded(-eps, eps, shape=(*B, self.space.dim), dtype=torch.float64, device=self.device),
+                shape=B,
+                device=self.device,
+            ),
+            shape=B,
+            device=self.device,
+        )
+
+    # ------------------------------------------------------------------ helpers
+    def reset_with_delta(self, delta: torch.Tensor) -> TensorDict:
+        """A reset TensorDict that gives world ``i`` the body ``delta[i]`` ((B, D))."""
+        delta = torch.as_tensor(delta, dtype=torch.float64, device=self.device)
+        return TensorDict({DELTA_KEY: delta}, batch_size=self.batch_size, device=self.device)
+
+    @property
+    def delta(self) -> np.ndarray:
+        """(B, D) the perturbation each world currently carries."""
+        return self._delta.copy()
+
+    def _body(self, delta: np.ndarray):
+        key = delta.tobytes()
+        hit = self._cache.get(key)
+        if hit is None:
+            built = self.space.build(delta)
+            z = np.asarray(built.healthy_z_range(self.task.healthy_z_range, follow_body=self.follow_body_height))
+            hit = (built.model, z)
+            if len(self._cache) > 4096:
+                self._cache.clear()
+            self._cache[key] = hit
+        return hit
+
+    def _set_bodies(self, worlds: np.ndarray, deltas: np.ndarray) -> None:
+        deltas = self.space.validate(deltas, batch=True)
+        for w, d in zip(worlds, deltas, strict=True):
+            if np.array_equal(d, self._delta[w]):
+                continue  # the world already carries this body
+            model, z = self._body(d)
+            self.worlds.set_model(w, model)
+            self._delta[w] = d
+            self._z_range[w] = z
+            self._init_qpos[w] = model.qpos0
+            self._body_mass[w] = model.body_mass
+
+    def _obs_td(self, observation: np.ndarray, terms: dict[str, np.ndarray] | None) -> dict:
+        B = self.batch_size[0]
+        info = {k: torch.as_tensor(terms[k] if terms else np.zeros(B)) for k in self.task.info_keys}
+        info["unstable"] = torch.as_tensor(self.worlds.unstable.copy())
+        return {
+            "observation": torch.as_tensor(observation, dtype=self._dtype),
+            "info": TensorDict(info, batch_size=self.batch_size),
+        }
+
+    # ------------------------------------------------------------------ EnvBase
+    def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
+        B = self.batch_size[0]
+        mask = None
+        if tensordict is not None and "_reset" in tensordict.keys():
+            mask = tensordict.get("_reset").reshape(B).cpu().numpy().astype(bool)
+        worlds = np.arange(B) if mask is None else np.flatnonzero(mask)
+        if tensordict is not None and DELTA_KEY in tensordict.keys(include_nested=True):
+            delta = tensordict.get(DELTA_KEY).detach().cpu().numpy().reshape(B, self.space.dim)
+            self._set_bodies(worlds, delta[worlds])
+        noise_q, noise_v = self.task.reset_noise(self._rng, len(worlds), self.nq, self.nv)
+        self.worlds.reset(worlds, self._init_qpos[worlds] + noise_q, noise_v)
+        self._steps[worlds] = 0
+        s = self.worlds.state
+        obs = self.task.observation(s)
+        out = self._obs_td(obs, None)
+        zeros = torch.zeros(B, 1, dtype=torch.bool)
+        out.update(done=zeros, terminated=zeros.clone(), truncated=zeros.clone())
+        out[DELTA_KEY] = torch.as_tensor(self._delta.copy())
+        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get("action").detach().cpu().numpy().astype(np.float64)
+        s = self.worlds.state
+        before = self.task.position(s, self._body_mass)
+        self.worlds.step(action, self.task.frame_skip)
+        s["ctrl"] = action
+        after = self.task.position(s, self._body_mass)
+        dt = self._nominal_model.opt.timestep * self.task.frame_skip
+        velocity = (after - before) / dt
+        healthy = self.task.healthy(s, self._z_range)
+        reward, terms = self.task.reward(s, action, velocity, healthy)
+        unstable = self.worlds.unstable
+        terminated = (~healthy & self.task.terminate_when_unhealthy) | unstable
+        reward = np.where(unstable, 0.0, reward)
+        self._steps += 1
+        truncated = self._steps >= self.task.max_episode_steps  # as Gymnasium's TimeLimit
+        obs = self.task.observation(s)
+        if unstable.any():
+            obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+        out = self._obs_td(obs, terms)
+        term_t = torch.as_tensor(terminated).reshape(-1, 1)
+        trunc_t = torch.as_tensor(truncated).reshape(-1, 1)
+        out.update(
+            reward=torch.as_tensor(reward, dtype=self._dtype).reshape(-1, 1),
+            done=term_t | trunc_t,
+            terminated=term_t,
+            truncated=trunc_t,
+        )
+        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+
+    def _set_seed(self, seed: int | None) -> None:
+        self._rng = np.random.default_rng(seed)
+
+    def close(self, *, raise_if_closed: bool = True) -> None:
+        self.worlds.close()
+        super().close(raise_if_closed=raise_if_closed)

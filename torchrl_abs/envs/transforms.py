@@ -1,0 +1,130 @@
+"""MorphologyTransform: give a running MuJoCo-backed TorchRL env a new body at reset.
+
+    >>> import torch
+    >>> from tensordict import TensorDict
+    >>> from torchrl.envs import GymEnv, TransformedEnv
+    >>> from torchrl_abs.envs import MorphologyTransform
+    >>> env = TransformedEnv(GymEnv("Walker2d-v5"), MorphologyTransform("walker2d", attack="length", eps=0.05))
+    >>> td = env.reset(TensorDict({("morph", "delta"): torch.full((7,), 0.05)}))  # every part 5% longer
+    >>> td["morph", "delta"]
+    tensor([0.0500, 0.0500, 0.0500, 0.0500, 0.0500, 0.0500, 0.0500], dtype=torch.float64)
+
+The transform declares ``("morph", "delta")`` in the state spec. When a reset brings a
+delta that differs from the current body, it compiles the new body from the unmodified MJCF
+(:class:`~torchrl_abs.morphology.BodyShapeSpace`) and copies the compiled model's arrays
+into the env's own ``MjModel`` in place, *before* the base env resets, so that the reset
+pose, the renderer and every reference the env holds see the new body. Nothing is written
+to disk. Without a delta the body is left as it is.
+
+Supported base envs: TorchRL's ``GymEnv`` of a Gymnasium MuJoCo env (``Walker2d-v5``,
+``Ant-v5``, ``Humanoid-v5``; Gymnasium's ``init_qpos`` follows the body) and
+``DMControlEnv`` (dm_control physics). Inside ``SerialEnv``/``ParallelEnv`` put one transform
+in each worker (one body per worker); the stacked delta of shape ``[num_workers, D]`` is
+split over the workers by TorchRL.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Bounded, Composite
+from torchrl.envs import Transform
+
+from torchrl_abs.morphology import BodyShapeSpace
+
+__all__ = ["MorphologyTransform", "copy_model_into"]
+
+DELTA_KEY = ("morph", "delta")
+_STAT_FIELDS = ("meaninertia", "meanmass", "meansize", "extent", "center")
+
+
+def copy_model_into(dst: mujoco.MjModel, src: mujoco.MjModel) -> None:
+    """Copy every array and the statistics of ``src`` into ``dst`` in place.
+
+    Both must have the same sizes (models compiled from one MJCF with other dimensions).
+    """
+    for name in dir(src):
+        if name.startswith("_"):
+            continue
+        value = getattr(src, name)
+        if not isinstance(value, np.ndarray):
+            continue
+        target = getattr(dst, name)
+        if target.shape != value.shape:
+            raise ValueError(f"model field {name} has shape {value.shape}, the env's has {target.shape}")
+        if target.size:
+            np.copyto(target, value)
+    for name in _STAT_FIELDS:
+        setattr(dst.stat, name, getattr(src.stat, name))
+
+
+def _find_mujoco(env):
+    """The ``(MjModel, after_copy)`` of a TorchRL env wrapping MuJoCo."""
+    inner = getattr(env, "_env", None)
+    unwrapped = getattr(inner, "unwrapped", None)
+    if unwrapped is not None and isinstance(getattr(unwrapped, "model", None), mujoco.MjModel):
+
+        def after_gymnasium(model: mujoco.MjModel) -> None:
+            unwrapped.init_qpos = model.qpos0.copy()
+
+        return unwrapped.model, after_gymnasium
+    physics = getattr(inner, "physics", None)
+    if physics is not None and hasattr(physics, "model") and hasattr(physics.model, "ptr"):
+        return physics.model.ptr, lambda model: None
+    raise ValueError(
+        f"MorphologyTransform needs a GymEnv of a Gymnasium MuJoCo env or a DMControlEnv, got {type(env).__name__}"
+    )
+
+
+class MorphologyTransform(Transform):
+    """Rebuild the base env's MuJoCo model whenever a reset brings a body-shape delta.
+
+    Args:
+        robot: registered robot whose MJCF the base env runs (``"walker2d"``, ``"ant"``,
+            ``"humanoid"``, ``"dmc-walker"``).
+        attack: ``"length"``, ``"thickness"`` or ``"both"``.
+        eps: bound of ``|delta|``.
+        keep_clearance: see :class:`~torchrl_abs.morphology.BodyShapeSpace`.
+    """
+
+    def __init__(self, robot: str, *, attack: str = "length", eps: float = 0.1, keep_clearance: bool = True):
+        super().__init__(in_keys=[], out_keys=[], in_keys_inv=[], out_keys_inv=[])
+        self.space = BodyShapeSpace(robot, attack, eps, keep_clearance=keep_clearance)
+        self.register_buffer("delta", torch.zeros(self.space.dim, dtype=torch.float64))
+        self.rebuilds = 0  # number of bodies compiled, for users and tests
+
+    # --------------------------------------------------------------- spec hooks
+    def _delta_spec(self, batch_size: torch.Size, device) -> Bounded:
+        eps = self.space.eps
+        return Bounded(-eps, eps, shape=(*batch_size, self.space.dim), dtype=torch.float64, device=device)
+
+    def transform_input_spec(self, input_spec: Composite) -> Composite:
+        state = input_spec["full_state_spec"]
+        state["morph"] = Composite(
+            delta=self._delta_spec(state.shape, state.device), shape=state.shape, device=state.device
+        )
+        return input_spec
+
+    # --------------------------------------------------------------- behaviour
+    def _reset_env_preprocess(self, tensordict: TensorDictBase | None) -> TensorDictBase | None:
+        if tensordict is None or DELTA_KEY not in tensordict.keys(include_nested=True):
+            return tensordict
+        delta = tensordict.get(DELTA_KEY).detach().cpu().to(torch.float64).reshape(-1)
+        if torch.equal(delta, self.delta):
+            return tensordict
+        built = self.space.build(delta.numpy())  # validates: ValueError naming delta
+        model, after_copy = _find_mujoco(self.parent.base_env)
+        copy_model_into(model, built.model)
+        after_copy(model)
+        self.delta.copy_(delta)
+        self.rebuilds += 1
+        return tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        tensordict_reset.set(DELTA_KEY, self.delta.clone().reshape(*tensordict_reset.batch_size, -1))
+        return tensordict_reset
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        return next_tensordict
