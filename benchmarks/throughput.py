@@ -56,15 +56,15 @@ def physics_limit(robot: str, models, seconds: float) -> float:
     B = len(models)
     batch = mujoco.batch.Batch(models[0], B, nthread=0, persistent=True)
     batch.set_models(models)
-    ctrl, qpos = batch.bind("ctrl"), batch.bind("qpos")
+    state = {"qpos": batch.bind("qpos"), "qvel": batch.bind("qvel")}
+    ctrl = batch.bind("ctrl")
     rng = np.random.default_rng(0)
-    lo, hi = task.healthy_z_range
-    zi = 1 if robot == "walker2d" else 2
+    z_range = np.tile(task.healthy_z_range, (B, 1))
 
     def step():
         ctrl[:] = rng.uniform(-0.4, 0.4, size=ctrl.shape)
         batch.step(nstep=task.frame_skip)
-        fallen = np.flatnonzero((qpos[:, zi] < lo) | (qpos[:, zi] > hi))
+        fallen = np.flatnonzero(~task.healthy(state, z_range))  # Gymnasium's termination rule
         if len(fallen):
             batch.reset(fallen)
 

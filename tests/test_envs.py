@@ -324,3 +324,37 @@ def test_transform_rejects_bad_delta_and_env():
     other = TransformedEnv(MultiBodyEnv("walker2d"), MorphologyTransform("walker2d", eps=0.05))
     with pytest.raises(ValueError, match="needs a GymEnv of a Gymnasium MuJoCo env or a DMControlEnv"):
         other.reset(TensorDict({DELTA_KEY: torch.full((1, 7), 0.01)}, batch_size=[1]))
+
+
+def test_dmc_walker_matches_dm_control(tmp_path):
+    from dm_control.rl import control
+    from dm_control.suite import walker
+
+    env = MultiBodyEnv("dmc-walker", num_worlds=2, eps=0.1, seed=0, dtype=torch.float64)
+    deltas = np.stack([np.zeros(7), env.space.sample(1, 4)[0]])
+    td = env.reset(env.reset_with_delta(torch.as_tensor(deltas)))
+    twins = []
+    for i, d in enumerate(deltas):
+        physics = walker.Physics.from_xml_string(env.space.to_xml(d))
+        twin = control.Environment(
+            physics, walker.PlanarWalker(move_speed=walker._WALK_SPEED), time_limit=25, control_timestep=0.025
+        )
+        twin.reset()
+        with physics.reset_context():
+            physics.data.qpos[:] = env.worlds.get_data(i).qpos
+            physics.data.qvel[:] = env.worlds.get_data(i).qvel
+        twins.append(twin)
+    rng = np.random.default_rng(0)
+    for t in range(200):
+        action = rng.uniform(-1, 1, size=(2, env.nu))
+        td["action"] = torch.as_tensor(action)
+        td = env.step(td)
+        for i, twin in enumerate(twins):
+            ts = twin.step(action[i])
+            obs = np.concatenate(
+                [ts.observation["orientations"], [ts.observation["height"]], ts.observation["velocity"]]
+            )
+            np.testing.assert_allclose(td["next", "observation"][i].numpy(), obs, atol=0, rtol=0, err_msg=f"t={t}")
+            np.testing.assert_allclose(td["next", "reward"][i, 0].item(), ts.reward, atol=ATOL, rtol=0)
+        td = step_mdp(td)
+    assert not td["done"].any()

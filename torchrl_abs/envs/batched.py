@@ -40,7 +40,8 @@ class MultiBodyEnv(EnvBase):
     """B MuJoCo worlds of one robot, each with its own body, stepped together in C.
 
     Args:
-        robot: ``"walker2d"``, ``"ant"`` or ``"humanoid"`` (Gymnasium v5 tasks).
+        robot: ``"walker2d"``, ``"ant"``, ``"humanoid"`` (Gymnasium v5 tasks) or
+            ``"dmc-walker"`` (dm_control walker-walk).
         num_worlds: B, the batch size.
         attack: which part attribute ``delta`` scales (``"length"``, ``"thickness"``, ``"both"``).
         eps: bound of ``|delta|`` accepted at reset.
@@ -188,8 +189,8 @@ class MultiBodyEnv(EnvBase):
         if tensordict is not None and DELTA_KEY in tensordict.keys(include_nested=True):
             delta = tensordict.get(DELTA_KEY).detach().cpu().numpy().reshape(B, self.space.dim)
             self._set_bodies(worlds, delta[worlds])
-        noise_q, noise_v = self.task.reset_noise(self._rng, len(worlds), self.nq, self.nv)
-        self.worlds.reset(worlds, self._init_qpos[worlds] + noise_q, noise_v)
+        qpos, qvel = self.task.reset_state(self._rng, self._init_qpos[worlds], self._nominal_model)
+        self.worlds.reset(worlds, qpos, qvel)
         self._steps[worlds] = 0
         s = self.worlds.state
         obs = self.task.observation(s)
@@ -203,7 +204,7 @@ class MultiBodyEnv(EnvBase):
         action = tensordict.get("action").detach().cpu().numpy().astype(np.float64)
         s = self.worlds.state
         before = self.task.position(s, self._body_mass)
-        self.worlds.step(action, self.task.frame_skip)
+        self.worlds.step(action, self.task.frame_skip, stage=self.task.step_stage)
         s["ctrl"] = action
         after = self.task.position(s, self._body_mass)
         dt = self._nominal_model.opt.timestep * self.task.frame_skip

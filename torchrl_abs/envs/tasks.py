@@ -1,4 +1,4 @@
-"""Gymnasium v5 locomotion tasks, vectorised over worlds that each carry their own body.
+"""Gymnasium v5 (and dm_control walker) locomotion tasks, vectorised over worlds.
 
 Each task reproduces its Gymnasium v5 counterpart term by term (observation layout, reward
 terms, healthy termination, reset noise, frame skip) on arrays of shape ``(B, ...)``; the
@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import mujoco
 import numpy as np
 
-__all__ = ["TASKS", "AntTask", "HumanoidTask", "Task", "Walker2dTask", "get_task"]
+__all__ = ["TASKS", "AntTask", "DMCWalkerTask", "HumanoidTask", "Task", "Walker2dTask", "get_task"]
 
 
 @dataclass
@@ -25,6 +26,8 @@ class Task:
         healthy_z_range: window of the root height outside of which the robot has fallen.
         reset_noise_scale: scale of the reset noise on qpos / qvel.
         needs_cfrc_ext: the observation or reward uses ``cfrc_ext`` (mj_rnePostConstraint).
+        step_stage: forward stages computed at the new state after a step
+            (``mjSTAGE_VEL`` for dm_control, whose physics step ends with ``mj_step1``).
         fields: per-world MjData fields the task reads after a step (besides qpos, qvel).
     """
 
@@ -34,6 +37,7 @@ class Task:
     reset_noise_scale: float = 5e-3
     terminate_when_unhealthy: bool = True
     needs_cfrc_ext: bool = False
+    step_stage: int = int(mujoco.mjtStage.mjSTAGE_NONE)
     fields: tuple[str, ...] = ()
     info_keys: tuple[str, ...] = field(default=())
 
@@ -56,6 +60,13 @@ class Task:
     def reset_noise(self, rng: np.random.Generator, n: int, nq: int, nv: int) -> tuple[np.ndarray, np.ndarray]:
         s = self.reset_noise_scale
         return rng.uniform(-s, s, size=(n, nq)), rng.uniform(-s, s, size=(n, nv))
+
+    def reset_state(
+        self, rng: np.random.Generator, init_qpos: np.ndarray, model: mujoco.MjModel
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(n, nq) qpos and (n, nv) qvel to start episodes from, given each world's ``qpos0``."""
+        noise_q, noise_v = self.reset_noise(rng, len(init_qpos), model.nq, model.nv)
+        return init_qpos + noise_q, noise_v
 
 
 @dataclass
@@ -222,7 +233,76 @@ class HumanoidTask(Task):
         return forward + survive - ctrl - contact, terms
 
 
-TASKS: dict[str, type[Task]] = {"walker2d": Walker2dTask, "ant": AntTask, "humanoid": HumanoidTask}
+@dataclass
+class DMCWalkerTask(Task):
+    """dm_control ``walker``-``walk`` (``suite.load("walker", "walk")``).
+
+    Observation: ``orientations`` (xx, xz of every body's frame, 14), ``height`` (torso z)
+    and ``velocity`` (qvel, 9), concatenated in that order. Reward:
+    ``stand * (5 * move + 1) / 6`` with dm_control's tolerances. No termination; 1000 steps
+    of 25 ms (10 physics steps). Episodes start from dm_control's random joint angles.
+    """
+
+    frame_skip: int = 10
+    move_speed: float = 1.0
+    stand_height: float = 1.2
+    healthy_z_range: tuple[float, float] = (-np.inf, np.inf)
+    terminate_when_unhealthy: bool = False
+    step_stage: int = int(mujoco.mjtStage.mjSTAGE_VEL)
+    fields: tuple[str, ...] = ("xmat", "xpos", "sensordata")
+    info_keys: tuple[str, ...] = ("x_velocity", "standing", "upright", "move")
+
+    def obs_dim(self, nq, nv, nbody):
+        return 2 * (nbody - 1) + 1 + nv
+
+    def observation(self, s):
+        n = len(s["qpos"])
+        orient = s["xmat"].reshape(n, -1, 9)[:, 1:, [0, 2]].reshape(n, -1)
+        return np.concatenate([orient, s["xpos"][:, 1, 2:3], s["qvel"]], axis=1)
+
+    def position(self, s, body_mass):
+        return np.zeros((len(s["qpos"]), 2))
+
+    def healthy(self, s, z_range):
+        return np.ones(len(s["qpos"]), dtype=bool)
+
+    def reward(self, s, action, velocity, healthy):
+        from dm_control.utils import rewards
+
+        n = len(s["qpos"])
+        height = s["xpos"][:, 1, 2]
+        upright_zz = s["xmat"].reshape(n, -1, 9)[:, 1, 8]
+        speed = s["sensordata"][:, 0]  # torso_subtreelinvel, x
+        standing = rewards.tolerance(height, bounds=(self.stand_height, np.inf), margin=self.stand_height / 2)
+        upright = (1 + upright_zz) / 2
+        stand = (3 * standing + upright) / 4
+        move = rewards.tolerance(
+            speed, bounds=(self.move_speed, np.inf), margin=self.move_speed / 2, value_at_margin=0.5, sigmoid="linear"
+        )
+        reward = stand if self.move_speed == 0 else stand * (5 * move + 1) / 6
+        return reward, {"x_velocity": speed, "standing": standing, "upright": upright, "move": move}
+
+    def reset_state(self, rng, init_qpos, model):
+        # dm_control's randomize_limited_and_rotational_joints: limited hinges and slides
+        # uniform in their range, unlimited hinges uniform in [-pi, pi], the rest at qpos0
+        qpos = init_qpos.copy()
+        n = len(qpos)
+        for j in range(model.njnt):
+            adr = model.jnt_qposadr[j]
+            jtype = int(model.jnt_type[j])
+            if model.jnt_limited[j] and jtype in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+                qpos[:, adr] = rng.uniform(*model.jnt_range[j], size=n)
+            elif not model.jnt_limited[j] and jtype == int(mujoco.mjtJoint.mjJNT_HINGE):
+                qpos[:, adr] = rng.uniform(-np.pi, np.pi, size=n)
+        return qpos, np.zeros((n, model.nv))
+
+
+TASKS: dict[str, type[Task]] = {
+    "walker2d": Walker2dTask,
+    "ant": AntTask,
+    "humanoid": HumanoidTask,
+    "dmc-walker": DMCWalkerTask,
+}
 
 
 def get_task(robot: str, **overrides) -> Task:

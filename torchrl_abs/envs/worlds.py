@@ -26,10 +26,12 @@ import numpy as np
 
 __all__ = ["BatchWorlds", "ThreadWorlds", "WorldPool", "make_worlds"]
 
-_BAD_WARNINGS = tuple(
-    int(w)
-    for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQPOS)
-)
+_STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
+#: Every world's clock starts here at reset. MuJoCo resets a diverging simulation, clock
+#: included, and the batch cannot report warnings: a clock that did not advance by the
+#: steps taken since this start marks the world unstable. Nothing in a locomotion model
+#: depends on time, so the offset does not change the physics (the oracle tests check it).
+CLOCK_START = 1000.0
 
 
 class ThreadWorlds:
@@ -44,8 +46,8 @@ class ThreadWorlds:
 
     Attributes:
         state: field name -> (B, ...) float64 array, refreshed by :meth:`step` and :meth:`reset`.
-        unstable: (B,) bool, True where the last step hit a MuJoCo instability warning or
-            produced non-finite state (MuJoCo then resets that world's data).
+        unstable: (B,) bool, True where the world diverged since its last reset (MuJoCo then
+            resets that world's data) or holds a non-finite state.
     """
 
     def __init__(
@@ -67,6 +69,8 @@ class ThreadWorlds:
         template = self.datas[0]
         self.state = {f: np.zeros((self.num_worlds, *np.shape(getattr(template, f)))) for f in self.fields}
         self.unstable = np.zeros(self.num_worlds, dtype=bool)
+        self._views = [self._make_views(w) for w in range(self.num_worlds)]
+        self._clock = np.zeros(self.num_worlds)
         n = num_threads or os.cpu_count() or 1
         self.num_threads = max(1, min(int(n), self.num_worlds))
         self._pool = ThreadPoolExecutor(self.num_threads) if self.num_threads > 1 else None
@@ -87,15 +91,21 @@ class ThreadWorlds:
             raise ValueError("a world's model must have the layout of the others (same nq, nv, nu, nbody)")
         self.models[world] = model
         self.datas[world] = mujoco.MjData(model)
+        self._views[world] = self._make_views(world)
+
+    def _make_views(self, w: int):
+        """Cached ``(ctrl, [(state row, data field), ...])`` arrays of world ``w`` (the hot loop
+        would otherwise create a numpy wrapper per field per step)."""
+        d = self.datas[w]
+        return d.ctrl, [(self.state[f][w], getattr(d, f)) for f in self.fields]
 
     def get_data(self, world: int) -> mujoco.MjData:
         """One world's MjData (live)."""
         return self.datas[world]
 
     def _copy_out(self, w: int) -> None:
-        d = self.datas[w]
-        for f in self.fields:
-            self.state[f][w] = getattr(d, f)
+        for dst, src in self._views[w][1]:
+            dst[...] = src
 
     # ------------------------------------------------------------------ reset/step
     def reset(self, worlds: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
@@ -110,33 +120,44 @@ class ThreadWorlds:
             mujoco.mj_resetData(m, d)
             d.qpos[:] = qpos[k]
             d.qvel[:] = qvel[k]
+            d.time = self._clock[w] = CLOCK_START
             mujoco.mj_forward(m, d)
             self.unstable[w] = False
             self._copy_out(w)
 
-    def _step_chunk(self, worlds: np.ndarray, ctrl: np.ndarray, nstep: int) -> None:
-        post = self.post_constraint
+    def _step_chunk(self, worlds: np.ndarray, ctrl: np.ndarray, nstep: int, stage: int) -> None:
+        post, step1 = self.post_constraint, stage >= _STAGE_VEL
+        models, datas, views, unstable, clock = self.models, self.datas, self._views, self.unstable, self._clock
         for w in worlds:
-            m, d = self.models[w], self.datas[w]
-            d.ctrl[:] = ctrl[w]
-            before = [d.warning[i].number for i in _BAD_WARNINGS]
+            m, d = models[w], datas[w]
+            c, pairs = views[w]
+            c[:] = ctrl[w]
+            expected = clock[w] + nstep * m.opt.timestep
             mujoco.mj_step(m, d, nstep)
+            if step1:
+                mujoco.mj_step1(m, d)  # position/velocity stages at the new state, as dm_control
             if post:
                 mujoco.mj_rnePostConstraint(m, d)
-            self.unstable[w] = any(d.warning[i].number != b for i, b in zip(_BAD_WARNINGS, before, strict=True))
-            self._copy_out(w)
+            clock[w] = expected
+            unstable[w] = abs(d.time - expected) > 1e-6  # see CLOCK_START
+            for dst, src in pairs:
+                dst[...] = src
 
-    def step(self, ctrl: np.ndarray, nstep: int, worlds: np.ndarray | None = None) -> None:
-        """Step the given worlds (default all) by ``nstep`` physics steps with ``ctrl`` (B, nu)."""
+    def step(self, ctrl: np.ndarray, nstep: int, worlds: np.ndarray | None = None, stage: int = 0) -> None:
+        """Step the given worlds (default all) by ``nstep`` physics steps with ``ctrl`` (B, nu).
+
+        ``stage``: mjtStage computed at the new state after the step (``mjSTAGE_VEL``: as
+        ``mj_step1``, which dm_control's physics step ends with).
+        """
         worlds = np.arange(self.num_worlds) if worlds is None else np.asarray(worlds)
         if len(worlds) == 0:
             return
         if self._pool is None or len(worlds) < 2 * self.num_threads:
-            self._step_chunk(worlds, ctrl, nstep)
+            self._step_chunk(worlds, ctrl, nstep, stage)
             _flag_non_finite(self.state, self.unstable, worlds)
             return
         chunks = np.array_split(worlds, self.num_threads)
-        for f in [self._pool.submit(self._step_chunk, c, ctrl, nstep) for c in chunks]:
+        for f in [self._pool.submit(self._step_chunk, c, ctrl, nstep, stage) for c in chunks]:
             f.result()
         _flag_non_finite(self.state, self.unstable, worlds)
 
@@ -150,14 +171,9 @@ class BatchWorlds:
     """B worlds in one ``mujoco.batch.Batch``, one model per simulation.
 
     Same interface as :class:`ThreadWorlds`; ``state`` holds ``(B, ...)`` arrays (qpos and
-    qvel are live views of the batch's state, other fields are its outputs). A world whose
-    step hit an instability is reset by MuJoCo, clock included; the batch cannot report
-    warnings, so each world's clock starts at ``CLOCK_START`` (nothing in a locomotion
-    model depends on time) and a step that does not advance it by ``nstep`` steps from there
-    marks the world ``unstable``.
+    qvel are live views of the batch's state, other fields are its outputs). Instabilities are
+    detected from the clock, as in :class:`ThreadWorlds` (see ``CLOCK_START``).
     """
-
-    CLOCK_START = 1000.0
 
     def __init__(
         self, model: mujoco.MjModel, num_worlds: int, fields: tuple[str, ...] = (), *, num_threads: int | None = None
@@ -206,28 +222,25 @@ class BatchWorlds:
         self._batch.reset(worlds, stage=mujoco.mjtStage.mjSTAGE_NONE)
         self.state["qpos"][worlds] = qpos
         self.state["qvel"][worlds] = qvel
-        self._time[worlds] = self.CLOCK_START
-        self._clock[worlds] = self.CLOCK_START
+        self._time[worlds] = CLOCK_START
+        self._clock[worlds] = CLOCK_START
         self._batch.forward(worlds)
         self.unstable[worlds] = False
 
-    def step(self, ctrl: np.ndarray, nstep: int, worlds: np.ndarray | None = None) -> None:
+    def step(self, ctrl: np.ndarray, nstep: int, worlds: np.ndarray | None = None, stage: int = 0) -> None:
         self._sync_models()
         if worlds is None:
             self._ctrl[:] = ctrl
-            self._batch.step(nstep=nstep)
+            self._batch.step(nstep=nstep, stage=stage)
             self._clock += nstep * self._timestep
             self.unstable[:] = ~np.isclose(self._time, self._clock, rtol=0, atol=1e-6)
-            self._clock[self.unstable] = self._time[self.unstable]
             _flag_non_finite(self.state, self.unstable, np.arange(self.num_worlds))
             return
         worlds = np.asarray(worlds, dtype=np.int64)
         self._ctrl[worlds] = ctrl[worlds]
-        self._batch.step(worlds, nstep=nstep)
+        self._batch.step(worlds, nstep=nstep, stage=stage)
         self._clock[worlds] += nstep * self._timestep[worlds]
-        bad = ~np.isclose(self._time[worlds], self._clock[worlds], rtol=0, atol=1e-6)
-        self.unstable[worlds] = bad
-        self._clock[worlds[bad]] = self._time[worlds[bad]]
+        self.unstable[worlds] = ~np.isclose(self._time[worlds], self._clock[worlds], rtol=0, atol=1e-6)
         _flag_non_finite(self.state, self.unstable, worlds)
 
 
