@@ -1,0 +1,283 @@
+"""Train a PPO walker with TorchRL on the batched multi-body env.
+
+    python recipes/ppo_train.py --robot walker2d                # tuned preset
+    python recipes/ppo_train.py --robot ant --preset paper      # the paper's hyperparameters
+    python recipes/ppo_train.py --robot walker2d --out runs/w --resume   # continue a killed run
+
+The run folder gets: config.json, checkpoint.pt (every --checkpoint-every iterations),
+history.csv and curve.png (training and evaluation returns), TorchRL logger output under
+logs/, and at the end policy.pt: one file that ``torchrl_abs.load_policy(path)`` loads.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import sys
+import time
+
+import numpy as np
+import torch
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
+from torchrl.envs import RewardSum, TransformedEnv
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+from tqdm import tqdm
+
+from torchrl_abs.envs import MultiBodyEnv
+from torchrl_abs.policies import (
+    ObservationNormalizer,
+    PolicySpec,
+    make_actor,
+    make_critic,
+    save_policy,
+)
+from torchrl_abs.ppo import (
+    PPOConfig,
+    ReturnScaler,
+    config_from_args,
+    config_to_dict,
+    evaluate_policy,
+    make_parser,
+)
+
+
+def make_logger(cfg: PPOConfig, out: str):
+    if cfg.logger == "csv":
+        from torchrl.record.loggers import CSVLogger
+
+        return CSVLogger(exp_name="ppo", log_dir=os.path.join(out, "logs"))
+    if cfg.logger == "tensorboard":
+        from torchrl.record.loggers import TensorboardLogger
+
+        return TensorboardLogger(exp_name="ppo", log_dir=os.path.join(out, "logs"))
+    from torchrl.record.loggers import WandbLogger
+
+    return WandbLogger(exp_name=f"ppo-{cfg.robot}", project="torchrl-abs", log_dir=os.path.join(out, "logs"))
+
+
+def write_history(out: str, history: list[dict]) -> None:
+    keys = sorted({k for row in history for k in row})
+    with open(os.path.join(out, "history.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(history)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    train = [(r["frames"], r["train/episode_return"]) for r in history if "train/episode_return" in r]
+    evals = [(r["frames"], r["eval/return_mean"], r["eval/return_std"]) for r in history if "eval/return_mean" in r]
+    if train:
+        ax.plot(*zip(*train, strict=True), label="training episodes (mean return)", alpha=0.7)
+    if evals:
+        f_, m_, s_ = (np.array(v) for v in zip(*evals, strict=True))
+        ax.errorbar(f_, m_, yerr=s_, fmt="o-", capsize=3, label="evaluation (stochastic policy)")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("episode return")
+    ax.set_title(os.path.basename(os.path.abspath(out)))
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "curve.png"), dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    try:
+        cfg = config_from_args(args)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    out = args.out or os.path.join("runs", f"ppo-{cfg.robot}-{cfg.seed}")
+    ckpt_path = os.path.join(out, "checkpoint.pt")
+    state = None
+    if args.resume:
+        if not os.path.isfile(ckpt_path):
+            print(f"error: --resume: no checkpoint in {out}", file=sys.stderr)
+            return 2
+        state = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+        cfg = PPOConfig(**{**state["config"], "hidden": tuple(state["config"]["hidden"])})
+        if args.total_frames is not None:  # the one setting a resumed run may change
+            cfg.total_frames = args.total_frames
+        cfg.validate()
+    elif os.path.exists(ckpt_path):
+        print(f"error: {out} already holds a run: pass --resume to continue it or another --out", file=sys.stderr)
+        return 2
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, "config.json"), "w") as f:
+        json.dump(config_to_dict(cfg), f, indent=2)
+
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(1)  # the physics threads use the cores; the 64x64 nets are small
+    threads = cfg.threads or None
+
+    # ---- environments
+    episode = {"num_threads": threads, "max_episode_steps": cfg.max_episode_steps}
+    base_env = MultiBodyEnv(cfg.robot, num_worlds=cfg.num_worlds, seed=cfg.seed, **episode)
+    env = TransformedEnv(base_env, RewardSum())
+    eval_env = MultiBodyEnv(cfg.robot, num_worlds=min(cfg.eval_episodes, 64), seed=cfg.seed + 10_000, **episode)
+
+    # ---- models
+    low, high = base_env.action_spec.low[0], base_env.action_spec.high[0]
+    spec = PolicySpec(
+        obs_dim=base_env.obs_dim,
+        act_dim=base_env.nu,
+        action_low=tuple(low.tolist()),
+        action_high=tuple(high.tolist()),
+        hidden=tuple(cfg.hidden),
+        activation=cfg.activation,
+        init_log_std=cfg.init_log_std,
+    )
+    normalizer = ObservationNormalizer(spec.obs_dim)
+    actor = make_actor(spec, normalizer)
+    critic = make_critic(spec, normalizer)
+
+    # ---- loss, advantage, optimiser
+    loss_module = ClipPPOLoss(
+        actor_network=actor,
+        critic_network=critic,
+        clip_epsilon=cfg.clip_epsilon,
+        entropy_bonus=cfg.entropy_coef > 0,
+        entropy_coeff=cfg.entropy_coef,
+        critic_coeff=cfg.critic_coef,
+        loss_critic_type="l2",
+        normalize_advantage=True,
+    )
+    advantage = GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic, average_gae=False)
+    optim = torch.optim.Adam(loss_module.parameters(), lr=cfg.lr, eps=1e-5)
+    scaler = ReturnScaler(cfg.num_worlds, cfg.gamma)
+
+    iteration, frames, wall, history = 0, 0, 0.0, []
+    if state is not None:
+        actor.load_state_dict(state["actor"])
+        critic.load_state_dict(state["critic"])
+        optim.load_state_dict(state["optim"])
+        scaler.load_state_dict(state["scaler"])
+        iteration, frames, wall, history = state["iteration"], state["frames"], state["wall"], list(state["history"])
+        torch.set_rng_state(state["torch_rng"])
+        base_env.set_seed(cfg.seed + iteration)
+
+    def checkpoint() -> None:
+        payload = {
+            "config": config_to_dict(cfg),
+            "actor": actor.state_dict(),
+            "critic": critic.state_dict(),
+            "optim": optim.state_dict(),
+            "scaler": scaler.state_dict(),
+            "iteration": iteration,
+            "frames": frames,
+            "wall": wall,
+            "history": history,
+            "torch_rng": torch.get_rng_state(),
+        }
+        torch.save(payload, ckpt_path + ".tmp")
+        os.replace(ckpt_path + ".tmp", ckpt_path)
+        write_history(out, history)
+
+    collector = Collector(env, actor, frames_per_batch=cfg.frames_per_batch, total_frames=-1)
+    buffer = ReplayBuffer(
+        storage=LazyTensorStorage(cfg.frames_per_batch),
+        sampler=SamplerWithoutReplacement(),
+        batch_size=cfg.minibatch_size,
+    )
+    logger = make_logger(cfg, out)
+    updates_per_epoch = cfg.frames_per_batch // cfg.minibatch_size
+
+    bar = tqdm(total=cfg.iterations, initial=iteration, desc=f"ppo {cfg.robot}", unit="it")
+    t_start = time.perf_counter() - wall
+    collect_t0 = time.perf_counter()
+    for data in collector:
+        if iteration >= cfg.iterations:
+            break
+        t_collect = time.perf_counter() - collect_t0
+        t0 = time.perf_counter()
+        frames += data.numel()
+        # data: [B, T]. Episode returns of the episodes that ended in this batch.
+        done = data["next", "done"].squeeze(-1)
+        ended = data["next", "episode_reward"].squeeze(-1)[done]
+        raw_reward = data["next", "reward"]
+        if cfg.scale_rewards:
+            data["next", "reward"] = scaler(raw_reward.squeeze(-1), done).unsqueeze(-1)
+
+        if cfg.anneal_lr:
+            for group in optim.param_groups:
+                group["lr"] = cfg.lr * (1.0 - iteration / cfg.iterations)
+        for _ in range(cfg.epochs):
+            with torch.no_grad():
+                advantage(data)
+            buffer.extend(data.reshape(-1))
+            for _ in range(updates_per_epoch):
+                batch = buffer.sample()
+                losses = loss_module(batch)
+                total = losses["loss_objective"] + losses["loss_critic"] + losses.get("loss_entropy", 0.0)
+                optim.zero_grad(set_to_none=True)
+                total.backward()
+                torch.nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.max_grad_norm)
+                optim.step()
+        normalizer.update(data["observation"])  # after the update: fixed during collect + update
+        iteration += 1
+        t_update = time.perf_counter() - t0
+
+        row = {
+            "iteration": iteration,
+            "frames": frames,
+            "time/collect": t_collect,
+            "time/update": t_update,
+            "train/reward": float(raw_reward.mean()),
+            "train/loss_objective": float(losses["loss_objective"].detach()),
+            "train/loss_critic": float(losses["loss_critic"].detach()),
+            "train/lr": optim.param_groups[0]["lr"],
+        }
+        if len(ended):
+            row["train/episode_return"] = float(ended.mean())
+        if iteration % cfg.eval_every == 0 or iteration == cfg.iterations:
+            actor.eval()
+            ev = evaluate_policy(eval_env, actor, cfg.eval_episodes)
+            actor.train()
+            row.update({f"eval/{k}": v for k, v in ev.items()})
+        wall = time.perf_counter() - t_start
+        row["time/wall"] = wall
+        history.append(row)
+        for k, v in row.items():
+            if k not in ("iteration", "frames"):
+                logger.log_scalar(k, v, step=frames)
+        bar.update(1)
+        bar.set_postfix(
+            ret=f"{row.get('train/episode_return', float('nan')):.0f}",
+            eval=f"{row.get('eval/return_mean', float('nan')):.0f}",
+            fps=f"{data.numel() / (t_collect + t_update):.0f}",
+        )
+        if iteration % cfg.checkpoint_every == 0:
+            checkpoint()
+        collector.update_policy_weights_()
+        collect_t0 = time.perf_counter()
+    bar.close()
+    collector.shutdown()
+    checkpoint()
+
+    # ---- final evaluation (stochastic policy, full episodes) and the policy file
+    actor.eval()
+    final_env = MultiBodyEnv(cfg.robot, num_worlds=min(cfg.final_eval_episodes, 64), seed=cfg.seed + 20_000, **episode)
+    final = evaluate_policy(final_env, actor, cfg.final_eval_episodes)
+    results = {**final, "frames": frames, "wall_time_s": wall, "iterations": iteration}
+    policy_path = os.path.join(out, "policy.pt")
+    save_policy(policy_path, actor, spec, robot=cfg.robot, config=config_to_dict(cfg), results=results)
+    with open(os.path.join(out, "results.json"), "w") as f:
+        json.dump(results, f, indent=2)
+    print(
+        f"{cfg.robot}: return {final['return_mean']:.0f} ± {final['return_std']:.0f} "
+        f"over {final['episodes']} episodes, velocity {final['velocity_mean']:.2f} m/s, "
+        f"fall rate {final['fall_rate']:.0%}, {frames} frames in {wall / 60:.1f} min -> {policy_path}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,210 @@
+"""PPO recipe, policy files and frozen observation statistics."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+
+import numpy as np
+import pytest
+import torch
+from tensordict import TensorDict
+
+from torchrl_abs.envs import MultiBodyEnv
+from torchrl_abs.policies import (
+    ObservationNormalizer,
+    PolicySpec,
+    actor_normalizer,
+    load_policy,
+    make_actor,
+    save_policy,
+)
+from torchrl_abs.ppo import PPOConfig, ReturnScaler, evaluate_policy
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TINY = [
+    "--robot",
+    "walker2d",
+    "--total-frames",
+    "2048",
+    "--num-worlds",
+    "8",
+    "--rollout-steps",
+    "64",
+    "--minibatch-size",
+    "256",
+    "--epochs",
+    "2",
+    "--eval-every",
+    "2",
+    "--eval-episodes",
+    "2",
+    "--final-eval-episodes",
+    "2",
+    "--max-episode-steps",
+    "50",
+    "--checkpoint-every",
+    "1",
+]
+
+
+def _recipe():
+    spec = importlib.util.spec_from_file_location("ppo_train", os.path.join(ROOT, "recipes", "ppo_train.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _spec(obs_dim=17, act_dim=6):
+    return PolicySpec(obs_dim=obs_dim, act_dim=act_dim, action_low=(-1.0,) * act_dim, action_high=(1.0,) * act_dim)
+
+
+def test_normalizer_matches_numpy_over_batches():
+    rng = np.random.default_rng(0)
+    batches = [rng.normal(3.0, 2.0, size=(n, 5)) for n in (7, 100, 1, 33)]
+    norm = ObservationNormalizer(5)
+    for b in batches:
+        norm.update(torch.as_tensor(b))
+    allx = np.concatenate(batches)
+    np.testing.assert_allclose(norm.loc.numpy(), allx.mean(0), rtol=1e-10)
+    np.testing.assert_allclose(norm.var.numpy(), allx.var(0), rtol=1e-6)
+    z = norm(torch.as_tensor(allx[:3], dtype=torch.float32))
+    assert z.dtype == torch.float32
+    np.testing.assert_allclose(z.numpy(), (allx[:3] - allx.mean(0)) / np.sqrt(allx.var(0) + 1e-8), rtol=1e-5)
+
+
+def test_return_scaler_matches_a_plain_loop():
+    rng = np.random.default_rng(1)
+    r, d = rng.normal(size=(3, 20)), rng.random((3, 20)) < 0.1
+    scaler = ReturnScaler(3, 0.9)
+    out = scaler(torch.as_tensor(r), torch.as_tensor(d)).numpy()
+    rets, ret = [], np.zeros(3)
+    for t in range(20):
+        ret = ret * 0.9 + r[:, t]
+        rets.append(ret.copy())
+        ret = ret * (1 - d[:, t])
+    var = np.var(np.stack(rets, 1))
+    expected_var = (1e-4 * 1.0 + 60 * var + np.mean(rets) ** 2 * 1e-4 * 60 / (60 + 1e-4)) / (60 + 1e-4)
+    np.testing.assert_allclose(out, r / np.sqrt(expected_var + 1e-8), rtol=1e-9)
+
+
+def test_save_load_round_trip_gives_identical_actions(tmp_path):
+    spec = _spec()
+    actor = make_actor(spec)
+    actor_normalizer(actor).update(torch.randn(100, 17) * 3 + 1)
+    path = save_policy(tmp_path / "p.pt", actor, spec, robot="walker2d", config={"lr": 1e-3}, results={"r": 1.0})
+    obs = torch.randn(32, 17)
+    for deterministic in (True, False):
+        loaded = load_policy(path, deterministic=deterministic)
+        reference = make_actor(spec, deterministic=deterministic)
+        reference.load_state_dict(actor.state_dict())
+        torch.manual_seed(3)
+        a = reference(TensorDict({"observation": obs}, [32]))["action"]
+        torch.manual_seed(3)
+        b = loaded(TensorDict({"observation": obs}, [32]))["action"]
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+        assert a.abs().max() <= 1.0
+    assert loaded.robot == "walker2d" and loaded.config == {"lr": 1e-3} and loaded.results == {"r": 1.0}
+    np.testing.assert_array_equal(actor_normalizer(loaded).loc.numpy(), actor_normalizer(actor).loc.numpy())
+
+
+def test_evaluation_leaves_the_statistics_frozen():
+    spec = _spec()
+    actor = make_actor(spec)
+    norm = actor_normalizer(actor)
+    norm.update(torch.randn(50, 17))
+    before = {k: v.clone() for k, v in norm.state_dict().items()}
+    env = MultiBodyEnv("walker2d", num_worlds=4, seed=0, max_episode_steps=30)
+    result = evaluate_policy(env, actor, episodes=6)
+    assert result["episodes"] == 6 and 1 <= result["length_mean"] <= 30
+    for k, v in norm.state_dict().items():
+        torch.testing.assert_close(v, before[k], rtol=0, atol=0)
+
+
+def test_bad_policy_files_are_rejected(tmp_path):
+    with pytest.raises(ValueError, match="shipped robot name"):
+        load_policy(tmp_path / "missing.pt")
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="corrupt"):
+        load_policy(bad)
+    other = tmp_path / "other.pt"
+    torch.save({"weights": torch.zeros(3)}, other)
+    with pytest.raises(ValueError, match="not a torchrl-abs policy"):
+        load_policy(other)
+    spec = _spec()
+    path = save_policy(tmp_path / "p.pt", make_actor(spec), spec, robot="walker2d")
+    with pytest.raises(ValueError, match="for robot 'walker2d', not 'ant'"):
+        load_policy(path, robot="ant")
+    payload = torch.load(path, weights_only=True)
+    payload["spec"]["hidden"] = [32, 32]
+    torch.save(payload, tmp_path / "mismatch.pt")
+    with pytest.raises(ValueError, match="does not match its architecture"):
+        load_policy(tmp_path / "mismatch.pt")
+
+
+def test_recipe_runs_end_to_end_and_resumes(tmp_path):
+    recipe = _recipe()
+    out = str(tmp_path / "run")
+    assert recipe.main([*TINY, "--out", out]) == 0
+    for name in ("config.json", "checkpoint.pt", "history.csv", "curve.png", "policy.pt", "results.json"):
+        assert os.path.isfile(os.path.join(out, name)), name
+    policy = load_policy(os.path.join(out, "policy.pt"), robot="walker2d")
+    assert policy.results["frames"] == 2048 and policy.config["num_worlds"] == 8
+    with open(os.path.join(out, "config.json")) as f:
+        assert json.load(f)["robot"] == "walker2d"
+    # the same folder again without --resume is refused; with --resume it extends the run
+    assert recipe.main([*TINY, "--out", out]) == 2
+    assert recipe.main(["--out", out, "--resume", "--total-frames", "3072"]) == 0
+    assert load_policy(os.path.join(out, "policy.pt")).results["frames"] == 3072
+    ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
+    assert [row["iteration"] for row in ckpt["history"]] == [1, 2, 3, 4, 5, 6]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--robot", "hopper"], "robot must be one of"),
+        (["--preset", "fast"], "preset must be one of"),
+        (["--num-worlds", "2", "--rollout-steps", "8", "--minibatch-size", "64"], "minibatch_size"),
+        (["--lr", "2"], "lr must be in"),
+        (["--logger", "neptune"], "logger must be one of"),
+    ],
+)
+def test_bad_arguments_are_rejected(argv, message, capsys, tmp_path):
+    assert _recipe().main([*argv, "--out", str(tmp_path / "x")]) == 2
+    assert message in capsys.readouterr().err
+    assert not os.path.exists(tmp_path / "x")
+
+
+def test_resume_without_checkpoint_is_rejected(tmp_path, capsys):
+    assert _recipe().main(["--out", str(tmp_path / "none"), "--resume"]) == 2
+    assert "no checkpoint" in capsys.readouterr().err
+
+
+def test_paper_preset_has_the_paper_values():
+    from torchrl_abs.ppo import config_from_args, make_parser
+
+    cfg = config_from_args(make_parser().parse_args(["--robot", "ant", "--preset", "paper"]))
+    assert (cfg.lr, cfg.epochs, cfg.clip_epsilon, cfg.minibatch_size, cfg.frames_per_batch) == (
+        3e-5,
+        10,
+        0.1,
+        256,
+        2048,
+    )
+    assert isinstance(PPOConfig().validate(), PPOConfig)
+
+
+@pytest.mark.slow
+def test_short_training_improves_walker2d(tmp_path):
+    recipe = _recipe()
+    out = str(tmp_path / "run")
+    argv = ["--robot", "walker2d", "--total-frames", "600000", "--num-worlds", "64", "--rollout-steps", "128"]
+    argv += ["--minibatch-size", "2048", "--eval-every", "1000", "--final-eval-episodes", "16", "--out", out]
+    assert recipe.main(argv) == 0
+    ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
+    early = np.mean([r["train/episode_return"] for r in ckpt["history"][:3] if "train/episode_return" in r])
+    final = load_policy(os.path.join(out, "policy.pt")).results["return_mean"]
+    assert final > early + 200, (early, final)

@@ -1,0 +1,1 @@
+"""Package data: shipped policies and the like."""

@@ -1,0 +1,1 @@
+"""Shipped policies: one <robot>.pt file each, with its training log and curve."""

@@ -1,0 +1,263 @@
+"""Policies: actor/critic construction, frozen observation statistics, one file per policy.
+
+A policy file holds the actor's weights, the observation statistics it was trained with,
+its architecture, the robot id, the training config and results, in plain tensors and
+Python values, so it loads with ``torch.load(weights_only=True)``::
+
+    >>> from torchrl_abs import load_policy
+    >>> policy = load_policy("walker2d")          # a shipped policy, by robot name  # doctest: +SKIP
+    >>> td = policy(TensorDict({"observation": obs}, []))   # raw Gymnasium v5 observation
+    >>> td["action"]                               # in the action bounds
+
+The observation normaliser is the first layer of the actor (and of the critic): an
+evaluated or attacked policy always sees the statistics it was trained with, because they
+travel inside it and only :meth:`ObservationNormalizer.update` (called by the training loop)
+changes them.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from importlib import resources
+from typing import Any
+
+import torch
+from tensordict.nn import InteractionType, TensorDictModule
+from torch import nn
+from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+
+__all__ = [
+    "POLICY_FORMAT",
+    "ObservationNormalizer",
+    "PolicySpec",
+    "load_policy",
+    "load_policy_file",
+    "make_actor",
+    "make_critic",
+    "save_policy",
+    "shipped_policies",
+]
+
+POLICY_FORMAT = "torchrl-abs-policy"
+POLICY_VERSION = 1
+_ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
+_SHIPPED = "torchrl_abs.assets.policies"
+
+
+class ObservationNormalizer(nn.Module):
+    """``clip((obs - loc) / scale, -clip, clip)`` with running statistics held as buffers.
+
+    The statistics only change through :meth:`update`; in evaluation they are frozen.
+    """
+
+    def __init__(self, dim: int, clip: float = 10.0, eps: float = 1e-8):
+        super().__init__()
+        self.clip, self.eps = float(clip), float(eps)
+        self.register_buffer("loc", torch.zeros(dim, dtype=torch.float64))
+        self.register_buffer("var", torch.ones(dim, dtype=torch.float64))
+        self.register_buffer("count", torch.tensor(eps, dtype=torch.float64))
+
+    @torch.no_grad()
+    def update(self, obs: torch.Tensor) -> None:
+        """Merge a batch ``(..., dim)`` into the running mean and variance (Chan et al.)."""
+        x = obs.reshape(-1, obs.shape[-1]).to(torch.float64)
+        n = x.shape[0]
+        if n == 0:
+            return
+        mean, var = x.mean(0), x.var(0, unbiased=False)
+        total = self.count + n
+        delta = mean - self.loc
+        self.loc += delta * n / total
+        self.var.copy_((self.var * self.count + var * n + delta.square() * self.count * n / total) / total)
+        self.count.copy_(total)
+
+    @property
+    def scale(self) -> torch.Tensor:
+        return torch.sqrt(self.var + self.eps)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        z = (obs.to(torch.float64) - self.loc) / self.scale
+        return z.clamp(-self.clip, self.clip).to(obs.dtype if obs.is_floating_point() else torch.float32)
+
+
+class _GaussianHead(nn.Module):
+    """loc from an MLP, a state-independent learned log-std."""
+
+    def __init__(self, net: nn.Module, act_dim: int, init_log_std: float):
+        super().__init__()
+        self.net = net
+        self.log_std = nn.Parameter(torch.full((act_dim,), float(init_log_std)))
+
+    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        loc = self.net(obs)
+        scale = self.log_std.clamp(-5.0, 2.0).exp().expand_as(loc)
+        return loc, scale
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """Architecture of a policy (saved in the file)."""
+
+    obs_dim: int
+    act_dim: int
+    action_low: tuple[float, ...]
+    action_high: tuple[float, ...]
+    hidden: tuple[int, ...] = (64, 64)
+    activation: str = "tanh"
+    init_log_std: float = -0.5
+
+    def __post_init__(self):
+        if self.activation not in _ACTIVATIONS:
+            raise ValueError(f"activation must be one of {list(_ACTIVATIONS)}, got {self.activation!r}")
+        if len(self.action_low) != self.act_dim or len(self.action_high) != self.act_dim:
+            raise ValueError("action_low / action_high must have act_dim entries")
+
+
+def _mlp(in_dim: int, out_dim: int, spec: PolicySpec, last_scale: float) -> nn.Module:
+    net = MLP(
+        in_features=in_dim,
+        out_features=out_dim,
+        num_cells=list(spec.hidden),
+        activation_class=_ACTIVATIONS[spec.activation],
+    )
+    for layer in net.modules():
+        if isinstance(layer, nn.Linear):
+            nn.init.orthogonal_(layer.weight, gain=2**0.5)
+            nn.init.zeros_(layer.bias)
+    last = [m for m in net.modules() if isinstance(m, nn.Linear)][-1]
+    nn.init.orthogonal_(last.weight, gain=last_scale)
+    return net
+
+
+def make_actor(
+    spec: PolicySpec, normalizer: ObservationNormalizer | None = None, *, deterministic: bool = False
+) -> ProbabilisticActor:
+    """``"observation"`` (raw) -> ``"action"`` in the bounds, a TanhNormal policy."""
+    normalizer = normalizer or ObservationNormalizer(spec.obs_dim)
+    head = _GaussianHead(_mlp(spec.obs_dim, spec.act_dim, spec, 0.01), spec.act_dim, spec.init_log_std)
+    module = TensorDictModule(nn.Sequential(normalizer, head), in_keys=["observation"], out_keys=["loc", "scale"])
+    return ProbabilisticActor(
+        module,
+        in_keys=["loc", "scale"],
+        out_keys=["action"],
+        distribution_class=TanhNormal,
+        distribution_kwargs={
+            "low": torch.tensor(spec.action_low, dtype=torch.float32),
+            "high": torch.tensor(spec.action_high, dtype=torch.float32),
+        },
+        return_log_prob=True,
+        default_interaction_type=InteractionType.DETERMINISTIC if deterministic else InteractionType.RANDOM,
+    )
+
+
+def make_critic(spec: PolicySpec, normalizer: ObservationNormalizer) -> ValueOperator:
+    """State-value network sharing the actor's normaliser."""
+    return ValueOperator(nn.Sequential(normalizer, _mlp(spec.obs_dim, 1, spec, 1.0)), in_keys=["observation"])
+
+
+def actor_normalizer(actor: ProbabilisticActor) -> ObservationNormalizer:
+    """The normaliser inside an actor built by :func:`make_actor`."""
+    for m in actor.modules():
+        if isinstance(m, ObservationNormalizer):
+            return m
+    raise ValueError("the actor has no ObservationNormalizer")
+
+
+# ---------------------------------------------------------------------- files
+def save_policy(
+    path: str | os.PathLike, actor: ProbabilisticActor, spec: PolicySpec, *, robot: str, config=None, results=None
+) -> str:
+    """Write one policy file (atomically: a killed run never leaves half a file)."""
+    payload = {
+        "format": POLICY_FORMAT,
+        "version": POLICY_VERSION,
+        "robot": robot,
+        "spec": {
+            "obs_dim": spec.obs_dim,
+            "act_dim": spec.act_dim,
+            "action_low": list(spec.action_low),
+            "action_high": list(spec.action_high),
+            "hidden": list(spec.hidden),
+            "activation": spec.activation,
+            "init_log_std": spec.init_log_std,
+        },
+        "actor_state": {k: v.detach().cpu().clone() for k, v in actor.state_dict().items()},
+        "config": dict(config or {}),
+        "results": dict(results or {}),
+    }
+    path = os.fspath(path)
+    tmp = path + ".tmp"
+    torch.save(payload, tmp)
+    os.replace(tmp, path)
+    return path
+
+
+def load_policy_file(path: str | os.PathLike) -> dict[str, Any]:
+    """Read and check a policy file; ``ValueError`` naming the problem if it is not one."""
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise ValueError(f"policy file not found: {path}")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # a truncated or foreign file
+        raise ValueError(f"policy file {path} is corrupt or not a torchrl-abs policy: {e}") from None
+    if not isinstance(payload, dict) or payload.get("format") != POLICY_FORMAT:
+        raise ValueError(f"{path} is not a torchrl-abs policy file (format != {POLICY_FORMAT!r})")
+    if payload.get("version") != POLICY_VERSION:
+        raise ValueError(f"{path}: policy file version {payload.get('version')} is not supported ({POLICY_VERSION})")
+    for key in ("robot", "spec", "actor_state"):
+        if key not in payload:
+            raise ValueError(f"policy file {path} lacks {key!r}")
+    return payload
+
+
+def shipped_policies() -> dict[str, str]:
+    """Robot name -> path of the policy shipped inside the package."""
+    try:
+        folder = resources.files(_SHIPPED)
+    except ModuleNotFoundError:
+        return {}
+    return {p.name[: -len(".pt")]: str(p) for p in folder.iterdir() if p.name.endswith(".pt")}
+
+
+def load_policy(
+    name_or_path: str | os.PathLike, *, deterministic: bool = False, robot: str | None = None
+) -> ProbabilisticActor:
+    """Load a policy as a ``TensorDictModule``: raw ``"observation"`` -> ``"action"``.
+
+    Args:
+        name_or_path: a shipped policy's robot name (``"walker2d"``) or a policy file path.
+        deterministic: act with the distribution's mode instead of sampling (the paper
+            evaluates the stochastic policy, the default).
+        robot: if given, the file must be a policy of this robot.
+
+    The returned module also has ``.robot``, ``.policy_spec``, ``.config``, ``.results`` and ``.path``.
+    """
+    shipped = shipped_policies()
+    name = os.fspath(name_or_path)
+    path = shipped[name] if name in shipped else name
+    if name not in shipped and not os.path.exists(path):
+        raise ValueError(f"policy must be a shipped robot name {sorted(shipped)} or a file path, got {name!r}")
+    payload = load_policy_file(path)
+    if robot is not None and payload["robot"] != robot:
+        raise ValueError(f"policy {path} is for robot {payload['robot']!r}, not {robot!r}")
+    s = payload["spec"]
+    spec = PolicySpec(
+        obs_dim=int(s["obs_dim"]),
+        act_dim=int(s["act_dim"]),
+        action_low=tuple(s["action_low"]),
+        action_high=tuple(s["action_high"]),
+        hidden=tuple(s["hidden"]),
+        activation=s["activation"],
+        init_log_std=float(s.get("init_log_std", -0.5)),
+    )
+    actor = make_actor(spec, deterministic=deterministic)
+    try:
+        actor.load_state_dict(payload["actor_state"])
+    except RuntimeError as e:
+        raise ValueError(f"policy file {path} does not match its architecture: {e}") from None
+    actor.eval()
+    actor.robot, actor.policy_spec = payload["robot"], spec
+    actor.config, actor.results, actor.path = payload.get("config", {}), payload.get("results", {}), path
+    return actor

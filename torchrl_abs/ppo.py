@@ -1,0 +1,235 @@
+"""PPO pieces on TorchRL: the typed config with its presets, return scaling, evaluation.
+
+The training loop itself lives in ``recipes/ppo_train.py`` and reads top to bottom.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+import torch
+
+__all__ = ["PRESETS", "PPOConfig", "ReturnScaler", "config_from_args", "evaluate_policy", "make_parser"]
+
+ROBOTS = ("walker2d", "ant", "humanoid", "dmc-walker")
+
+
+@dataclass
+class PPOConfig:
+    """PPO hyperparameters (each field's ``help`` is its CLI help)."""
+
+    robot: str = field(default="walker2d", metadata={"help": f"robot to train, one of {list(ROBOTS)}"})
+    preset: str = field(default="tuned", metadata={"help": "'tuned' (fast, per robot) or 'paper' (SMC 2022 values)"})
+    total_frames: int = field(default=20_000_000, metadata={"help": "environment steps to train for"})
+    num_worlds: int = field(default=128, metadata={"help": "parallel worlds in the batched env"})
+    rollout_steps: int = field(default=128, metadata={"help": "steps per world per collection (horizon)"})
+    epochs: int = field(default=5, metadata={"help": "passes over each collected batch"})
+    minibatch_size: int = field(default=4096, metadata={"help": "frames per gradient step"})
+    lr: float = field(default=3e-4, metadata={"help": "Adam learning rate (annealed linearly to 0)"})
+    anneal_lr: bool = field(default=True, metadata={"help": "anneal the learning rate linearly to 0"})
+    gamma: float = field(default=0.99, metadata={"help": "discount"})
+    gae_lambda: float = field(default=0.95, metadata={"help": "GAE lambda"})
+    clip_epsilon: float = field(default=0.2, metadata={"help": "PPO clip range"})
+    entropy_coef: float = field(default=0.0, metadata={"help": "entropy bonus coefficient"})
+    critic_coef: float = field(default=0.5, metadata={"help": "value loss coefficient"})
+    max_grad_norm: float = field(default=0.5, metadata={"help": "gradient clipping norm"})
+    hidden: tuple[int, ...] = field(default=(64, 64), metadata={"help": "hidden layer sizes"})
+    activation: str = field(default="tanh", metadata={"help": "tanh | relu | elu"})
+    init_log_std: float = field(default=-0.5, metadata={"help": "initial log std of the Gaussian"})
+    scale_rewards: bool = field(default=True, metadata={"help": "divide rewards by the running std of returns"})
+    eval_every: int = field(default=20, metadata={"help": "evaluate every N iterations"})
+    eval_episodes: int = field(default=16, metadata={"help": "episodes per periodic evaluation"})
+    checkpoint_every: int = field(default=10, metadata={"help": "checkpoint every N iterations"})
+    final_eval_episodes: int = field(default=50, metadata={"help": "episodes of the final evaluation"})
+    max_episode_steps: int = field(default=1000, metadata={"help": "episode length (Gymnasium's TimeLimit)"})
+    seed: int = field(default=0, metadata={"help": "seed of torch, numpy and the env"})
+    threads: int = field(default=0, metadata={"help": "physics threads (0: all CPUs)"})
+    logger: str = field(default="csv", metadata={"help": "csv | tensorboard | wandb"})
+
+    @property
+    def frames_per_batch(self) -> int:
+        return self.num_worlds * self.rollout_steps
+
+    @property
+    def iterations(self) -> int:
+        return max(1, self.total_frames // self.frames_per_batch)
+
+    def validate(self) -> PPOConfig:
+        if self.robot not in ROBOTS:
+            raise ValueError(f"robot must be one of {list(ROBOTS)}, got {self.robot!r}")
+        if self.preset not in PRESETS:
+            raise ValueError(f"preset must be one of {list(PRESETS)}, got {self.preset!r}")
+        for name in ("total_frames", "num_worlds", "rollout_steps", "epochs", "minibatch_size", "max_episode_steps"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.minibatch_size > self.frames_per_batch:
+            raise ValueError(
+                f"minibatch_size ({self.minibatch_size}) must be <= num_worlds * rollout_steps "
+                f"({self.frames_per_batch})"
+            )
+        if not 0 < self.lr < 1:
+            raise ValueError(f"lr must be in (0, 1), got {self.lr}")
+        if not (0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
+            raise ValueError("gamma must be in (0, 1] and gae_lambda in [0, 1]")
+        if self.logger not in ("csv", "tensorboard", "wandb"):
+            raise ValueError(f"logger must be one of ['csv', 'tensorboard', 'wandb'], got {self.logger!r}")
+        if self.activation not in ("tanh", "relu", "elu"):
+            raise ValueError(f"activation must be one of ['tanh', 'relu', 'elu'], got {self.activation!r}")
+        return self
+
+
+#: per-preset, per-robot overrides of the defaults. "paper": the SMC 2022 hyperparameters
+#: (lr 3e-5, 10 epochs, clip 0.1, minibatch 256, horizon 2048); "tuned": large-batch
+#: settings that use the batched env well on a few cores.
+PRESETS: dict[str, dict[str, dict]] = {
+    "paper": {
+        robot: {
+            "lr": 3e-5,
+            "epochs": 10,
+            "clip_epsilon": 0.1,
+            "minibatch_size": 256,
+            "num_worlds": 1,
+            "rollout_steps": 2048,
+            "anneal_lr": False,
+        }
+        for robot in ROBOTS
+    },
+    "tuned": {
+        "walker2d": {},
+        "ant": {"total_frames": 30_000_000},
+        "humanoid": {"total_frames": 60_000_000, "hidden": (256, 256), "lr": 1e-4, "gamma": 0.99},
+        "dmc-walker": {"total_frames": 10_000_000},
+    },
+}
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        description="Train a PPO walker with TorchRL on the batched multi-body env.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    for f in fields(PPOConfig):
+        flag = "--" + f.name.replace("_", "-")
+        if f.type in ("bool", bool):
+            parser.add_argument(flag, type=_bool, default=None, metavar="{true,false}", help=f.metadata["help"])
+        elif f.name == "hidden":
+            parser.add_argument(flag, type=int, nargs="+", default=None, help=f.metadata["help"])
+        else:
+            kind = {"int": int, "float": float, "str": str}[f.type if isinstance(f.type, str) else f.type.__name__]
+            parser.add_argument(flag, type=kind, default=None, help=f.metadata["help"])
+    parser.add_argument("--out", type=str, default=None, help="run folder (default: runs/ppo-<robot>-<seed>)")
+    parser.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    return parser
+
+
+def _bool(text: str) -> bool:
+    if text.lower() in ("1", "true", "yes"):
+        return True
+    if text.lower() in ("0", "false", "no"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
+
+
+def config_from_args(args: argparse.Namespace) -> PPOConfig:
+    """Defaults, then the preset's overrides for the robot, then explicit CLI values."""
+    robot = args.robot or PPOConfig.robot
+    preset = args.preset or PPOConfig.preset
+    if preset not in PRESETS:
+        raise ValueError(f"preset must be one of {list(PRESETS)}, got {preset!r}")
+    if robot not in ROBOTS:
+        raise ValueError(f"robot must be one of {list(ROBOTS)}, got {robot!r}")
+    values = {**PRESETS[preset][robot]}
+    for f in fields(PPOConfig):
+        v = getattr(args, f.name, None)
+        if v is not None:
+            values[f.name] = tuple(v) if f.name == "hidden" else v
+    values.update(robot=robot, preset=preset)
+    return PPOConfig(**values).validate()
+
+
+def config_to_dict(cfg: PPOConfig) -> dict:
+    d = dataclasses.asdict(cfg)
+    d["hidden"] = list(cfg.hidden)
+    return d
+
+
+class ReturnScaler:
+    """Divide rewards by the running std of the discounted return (as Gymnasium's NormalizeReward).
+
+    State is plain tensors so that it checkpoints with the run.
+    """
+
+    def __init__(self, num_worlds: int, gamma: float):
+        self.gamma = gamma
+        self.ret = torch.zeros(num_worlds, dtype=torch.float64)
+        self.mean = torch.zeros((), dtype=torch.float64)
+        self.var = torch.ones((), dtype=torch.float64)
+        self.count = torch.tensor(1e-4, dtype=torch.float64)
+
+    def __call__(self, reward: torch.Tensor, done: torch.Tensor) -> torch.Tensor:
+        """reward, done: (B, T) -> scaled reward (B, T)."""
+        r, d = reward.to(torch.float64), done.to(torch.float64)
+        rets = torch.empty_like(r)
+        for t in range(r.shape[1]):
+            self.ret = self.ret * self.gamma + r[:, t]
+            rets[:, t] = self.ret
+            self.ret = self.ret * (1 - d[:, t])
+        n, m, v = rets.numel(), rets.mean(), rets.var(unbiased=False)
+        total = self.count + n
+        delta = m - self.mean
+        self.mean = self.mean + delta * n / total
+        self.var = (self.var * self.count + v * n + delta**2 * self.count * n / total) / total
+        self.count = total
+        return (r / torch.sqrt(self.var + 1e-8)).to(reward.dtype)
+
+    def state_dict(self) -> dict:
+        return {"ret": self.ret, "mean": self.mean, "var": self.var, "count": self.count}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.ret, self.mean, self.var, self.count = state["ret"], state["mean"], state["var"], state["count"]
+
+
+@torch.no_grad()
+def evaluate_policy(env, policy, episodes: int) -> dict[str, float]:
+    """Run ``episodes`` full episodes (one per world, in batches of the env's size).
+
+    Returns mean/std return, mean forward velocity (m/s), fall rate and mean length.
+    """
+    B = env.batch_size[0]
+    returns, lengths, velocities, falls = [], [], [], []
+    remaining = episodes
+    while remaining > 0:
+        td = env.reset()
+        ret = torch.zeros(B, dtype=torch.float64)
+        vel = torch.zeros(B, dtype=torch.float64)
+        length = torch.zeros(B, dtype=torch.long)
+        alive = torch.ones(B, dtype=torch.bool)
+        fell = torch.zeros(B, dtype=torch.bool)
+        while alive.any():
+            td = policy(td)
+            td = env.step(td)
+            nxt = td["next"]
+            r = nxt["reward"].reshape(B).to(torch.float64)
+            ret += torch.where(alive, r, 0.0)
+            vel += torch.where(alive, nxt["info", "x_velocity"].reshape(B).to(torch.float64), 0.0)
+            length += alive.long()
+            fell |= alive & nxt["terminated"].reshape(B)
+            alive &= ~nxt["done"].reshape(B)
+            td = nxt.exclude("reward", "done", "terminated", "truncated")
+        take = min(B, remaining)
+        returns += ret[:take].tolist()
+        lengths += length[:take].tolist()
+        velocities += (vel[:take] / length[:take].clamp(min=1)).tolist()
+        falls += fell[:take].tolist()
+        remaining -= take
+    return {
+        "return_mean": float(np.mean(returns)),
+        "return_std": float(np.std(returns)),
+        "velocity_mean": float(np.mean(velocities)),
+        "fall_rate": float(np.mean(falls)),
+        "length_mean": float(np.mean(lengths)),
+        "episodes": len(returns),
+    }
