@@ -358,3 +358,38 @@ def test_dmc_walker_matches_dm_control(tmp_path):
             np.testing.assert_allclose(td["next", "reward"][i, 0].item(), ts.reward, atol=ATOL, rtol=0)
         td = step_mdp(td)
     assert not td["done"].any()
+
+
+def test_episode_seed_gives_the_same_start_on_every_body_and_every_world():
+    env = MultiBodyEnv("walker2d", num_worlds=3, eps=0.1, seed=0)
+    reset = env.reset_with_delta(torch.zeros(3, 7))
+    reset["episode_seed"] = torch.tensor([7, 7, 8])
+    env.reset(reset)
+    q = np.stack([env.worlds.get_data(i).qpos.copy() for i in range(3)])
+    np.testing.assert_array_equal(q[0], q[1])
+    assert not np.array_equal(q[0], q[2])
+    env2 = MultiBodyEnv("walker2d", num_worlds=1, seed=123)
+    r2 = env2.reset_with_delta(torch.zeros(1, 7))
+    r2["episode_seed"] = torch.tensor([8])
+    env2.reset(r2)
+    np.testing.assert_array_equal(env2.worlds.get_data(0).qpos, q[2])
+
+
+def test_freeze_done_stops_simulating_finished_worlds():
+    env = MultiBodyEnv("walker2d", num_worlds=2, seed=0, freeze_done=True, max_episode_steps=5)
+    td = env.reset()
+    td["_reset"] = torch.tensor([[False], [True]])
+    for _ in range(5):
+        td["action"] = torch.zeros(2, env.nu)
+        td = step_mdp(env.step(td))
+    assert td["done"].all()
+    frozen_q = env.worlds.get_data(0).qpos.copy()
+    td["action"] = torch.ones(2, env.nu)
+    out = env.step(td)
+    np.testing.assert_array_equal(env.worlds.get_data(0).qpos, frozen_q)
+    assert out["next", "done"].all() and (out["next", "reward"] == 0).all()
+    torch.testing.assert_close(out["next", "observation"], td["observation"])
+    td = env.reset(TensorDict({"_reset": torch.tensor([[True], [False]])}, batch_size=[2]))
+    td["action"] = torch.ones(2, env.nu)
+    out = env.step(td)
+    assert not out["next", "done"][0] and out["next", "done"][1]

@@ -47,6 +47,10 @@ class MultiBodyEnv(EnvBase):
         eps: bound of ``|delta|`` accepted at reset.
         follow_body_height: move the healthy-height window with the root shift of each body
             (default False: Gymnasium's fixed window, see the README).
+        freeze_done: do not simulate a world whose episode is done until it is reset (its
+            observation stays, its reward is 0, it stays done). For evaluation loops that
+            leave finished worlds idle; collectors reset done worlds anyway. Default False:
+            a done world keeps stepping, as a Gymnasium env does.
         num_threads: physics threads (default: all CPUs).
         backend: ``"auto"``, ``"batch"`` (``mujoco.batch``) or ``"threads"``; see :mod:`.worlds`.
         dtype: dtype of observations and rewards (physics is float64 throughout).
@@ -63,6 +67,7 @@ class MultiBodyEnv(EnvBase):
         attack: str = "length",
         eps: float = 0.1,
         follow_body_height: bool = False,
+        freeze_done: bool = False,
         num_threads: int | None = None,
         backend: str = "auto",
         dtype: torch.dtype = torch.float32,
@@ -77,6 +82,7 @@ class MultiBodyEnv(EnvBase):
         self.robot = robot
         self.space = BodyShapeSpace(robot, attack, eps)
         self.follow_body_height = bool(follow_body_height)
+        self.freeze_done = bool(freeze_done)
         self._dtype = dtype
         nominal = self.space.build(np.zeros(self.space.dim))
         self._nominal_model = nominal.model
@@ -96,6 +102,10 @@ class MultiBodyEnv(EnvBase):
         self._init_qpos = np.tile(m.qpos0, (num_worlds, 1))
         self._body_mass = np.tile(m.body_mass, (num_worlds, 1))
         self._steps = np.zeros(num_worlds, dtype=np.int64)
+        self._done = np.zeros(num_worlds, dtype=bool)
+        self._term_prev = np.zeros(num_worlds, dtype=bool)
+        self._trunc_prev = np.zeros(num_worlds, dtype=bool)
+        self._last_obs: np.ndarray | None = None
         self._cache: dict[bytes, tuple] = {}
         self._rng = np.random.default_rng(seed)
         self._make_specs(m)
@@ -131,6 +141,7 @@ class MultiBodyEnv(EnvBase):
                 shape=B,
                 device=self.device,
             ),
+            episode_seed=Unbounded(shape=B, dtype=torch.int64, device=self.device),
             shape=B,
             device=self.device,
         )
@@ -189,22 +200,37 @@ class MultiBodyEnv(EnvBase):
         if tensordict is not None and DELTA_KEY in tensordict.keys(include_nested=True):
             delta = tensordict.get(DELTA_KEY).detach().cpu().numpy().reshape(B, self.space.dim)
             self._set_bodies(worlds, delta[worlds])
-        qpos, qvel = self.task.reset_state(self._rng, self._init_qpos[worlds], self._nominal_model)
+        seeds = None
+        if tensordict is not None and "episode_seed" in tensordict.keys():
+            seeds = tensordict.get("episode_seed").reshape(B).cpu().numpy()[worlds]
+        if seeds is None or (seeds < 0).all():
+            qpos, qvel = self.task.reset_state(self._rng, self._init_qpos[worlds], self._nominal_model)
+        else:  # per-episode reset noise: common random numbers across bodies
+            qpos, qvel = np.empty((len(worlds), self.nq)), np.empty((len(worlds), self.nv))
+            for k, (w, seed) in enumerate(zip(worlds, seeds, strict=True)):
+                rng = self._rng if seed < 0 else np.random.default_rng(int(seed))
+                q, v = self.task.reset_state(rng, self._init_qpos[w : w + 1], self._nominal_model)
+                qpos[k], qvel[k] = q[0], v[0]
         self.worlds.reset(worlds, qpos, qvel)
         self._steps[worlds] = 0
+        self._done[worlds] = False
         s = self.worlds.state
         obs = self.task.observation(s)
         out = self._obs_td(obs, None)
         zeros = torch.zeros(B, 1, dtype=torch.bool)
         out.update(done=zeros, terminated=zeros.clone(), truncated=zeros.clone())
         out[DELTA_KEY] = torch.as_tensor(self._delta.copy())
+        out["episode_seed"] = torch.full((B,), -1, dtype=torch.int64)
+        self._last_obs = obs
         return TensorDict(out, batch_size=self.batch_size, device=self.device)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action").detach().cpu().numpy().astype(np.float64)
         s = self.worlds.state
+        frozen = self._done.copy() if self.freeze_done else None
+        active = None if frozen is None or not frozen.any() else np.flatnonzero(~frozen)
         before = self.task.position(s, self._body_mass)
-        self.worlds.step(action, self.task.frame_skip, stage=self.task.step_stage)
+        self.worlds.step(action, self.task.frame_skip, worlds=active, stage=self.task.step_stage)
         s["ctrl"] = action
         after = self.task.position(s, self._body_mass)
         dt = self._nominal_model.opt.timestep * self.task.frame_skip
@@ -219,6 +245,15 @@ class MultiBodyEnv(EnvBase):
         obs = self.task.observation(s)
         if unstable.any():
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+        if active is not None:  # frozen worlds: nothing happened
+            obs[frozen] = self._last_obs[frozen]
+            reward = np.where(frozen, 0.0, reward)
+            terminated = np.where(frozen, self._term_prev, terminated)
+            truncated = np.where(frozen, self._trunc_prev, truncated)
+            self._steps[frozen] -= 1
+        self._last_obs = obs
+        self._term_prev, self._trunc_prev = terminated, truncated
+        self._done = terminated | truncated
         out = self._obs_td(obs, terms)
         term_t = torch.as_tensor(terminated).reshape(-1, 1)
         trunc_t = torch.as_tensor(truncated).reshape(-1, 1)
