@@ -152,6 +152,10 @@ class MultiBodyEnv(EnvBase):
         delta = torch.as_tensor(delta, dtype=torch.float64, device=self.device)
         return TensorDict({DELTA_KEY: delta}, batch_size=self.batch_size, device=self.device)
 
+    def set_idle(self, worlds) -> None:
+        """Mark worlds as done so that, with ``freeze_done``, they are not simulated until reset."""
+        self._done[np.asarray(worlds)] = True
+
     @property
     def delta(self) -> np.ndarray:
         """(B, D) the perturbation each world currently carries."""

@@ -1,0 +1,126 @@
+"""Batched evaluation of candidates: exact per-episode reproducibility and the policy's own sampling."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs import step_mdp
+
+from torchrl_abs.envs import MultiBodyEnv
+from torchrl_abs.evaluation import EpisodeNoise, Evaluator, confidence_interval
+from torchrl_abs.policies import PolicySpec, actor_normalizer, make_actor
+
+
+def _policy(robot="walker2d", obs_dim=17, act_dim=6, seed=0):
+    torch.manual_seed(seed)
+    actor = make_actor(PolicySpec(obs_dim, act_dim, (-1.0,) * act_dim, (1.0,) * act_dim))
+    actor_normalizer(actor).update(torch.randn(200, obs_dim))
+    actor.robot = robot
+    return actor
+
+
+def test_actions_follow_the_policy_distribution():
+    policy = _policy()
+    ev = Evaluator("walker2d", policy, num_worlds=2, max_episode_steps=10)
+    obs = torch.randn(5, 17)
+    td = policy.module[0](TensorDict({"observation": obs}, [5]))
+    dist = policy.module[1].get_dist(td)
+    torch.manual_seed(1)
+    reference = dist.rsample()
+    torch.manual_seed(1)
+    ours = ev.actions(obs, torch.randn(5, 6))
+    torch.testing.assert_close(ours, reference)
+    ev.deterministic = True
+    det = make_actor(
+        policy.policy_spec if hasattr(policy, "policy_spec") else PolicySpec(17, 6, (-1.0,) * 6, (1.0,) * 6)
+    )
+    det.load_state_dict(policy.state_dict())
+    det_policy = make_actor(PolicySpec(17, 6, (-1.0,) * 6, (1.0,) * 6), deterministic=True)
+    det_policy.load_state_dict(policy.state_dict())
+    torch.testing.assert_close(
+        ev.actions(obs, torch.zeros(5, 6)), det_policy(TensorDict({"observation": obs}, [5]))["action"]
+    )
+
+
+def _manual_episode(policy, delta, seed, steps):
+    """One episode on a single-world env with the same seeds: the reference."""
+    env = MultiBodyEnv("walker2d", num_worlds=1, eps=0.1, max_episode_steps=steps)
+    reset = env.reset_with_delta(torch.as_tensor(delta[None]))
+    reset["episode_seed"] = torch.tensor([seed])
+    td = env.reset(reset)
+    noise = EpisodeNoise(steps, env.nu).table(seed)
+    ev = Evaluator("walker2d", policy, num_worlds=1, eps=0.1, max_episode_steps=steps)
+    total, t = 0.0, 0
+    while True:
+        td["action"] = ev.actions(td["observation"], noise[t : t + 1])
+        td = env.step(td)
+        total += float(td["next", "reward"])
+        t += 1
+        if td["next", "done"].any():
+            return total, t
+        td = step_mdp(td)
+
+
+def test_results_do_not_depend_on_batching_and_match_a_single_episode():
+    """Every episode is determined by its body and seed. Across batch sizes the float32 policy
+    network may round differently (BLAS kernels depend on the batch), hence rtol 1e-5; for the
+    same batch size results are bit-identical."""
+    policy = _policy()
+    deltas = np.array([[0.0] * 7, [0.1] * 7, [-0.1] * 7])
+    seeds = torch.tensor([[3, 4], [3, 5], [6, 4]])
+    results = []
+    for B in (1, 4, 16):
+        ev = Evaluator("walker2d", policy, num_worlds=B, eps=0.1, max_episode_steps=60)
+        results.append(ev.evaluate(deltas, 2, seeds=seeds))
+        ev.close()
+    for r in results[1:]:
+        torch.testing.assert_close(r["return"], results[0]["return"], rtol=1e-5, atol=0)
+        torch.testing.assert_close(r["length"], results[0]["length"])
+    ev = Evaluator("walker2d", policy, num_worlds=4, eps=0.1, max_episode_steps=60)
+    torch.testing.assert_close(ev.evaluate(deltas, 2, seeds=seeds)["return"], results[1]["return"], rtol=0, atol=0)
+    ret, length = _manual_episode(policy, deltas[1], 5, 60)
+    assert results[0]["return"][1, 1].item() == pytest.approx(ret, rel=1e-5)
+    assert results[0]["length"][1, 1].item() == length
+
+
+def test_common_random_numbers_and_fields():
+    policy = _policy()
+    ev = Evaluator("walker2d", policy, num_worlds=8, eps=0.1, max_episode_steps=40)
+    out = ev.evaluate(np.zeros((3, 7)), 4)  # the same body three times, default seeds 0..3 each
+    assert out.batch_size == (3, 4)
+    torch.testing.assert_close(out["return"][0], out["return"][1], rtol=0, atol=0)
+    assert set(out.keys()) == {"return", "length", "fell", "unstable", "x_velocity"}
+    assert (out["length"] <= 40).all() and (out["fell"] == (out["length"] < 40)).all()
+    assert ev.steps_simulated == int(out["length"].sum())
+    distinct = ev.evaluate(np.zeros((1, 7)), 4, seeds=torch.tensor([[10, 11, 12, 13]]))
+    assert not torch.equal(distinct["return"][0], out["return"][0])
+
+
+def test_deterministic_policy_is_noise_free():
+    policy = _policy()
+    ev = Evaluator("walker2d", policy, num_worlds=4, eps=0.1, deterministic=True, max_episode_steps=30)
+    a = ev.evaluate(np.zeros((1, 7)), 2, seeds=torch.tensor([[1, 1]]))
+    torch.testing.assert_close(a["return"][0, 0], a["return"][0, 1])
+
+
+def test_bad_inputs():
+    policy = _policy()
+    ev = Evaluator("walker2d", policy, num_worlds=2, eps=0.05, max_episode_steps=10)
+    with pytest.raises(ValueError, match=r"\|delta\| <= eps"):
+        ev.evaluate(np.full((1, 7), 0.2), 1)
+    with pytest.raises(ValueError, match="episodes must be >= 1"):
+        ev.evaluate(np.zeros((1, 7)), 0)
+    with pytest.raises(ValueError, match="seeds must have shape"):
+        ev.evaluate(np.zeros((2, 7)), 2, seeds=torch.zeros(2, 3, dtype=torch.int64))
+    with pytest.raises(ValueError, match="policy is for robot 'ant'"):
+        Evaluator("walker2d", _policy(robot="ant"), num_worlds=2)
+
+
+def test_confidence_interval():
+    rng = np.random.default_rng(0)
+    x = rng.normal(10.0, 2.0, size=400)
+    mean, lo, hi = confidence_interval(x)
+    assert lo < mean < hi and hi - lo == pytest.approx(2 * 1.959964 * x.std(ddof=1) / 20, rel=1e-6)
+    assert confidence_interval([3.0]) == (3.0, 3.0, 3.0)

@@ -1,0 +1,223 @@
+"""Evaluate bodies under a fixed policy: N perturbations x M episodes -> TensorDict [N, M].
+
+    >>> from torchrl_abs import load_policy
+    >>> from torchrl_abs.evaluation import Evaluator
+    >>> ev = Evaluator("walker2d", load_policy("walker2d"), attack="length", eps=0.05)  # doctest: +SKIP
+    >>> out = ev.evaluate(deltas, episodes=50)             # deltas: (N, D)       # doctest: +SKIP
+    >>> out["return"].shape, out["return"].mean(-1)        # [N, M], fitness G-bar  # doctest: +SKIP
+
+All N x M episodes run on one :class:`~torchrl_abs.envs.MultiBodyEnv` of B worlds: each
+world plays an episode of its own body; when it ends, the world is reset with the next
+pending episode (its body arrives with the reset), and at the end idle worlds are frozen
+(not simulated). Every episode is reproducible on its own: its reset noise and the policy's
+action noise come from its episode seed (an action-noise table drawn from it), whatever world
+or batch it ran in. Give every candidate the same seeds (common random numbers) to compare
+bodies on the same noise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+from torchrl.envs import step_mdp
+
+from torchrl_abs.envs import DELTA_KEY, MultiBodyEnv
+
+__all__ = ["EpisodeNoise", "Evaluator", "confidence_interval"]
+
+
+class EpisodeNoise:
+    """Standard-normal action noise per episode: ``(max_steps, act_dim)`` drawn from its seed."""
+
+    def __init__(self, max_steps: int, act_dim: int):
+        self.max_steps, self.act_dim = int(max_steps), int(act_dim)
+
+    def table(self, seed: int) -> torch.Tensor:
+        g = torch.Generator().manual_seed(int(seed) & 0x7FFF_FFFF_FFFF_FFFF)
+        return torch.randn((self.max_steps, self.act_dim), generator=g)
+
+
+class Evaluator:
+    """Run batches of episodes of many bodies with one policy.
+
+    Args:
+        robot: robot of the batched env.
+        policy: an actor from :func:`~torchrl_abs.policies.load_policy` / ``make_actor``.
+        attack, eps: the body-shape space of the candidates.
+        num_worlds: B, worlds simulated at once.
+        deterministic: act with the policy's mode instead of sampling (default: sample, as
+            the paper evaluates the stochastic policy).
+        max_episode_steps: episode length.
+        num_threads, backend, follow_body_height: passed to the env.
+    """
+
+    def __init__(
+        self,
+        robot: str,
+        policy,
+        *,
+        attack: str = "length",
+        eps: float = 0.05,
+        num_worlds: int = 256,
+        deterministic: bool = False,
+        max_episode_steps: int = 1000,
+        num_threads: int | None = None,
+        backend: str = "auto",
+        follow_body_height: bool = False,
+    ):
+        self.env = MultiBodyEnv(
+            robot,
+            num_worlds=num_worlds,
+            attack=attack,
+            eps=eps,
+            freeze_done=True,
+            num_threads=num_threads,
+            backend=backend,
+            follow_body_height=follow_body_height,
+            max_episode_steps=max_episode_steps,
+        )
+        if getattr(policy, "robot", robot) != robot:
+            raise ValueError(f"policy is for robot {policy.robot!r}, the evaluator for {robot!r}")
+        self.policy = policy
+        self.params = policy.module[0]  # observation -> loc, scale
+        self.dist_module = policy.module[1]
+        self.deterministic = bool(deterministic)
+        self.noise = EpisodeNoise(max_episode_steps, self.env.nu)
+        self.space = self.env.space
+        self.steps_simulated = 0
+
+    def close(self) -> None:
+        self.env.close()
+
+    # ------------------------------------------------------------------ actions
+    def _dist(self, loc, scale):
+        return self.dist_module.get_dist(TensorDict({"loc": loc, "scale": scale}, batch_size=loc.shape[:-1]))
+
+    @torch.no_grad()
+    def actions(self, observation: torch.Tensor, base_noise: torch.Tensor) -> torch.Tensor:
+        """Actions (B, A) of the policy for the given standard-normal base noise (B, A)."""
+        td = self.params(TensorDict({"observation": observation}, batch_size=observation.shape[:-1]))
+        dist = self._dist(td["loc"], td["scale"])
+        if self.deterministic:
+            return dist.deterministic_sample
+        x = td["loc"] + td["scale"] * base_noise
+        for t in dist.transforms:
+            x = t(x)
+        return x
+
+    # ------------------------------------------------------------------ episodes
+    @torch.no_grad()
+    def evaluate(self, deltas, episodes: int, seeds=None, progress=None) -> TensorDict:
+        """Run ``episodes`` episodes of each body.
+
+        Args:
+            deltas: (N, D) perturbations.
+            episodes: M.
+            seeds: (N, M) int64 episode seeds; default ``m`` for every candidate (common
+                random numbers over candidates).
+            progress: optional callable ``progress(episodes_done)``.
+
+        Returns:
+            TensorDict [N, M]: ``return`` (float64), ``length``, ``fell`` (terminated before
+            the time limit), ``unstable`` (the simulation diverged), ``x_velocity`` (mean
+            forward velocity, m/s).
+        """
+        deltas = torch.as_tensor(self.space.validate(deltas, batch=True))
+        N, M = deltas.shape[0], int(episodes)
+        if M < 1:
+            raise ValueError(f"episodes must be >= 1, got {episodes}")
+        seeds = torch.arange(M).expand(N, M) if seeds is None else torch.as_tensor(seeds, dtype=torch.int64)
+        if seeds.shape != (N, M):
+            raise ValueError(f"seeds must have shape ({N}, {M}), got {tuple(seeds.shape)}")
+        env, B = self.env, self.env.batch_size[0]
+        total = N * M
+        out = {
+            "return": torch.zeros(total, dtype=torch.float64),
+            "length": torch.zeros(total, dtype=torch.int64),
+            "fell": torch.zeros(total, dtype=torch.bool),
+            "unstable": torch.zeros(total, dtype=torch.bool),
+            "x_velocity": torch.zeros(total, dtype=torch.float64),
+        }
+        flat_delta = deltas.repeat_interleave(M, dim=0)
+        flat_seed = seeds.reshape(-1)
+
+        episode = torch.full((B,), -1, dtype=torch.long)  # episode each world plays, -1 idle
+        t = torch.zeros(B, dtype=torch.long)
+        ret = torch.zeros(B, dtype=torch.float64)
+        vel = torch.zeros(B, dtype=torch.float64)
+        unstable = torch.zeros(B, dtype=torch.bool)
+        noise = torch.zeros((B, self.noise.max_steps, env.nu))
+        next_episode = 0
+
+        def assign(worlds: torch.Tensor, td=None):
+            nonlocal next_episode
+            n = min(len(worlds), total - next_episode)
+            worlds = worlds[:n]
+            if n == 0:
+                return td, worlds
+            ids = torch.arange(next_episode, next_episode + n)
+            next_episode += n
+            episode[worlds] = ids
+            t[worlds], ret[worlds], vel[worlds], unstable[worlds] = 0, 0.0, 0.0, False
+            for w, e in zip(worlds.tolist(), ids.tolist(), strict=True):
+                noise[w] = self.noise.table(int(flat_seed[e]))
+            delta = env.delta if td is None else td[DELTA_KEY].clone()
+            delta = torch.as_tensor(delta).clone()
+            delta[worlds] = flat_delta[ids]
+            seed = torch.full((B,), -1, dtype=torch.int64)
+            seed[worlds] = flat_seed[ids]
+            mask = torch.zeros(B, 1, dtype=torch.bool)
+            mask[worlds] = True
+            reset = TensorDict({DELTA_KEY: delta, "episode_seed": seed, "_reset": mask}, batch_size=[B])
+            if td is not None:
+                reset.update(td.exclude("_reset", DELTA_KEY, "episode_seed"))
+            return env.reset(reset), worlds
+
+        td, _ = assign(torch.arange(B))
+        # worlds left without an episode (N * M < B) start frozen
+        if (episode < 0).any():
+            env.set_idle(torch.nonzero(episode < 0).reshape(-1).numpy())
+        done_count = 0
+        while (episode >= 0).any():
+            active = episode >= 0
+            base = noise[torch.arange(B), t.clamp(max=self.noise.max_steps - 1)]
+            td["action"] = self.actions(td["observation"], base)
+            td = env.step(td)
+            nxt = td["next"]
+            self.steps_simulated += int(active.sum())
+            r = nxt["reward"].reshape(B).to(torch.float64)
+            ret += torch.where(active, r, 0.0)
+            vel += torch.where(active, nxt["info", "x_velocity"].reshape(B).to(torch.float64), 0.0)
+            unstable |= active & nxt["info", "unstable"].reshape(B)
+            t += active.long()
+            finished = active & nxt["done"].reshape(B)
+            td = step_mdp(td)
+            if finished.any():
+                worlds = torch.nonzero(finished).reshape(-1)
+                e = episode[worlds]
+                out["return"][e] = ret[worlds]
+                out["length"][e] = t[worlds]
+                out["fell"][e] = nxt["terminated"].reshape(B)[worlds] & (t[worlds] < env.task.max_episode_steps)
+                out["unstable"][e] = unstable[worlds]
+                out["x_velocity"][e] = vel[worlds] / t[worlds].clamp(min=1)
+                episode[worlds] = -1
+                done_count += len(worlds)
+                if progress is not None:
+                    progress(done_count)
+                if next_episode < total:
+                    td, _ = assign(worlds, td)
+        return TensorDict({k: v.reshape(N, M) for k, v in out.items()}, batch_size=[N, M])
+
+
+def confidence_interval(samples, level: float = 0.95) -> tuple[float, float, float]:
+    """Mean and a normal-approximation confidence interval of the mean: ``(mean, lo, hi)``."""
+    x = np.asarray(samples, dtype=np.float64).reshape(-1)
+    mean = float(x.mean())
+    if len(x) < 2:
+        return mean, mean, mean
+    from statistics import NormalDist
+
+    z = NormalDist().inv_cdf(0.5 + level / 2)
+    half = z * float(x.std(ddof=1)) / np.sqrt(len(x))
+    return mean, mean - half, mean + half
