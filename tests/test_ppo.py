@@ -123,7 +123,7 @@ def test_evaluation_leaves_the_statistics_frozen():
 
 
 def test_bad_policy_files_are_rejected(tmp_path):
-    with pytest.raises(ValueError, match="shipped robot name"):
+    with pytest.raises(ValueError, match="no such file"):
         load_policy(tmp_path / "missing.pt")
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")

@@ -238,7 +238,10 @@ def load_policy(
     name = os.fspath(name_or_path)
     path = shipped[name] if name in shipped else name
     if name not in shipped and not os.path.exists(path):
-        raise ValueError(f"policy must be a shipped robot name {sorted(shipped)} or a file path, got {name!r}")
+        raise ValueError(
+            f"policy must be a file path or a shipped policy name (one of {sorted(shipped)}), "
+            f"got {name!r}: no such file"
+        )
     payload = load_policy_file(path)
     if robot is not None and payload["robot"] != robot:
         raise ValueError(f"policy {path} is for robot {payload['robot']!r}, not {robot!r}")

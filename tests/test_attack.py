@@ -1,0 +1,186 @@
+"""recipes/de_attack.py end to end: run folder, errors, and resume after a kill."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from torchrl_abs.policies import PolicySpec, actor_normalizer, make_actor, save_policy, shipped_policies
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RECIPE = os.path.join(ROOT, "recipes", "de_attack.py")
+
+
+def _recipe():
+    spec = importlib.util.spec_from_file_location("de_attack", RECIPE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def policy_file(tmp_path_factory):
+    torch.manual_seed(0)
+    spec = PolicySpec(17, 6, (-1.0,) * 6, (1.0,) * 6)
+    actor = make_actor(spec)
+    actor_normalizer(actor).update(torch.randn(100, 17))
+    return save_policy(tmp_path_factory.mktemp("policy") / "walker.pt", actor, spec, robot="walker2d")
+
+
+def _tiny(policy_file, out, *extra):
+    return [
+        "--policy",
+        str(policy_file),
+        "--pop-size",
+        "5",
+        "--generations",
+        "3",
+        "--episodes",
+        "3",
+        "--repeats",
+        "3",
+        "--max-episode-steps",
+        "60",
+        "--worlds",
+        "16",
+        "--out",
+        str(out),
+        *extra,
+    ]
+
+
+def test_attack_writes_the_run_folder(policy_file, tmp_path):
+    out = tmp_path / "run"
+    assert _recipe().main(_tiny(policy_file, out, "--eps", "0.1")) == 0
+    for name in ("config.json", "history.csv", "state.pt", "result.json", "table.md", "adversarial_body.xml"):
+        assert (out / name).is_file(), name
+    assert (out / "fitness.png").stat().st_size > 1000
+    result = json.loads((out / "result.json").read_text())
+    assert result["robot"] == "walker2d" and len(result["delta_best"]) == 7
+    assert np.abs(result["delta_best"]).max() <= 0.1
+    for key in ("clean_reward", "attacked_reward", "random_reward"):
+        lo, hi = result[key]["ci95"]
+        assert lo <= result[key]["mean"] <= hi
+    assert result["budget"]["generations"] == 3 and result["budget"]["episodes"] == (5 + 3 * 10) * 3
+    history = (out / "history.csv").read_text().splitlines()
+    assert len(history) == 1 + 4  # header, initial population, 3 generations
+    assert "right thigh" in (out / "table.md").read_text()
+    import gymnasium
+
+    env = gymnasium.make("Walker2d-v5", xml_file=str(out / "adversarial_body.xml"))
+    env.reset(seed=0)
+    env.close()
+
+
+@pytest.mark.parametrize("optimizer", ["random", "cmaes"])
+def test_baselines_run_with_the_same_cli(policy_file, tmp_path, optimizer):
+    out = tmp_path / optimizer
+    assert _recipe().main(_tiny(policy_file, out, "--optimizer", optimizer)) == 0
+    result = json.loads((out / "result.json").read_text())
+    assert result["optimizer"] == optimizer and result["budget"]["episodes"] == 3 * 5 * 3
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--eps", "0"], "eps must be in (0, 1)"),
+        (["--eps", "1.5"], "eps must be in (0, 1)"),
+        (["--robot", "hopper"], "robot must be one of"),
+        (["--attack", "mass"], "attack must be one of"),
+        (["--pop-size", "3"], "pop-size must be >= 4"),
+        (["--generations", "0"], "generations must be >= 1"),
+        (["--episodes", "0"], "episodes must be >= 1"),
+        (["--optimizer", "pso"], "optimizer must be one of"),
+    ],
+)
+def test_bad_arguments_write_nothing(policy_file, tmp_path, capsys, extra, message):
+    out = tmp_path / "run"
+    assert _recipe().main([*_tiny(policy_file, out), *extra]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_bad_policies_write_nothing(policy_file, tmp_path, capsys):
+    recipe = _recipe()
+    out = tmp_path / "run"
+    corrupt = tmp_path / "corrupt.pt"
+    corrupt.write_bytes(b"\x00garbage")
+    spec = PolicySpec(105, 8, (-1.0,) * 8, (1.0,) * 8)
+    ant = save_policy(tmp_path / "ant.pt", make_actor(spec), spec, robot="ant")
+    for policy, message in [
+        (tmp_path / "missing.pt", "no such file"),
+        (corrupt, "corrupt"),
+        (ant, "is for robot 'ant', not 'walker2d'"),
+    ]:
+        argv = _tiny(policy_file, out)
+        argv[1] = str(policy)
+        assert recipe.main(argv) == 2
+        assert message in capsys.readouterr().err
+        assert not out.exists()
+
+
+def test_existing_out_folder_is_refused(policy_file, tmp_path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    assert _recipe().main(_tiny(policy_file, out)) == 2
+    assert "exists and is not empty" in capsys.readouterr().err
+    assert _recipe().main(["--resume", str(out)]) == 2
+    assert "not a resumable attack run" in capsys.readouterr().err
+    assert sorted(os.listdir(out)) == ["notes.txt"]
+
+
+def test_resume_after_a_kill_gives_the_uninterrupted_result(policy_file, tmp_path):
+    full = tmp_path / "full"
+    argv = _tiny(policy_file, full)
+    argv[argv.index("--generations") + 1] = "6"
+    argv[argv.index("--episodes") + 1] = "4"
+    argv[argv.index("--max-episode-steps") + 1] = "150"
+    assert _recipe().main(argv) == 0
+
+    killed = tmp_path / "killed"
+    argv_k = [a if a != str(full) else str(killed) for a in argv]
+    env = {**os.environ, "PYTHONPATH": ROOT}
+    proc = subprocess.Popen(
+        [sys.executable, RECIPE, *argv_k], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        state = killed / "state.pt"
+        if state.exists():
+            try:
+                step = torch.load(state, weights_only=True)["step"]
+            except Exception:
+                step = 0
+            if step >= 3:
+                break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (killed / "result.json").exists(), "the run finished before it could be killed"
+    assert _recipe().main(["--resume", str(killed)]) == 0
+    a = json.loads((full / "result.json").read_text())
+    b = json.loads((killed / "result.json").read_text())
+    assert a["delta_best"] == b["delta_best"]
+    for key in ("clean_reward", "attacked_reward", "random_reward"):
+        assert a[key] == b[key]
+    assert a["budget"]["episodes"] == b["budget"]["episodes"]
+
+
+@pytest.mark.skipif("walker2d" not in shipped_policies(), reason="no shipped walker2d policy")
+def test_tiny_attack_on_the_shipped_walker2d_lowers_its_reward(tmp_path):
+    out = tmp_path / "shipped"
+    argv = ["--eps", "0.1", "--pop-size", "6", "--generations", "3", "--episodes", "4", "--repeats", "4"]
+    argv += ["--max-episode-steps", "300", "--worlds", "64", "--out", str(out)]
+    assert _recipe().main(argv) == 0
+    result = json.loads((out / "result.json").read_text())
+    assert result["attacked_reward"]["mean"] < result["clean_reward"]["mean"]
