@@ -14,9 +14,12 @@ state.pt (checkpoint), result.json, table.md, adversarial_body.xml, fitness.png.
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; must precede importing mujoco
+
 import argparse
 import json
-import os
 import sys
 import time
 
@@ -26,7 +29,7 @@ from tqdm import tqdm
 
 from torchrl_abs.evaluation import Evaluator, confidence_interval
 from torchrl_abs.evolution import OPTIMIZERS, make_optimizer
-from torchrl_abs.morphology import ATTACKS, BodyShapeSpace
+from torchrl_abs.morphology import ATTACKS, BodyShapeSpace, asymmetry, com_shift
 from torchrl_abs.policies import load_policy, shipped_policies
 from torchrl_abs.report import plot_fitness, write_history_csv, write_json, write_table
 from torchrl_abs.robots import robot_names
@@ -63,6 +66,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length")
     p.add_argument("--deterministic", action="store_true", help="evaluate the policy's mode instead of sampling")
     p.add_argument("--seed", type=int, default=0, help="seed of the search")
+    p.add_argument("--no-render", action="store_true", help="skip the pictures and the walking animation")
+    p.add_argument("--render-steps", type=int, default=300, help="env steps of the walking animation")
     p.add_argument("--out", default=None, help="run folder (default: runs/attack-<robot>-<attack>-<eps>-<opt>-<seed>)")
     p.add_argument("--resume", default=None, metavar="DIR", help="continue the run in DIR (its config is used)")
     return p
@@ -112,6 +117,8 @@ def resolve_config(args: argparse.Namespace) -> dict:
         "max_episode_steps": args.max_episode_steps,
         "deterministic": args.deterministic,
         "seed": args.seed,
+        "render": not args.no_render,
+        "render_steps": args.render_steps,
     }
     for name in ("generations", "episodes", "repeats", "worlds", "max_episode_steps"):
         if cfg[name] < 1:
@@ -128,6 +135,13 @@ def resolve_config(args: argparse.Namespace) -> dict:
     else:
         cfg["policy"] = os.path.abspath(args.policy)
     load_policy(cfg["policy"], robot=args.robot)  # missing, corrupt or mismatched: ValueError now
+    if cfg["render"]:
+        from torchrl_abs.viz import check_rendering
+
+        try:
+            check_rendering()
+        except RuntimeError as e:
+            raise ValueError(f"{e}; or pass --no-render") from None
     return cfg
 
 
@@ -138,6 +152,65 @@ def episode_seeds(cfg: dict, generation: int, n: int) -> torch.Tensor:
     if cfg["crn"]:
         return (base + torch.arange(M)).expand(n, M).clone()
     return base + torch.arange(n * M).reshape(n, M)
+
+
+def result_reduction(clean: float, attacked: float) -> float:
+    """Reward reduction in percent of the clean reward."""
+    return 100.0 * (clean - attacked) / abs(clean) if clean else float("nan")
+
+
+def _diagnostics_text(diag: dict, summary: dict, reduction: float) -> str:
+    a, c = diag["asymmetry"], diag["center_of_mass"]
+    lines = ["", "## Rewards (Eq. 9: mean of R M-episode means, 95% CI)", ""]
+    for name in ("clean", "attacked", "random"):
+        s = summary[name]
+        lines.append(f"- {name}: {s['mean']:.1f} [{s['ci95'][0]:.1f}, {s['ci95'][1]:.1f}], falls {s['fall_rate']:.0%}")
+    lines += [f"- reduction: {reduction:.1f}%", "", "## Diagnostics", ""]
+    if a["index"] is not None:
+        lines.append(f"- left-right asymmetry index: {a['index']:.2f} (0 symmetric, 1 fully opposite)")
+        lines += [f"  - {k}: {v:+.2f} points" for k, v in a["pairs"].items()]
+    shift = ", ".join(f"{v * 100:+.2f}" for v in c["shift_m"])
+    lines.append(f"- centre of mass shift in the root frame (x, y, z): ({shift}) cm")
+    lines.append(f"- mass: {c['mass_clean_kg']:.3f} -> {c['mass_perturbed_kg']:.3f} kg")
+    return "\n".join(lines) + "\n"
+
+
+def render_run(out: str, cfg: dict, space, policy, delta) -> None:
+    """body.png (clean beside adversarial, colour-coded), filmstrip.png and walk.mp4 / walk.gif."""
+    from torchrl_abs.viz import (
+        colour_body,
+        filmstrip,
+        part_colours,
+        record_episode,
+        render_body,
+        side_by_side,
+        write_video,
+    )
+
+    eps = cfg["eps"]
+    zero = np.zeros(space.dim)
+    images = [
+        render_body(colour_body(space.apply(d), *part_colours(space, d), eps), width=360, height=360)
+        for d in (zero, delta)
+    ]
+    side_by_side(images, ["clean", f"{cfg['attack']} attack, eps {eps}"], os.path.join(out, "body.png"))
+    every = 3
+    kwargs = dict(attack=cfg["attack"], eps=eps, seed=FINAL_SEED_BASE, steps=cfg["render_steps"], every=every)
+    clean_frames, clean_info = record_episode(cfg["robot"], policy, zero, **kwargs)
+    adv_frames, adv_info = record_episode(cfg["robot"], policy, delta, **kwargs)
+
+    def label(name, info):
+        return f"{name}" + (f" (falls at {info['fell_at']})" if info["fell_at"] else "")
+
+    filmstrip(
+        [clean_frames, adv_frames],
+        [label("clean", clean_info), label("attacked", adv_info)],
+        os.path.join(out, "filmstrip.png"),
+        steps_per_frame=every,
+    )
+    both = [np.concatenate([a, b], axis=1) for a, b in zip(clean_frames, adv_frames, strict=True)]
+    write_video(both, os.path.join(out, "walk.mp4"), fps=20)
+    write_video(both[::2], os.path.join(out, "walk.gif"), fps=10)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -265,7 +338,14 @@ def main(argv: list[str] | None = None) -> int:
 
     title = f"{cfg['robot']} {cfg['attack']} attack, eps = {cfg['eps']} ({cfg['optimizer']})"
     names = space.names
-    write_table(os.path.join(out, "table.md"), names, delta_best.numpy(), space.nominal, title=title)
+    clean_model, adv_model = space.apply(np.zeros(space.dim)), space.apply(delta_best.numpy())
+    diagnostics = {
+        "asymmetry": asymmetry(names, delta_best.numpy(), cfg["eps"]),
+        "center_of_mass": com_shift(clean_model, adv_model),
+    }
+    table = write_table(os.path.join(out, "table.md"), names, delta_best.numpy(), space.nominal, title=title)
+    with open(os.path.join(out, "table.md"), "a") as f:
+        f.write(_diagnostics_text(diagnostics, summary, result_reduction(clean, attacked)))
     space.write_xml(delta_best.numpy(), os.path.join(out, "adversarial_body.xml"))
     plot_fitness(os.path.join(out, "fitness.png"), history, title=title, clean=clean)
     result = {
@@ -280,8 +360,9 @@ def main(argv: list[str] | None = None) -> int:
         "clean_reward": summary["clean"],
         "attacked_reward": summary["attacked"],
         "random_reward": summary["random"],
-        "reduction_percent": 100.0 * (clean - attacked) / abs(clean) if clean else float("nan"),
-        "random_reduction_percent": 100.0 * (clean - summary["random"]["mean"]) / abs(clean) if clean else float("nan"),
+        "reduction_percent": result_reduction(clean, attacked),
+        "random_reduction_percent": result_reduction(clean, summary["random"]["mean"]),
+        "diagnostics": diagnostics,
         "evaluation": {"repeats": R, "episodes_per_repeat": M, "seconds": eval_wall},
         "budget": {
             "generations": cfg["generations"],
@@ -293,6 +374,9 @@ def main(argv: list[str] | None = None) -> int:
         "policy": cfg["policy"],
     }
     write_json(os.path.join(out, "result.json"), result)
+    if cfg["render"]:
+        render_run(out, cfg, space, policy, delta_best.numpy())
+    del table
     print(
         f"{title}: clean {clean:.0f} -> attacked {attacked:.0f} ({result['reduction_percent']:.1f}% reduction; "
         f"random delta {summary['random']['mean']:.0f}), search {search_wall / 60:.1f} min, "

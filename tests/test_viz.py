@@ -1,0 +1,166 @@
+"""Pictures, animations, the eps sweep and the diagnostics."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+
+import numpy as np
+import pytest
+import torch
+
+from torchrl_abs.morphology import BodyShapeSpace, asymmetry, com_shift, paired_parts
+from torchrl_abs.policies import PolicySpec, make_actor, save_policy
+
+viz = pytest.importorskip("torchrl_abs.viz")
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _gl_or_skip():
+    try:
+        viz.check_rendering()
+    except RuntimeError as e:
+        pytest.skip(str(e))
+
+
+def _blue_red(img):
+    r, g, b = (img[..., k].astype(int) for k in range(3))
+    return int(((b - r > 80) & (b - g > 60)).sum()), int(((r - b > 80) & (r - g > 60)).sum())
+
+
+def test_lengthened_part_is_blue_and_shortened_part_red():
+    _gl_or_skip()
+    space = BodyShapeSpace("walker2d", "length", eps=0.1)
+    clean = viz.render_body(viz.colour_body(space.apply(np.zeros(7)), *viz.part_colours(space, np.zeros(7)), 0.1))
+    assert _blue_red(clean) == (0, 0)  # nothing perturbed: all grey
+    longer = np.zeros(7)
+    longer[0] = 0.1  # torso longer: blue
+    img = viz.render_body(viz.colour_body(space.apply(longer), *viz.part_colours(space, longer), 0.1))
+    blue, red = _blue_red(img)
+    assert blue > 200 and red == 0
+    shorter = -longer
+    blue, red = _blue_red(
+        viz.render_body(viz.colour_body(space.apply(shorter), *viz.part_colours(space, shorter), 0.1))
+    )
+    assert red > 200 and blue == 0
+
+
+def test_colour_intensity_follows_delta_over_eps():
+    space = BodyShapeSpace("walker2d", "thickness", eps=0.1)
+    d = np.array([0.1, 0.05, 0.0, -0.05, -0.1, 0.0, 0.0])
+    m = viz.colour_body(space.apply(d), *viz.part_colours(space, d), 0.1)
+    ids = [p.geom_id for p in space.parts]
+    np.testing.assert_allclose(m.geom_rgba[ids[0]], viz.BLUE)
+    np.testing.assert_allclose(m.geom_rgba[ids[1]], 0.5 * viz.NEUTRAL + 0.5 * viz.BLUE)
+    np.testing.assert_allclose(m.geom_rgba[ids[2]], viz.NEUTRAL)
+    np.testing.assert_allclose(m.geom_rgba[ids[4]], viz.RED)
+    assert (m.geom_matid[ids] == -1).all()
+
+
+def test_animation_has_the_expected_frames(tmp_path):
+    _gl_or_skip()
+    import imageio.v3 as iio
+
+    torch.manual_seed(0)
+    policy = make_actor(PolicySpec(17, 6, (-1.0,) * 6, (1.0,) * 6))
+    policy.robot = "walker2d"
+    frames, info = viz.record_episode(
+        "walker2d", policy, np.zeros(7), attack="length", eps=0.05, steps=20, every=2, width=64, height=48
+    )
+    assert len(frames) == 10 and frames[0].shape == (48, 64, 3)
+    assert info["fell_at"] is None or 1 <= info["fell_at"] <= 20
+    viz.write_video(frames, str(tmp_path / "a.gif"), fps=10)
+    viz.write_video(frames, str(tmp_path / "a.mp4"), fps=10)
+    assert iio.imread(tmp_path / "a.gif").shape[0] == 10
+    assert (tmp_path / "a.mp4").stat().st_size > 1000
+    strip = viz.filmstrip([frames, frames], ["a", "b"], str(tmp_path / "s.png"), frames=5)
+    assert strip.ndim == 3 and (tmp_path / "s.png").is_file()
+
+
+def test_missing_gl_gives_the_fix(monkeypatch, tmp_path, capsys):
+    import mujoco
+
+    def broken(*args, **kwargs):
+        raise OSError("libEGL.so.1: cannot open shared object file")
+
+    monkeypatch.setattr(mujoco, "Renderer", broken)
+    with pytest.raises(RuntimeError, match="MUJOCO_GL=egl"):
+        viz.check_rendering()
+    spec = importlib.util.spec_from_file_location("de_attack", os.path.join(ROOT, "recipes", "de_attack.py"))
+    recipe = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(recipe)
+    pspec = PolicySpec(17, 6, (-1.0,) * 6, (1.0,) * 6)
+    policy = save_policy(tmp_path / "p.pt", make_actor(pspec), pspec, robot="walker2d")
+    out = tmp_path / "run"
+    assert recipe.main(["--policy", str(policy), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "libosmesa6" in err and "--no-render" in err and not out.exists()
+
+
+def test_paired_parts_and_asymmetry_index():
+    names = BodyShapeSpace("walker2d", "length").names
+    pairs = paired_parts(names)
+    assert [(names[a], names[b]) for a, b in pairs] == [
+        ("right thigh", "left thigh"),
+        ("right leg", "left leg"),
+        ("right foot", "left foot"),
+    ]
+    eps = 0.05
+    assert asymmetry(names, np.zeros(7), eps)["index"] == 0.0
+    opposite = np.array([0, eps, eps, eps, -eps, -eps, -eps])
+    assert asymmetry(names, opposite, eps)["index"] == pytest.approx(1.0)
+    assert asymmetry(names, opposite, eps)["pairs"]["right thigh - left thigh"] == pytest.approx(10.0)
+    ant = BodyShapeSpace("ant", "thickness").names
+    assert len(paired_parts(ant)) == 6
+    assert len(paired_parts(BodyShapeSpace("humanoid", "both").names)) == 10
+
+
+def test_com_shift_follows_a_heavier_part():
+    space = BodyShapeSpace("walker2d", "thickness", eps=0.1)
+    d = np.zeros(7)
+    d[space.names.index("right foot")] = 0.1  # a heavier foot: the COM moves down and forward
+    diag = com_shift(space.apply(np.zeros(7)), space.apply(d))
+    assert diag["shift_m"][2] < 0 and diag["shift_m"][0] > 0
+    assert diag["mass_perturbed_kg"] > diag["mass_clean_kg"]
+    same = com_shift(space.apply(np.zeros(7)), space.apply(np.zeros(7)))
+    assert same["shift_m"] == [0.0, 0.0, 0.0]
+
+
+def test_sweep_reuses_finished_runs(tmp_path, monkeypatch):
+    spec = importlib.util.spec_from_file_location("sweep", os.path.join(ROOT, "recipes", "sweep.py"))
+    sweep = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sweep)
+    pspec = PolicySpec(17, 6, (-1.0,) * 6, (1.0,) * 6)
+    torch.manual_seed(0)
+    policy = save_policy(tmp_path / "p.pt", make_actor(pspec), pspec, robot="walker2d")
+    out = tmp_path / "sweep"
+    tiny = ["--policy", str(policy), "--pop-size", "4", "--generations", "1", "--episodes", "2", "--repeats", "2"]
+    tiny += ["--max-episode-steps", "30", "--worlds", "8"]
+    argv = ["--robot", "walker2d", "--eps", "0", "0.05", "--out", str(out), "--no-render", *tiny]
+    assert sweep.run_sweep(argv) == 0
+    rows = (out / "sweep.csv").read_text().splitlines()
+    assert len(rows) == 1 + 4 and (out / "sweep.png").is_file()
+    stamps = {p: os.path.getmtime(out / p / "result.json") for p in ("length-eps0.05", "thickness-eps0.05")}
+    calls = []
+    original = sweep._attack_recipe
+
+    def counting():
+        recipe = original()
+        main = recipe.main
+
+        def wrapped(a):
+            calls.append(a)
+            return main(a)
+
+        recipe.main = wrapped
+        return recipe
+
+    monkeypatch.setattr(sweep, "_attack_recipe", counting)
+    assert sweep.run_sweep(argv) == 0
+    assert calls == []  # nothing recomputed
+    assert stamps == {p: os.path.getmtime(out / p / "result.json") for p in stamps}
+    clean = [r for r in rows[1:] if r.split(",")[1] == "0.0"]
+    assert len(clean) == 2 and clean[0].split(",")[2] == clean[1].split(",")[2]
+    result = json.loads((out / "length-eps0.05" / "result.json").read_text())
+    assert "asymmetry" in result["diagnostics"] and "center_of_mass" in result["diagnostics"]

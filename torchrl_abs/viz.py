@@ -1,0 +1,237 @@
+"""Offscreen pictures of bodies: colour-coded adversarial bodies, walking animations, filmstrips.
+
+Rendering uses MuJoCo's offscreen context. On a machine without a display set ``MUJOCO_GL``
+before ``mujoco`` is imported: ``MUJOCO_GL=egl`` (Mesa's EGL: Debian packages ``libegl1`` and
+``libgl1-mesa-dri``) or ``MUJOCO_GL=osmesa`` (``libosmesa6``). The recipes set ``egl`` by
+default. Without a working backend :func:`check_rendering` raises a ``RuntimeError`` naming
+the fix; nothing else in the project needs OpenGL.
+
+Colour code (the paper's Figs. 3, 5, 7): a part that the attack made longer or thicker is blue,
+shorter or thinner red, with intensity ``|delta| / eps``; untouched parts are grey.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+
+import mujoco
+import numpy as np
+
+__all__ = [
+    "GL_HELP",
+    "BodyCamera",
+    "check_rendering",
+    "colour_body",
+    "filmstrip",
+    "part_colours",
+    "record_episode",
+    "render_body",
+    "side_by_side",
+    "write_video",
+]
+
+GL_HELP = (
+    "offscreen rendering needs an OpenGL backend: set MUJOCO_GL=egl (apt-get install libegl1 libgl1-mesa-dri) "
+    "or MUJOCO_GL=osmesa (apt-get install libosmesa6) before starting Python"
+)
+NEUTRAL = np.array([0.72, 0.72, 0.72, 1.0])
+BLUE = np.array([0.05, 0.25, 0.95, 1.0])
+RED = np.array([0.95, 0.1, 0.05, 1.0])
+
+
+def check_rendering() -> None:
+    """Raise a RuntimeError naming the fix if MuJoCo cannot render offscreen here."""
+    try:
+        model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='.1'/></worldbody></mujoco>")
+        with mujoco.Renderer(model, 8, 8) as r:
+            r.update_scene(mujoco.MjData(model))
+            r.render()
+    except Exception as e:  # missing libraries, no display, wrong MUJOCO_GL
+        raise RuntimeError(f"{GL_HELP} (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}; error: {e})") from None
+
+
+def colour_body(model: mujoco.MjModel, geom_ids, delta, eps: float) -> mujoco.MjModel:
+    """A copy of ``model`` whose geoms ``geom_ids`` are coloured by ``delta`` (one per geom).
+
+    With ``"both"`` attacks pass each geom once with the delta to show (e.g. its length).
+    Materials are cleared first: a textured material would hide ``geom_rgba``.
+    """
+    m = copy.deepcopy(model)
+    robot_geoms = m.geom_bodyid != 0
+    m.geom_rgba[robot_geoms] = NEUTRAL  # the whole robot grey, floor and world untouched
+    m.geom_matid[robot_geoms] = -1
+    for g, d in zip(geom_ids, np.asarray(delta, dtype=float), strict=True):
+        w = float(np.clip(abs(d) / eps, 0.0, 1.0))
+        m.geom_rgba[g] = (1 - w) * NEUTRAL + w * (BLUE if d > 0 else RED)
+    return m
+
+
+class BodyCamera:
+    """A free camera looking at the robot from its side (-y), framing the whole body."""
+
+    def __init__(self, distance: float | None = None, elevation: float = -12.0, azimuth: float = 110.0):
+        self.distance, self.elevation, self.azimuth = distance, elevation, azimuth
+
+    def make(self, model: mujoco.MjModel, data: mujoco.MjData) -> mujoco.MjvCamera:
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        root = 1
+        com = data.subtree_com[root].copy()
+        height = max(0.5, float(com[2]) * 2.0)
+        cam.lookat[:] = [com[0], com[1], max(com[2], 0.5 * height * 0.6)]
+        cam.distance = self.distance or 1.9 * height + 0.6
+        cam.elevation, cam.azimuth = self.elevation, self.azimuth
+        return cam
+
+
+def render_body(
+    model: mujoco.MjModel,
+    data: mujoco.MjData | None = None,
+    *,
+    width: int = 480,
+    height: int = 480,
+    camera: BodyCamera | None = None,
+    lookat: np.ndarray | None = None,
+) -> np.ndarray:
+    """(height, width, 3) uint8 image of the body (at ``qpos0`` if no data)."""
+    if data is None:
+        data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    cam = (camera or BodyCamera()).make(model, data)
+    if lookat is not None:
+        cam.lookat[:] = lookat
+    with mujoco.Renderer(model, height, width) as r:
+        r.update_scene(data, camera=cam)
+        return r.render().copy()
+
+
+def side_by_side(images: list[np.ndarray], labels: list[str] | None = None, path: str | None = None) -> np.ndarray:
+    """Concatenate images horizontally (with titles when matplotlib is there) and write a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(images), figsize=(3.2 * len(images), 3.5))
+    axes = np.atleast_1d(axes)
+    for ax, img, label in zip(axes, images, labels or [""] * len(images), strict=True):
+        ax.imshow(img)
+        ax.set_title(label, fontsize=9)
+        ax.axis("off")
+    fig.tight_layout()
+    fig.canvas.draw()
+    out = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    if path:
+        fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def filmstrip(
+    rows: list[list[np.ndarray]], labels: list[str], path: str, *, frames: int = 8, steps_per_frame: int = 1
+) -> np.ndarray:
+    """Evenly spaced frames of each animation, one row per animation (paper Figs. 3c, 5c, 7c)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(rows), frames, figsize=(1.6 * frames, 1.8 * len(rows)), squeeze=False)
+    for r, (seq, label) in enumerate(zip(rows, labels, strict=True)):
+        idx = np.linspace(0, len(seq) - 1, frames).round().astype(int)
+        for c, i in enumerate(idx):
+            ax = axes[r, c]
+            ax.imshow(seq[i])
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if c == 0:
+                ax.set_ylabel(label, fontsize=8)
+            if r == len(rows) - 1:
+                ax.set_xlabel(f"step {i * steps_per_frame}", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    fig.canvas.draw()
+    out = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    plt.close(fig)
+    return out
+
+
+def write_video(frames: list[np.ndarray], path: str, fps: int = 30) -> str:
+    """MP4 (needs imageio-ffmpeg) or GIF, chosen by the file extension."""
+    import imageio.v2 as imageio
+
+    if path.endswith(".gif"):
+        imageio.mimsave(path, frames, duration=1000 / fps, loop=0)
+    else:
+        imageio.mimsave(path, frames, fps=fps, macro_block_size=1)
+    return path
+
+
+def part_colours(space, delta) -> tuple[list[int], np.ndarray]:
+    """(geom ids, delta per geom) to colour a body of ``space``: for ``"both"`` each geom shows
+    its length delta when it has a length, else its thickness delta."""
+    seen, ids, values = set(), [], []
+    for part, d in zip(space.parts, np.asarray(delta, dtype=float), strict=True):
+        if part.geom_id not in seen:
+            seen.add(part.geom_id)
+            ids.append(part.geom_id)
+            values.append(d)
+    return ids, np.array(values)
+
+
+def record_episode(
+    robot: str,
+    policy,
+    delta,
+    *,
+    attack: str,
+    eps: float,
+    seed: int = 0,
+    steps: int = 300,
+    every: int = 2,
+    width: int = 320,
+    height: int = 240,
+    colour: bool = True,
+) -> tuple[list[np.ndarray], dict]:
+    """Frames of one episode of ``policy`` on the body ``delta`` (same seed: same noise).
+
+    The simulation runs for ``steps`` env steps even after a fall, so that the fall is seen.
+    Returns ``(frames, info)`` with ``info["fell_at"]`` (step of the first termination or None)
+    and ``info["return"]`` (return up to the first termination or the end).
+    """
+    import torch
+
+    from torchrl_abs.envs import MultiBodyEnv
+    from torchrl_abs.evaluation import EpisodeNoise, Evaluator
+
+    env = MultiBodyEnv(robot, num_worlds=1, attack=attack, eps=eps, max_episode_steps=10**9)
+    reset = env.reset_with_delta(torch.as_tensor(np.asarray(delta, dtype=np.float64)[None]))
+    reset["episode_seed"] = torch.tensor([seed])
+    td = env.reset(reset)
+    actor = Evaluator(robot, policy, attack=attack, eps=eps, num_worlds=1, max_episode_steps=steps)
+    noise = EpisodeNoise(steps, env.nu).table(seed)
+    model = env.worlds.models[0]
+    if colour:
+        model = colour_body(model, *part_colours(env.space, delta), eps)
+    frames, fell_at, ret = [], None, 0.0
+    cam = BodyCamera(distance=None)
+    with mujoco.Renderer(model, height, width) as r:
+        for t in range(steps):
+            td["action"] = actor.actions(td["observation"], noise[t : t + 1])
+            td = env.step(td)
+            if fell_at is None:
+                ret += float(td["next", "reward"])
+                if bool(td["next", "terminated"]):
+                    fell_at = t + 1
+            td = td["next"].exclude("reward", "done", "terminated", "truncated")
+            if t % every == 0:
+                data = env.worlds.get_data(0)
+                mujoco.mj_forward(env.worlds.models[0], data)
+                camera = cam.make(model, data)
+                camera.lookat[2] = max(0.6, camera.lookat[2])
+                r.update_scene(data, camera=camera)
+                frames.append(r.render().copy())
+    actor.close()
+    env.close()
+    return frames, {"fell_at": fell_at, "return": ret}
