@@ -64,9 +64,7 @@ def _manual_episode(policy, delta, seed, steps):
 
 
 def test_results_do_not_depend_on_batching_and_match_a_single_episode():
-    """Every episode is determined by its body and seed. Across batch sizes the float32 policy
-    network may round differently (BLAS kernels depend on the batch), hence rtol 1e-5; for the
-    same batch size results are bit-identical."""
+    """Every episode is determined by its body and seed, bit for bit, whatever the batch."""
     policy = _policy()
     deltas = np.array([[0.0] * 7, [0.1] * 7, [-0.1] * 7])
     seeds = torch.tensor([[3, 4], [3, 5], [6, 4]])
@@ -76,12 +74,12 @@ def test_results_do_not_depend_on_batching_and_match_a_single_episode():
         results.append(ev.evaluate(deltas, 2, seeds=seeds))
         ev.close()
     for r in results[1:]:
-        torch.testing.assert_close(r["return"], results[0]["return"], rtol=1e-5, atol=0)
+        torch.testing.assert_close(r["return"], results[0]["return"], rtol=0, atol=0)
         torch.testing.assert_close(r["length"], results[0]["length"])
     ev = Evaluator("walker2d", policy, num_worlds=4, eps=0.1, max_episode_steps=60)
     torch.testing.assert_close(ev.evaluate(deltas, 2, seeds=seeds)["return"], results[1]["return"], rtol=0, atol=0)
     ret, length = _manual_episode(policy, deltas[1], 5, 60)
-    assert results[0]["return"][1, 1].item() == pytest.approx(ret, rel=1e-5)
+    assert results[0]["return"][1, 1].item() == pytest.approx(ret, abs=1e-9)
     assert results[0]["length"][1, 1].item() == length
 
 

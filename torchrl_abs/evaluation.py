@@ -96,12 +96,20 @@ class Evaluator:
 
     @torch.no_grad()
     def actions(self, observation: torch.Tensor, base_noise: torch.Tensor) -> torch.Tensor:
-        """Actions (B, A) of the policy for the given standard-normal base noise (B, A)."""
-        td = self.params(TensorDict({"observation": observation}, batch_size=observation.shape[:-1]))
-        dist = self._dist(td["loc"], td["scale"])
+        """Actions (B, A) of the policy for the given standard-normal base noise (B, A).
+
+        Every linear layer is computed as an elementwise product summed over its inputs, row
+        by row, so that an episode's actions do not depend on which other episodes share the
+        batch or where in it they sit: GEMM and even batched GEMV kernels round differently
+        with the batch size, which would make results depend on the number of worlds, the
+        chunking, or the machines of a distributed run (about 0.5 ms per step for 700 worlds
+        and a 64x64 network).
+        """
+        loc, scale = _rowwise(self.params.module, observation)
+        dist = self._dist(loc, scale)
         if self.deterministic:
             return dist.deterministic_sample
-        x = td["loc"] + td["scale"] * base_noise
+        x = loc + scale * base_noise
         for t in dist.transforms:
             x = t(x)
         return x
@@ -208,6 +216,24 @@ class Evaluator:
                 if next_episode < total:
                     td, _ = assign(worlds, td)
         return TensorDict({k: v.reshape(N, M) for k, v in out.items()}, batch_size=[N, M])
+
+
+def _rowwise(module: torch.nn.Module, x: torch.Tensor):
+    """Forward ``module`` with every ``nn.Linear`` as a per-row product-and-sum (batch-invariant)."""
+    if isinstance(module, torch.nn.Linear):
+        y = (x.unsqueeze(-2) * module.weight).sum(-1)
+        return y + module.bias if module.bias is not None else y
+    if isinstance(module, torch.nn.Sequential):
+        for m in module:
+            x = _rowwise(m, x)
+        return x
+    if hasattr(module, "net") and hasattr(module, "log_std"):  # the policy's Gaussian head
+        loc = _rowwise(module.net, x)
+        return loc, module.log_std.clamp(-5.0, 2.0).exp().expand_as(loc)
+    children = list(module.children())
+    if not children:  # elementwise layers: activations, the observation normaliser
+        return module(x)
+    raise TypeError(f"cannot evaluate {type(module).__name__} row by row")
 
 
 def confidence_interval(samples, level: float = 0.95) -> tuple[float, float, float]:
