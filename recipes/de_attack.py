@@ -66,6 +66,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length")
     p.add_argument("--deterministic", action="store_true", help="evaluate the policy's mode instead of sampling")
     p.add_argument("--seed", type=int, default=0, help="seed of the search")
+    p.add_argument("--backend", default="local", help="local | ray (candidates split over Ray actors)")
+    p.add_argument("--ray-address", default=None, help="Ray cluster address (default: a local Ray instance)")
+    p.add_argument("--ray-actors", type=int, default=None, help="Ray actors (default: one per CPU of the cluster)")
     p.add_argument("--no-render", action="store_true", help="skip the pictures and the walking animation")
     p.add_argument("--render-steps", type=int, default=300, help="env steps of the walking animation")
     p.add_argument("--out", default=None, help="run folder (default: runs/attack-<robot>-<attack>-<eps>-<opt>-<seed>)")
@@ -94,6 +97,15 @@ def resolve_config(args: argparse.Namespace) -> dict:
         raise ValueError(f"target must be one of ['reevaluate', 'cached'], got {args.target!r}")
     if args.bounds not in ("resample", "clip"):
         raise ValueError(f"bounds must be one of ['resample', 'clip'], got {args.bounds!r}")
+    if args.backend not in ("local", "ray"):
+        raise ValueError(f"backend must be one of ['local', 'ray'], got {args.backend!r}")
+    if args.backend == "ray":
+        try:
+            from torchrl_abs.distributed import require_ray
+
+            require_ray()
+        except ImportError as e:
+            raise ValueError(str(e)) from None
     if len(args.mutation) not in (1, 2):
         raise ValueError("mutation takes one value (F) or two (F_lo F_hi)")
     preset = PRESETS[args.preset]
@@ -117,6 +129,9 @@ def resolve_config(args: argparse.Namespace) -> dict:
         "max_episode_steps": args.max_episode_steps,
         "deterministic": args.deterministic,
         "seed": args.seed,
+        "backend": args.backend,
+        "ray_address": args.ray_address,
+        "ray_actors": args.ray_actors,
         "render": not args.no_render,
         "render_steps": args.render_steps,
     }
@@ -152,6 +167,25 @@ def episode_seeds(cfg: dict, generation: int, n: int) -> torch.Tensor:
     if cfg["crn"]:
         return (base + torch.arange(M)).expand(n, M).clone()
     return base + torch.arange(n * M).reshape(n, M)
+
+
+def make_evaluator(cfg: dict, policy):
+    """The local Evaluator, or a RayEvaluator with the same interface (``--backend ray``)."""
+    common = dict(
+        attack=cfg["attack"],
+        eps=cfg["eps"],
+        num_worlds=cfg["worlds"],
+        deterministic=cfg["deterministic"],
+        max_episode_steps=cfg["max_episode_steps"],
+        num_threads=cfg["threads"] or None,
+    )
+    if cfg.get("backend", "local") == "ray":
+        from torchrl_abs.distributed import RayEvaluator
+
+        return RayEvaluator(
+            cfg["robot"], policy.path, num_actors=cfg.get("ray_actors"), address=cfg.get("ray_address"), **common
+        )
+    return Evaluator(cfg["robot"], policy, **common)
 
 
 def result_reduction(clean: float, attacked: float) -> float:
@@ -245,16 +279,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     space = BodyShapeSpace(cfg["robot"], cfg["attack"], cfg["eps"])
     policy = load_policy(cfg["policy"], robot=cfg["robot"], deterministic=cfg["deterministic"])
-    evaluator = Evaluator(
-        cfg["robot"],
-        policy,
-        attack=cfg["attack"],
-        eps=cfg["eps"],
-        num_worlds=cfg["worlds"],
-        deterministic=cfg["deterministic"],
-        max_episode_steps=cfg["max_episode_steps"],
-        num_threads=cfg["threads"] or None,
-    )
+    evaluator = make_evaluator(cfg, policy)
     kwargs = {}
     if cfg["optimizer"] == "de":
         mutation = tuple(cfg["mutation"]) if isinstance(cfg["mutation"], list) else cfg["mutation"]

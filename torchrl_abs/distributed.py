@@ -1,0 +1,143 @@
+"""Evaluate attack candidates on a Ray cluster, with the local Evaluator's interface.
+
+    >>> from torchrl_abs.distributed import RayEvaluator
+    >>> ev = RayEvaluator("walker2d", "path/to/policy.pt", num_actors=8, address="auto")  # doctest: +SKIP
+    >>> out = ev.evaluate(deltas, episodes=50, seeds=seeds)    # TensorDict [N, M], as Evaluator  # doctest: +SKIP
+
+Each generation's candidates are split into contiguous shares, one per Ray actor; every actor
+runs a local :class:`~torchrl_abs.evaluation.Evaluator` (the batched env, the same policy file)
+on its share and sends back plain tensors. Because an episode's result depends only on its
+body and its seed (the evaluator is batch-invariant), the search proceeds exactly as on one
+machine: with the same seed a Ray run and a local run give the same result.
+
+Faults: an actor that dies mid-generation (node lost, process killed) is replaced by a new one
+and its share is run again, up to ``max_retries`` times per share. The search checkpoint of
+``recipes/de_attack.py`` is unaffected, so ``--resume`` works as locally.
+
+Ray is optional: ``pip install -e ".[ray]"``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+__all__ = ["RayEvaluator", "require_ray"]
+
+FIELDS = ("return", "length", "fell", "unstable", "x_velocity")
+
+
+def require_ray():
+    try:
+        import ray
+    except ImportError:
+        raise ImportError("the Ray backend needs Ray: pip install -e '.[ray]' (or pip install 'ray>=2.9')") from None
+    return ray
+
+
+class _EvalWorker:
+    """The body of a Ray actor: a local Evaluator built from the policy file."""
+
+    def __init__(self, robot: str, policy: str, kwargs: dict):
+        import torch as _torch
+
+        from torchrl_abs.evaluation import Evaluator
+        from torchrl_abs.policies import load_policy
+
+        _torch.set_num_threads(1)
+        deterministic = kwargs.get("deterministic", False)
+        self.evaluator = Evaluator(robot, load_policy(policy, robot=robot, deterministic=deterministic), **kwargs)
+
+    def evaluate(self, deltas: np.ndarray, episodes: int, seeds: np.ndarray) -> tuple[dict, int]:
+        before = self.evaluator.steps_simulated
+        out = self.evaluator.evaluate(deltas, episodes, seeds=torch.as_tensor(seeds))
+        return {k: out[k].numpy() for k in FIELDS}, self.evaluator.steps_simulated - before
+
+    def pid(self) -> int:
+        import os
+
+        return os.getpid()
+
+
+class RayEvaluator:
+    """Split candidate evaluation over Ray actors; same ``evaluate`` as the local Evaluator.
+
+    Args:
+        robot: robot name.
+        policy: policy file path or shipped policy name (loaded by every actor).
+        num_actors: actors (by default one per CPU Ray reports, at most 64).
+        address: Ray cluster address (``None``: start or reuse a local instance; ``"auto"``:
+            the running cluster).
+        cpus_per_actor: CPUs reserved per actor (its physics threads).
+        max_retries: re-runs of a share whose actor died, before giving up.
+        **evaluator_kwargs: passed to each actor's Evaluator (attack, eps, num_worlds, ...).
+    """
+
+    def __init__(
+        self,
+        robot: str,
+        policy: str,
+        *,
+        num_actors: int | None = None,
+        address: str | None = None,
+        cpus_per_actor: float = 1,
+        max_retries: int = 3,
+        **evaluator_kwargs,
+    ):
+        ray = require_ray()
+        if not ray.is_initialized():
+            init = {"address": address, "ignore_reinit_error": True, "log_to_driver": False}
+            if address is None:
+                init["include_dashboard"] = False
+            ray.init(**init)
+        self._ray = ray
+        if num_actors is None:
+            num_actors = max(1, min(64, int(ray.cluster_resources().get("CPU", 1) // cpus_per_actor)))
+        if num_actors < 1:
+            raise ValueError(f"num_actors must be >= 1, got {num_actors}")
+        threads = evaluator_kwargs.pop("num_threads", None) or max(1, int(cpus_per_actor))
+        self._args = (robot, str(policy), {**evaluator_kwargs, "num_threads": threads})
+        self._remote = ray.remote(num_cpus=cpus_per_actor, max_restarts=0)(_EvalWorker)
+        self.actors = [self._new_actor() for _ in range(int(num_actors))]
+        self.max_retries = int(max_retries)
+        self.steps_simulated = 0
+        self.replaced = 0  # actors replaced after a failure
+
+    def _new_actor(self):
+        return self._remote.remote(*self._args)
+
+    def close(self) -> None:
+        for a in self.actors:
+            self._ray.kill(a)
+        self.actors = []
+
+    def evaluate(self, deltas, episodes: int, seeds=None) -> TensorDict:
+        """(N, D) deltas x M episodes -> TensorDict [N, M], exactly as :meth:`Evaluator.evaluate`."""
+        deltas = np.asarray(deltas.numpy() if hasattr(deltas, "numpy") else deltas, dtype=np.float64)
+        N, M = deltas.shape[0], int(episodes)
+        if M < 1:
+            raise ValueError(f"episodes must be >= 1, got {episodes}")
+        seeds = np.broadcast_to(np.arange(M), (N, M)) if seeds is None else np.asarray(seeds, dtype=np.int64)
+        shares = [s for s in np.array_split(np.arange(N), len(self.actors)) if len(s)]
+        results: dict[int, dict] = {}
+        attempts = dict.fromkeys(range(len(shares)), 0)
+        pending = {self.actors[k].evaluate.remote(deltas[idx], M, seeds[idx]): k for k, idx in enumerate(shares)}
+        while pending:
+            ready, _ = self._ray.wait(list(pending), num_returns=1)
+            ref = ready[0]
+            k = pending.pop(ref)
+            try:
+                fields, steps = self._ray.get(ref)
+            except (self._ray.exceptions.RayActorError, self._ray.exceptions.ActorDiedError) as e:
+                attempts[k] += 1
+                if attempts[k] > self.max_retries:
+                    raise RuntimeError(f"share {k} failed {attempts[k]} times: {e}") from e
+                self.actors[k] = self._new_actor()  # replace the dead actor, run its share again
+                self.replaced += 1
+                pending[self.actors[k].evaluate.remote(deltas[shares[k]], M, seeds[shares[k]])] = k
+                continue
+            results[k] = fields
+            self.steps_simulated += steps
+        out = {f: torch.as_tensor(np.concatenate([results[k][f] for k in range(len(shares))])) for f in FIELDS}
+        return TensorDict(out, batch_size=[N, M])
