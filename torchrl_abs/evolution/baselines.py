@@ -12,6 +12,8 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from torchrl_abs.evolution.de import checked_fitness
+
 __all__ = ["CMAES", "RandomSearch"]
 
 
@@ -37,21 +39,26 @@ class _Tracker:
         )
 
     def _check_tell(self, candidates: TensorDict) -> torch.Tensor:
-        if self._pending is None:
-            raise RuntimeError("tell() without a pending ask()")
-        if "fitness" not in candidates.keys():
-            raise ValueError("candidates must carry 'fitness' (N,)")
-        if not torch.equal(candidates["delta"], self._pending["delta"]):
-            raise ValueError("tell() got candidates that are not the ones of the last ask()")
-        fit = candidates["fitness"].to(torch.float64).reshape(-1)
-        if not torch.isfinite(fit).all():
-            raise ValueError("fitness must be finite")
+        fit = checked_fitness(self._pending, candidates)
         best = int(torch.argmin(fit))
         if float(fit[best]) < self.best_fitness:
             self.best_fitness, self.best_delta = float(fit[best]), self._pending["delta"][best].clone()
         self.evaluations += len(fit)
         self.generation += 1
         return fit
+
+    def _tracking_state(self) -> dict:
+        return {
+            "best_delta": self.best_delta,
+            "best_fitness": self.best_fitness,
+            "generation": self.generation,
+            "evaluations": self.evaluations,
+        }
+
+    def _load_tracking_state(self, state: dict) -> None:
+        self.best_delta, self.best_fitness = state["best_delta"].clone(), float(state["best_fitness"])
+        self.generation, self.evaluations = int(state["generation"]), int(state["evaluations"])
+        self._pending = None
 
 
 class RandomSearch(_Tracker):
@@ -72,19 +79,11 @@ class RandomSearch(_Tracker):
         self._pending = None
 
     def state_dict(self) -> dict:
-        return {
-            "best_delta": self.best_delta,
-            "best_fitness": self.best_fitness,
-            "generation": self.generation,
-            "evaluations": self.evaluations,
-            "rng": self._gen.get_state(),
-        }
+        return {**self._tracking_state(), "rng": self._gen.get_state()}
 
     def load_state_dict(self, state: dict) -> None:
-        self.best_delta, self.best_fitness = state["best_delta"].clone(), float(state["best_fitness"])
-        self.generation, self.evaluations = int(state["generation"]), int(state["evaluations"])
+        self._load_tracking_state(state)
         self._gen.set_state(state["rng"])
-        self._pending = None
 
 
 class CMAES(_Tracker):
@@ -127,10 +126,7 @@ class CMAES(_Tracker):
 
     def state_dict(self) -> dict:
         return {
-            "best_delta": self.best_delta,
-            "best_fitness": self.best_fitness,
-            "generation": self.generation,
-            "evaluations": self.evaluations,
+            **self._tracking_state(),
             "history_x": [x for x, _ in self._history],
             "history_f": [f for _, f in self._history],
         }
@@ -144,6 +140,4 @@ class CMAES(_Tracker):
                 raise ValueError("CMA-ES replay diverged from the recorded history (different cma version?)")
             self._es.tell(list(asked), f.tolist())
             self._history.append((x, f))
-        self.best_delta, self.best_fitness = state["best_delta"].clone(), float(state["best_fitness"])
-        self.generation, self.evaluations = int(state["generation"]), int(state["evaluations"])
-        self._pending = None
+        self._load_tracking_state(state)

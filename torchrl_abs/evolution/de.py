@@ -31,7 +31,25 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict
 
-__all__ = ["DifferentialEvolution"]
+__all__ = ["DifferentialEvolution", "checked_fitness"]
+
+
+def checked_fitness(pending: TensorDict | None, candidates: TensorDict) -> torch.Tensor:
+    """The (N,) float64 fitness that ``tell`` received, checked against the pending ask.
+
+    Shared by every optimiser's ``tell``: a tell without an ask, without fitness, for other
+    candidates than those asked, or with non-finite fitness is an error.
+    """
+    if pending is None:
+        raise RuntimeError("tell() without a pending ask()")
+    if "fitness" not in candidates.keys():
+        raise ValueError("candidates must carry 'fitness' (N,)")
+    if not torch.equal(candidates["delta"], pending["delta"]):
+        raise ValueError("tell() got candidates that are not the ones of the last ask()")
+    fit = candidates["fitness"].to(torch.float64).reshape(-1)
+    if not torch.isfinite(fit).all():
+        raise ValueError("fitness must be finite")
+    return fit
 
 
 class DifferentialEvolution:
@@ -169,15 +187,7 @@ class DifferentialEvolution:
 
     def tell(self, candidates: TensorDict) -> None:
         """Selection with the fitness of the candidates from the last :meth:`ask`."""
-        if self._pending is None:
-            raise RuntimeError("tell() without a pending ask()")
-        if "fitness" not in candidates.keys():
-            raise ValueError("candidates must carry 'fitness' (N,)")
-        if not torch.equal(candidates["delta"], self._pending["delta"]):
-            raise ValueError("tell() got candidates that are not the ones of the last ask()")
-        fit = candidates["fitness"].to(torch.float64).reshape(-1)
-        if not torch.isfinite(fit).all():
-            raise ValueError("fitness must be finite")
+        fit = checked_fitness(self._pending, candidates)
         is_trial = self._pending["is_trial"]
         self.evaluations += len(fit)
         if not is_trial.any():  # initial population
