@@ -11,7 +11,7 @@ evaluated on the whole batch every step (except the physics limit), on distinct 
   gym_single        one Gymnasium env, the policy called per step (the paper's method)
   gym_sync/async    Gymnasium SyncVectorEnv / AsyncVectorEnv, 2 and 8 envs (best reported)
   torchrl_parallel  TorchRL ParallelEnv of GymEnv, 2 and 8 workers (best reported)
-  envpool           EnvPool, if it is installed (optional)
+  envpool           EnvPool, if it is installed here or in --envpool-python's venv (optional)
 
 An env step is frame_skip physics steps. The machine is shared and noisy: read the ratios.
 """
@@ -21,16 +21,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
+import sys
 import time
 
-import mujoco
-import mujoco.batch
 import numpy as np
 import torch
 from torch import nn
-
-from torchrl_abs.envs import MultiBodyEnv, get_task
-from torchrl_abs.morphology import BodyShapeSpace
 
 GYM_IDS = {"walker2d": "Walker2d-v5", "ant": "Ant-v5", "humanoid": "Humanoid-v5"}
 ENVPOOL_IDS = {"walker2d": "Walker2d-v4", "ant": "Ant-v4", "humanoid": "Humanoid-v4"}
@@ -52,6 +49,10 @@ def _timed(step, seconds: float, steps_per_call: int, warmup: int = 3) -> float:
 
 
 def physics_limit(robot: str, models, seconds: float) -> float:
+    import mujoco.batch
+
+    from torchrl_abs.envs import get_task
+
     task = get_task(robot)
     B = len(models)
     batch = mujoco.batch.Batch(models[0], B, nthread=0, persistent=True)
@@ -72,6 +73,8 @@ def physics_limit(robot: str, models, seconds: float) -> float:
 
 
 def batched(robot: str, deltas: np.ndarray, seconds: float, threads: int | None) -> float:
+    from torchrl_abs.envs import MultiBodyEnv
+
     B = len(deltas)
     env = MultiBodyEnv(robot, num_worlds=B, eps=0.05, seed=0, num_threads=threads)
     policy = mlp(env.obs_dim, env.nu)
@@ -148,7 +151,16 @@ def torchrl_parallel(robot: str, seconds: float, n: int) -> float:
         env.close()
 
 
-def envpool(robot: str, seconds: float, n: int = 64) -> float | None:
+def envpool(robot: str, seconds: float, n: int = 64, python: str | None = None) -> float | None:
+    """EnvPool (sync, 64 envs, all threads) with the MLP in the loop; in another interpreter
+    (``python``, a virtual environment where EnvPool installs) if given."""
+    if python:
+        cmd = [python, os.path.abspath(__file__), "--only-envpool", robot, "--seconds", str(seconds)]
+        done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if done.returncode != 0:
+            print(f"envpool in {python} failed: {done.stderr.strip()[-300:]}", file=sys.stderr)
+            return None
+        return float(done.stdout.strip().splitlines()[-1])
     try:
         import envpool as ep
     except ImportError:
@@ -173,8 +185,14 @@ def main() -> None:
     parser.add_argument("--worlds", type=int, nargs="+", default=[256, 700], help="batch sizes of the batched env")
     parser.add_argument("--skip-slow-peers", action="store_true", help="skip 8-worker ParallelEnv/AsyncVectorEnv")
     parser.add_argument("--json", type=str, default=None, help="write the results to this JSON file")
+    parser.add_argument("--envpool-python", default=None, help="python of a venv with EnvPool (it pins old deps)")
+    parser.add_argument("--only-envpool", default=None, metavar="ROBOT", help=argparse.SUPPRESS)
     args = parser.parse_args()
     torch.set_num_threads(1)
+    if args.only_envpool:  # child process in the EnvPool venv: print steps/s only
+        print(envpool(args.only_envpool, args.seconds))
+        return
+    from torchrl_abs.morphology import BodyShapeSpace
 
     results = {}
     for robot in args.robots:
@@ -194,7 +212,7 @@ def main() -> None:
             r[f"torchrl_parallel_{n}"] = torchrl_parallel(robot, args.seconds, n)
         r["gym_vector"] = max(r[k] for k in r if k.startswith(("gym_sync", "gym_async")))
         r["torchrl_parallel"] = max(r[f"torchrl_parallel_{n}"] for n in counts)
-        r["envpool"] = envpool(robot, args.seconds)
+        r["envpool"] = envpool(robot, args.seconds, python=args.envpool_python)
         results[robot] = r
 
         print(f"\n{robot} (env steps/s, {os.cpu_count()} CPUs)")
