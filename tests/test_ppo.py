@@ -106,6 +106,8 @@ def test_save_load_round_trip_gives_identical_actions(tmp_path):
         torch.testing.assert_close(a, b, rtol=0, atol=0)
         assert a.abs().max() <= 1.0
     assert loaded.robot == "walker2d" and loaded.config == {"lr": 1e-3} and loaded.results == {"r": 1.0}
+    raw = loaded(TensorDict({"observation": obs.double()}, [32]))["action"]  # Gymnasium's float64
+    assert raw.dtype == torch.float32 and raw.shape == (32, 6)
     np.testing.assert_array_equal(actor_normalizer(loaded).loc.numpy(), actor_normalizer(actor).loc.numpy())
 
 

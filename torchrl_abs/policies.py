@@ -77,8 +77,10 @@ class ObservationNormalizer(nn.Module):
         return torch.sqrt(self.var + self.eps)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Normalised observation as float32 (the networks' dtype), whatever the input dtype:
+        Gymnasium's raw observations are float64."""
         z = (obs.to(torch.float64) - self.loc) / self.scale
-        return z.clamp(-self.clip, self.clip).to(obs.dtype if obs.is_floating_point() else torch.float32)
+        return z.clamp(-self.clip, self.clip).to(torch.float32)
 
 
 class _GaussianHead(nn.Module):
