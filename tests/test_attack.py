@@ -180,7 +180,7 @@ def test_resume_after_a_kill_gives_the_uninterrupted_result(policy_file, tmp_pat
 def test_tiny_attack_on_the_shipped_walker2d_lowers_its_reward(tmp_path):
     out = tmp_path / "shipped"
     argv = ["--eps", "0.1", "--pop-size", "6", "--generations", "3", "--episodes", "4", "--repeats", "4"]
-    argv += ["--max-episode-steps", "300", "--worlds", "64", "--out", str(out)]
+    argv += ["--max-episode-steps", "300", "--worlds", "64", "--no-render", "--out", str(out)]
     assert _recipe().main(argv) == 0
     result = json.loads((out / "result.json").read_text())
     assert result["attacked_reward"]["mean"] < result["clean_reward"]["mean"]
