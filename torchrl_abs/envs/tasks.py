@@ -16,6 +16,23 @@ import numpy as np
 __all__ = ["TASKS", "AntTask", "DMCWalkerTask", "HumanoidTask", "Task", "Walker2dTask", "get_task"]
 
 
+#: info terms of the tasks with planar velocity and a contact cost (Ant, Humanoid)
+_PLANAR_CONTACT_INFO = ("x_velocity", "y_velocity", "reward_forward", "reward_ctrl", "reward_contact", "reward_survive")
+
+
+def _planar_contact_reward(velocity, forward, survive, ctrl, contact) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Gymnasium's ``forward + healthy - ctrl - contact`` and its info terms (Ant, Humanoid)."""
+    terms = {
+        "x_velocity": velocity[:, 0],
+        "y_velocity": velocity[:, 1],
+        "reward_forward": forward,
+        "reward_ctrl": -ctrl,
+        "reward_contact": -contact,
+        "reward_survive": survive,
+    }
+    return forward + survive - ctrl - contact, terms
+
+
 @dataclass
 class Task:
     """A locomotion task: what the worlds record after a step and how it becomes a transition.
@@ -119,14 +136,7 @@ class AntTask(Task):
     reset_noise_scale: float = 0.1
     needs_cfrc_ext: bool = True
     fields: tuple[str, ...] = ("cfrc_ext", "xpos")
-    info_keys: tuple[str, ...] = (
-        "x_velocity",
-        "y_velocity",
-        "reward_forward",
-        "reward_ctrl",
-        "reward_contact",
-        "reward_survive",
-    )
+    info_keys: tuple[str, ...] = _PLANAR_CONTACT_INFO
 
     def obs_dim(self, nq, nv, nbody):
         return nq - 2 + nv + 6 * (nbody - 1)
@@ -151,15 +161,7 @@ class AntTask(Task):
         survive = healthy * self.healthy_reward
         ctrl = self.ctrl_cost_weight * np.sum(np.square(action), axis=1)
         contact = self.contact_cost_weight * np.sum(np.square(self._contact(s)), axis=(1, 2))
-        terms = {
-            "x_velocity": velocity[:, 0],
-            "y_velocity": velocity[:, 1],
-            "reward_forward": forward,
-            "reward_ctrl": -ctrl,
-            "reward_contact": -contact,
-            "reward_survive": survive,
-        }
-        return forward + survive - ctrl - contact, terms
+        return _planar_contact_reward(velocity, forward, survive, ctrl, contact)
 
     def reset_noise(self, rng, n, nq, nv):
         s = self.reset_noise_scale
@@ -180,14 +182,7 @@ class HumanoidTask(Task):
     reset_noise_scale: float = 1e-2
     needs_cfrc_ext: bool = True
     fields: tuple[str, ...] = ("cfrc_ext", "cinert", "cvel", "qfrc_actuator", "xipos")
-    info_keys: tuple[str, ...] = (
-        "x_velocity",
-        "y_velocity",
-        "reward_forward",
-        "reward_ctrl",
-        "reward_contact",
-        "reward_survive",
-    )
+    info_keys: tuple[str, ...] = _PLANAR_CONTACT_INFO
 
     def obs_dim(self, nq, nv, nbody):
         return (nq - 2) + nv + 10 * (nbody - 1) + 6 * (nbody - 1) + (nv - 6) + 6 * (nbody - 1)
@@ -222,15 +217,7 @@ class HumanoidTask(Task):
         contact = np.clip(
             self.contact_cost_weight * np.sum(np.square(s["cfrc_ext"]), axis=(1, 2)), *self.contact_cost_range
         )
-        terms = {
-            "x_velocity": velocity[:, 0],
-            "y_velocity": velocity[:, 1],
-            "reward_forward": forward,
-            "reward_ctrl": -ctrl,
-            "reward_contact": -contact,
-            "reward_survive": survive,
-        }
-        return forward + survive - ctrl - contact, terms
+        return _planar_contact_reward(velocity, forward, survive, ctrl, contact)
 
 
 @dataclass
