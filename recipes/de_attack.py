@@ -368,7 +368,7 @@ def main(argv: list[str] | None = None) -> int:
         "asymmetry": asymmetry(names, delta_best.numpy(), cfg["eps"]),
         "center_of_mass": com_shift(clean_model, adv_model),
     }
-    table = write_table(os.path.join(out, "table.md"), names, delta_best.numpy(), space.nominal, title=title)
+    write_table(os.path.join(out, "table.md"), names, delta_best.numpy(), space.nominal, title=title)
     with open(os.path.join(out, "table.md"), "a") as f:
         f.write(_diagnostics_text(diagnostics, summary, result_reduction(clean, attacked)))
     space.write_xml(delta_best.numpy(), os.path.join(out, "adversarial_body.xml"))
@@ -401,7 +401,6 @@ def main(argv: list[str] | None = None) -> int:
     write_json(os.path.join(out, "result.json"), result)
     if cfg["render"]:
         render_run(out, cfg, space, policy, delta_best.numpy())
-    del table
     print(
         f"{title}: clean {clean:.0f} -> attacked {attacked:.0f} ({result['reduction_percent']:.1f}% reduction; "
         f"random delta {summary['random']['mean']:.0f}), search {search_wall / 60:.1f} min, "
