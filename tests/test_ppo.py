@@ -19,6 +19,7 @@ from torchrl_abs.policies import (
     load_policy,
     make_actor,
     save_policy,
+    shipped_policies,
 )
 from torchrl_abs.ppo import PPOConfig, ReturnScaler, evaluate_policy
 
@@ -210,3 +211,25 @@ def test_short_training_improves_walker2d(tmp_path):
     early = np.mean([r["train/episode_return"] for r in ckpt["history"][:3] if "train/episode_return" in r])
     final = load_policy(os.path.join(out, "policy.pt")).results["return_mean"]
     assert final > early + 200, (early, final)
+
+
+@pytest.mark.skipif("walker2d" not in shipped_policies(), reason="no shipped walker2d policy")
+def test_shipped_walker2d_maps_raw_gymnasium_observations_to_bounded_actions():
+    import gymnasium
+
+    from torchrl_abs import load_policy as top_level_load_policy
+
+    policy = top_level_load_policy("walker2d")
+    assert policy.robot == "walker2d" and policy.results["episodes"] == 50
+    env = gymnasium.make("Walker2d-v5")
+    obs, _ = env.reset(seed=0)
+    total = 0.0
+    for _ in range(200):  # the shipped policy walks in Gymnasium's own env
+        action = policy(TensorDict({"observation": torch.as_tensor(obs)}, []))["action"]
+        assert action.shape == (6,) and action.abs().max() <= 1.0
+        obs, reward, terminated, _, _ = env.step(action.numpy())
+        total += reward
+        if terminated:
+            break
+    env.close()
+    assert total > 300

@@ -1,17 +1,50 @@
-"""torchrl-abs: adversarial body-shape search for legged robots, on TorchRL."""
+"""torchrl-abs: adversarial body-shape search for legged robots, on TorchRL.
+
+The body-shape model imports eagerly (it needs only MuJoCo); the TorchRL parts (envs,
+policies, evaluation, optimisers) load on first use, so ``import torchrl_abs`` stays light.
+"""
+
+from __future__ import annotations
+
+import importlib
 
 from torchrl_abs.morphology import ATTACKS, BodyShapeSpace, Part, body_model
 from torchrl_abs.robots import Robot, get_robot, register_robot, robot_names
 
 __version__ = "0.1.0"
 
+_LAZY = {
+    "load_policy": "torchrl_abs.policies",
+    "save_policy": "torchrl_abs.policies",
+    "MultiBodyEnv": "torchrl_abs.envs",
+    "MorphologyTransform": "torchrl_abs.envs",
+    "Evaluator": "torchrl_abs.evaluation",
+    "DifferentialEvolution": "torchrl_abs.evolution",
+    "CMAES": "torchrl_abs.evolution",
+    "RandomSearch": "torchrl_abs.evolution",
+}
+
 __all__ = [
     "ATTACKS",
+    "CMAES",
     "BodyShapeSpace",
+    "DifferentialEvolution",
+    "Evaluator",
+    "MorphologyTransform",
+    "MultiBodyEnv",
     "Part",
+    "RandomSearch",
     "Robot",
     "body_model",
     "get_robot",
+    "load_policy",
     "register_robot",
     "robot_names",
+    "save_policy",
 ]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'torchrl_abs' has no attribute {name!r}")

@@ -263,6 +263,7 @@ def load_policy(
     except RuntimeError as e:
         raise ValueError(f"policy file {path} does not match its architecture: {e}") from None
     actor.eval()
+    actor.requires_grad_(False)  # a loaded policy is for evaluation: its actions carry no graph
     actor.robot, actor.policy_spec = payload["robot"], spec
     actor.config, actor.results, actor.path = payload.get("config", {}), payload.get("results", {}), path
     return actor
