@@ -393,3 +393,17 @@ def test_freeze_done_stops_simulating_finished_worlds():
     td["action"] = torch.ones(2, env.nu)
     out = env.step(td)
     assert not out["next", "done"][0] and out["next", "done"][1]
+
+
+def test_compiled_bodies_are_cached_and_bounded(monkeypatch):
+    import torchrl_abs.envs.batched as batched
+
+    monkeypatch.setattr(batched, "_BODY_CACHE_SIZE", 3)
+    env = MultiBodyEnv("walker2d", num_worlds=2, eps=0.1)
+    deltas = env.space.sample(5, 0)
+    first = env._body(deltas[0])[0]
+    assert env._body(deltas[0])[0] is first  # the same delta: the same compiled model
+    for d in deltas[1:]:
+        env._body(d)
+    assert len(env._cache) == 3
+    assert env._body(deltas[0])[0] is not first  # evicted, compiled again

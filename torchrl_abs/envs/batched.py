@@ -34,6 +34,7 @@ from torchrl_abs.morphology import BodyShapeSpace
 __all__ = ["MultiBodyEnv"]
 
 DELTA_KEY = ("morph", "delta")
+_BODY_CACHE_SIZE = 256  # compiled bodies kept (an attack generation has 2 NP <= 76 distinct bodies)
 
 
 class MultiBodyEnv(EnvBase):
@@ -162,15 +163,17 @@ class MultiBodyEnv(EnvBase):
         return self._delta.copy()
 
     def _body(self, delta: np.ndarray):
+        """The compiled body of ``delta`` and its healthy window, from a small LRU cache (the M
+        episodes of one candidate share one compiled model; a model is 0.1-0.5 MB)."""
         key = delta.tobytes()
-        hit = self._cache.get(key)
+        hit = self._cache.pop(key, None)
         if hit is None:
             built = self.space.build(delta)
             z = np.asarray(built.healthy_z_range(self.task.healthy_z_range, follow_body=self.follow_body_height))
             hit = (built.model, z)
-            if len(self._cache) > 4096:
-                self._cache.clear()
-            self._cache[key] = hit
+            while len(self._cache) >= _BODY_CACHE_SIZE:
+                self._cache.pop(next(iter(self._cache)))  # least recently used first
+        self._cache[key] = hit
         return hit
 
     def _set_bodies(self, worlds: np.ndarray, deltas: np.ndarray) -> None:
