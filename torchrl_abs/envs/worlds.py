@@ -7,22 +7,27 @@ Humanoid). Two back ends give the same physics bit for bit:
 * :class:`BatchWorlds` (default when no ``cfrc_ext`` is needed): MuJoCo's
   ``mujoco.batch.Batch`` with one model per simulation, stepped on its own thread pool;
   fields are live ``(B, ...)`` views. Fastest (measured: ``benchmarks/throughput.py``).
-* :class:`ThreadWorlds`: one ``MjData`` per world, chunks of worlds stepped on persistent
-  Python threads (``mj_step`` releases the GIL), because ``Batch`` cannot run
+* :class:`ThreadWorlds`: one ``MjData`` per world, because ``Batch`` cannot run
   ``mj_rnePostConstraint`` after a step, and the contact forces it computes inside the step
-  (with an acceleration sensor) are not the ones Gymnasium observes.
+  (with an acceleration sensor) are not the ones Gymnasium observes. The worlds are stepped by
+  a small C loop on POSIX threads (``_native.c``, compiled at first use against the installed
+  mujoco), or, where no C compiler is found, in chunks on persistent Python threads
+  (``mj_step`` releases the GIL).
 
 :func:`make_worlds` picks one.
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
 import mujoco.batch
 import numpy as np
+
+from torchrl_abs.envs import _native
 
 __all__ = ["BatchWorlds", "ThreadWorlds", "WorldPool", "make_worlds"]
 
@@ -43,6 +48,8 @@ class ThreadWorlds:
         fields: MjData fields to copy out after each step, besides ``qpos`` and ``qvel``.
         post_constraint: run ``mj_rnePostConstraint`` after each step (for ``cfrc_ext``).
         num_threads: worker threads (default: the number of CPUs).
+        native: step in the C loop (``True``), on Python threads (``False``), or in C where it
+            can be compiled (``None``, default; see :mod:`torchrl_abs.envs._native`).
 
     Attributes:
         state: field name -> (B, ...) float64 array, refreshed by :meth:`step` and :meth:`reset`.
@@ -58,10 +65,15 @@ class ThreadWorlds:
         *,
         post_constraint: bool = False,
         num_threads: int | None = None,
+        native: bool | None = None,
     ):
         if num_worlds < 1:
             raise ValueError(f"num_worlds must be >= 1, got {num_worlds}")
         self.num_worlds = int(num_worlds)
+        self._lib = _native.load() if native is not False else None
+        if native and self._lib is None:
+            raise RuntimeError("native=True: the C step loop is unavailable (see the warning above)")
+        self.native = self._lib is not None
         self.models = [model] * self.num_worlds
         self.datas = [mujoco.MjData(model) for _ in range(self.num_worlds)]
         self.fields = ("qpos", "qvel", *fields)
@@ -73,10 +85,43 @@ class ThreadWorlds:
         self._clock = np.zeros(self.num_worlds)
         n = num_threads or os.cpu_count() or 1
         self.num_threads = max(1, min(int(n), self.num_worlds))
-        self._pool = ThreadPoolExecutor(self.num_threads) if self.num_threads > 1 else None
+        self._pool = ThreadPoolExecutor(self.num_threads) if self.num_threads > 1 and not self.native else None
+        if self.native:
+            self._init_job()
+
+    # ------------------------------------------------------------------ C loop tables
+    def _init_job(self) -> None:
+        """Pointer tables of the C loop: per world its mjModel, mjData and observed fields."""
+        B, nf = self.num_worlds, len(self.fields)
+        self._mptr = np.zeros(B, dtype=np.uint64)
+        self._dptr = np.zeros(B, dtype=np.uint64)
+        self._src = np.zeros((B, nf), dtype=np.uint64)
+        self._dst = np.array([self.state[f].ctypes.data for f in self.fields], dtype=np.uint64)
+        self._size = np.array([self.state[f][0].size for f in self.fields], dtype=np.int32)
+        for w in range(B):
+            self._point_at(w)
+        self._job = _native.Job(
+            models=self._mptr.ctypes.data,
+            datas=self._dptr.ctypes.data,
+            nu=self.models[0].nu,
+            post=int(self.post_constraint),
+            clock=self._clock.ctypes.data,
+            unstable=self.unstable.ctypes.data,
+            nfield=nf,
+            src=self._src.ctypes.data,
+            dst=self._dst.ctypes.data,
+            size=self._size.ctypes.data,
+        )
+
+    def _point_at(self, w: int) -> None:
+        d = self.datas[w]
+        self._mptr[w] = self.models[w]._address
+        self._dptr[w] = d._address
+        for k, f in enumerate(self.fields):
+            self._src[w, k] = getattr(d, f).ctypes.data
 
     def close(self) -> None:
-        if self._pool is not None:
+        if getattr(self, "_pool", None) is not None:  # None too when __init__ raised
             self._pool.shutdown(wait=False)
             self._pool = None
 
@@ -92,6 +137,8 @@ class ThreadWorlds:
         self.models[world] = model
         self.datas[world] = mujoco.MjData(model)
         self._views[world] = self._make_views(world)
+        if self.native:
+            self._point_at(world)
 
     def _make_views(self, w: int):
         """Cached ``(ctrl, [(state row, data field), ...])`` arrays of world ``w`` (the hot loop
@@ -152,6 +199,10 @@ class ThreadWorlds:
         worlds = np.arange(self.num_worlds) if worlds is None else np.asarray(worlds)
         if len(worlds) == 0:
             return
+        if self.native:
+            self._step_native(worlds, ctrl, nstep, stage)
+            _flag_non_finite(self.state, self.unstable, worlds)
+            return
         if self._pool is None or len(worlds) < 2 * self.num_threads:
             self._step_chunk(worlds, ctrl, nstep, stage)
             _flag_non_finite(self.state, self.unstable, worlds)
@@ -160,6 +211,16 @@ class ThreadWorlds:
         for f in [self._pool.submit(self._step_chunk, c, ctrl, nstep, stage) for c in chunks]:
             f.result()
         _flag_non_finite(self.state, self.unstable, worlds)
+
+    def _step_native(self, worlds: np.ndarray, ctrl: np.ndarray, nstep: int, stage: int) -> None:
+        worlds = np.ascontiguousarray(worlds, dtype=np.int64)
+        ctrl = np.ascontiguousarray(ctrl, dtype=np.float64)
+        if ctrl.shape != (self.num_worlds, self._job.nu):
+            raise ValueError(f"ctrl must have shape {(self.num_worlds, self._job.nu)}, got {ctrl.shape}")
+        job = self._job
+        job.worlds, job.n, job.ctrl = worlds.ctypes.data, len(worlds), ctrl.ctypes.data
+        job.nstep, job.step1 = int(nstep), int(stage >= _STAGE_VEL)
+        self._lib.tabs_step(ctypes.byref(job), self.num_threads)  # ctypes releases the GIL
 
 
 def _flag_non_finite(state: dict[str, np.ndarray], unstable: np.ndarray, worlds: np.ndarray) -> None:
@@ -255,6 +316,7 @@ def make_worlds(
     post_constraint: bool = False,
     num_threads: int | None = None,
     backend: str = "auto",
+    native: bool | None = None,
 ) -> ThreadWorlds | BatchWorlds:
     """The worlds back end: ``"batch"``, ``"threads"`` or ``"auto"`` (batch unless ``post_constraint``)."""
     if backend not in ("auto", "batch", "threads"):
@@ -262,5 +324,7 @@ def make_worlds(
     if backend == "batch" and post_constraint:
         raise ValueError("backend 'batch' cannot run mj_rnePostConstraint after a step: use 'threads' or 'auto'")
     if backend == "threads" or (backend == "auto" and post_constraint):
-        return ThreadWorlds(model, num_worlds, fields, post_constraint=post_constraint, num_threads=num_threads)
+        return ThreadWorlds(
+            model, num_worlds, fields, post_constraint=post_constraint, num_threads=num_threads, native=native
+        )
     return BatchWorlds(model, num_worlds, fields, num_threads=num_threads)

@@ -1,0 +1,110 @@
+"""The worlds back ends: the C step loop against the Python-thread loop it replaces.
+
+Both call the same MuJoCo functions on the same models and data in the same order per world,
+so they must agree bit for bit (atol 0); the Gymnasium oracle tests in test_envs run on the
+default back end (the C loop where a compiler exists).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import mujoco
+import numpy as np
+import pytest
+
+from torchrl_abs.envs import _native
+from torchrl_abs.envs.worlds import CLOCK_START, ThreadWorlds
+from torchrl_abs.morphology import BodyShapeSpace
+
+
+def _native_or_skip():
+    if _native.load() is None:
+        pytest.skip("no C compiler here: the worlds step on Python threads")
+
+
+@pytest.mark.parametrize(("robot", "post", "stage"), [("humanoid", True, 0), ("walker2d", False, 2)])
+def test_c_step_loop_matches_python_threads_bit_for_bit(robot, post, stage):
+    _native_or_skip()
+    space = BodyShapeSpace(robot, "length", eps=0.1)
+    B = 9
+    models = space.apply_batch(space.sample(B, 0))
+    fields = ("cfrc_ext", "cinert", "qfrc_actuator") if post else ("xpos",)
+    pools = [ThreadWorlds(models[0], B, fields, post_constraint=post, num_threads=3, native=n) for n in (True, False)]
+    assert [p.native for p in pools] == [True, False]
+    rng = np.random.default_rng(0)
+    m = models[0]
+    qpos = np.tile(m.qpos0, (B, 1)) + rng.uniform(-0.05, 0.05, (B, m.nq))
+    qvel = rng.uniform(-0.1, 0.1, (B, m.nv))
+    qvel[4] = 1e12  # world 4 diverges: MuJoCo resets it, both loops must flag it
+    for p in pools:
+        for w in range(1, B):  # every world its own body (world 0 keeps the first)
+            p.set_model(w, models[w])
+        p.reset(np.arange(B), qpos, qvel)
+    for t in range(40):
+        ctrl = rng.uniform(-0.4, 0.4, (B, m.nu))
+        worlds = rng.choice(B, size=5, replace=False) if t % 3 == 1 else None  # partial steps too
+        for p in pools:
+            p.step(ctrl, 4, worlds=worlds, stage=stage)
+        if t == 20:  # a partial reset in the middle
+            for p in pools:
+                p.reset(np.array([2, 4]), qpos[[2, 4]], np.zeros((2, m.nv)))
+        a, b = pools
+        for f in a.fields:
+            np.testing.assert_array_equal(a.state[f], b.state[f], err_msg=f"{f} at step {t}")
+        np.testing.assert_array_equal(a.unstable, b.unstable)
+        np.testing.assert_array_equal(a._clock, b._clock)
+        if t == 0:
+            assert a.unstable[4] and a.unstable.sum() == 1
+    # the live MjData agree too, and the clocks advanced by the steps taken
+    for w in range(B):
+        np.testing.assert_array_equal(a.get_data(w).qacc, b.get_data(w).qacc)
+    assert (a._clock > CLOCK_START).all()
+
+
+def test_c_step_loop_checks_the_control_shape():
+    _native_or_skip()
+    m = BodyShapeSpace("walker2d", "length", eps=0.1).build(np.zeros(7)).model
+    pool = ThreadWorlds(m, 3, native=True)
+    with pytest.raises(ValueError, match="ctrl must have shape"):
+        pool.step(np.zeros((2, m.nu)), 1)
+
+
+def test_c_step_loop_is_built_into_the_cache_and_falls_back_without_a_compiler(tmp_path, monkeypatch):
+    _native_or_skip()
+    monkeypatch.setenv("TORCHRL_ABS_CACHE", str(tmp_path / "cache"))
+    _native.load.cache_clear()
+    try:
+        assert _native.load() is not None
+        built = list((tmp_path / "cache").iterdir())
+        assert len(built) == 1 and built[0].name.startswith("step-") and built[0].suffix == ".so"
+        mtime = built[0].stat().st_mtime_ns
+        _native.load.cache_clear()
+        assert _native.load() is not None and built[0].stat().st_mtime_ns == mtime  # reused, not rebuilt
+
+        _native.load.cache_clear()
+        monkeypatch.setenv("CC", "no-such-compiler-here")
+        with pytest.warns(UserWarning, match="no C compiler"):
+            assert _native.load() is None
+        m = mujoco.MjModel.from_xml_string(
+            "<mujoco><worldbody><body><freejoint/><geom size='.1'/></body></worldbody></mujoco>"
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            assert not ThreadWorlds(m, 2).native  # the default falls back quietly to threads
+            with pytest.raises(RuntimeError, match="native=True"):
+                ThreadWorlds(m, 2, native=True)
+
+        _native.load.cache_clear()
+        monkeypatch.setenv("CC", "false")  # a compiler that fails
+        monkeypatch.setenv("TORCHRL_ABS_CACHE", str(tmp_path / "cache2"))
+        with pytest.warns(UserWarning, match="unavailable"):
+            assert _native.load() is None
+        assert list((tmp_path / "cache2").iterdir()) == []  # no half-written file left
+
+        _native.load.cache_clear()
+        monkeypatch.delenv("CC")
+        monkeypatch.setenv("TORCHRL_ABS_NATIVE", "0")
+        assert _native.load() is None
+    finally:
+        _native.load.cache_clear()
