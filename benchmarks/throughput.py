@@ -6,8 +6,9 @@ Per robot, each path runs for ``--seconds`` with an MLP policy (obs -> 64 -> 64 
 evaluated on the whole batch every step (except the physics limit), on distinct bodies
 (random length perturbations at eps = 0.05), resetting finished episodes:
 
-  physics_limit     mujoco.batch.Batch, mj_step only (no policy, no observation), all cores
   batched           torchrl_abs MultiBodyEnv, B = 256 and B = 700 worlds
+  physics_limit     mujoco.batch.Batch, all cores, replaying the batched env's own worlds and
+                    states (its recorded controls and resets): mj_step only, per B
   gym_single        one Gymnasium env, the policy called per step (the paper's method)
   gym_sync/async    Gymnasium SyncVectorEnv / AsyncVectorEnv, 2 and 8 envs (best reported)
   torchrl_parallel  TorchRL ParallelEnv of GymEnv, 2 and 8 workers (best reported)
@@ -19,6 +20,7 @@ An env step is frame_skip physics steps. The machine is shared and noisy: read t
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import subprocess
@@ -48,28 +50,71 @@ def _timed(step, seconds: float, steps_per_call: int, warmup: int = 3) -> float:
     return n / (time.perf_counter() - t0)
 
 
-def physics_limit(robot: str, models, seconds: float) -> float:
+def record_trace(robot: str, deltas: np.ndarray, steps: int) -> dict:
+    """What the batched env's physics does in ``steps`` closed-loop steps of the benchmark's
+    policy: the worlds' initial state, every step's controls, and where episodes restarted, the
+    worlds and their new state. :func:`physics_limit` replays it."""
+    from torchrl_abs.envs import MultiBodyEnv
+
+    env = MultiBodyEnv(robot, num_worlds=len(deltas), eps=0.05, seed=0)
+    policy = mlp(env.obs_dim, env.nu)
+    td = env.reset(env.reset_with_delta(torch.as_tensor(deltas)))
+    s = env.worlds.state
+    trace = {"qpos": s["qpos"].copy(), "qvel": s["qvel"].copy(), "ctrl": [], "resets": []}
+    with torch.no_grad():
+        for _ in range(steps):
+            td["action"] = torch.tanh(policy(td["observation"])) * 0.4
+            trace["ctrl"].append(td["action"].numpy().astype(np.float64))
+            out, td = env.step_and_maybe_reset(td)
+            idx = np.flatnonzero(out["next", "done"].squeeze(-1).numpy())
+            trace["resets"].append((idx, s["qpos"][idx].copy(), s["qvel"][idx].copy()))
+    trace["final_qpos"] = s["qpos"].copy()
+    env.close()
+    return trace
+
+
+def physics_limit(robot: str, models, trace: dict, seconds: float) -> float:
+    """``mujoco.batch.Batch`` (one model per world, its thread pool, all cores) stepping the very
+    worlds of the batched env through the very states they went through (replaying
+    :func:`record_trace`): ``mj_step`` and the resets only, no policy, no observation, no reward.
+
+    Random actions would not do: they give other states, and another cost per step (Humanoid
+    under random actions is mostly in the air, 0.4 contacts per world against 1.1-1.6 under the
+    benchmark's policy, and steps 15% faster)."""
     import mujoco.batch
 
     from torchrl_abs.envs import get_task
 
-    task = get_task(robot)
+    nstep = get_task(robot).frame_skip
     B = len(models)
     batch = mujoco.batch.Batch(models[0], B, nthread=0, persistent=True)
     batch.set_models(models)
-    state = {"qpos": batch.bind("qpos"), "qvel": batch.bind("qvel")}
-    ctrl = batch.bind("ctrl")
-    rng = np.random.default_rng(0)
-    z_range = np.tile(task.healthy_z_range, (B, 1))
+    qpos, qvel, ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
+    pos = {"t": len(trace["ctrl"])}
 
     def step():
-        ctrl[:] = rng.uniform(-0.4, 0.4, size=ctrl.shape)
-        batch.step(nstep=task.frame_skip)
-        fallen = np.flatnonzero(~task.healthy(state, z_range))  # Gymnasium's termination rule
-        if len(fallen):
-            batch.reset(fallen)
+        t = pos["t"]
+        if t == len(trace["ctrl"]) and "replayed" not in pos and "first" in pos:
+            pos["replayed"] = float(np.abs(qpos - trace["final_qpos"]).max())
+        if t == len(trace["ctrl"]):  # start (again) where the env started
+            pos["first"] = True
+            batch.reset()
+            qpos[:], qvel[:] = trace["qpos"], trace["qvel"]
+            batch.forward()
+            t = 0
+        ctrl[:] = trace["ctrl"][t]
+        batch.step(nstep=nstep)
+        idx, q, v = trace["resets"][t]
+        if len(idx):  # as the env's reset: mj_resetData, the new state, mj_forward
+            batch.reset(idx, stage=mujoco.mjtStage.mjSTAGE_NONE)
+            qpos[idx], qvel[idx] = q, v
+            batch.forward(idx)
+        pos["t"] = t + 1
 
-    return _timed(step, seconds, B)
+    rate = _timed(step, seconds, B)
+    if pos.get("replayed", 0.0) > 1e-6:  # the bodies and states are not the env's: say so
+        print(f"warning: {robot} replay left the recorded trajectory (max |dqpos| {pos['replayed']:.2g})")
+    return rate
 
 
 def batched(robot: str, deltas: np.ndarray, seconds: float, threads: int | None) -> float:
@@ -198,12 +243,15 @@ def main() -> None:
     for robot in args.robots:
         space = BodyShapeSpace(robot, "length", eps=0.05)
         r: dict[str, float | None] = {}
-        deltas = {B: space.sample(B, 0) for B in args.worlds}
-        models = space.apply_batch(deltas[max(args.worlds)])
-        r["physics_limit"] = physics_limit(robot, models, args.seconds)
         for B in args.worlds:
-            r[f"batched_{B}"] = batched(robot, deltas[B], args.seconds, None)
-        r["batched"] = max(r[f"batched_{B}"] for B in args.worlds)
+            deltas = space.sample(B, 0)
+            r[f"batched_{B}"] = batched(robot, deltas, args.seconds, None)
+            trace = record_trace(robot, deltas, steps=max(20, int(args.seconds * r[f"batched_{B}"] / B)))
+            r[f"physics_limit_{B}"] = physics_limit(robot, space.apply_batch(deltas), trace, args.seconds)
+            del trace
+            gc.collect()  # 700 worlds' MjData, three times over: the peers below fork
+        best = max(args.worlds, key=lambda B: r[f"batched_{B}"])
+        r["batched"], r["physics_limit"] = r[f"batched_{best}"], r[f"physics_limit_{best}"]
         r["gym_single"] = gym_single(robot, args.seconds)
         counts = [2] if args.skip_slow_peers else [2, 8]
         for n in counts:
@@ -218,7 +266,8 @@ def main() -> None:
         print(f"\n{robot} (env steps/s, {os.cpu_count()} CPUs)")
         for k, v in r.items():
             print(f"  {k:22s} {'n/a' if v is None else f'{v:10.0f}'}")
-        print(f"  batched / physics_limit    {r['batched'] / r['physics_limit']:.2f}")
+        for B in args.worlds:
+            print(f"  batched / physics_limit, {B:4d} worlds {r[f'batched_{B}'] / r[f'physics_limit_{B}']:.2f}")
         print(f"  batched / gym_single       {r['batched'] / r['gym_single']:.2f}")
         print(f"  batched / torchrl_parallel {r['batched'] / r['torchrl_parallel']:.2f}")
         if r["envpool"]:
