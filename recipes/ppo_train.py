@@ -33,6 +33,7 @@ from torchrl_abs.envs import MultiBodyEnv
 from torchrl_abs.policies import (
     ObservationNormalizer,
     PolicySpec,
+    actor_log_std,
     make_actor,
     make_critic,
     save_policy,
@@ -46,6 +47,10 @@ from torchrl_abs.ppo import (
     make_parser,
 )
 from torchrl_abs.robots import get_robot
+
+#: what ``--resume`` may change (the rest comes from the checkpoint): the length of the run
+#: (the learning-rate and log-std schedules follow it) and the log-std cap.
+RESUMABLE = ("total_frames", "final_log_std")
 
 
 def make_train_env(cfg: PPOConfig, episode: dict) -> EnvBase:
@@ -118,8 +123,9 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         state = torch.load(ckpt_path, map_location="cpu", weights_only=True)
         cfg = PPOConfig(**{**state["config"], "hidden": tuple(state["config"]["hidden"])})
-        if args.total_frames is not None:  # the one setting a resumed run may change
-            cfg.total_frames = args.total_frames
+        for name in RESUMABLE:  # the settings a resumed run may change
+            if getattr(args, name) is not None:
+                setattr(cfg, name, getattr(args, name))
         cfg.validate()
     elif os.path.exists(ckpt_path):
         print(f"error: {out} already holds a run: pass --resume to continue it or another --out", file=sys.stderr)
@@ -129,8 +135,12 @@ def main(argv: list[str] | None = None) -> int:
         json.dump(config_to_dict(cfg), f, indent=2)
 
     torch.manual_seed(cfg.seed)
-    torch.set_num_threads(1)  # the physics threads use the cores; the 64x64 nets are small
+    # Collection: the physics threads use the cores and the policy sees one small batch per step,
+    # so torch gets one thread. The update runs while the physics is idle: it gets all of them
+    # (1.85x faster for Humanoid's 256x256 nets on 2 cores).
+    torch.set_num_threads(1)
     threads = cfg.threads or None
+    update_threads = cfg.threads or os.cpu_count() or 1
 
     # ---- environments (evaluation always on the batched env: the same task, bit for bit)
     episode = {"num_threads": threads, "max_episode_steps": cfg.max_episode_steps}
@@ -152,6 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     normalizer = ObservationNormalizer(spec.obs_dim)
     actor = make_actor(spec, normalizer)
     critic = make_critic(spec, normalizer)
+    log_std = actor_log_std(actor)
 
     # ---- loss, advantage, optimiser
     loss_module = ClipPPOLoss(
@@ -225,6 +236,8 @@ def main(argv: list[str] | None = None) -> int:
         if cfg.anneal_lr:
             for group in optim.param_groups:
                 group["lr"] = cfg.lr * (1.0 - iteration / cfg.iterations)
+        bound = cfg.log_std_bound(iteration + 1)
+        torch.set_num_threads(update_threads)
         for _ in range(cfg.epochs):
             with torch.no_grad():
                 advantage(data)
@@ -237,6 +250,10 @@ def main(argv: list[str] | None = None) -> int:
                 total.backward()
                 torch.nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.max_grad_norm)
                 optim.step()
+                if bound is not None:  # projection onto the log-std cap
+                    with torch.no_grad():
+                        log_std.clamp_(max=bound)
+        torch.set_num_threads(1)
         normalizer.update(data["observation"])  # after the update: fixed during collect + update
         iteration += 1
         t_update = time.perf_counter() - t0
@@ -250,6 +267,7 @@ def main(argv: list[str] | None = None) -> int:
             "train/loss_objective": float(losses["loss_objective"].detach()),
             "train/loss_critic": float(losses["loss_critic"].detach()),
             "train/lr": optim.param_groups[0]["lr"],
+            "train/log_std": float(log_std.detach().mean()),
         }
         if len(ended):
             row["train/episode_return"] = float(ended.mean())

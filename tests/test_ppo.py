@@ -165,6 +165,23 @@ def test_recipe_runs_end_to_end_and_resumes(tmp_path):
     assert [row["iteration"] for row in ckpt["history"]] == [1, 2, 3, 4, 5, 6]
 
 
+def test_log_std_cap_is_annealed_and_holds_after_every_update(tmp_path):
+    cfg = PPOConfig(total_frames=4096, num_worlds=8, rollout_steps=64, minibatch_size=256, final_log_std=-2.0)
+    assert cfg.iterations == 8
+    assert cfg.log_std_bound(0) == cfg.init_log_std == -0.5
+    assert cfg.log_std_bound(4) == pytest.approx(-1.25) and cfg.log_std_bound(8) == cfg.log_std_bound(99) == -2.0
+    assert PPOConfig().log_std_bound(3) is None
+    recipe = _recipe()
+    out = str(tmp_path / "capped")
+    # 8 iterations of 512 frames; a free log std would stay near -0.5 this early, so the cap
+    # sets it: -0.5 - 1.5 * k / 8 after iteration k, -2.0 at the end
+    assert recipe.main([*TINY, "--total-frames", "4096", "--final-log-std", "-2.0", "--out", out]) == 0
+    ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
+    (log_std,) = [v for k, v in ckpt["actor"].items() if k.endswith("log_std")]
+    assert (log_std <= -2.0 + 1e-6).all()
+    assert [round(row["train/log_std"], 4) for row in ckpt["history"]][:2] == [-0.5 - 1.5 / 8, -0.5 - 3.0 / 8]
+
+
 @pytest.mark.parametrize(("env", "workers"), [("gym", 1), ("parallel", 2)])
 def test_recipe_trains_on_torchrl_gym_and_parallel_envs(tmp_path, env, workers):
     recipe = _recipe()
@@ -187,6 +204,7 @@ def test_recipe_trains_on_torchrl_gym_and_parallel_envs(tmp_path, env, workers):
         (["--preset", "fast"], "preset must be one of"),
         (["--num-worlds", "2", "--rollout-steps", "8", "--minibatch-size", "64"], "minibatch_size"),
         (["--lr", "2"], "lr must be in"),
+        (["--final-log-std", "-9"], "final_log_std must be in"),
         (["--logger", "neptune"], "logger must be one of"),
     ],
 )

@@ -31,6 +31,7 @@ __all__ = [
     "POLICY_FORMAT",
     "ObservationNormalizer",
     "PolicySpec",
+    "actor_log_std",
     "load_policy",
     "load_policy_file",
     "make_actor",
@@ -164,6 +165,14 @@ def actor_normalizer(actor: ProbabilisticActor) -> ObservationNormalizer:
         if isinstance(m, ObservationNormalizer):
             return m
     raise ValueError("the actor has no ObservationNormalizer")
+
+
+def actor_log_std(actor: ProbabilisticActor) -> nn.Parameter:
+    """The learned log std (one per action dim) of an actor built by :func:`make_actor`."""
+    for m in actor.modules():
+        if isinstance(m, _GaussianHead):
+            return m.log_std
+    raise ValueError("the actor has no Gaussian head")
 
 
 # ---------------------------------------------------------------------- files

@@ -52,6 +52,14 @@ class PPOConfig:
     hidden: tuple[int, ...] = field(default=(64, 64), metadata={"help": "hidden layer sizes"})
     activation: str = field(default="tanh", metadata={"help": "tanh | relu | elu"})
     init_log_std: float = field(default=-0.5, metadata={"help": "initial log std of the Gaussian"})
+    final_log_std: float | None = field(
+        default=None,
+        metadata={
+            "help": "cap the policy's log std by a bound annealed linearly from init_log_std to this value "
+            "over training (a projection after each gradient step); fewer falls of the stochastic policy "
+            "(default: no cap, the log std is learned freely)"
+        },
+    )
     scale_rewards: bool = field(default=True, metadata={"help": "divide rewards by the running std of returns"})
     eval_every: int = field(default=20, metadata={"help": "evaluate every N iterations"})
     eval_episodes: int = field(default=16, metadata={"help": "episodes per periodic evaluation"})
@@ -59,7 +67,9 @@ class PPOConfig:
     final_eval_episodes: int = field(default=50, metadata={"help": "episodes of the final evaluation"})
     max_episode_steps: int = field(default=1000, metadata={"help": "episode length (Gymnasium's TimeLimit)"})
     seed: int = field(default=0, metadata={"help": "seed of torch, numpy and the env"})
-    threads: int = field(default=0, metadata={"help": "physics threads (0: all CPUs)"})
+    threads: int = field(
+        default=0, metadata={"help": "physics threads, and torch threads during the update (0: all CPUs)"}
+    )
     logger: str = field(default="csv", metadata={"help": "csv | tensorboard | wandb"})
 
     @property
@@ -74,6 +84,13 @@ class PPOConfig:
     @property
     def iterations(self) -> int:
         return max(1, self.total_frames // self.frames_per_batch)
+
+    def log_std_bound(self, iteration: int) -> float | None:
+        """The cap on the policy's log std at ``iteration`` (``None``: no cap)."""
+        if self.final_log_std is None:
+            return None
+        frac = min(1.0, iteration / self.iterations)
+        return self.init_log_std + (self.final_log_std - self.init_log_std) * frac
 
     def validate(self) -> PPOConfig:
         if self.robot not in ROBOTS:
@@ -98,6 +115,8 @@ class PPOConfig:
             raise ValueError("gamma must be in (0, 1] and gae_lambda in [0, 1]")
         if self.logger not in ("csv", "tensorboard", "wandb"):
             raise ValueError(f"logger must be one of ['csv', 'tensorboard', 'wandb'], got {self.logger!r}")
+        if self.final_log_std is not None and not -5.0 <= self.final_log_std <= 2.0:
+            raise ValueError(f"final_log_std must be in [-5, 2] (the policy's log std range), got {self.final_log_std}")
         if self.activation not in ("tanh", "relu", "elu"):
             raise ValueError(f"activation must be one of ['tanh', 'relu', 'elu'], got {self.activation!r}")
         return self
@@ -122,7 +141,13 @@ PRESETS: dict[str, dict[str, dict]] = {
     "tuned": {
         "walker2d": {},
         "ant": {"total_frames": 15_000_000},
-        "humanoid": {"total_frames": 60_000_000, "hidden": (256, 256), "lr": 1e-4, "gamma": 0.99},
+        "humanoid": {
+            "total_frames": 60_000_000,
+            "hidden": (256, 256),
+            "lr": 1e-4,
+            "gamma": 0.99,
+            "final_log_std": -2.0,
+        },
         "dmc-walker": {"total_frames": 10_000_000},
     },
 }
@@ -139,6 +164,8 @@ def make_parser() -> argparse.ArgumentParser:
             parser.add_argument(flag, type=_bool, default=None, metavar="{true,false}", help=f.metadata["help"])
         elif f.name == "hidden":
             parser.add_argument(flag, type=int, nargs="+", default=None, help=f.metadata["help"])
+        elif f.name == "final_log_std":
+            parser.add_argument(flag, type=float, default=None, help=f.metadata["help"])
         else:
             kind = {"int": int, "float": float, "str": str}[f.type if isinstance(f.type, str) else f.type.__name__]
             parser.add_argument(flag, type=kind, default=None, help=f.metadata["help"])
