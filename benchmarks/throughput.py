@@ -31,7 +31,14 @@ import numpy as np
 import torch
 from torch import nn
 
-GYM_IDS = {"walker2d": "Walker2d-v5", "ant": "Ant-v5", "humanoid": "Humanoid-v5"}
+
+def gym_id(robot: str) -> str:
+    """The robot's Gymnasium id (imported here: the EnvPool child's venv has no torchrl_abs)."""
+    from torchrl_abs.robots import get_robot
+
+    return get_robot(robot).gym_id
+
+
 ENVPOOL_IDS = {"walker2d": "Walker2d-v4", "ant": "Ant-v4", "humanoid": "Humanoid-v4"}
 
 
@@ -141,7 +148,7 @@ def batched(robot: str, deltas: np.ndarray, seconds: float, threads: int | None)
 def gym_single(robot: str, seconds: float) -> float:
     import gymnasium
 
-    env = gymnasium.make(GYM_IDS[robot])
+    env = gymnasium.make(gym_id(robot))
     policy = mlp(env.observation_space.shape[0], env.action_space.shape[0])
     obs, _ = env.reset(seed=0)
     state = {"obs": obs}
@@ -159,7 +166,7 @@ def gym_vector(robot: str, seconds: float, n: int, asynchronous: bool) -> float:
     import gymnasium
 
     cls = gymnasium.vector.AsyncVectorEnv if asynchronous else gymnasium.vector.SyncVectorEnv
-    env = cls([lambda: gymnasium.make(GYM_IDS[robot]) for _ in range(n)])
+    env = cls([lambda: gymnasium.make(gym_id(robot)) for _ in range(n)])
     policy = mlp(env.single_observation_space.shape[0], env.single_action_space.shape[0])
     obs, _ = env.reset(seed=0)
     state = {"obs": obs}
@@ -178,8 +185,8 @@ def gym_vector(robot: str, seconds: float, n: int, asynchronous: bool) -> float:
 def torchrl_parallel(robot: str, seconds: float, n: int) -> float:
     from torchrl.envs import GymEnv, ParallelEnv
 
-    gym_id = GYM_IDS[robot]
-    env = ParallelEnv(n, lambda: GymEnv(gym_id), mp_start_method="fork")
+    name = gym_id(robot)
+    env = ParallelEnv(n, lambda: GymEnv(name), mp_start_method="fork")
     obs_dim = env.observation_spec["observation"].shape[-1]
     policy = mlp(obs_dim, env.action_spec.shape[-1])
     state = {"td": env.reset()}
@@ -225,7 +232,7 @@ def envpool(robot: str, seconds: float, n: int = 64, python: str | None = None) 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--robots", nargs="+", default=["walker2d", "ant", "humanoid"], choices=list(GYM_IDS))
+    parser.add_argument("--robots", nargs="+", default=["walker2d", "ant", "humanoid"], choices=list(ENVPOOL_IDS))
     parser.add_argument("--seconds", type=float, default=5.0, help="measuring time per path (s)")
     parser.add_argument("--worlds", type=int, nargs="+", default=[256, 700], help="batch sizes of the batched env")
     parser.add_argument("--skip-slow-peers", action="store_true", help="skip 8-worker ParallelEnv/AsyncVectorEnv")
