@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import os
+
+# Offscreen rendering (the attack's pictures) needs an OpenGL backend chosen before mujoco is
+# imported: the README's plain `python -m pytest -q` works without setting it by hand.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 import pytest
 import torch
 

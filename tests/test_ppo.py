@@ -261,6 +261,7 @@ def test_shipped_policy_walks_in_gymnasiums_own_env(robot, gym_id, act_dim):
     assert policy.robot == robot and policy.results["episodes"] == 50
     env = gymnasium.make(gym_id)
     obs, _ = env.reset(seed=0)
+    torch.manual_seed(0)  # the policy samples its actions: the same ones every run
     total, x0 = 0.0, env.unwrapped.data.qpos[0]
     high = float(env.action_space.high[0])
     for _ in range(200):  # raw Gymnasium observations in, bounded actions out
