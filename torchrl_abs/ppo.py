@@ -142,7 +142,7 @@ PRESETS: dict[str, dict[str, dict]] = {
         "walker2d": {},
         "ant": {"total_frames": 15_000_000},
         "humanoid": {
-            "total_frames": 17_000_000,
+            "total_frames": 15_000_000,
             "hidden": (256, 256),
             "lr": 1e-4,
             "gamma": 0.99,
