@@ -158,8 +158,9 @@ def main(argv: list[str] | None = None) -> int:
         hidden=tuple(cfg.hidden),
         activation=cfg.activation,
         init_log_std=cfg.init_log_std,
+        mute_constant_obs=True,  # features constant in training (body masses) carry no information
     )
-    normalizer = ObservationNormalizer(spec.obs_dim)
+    normalizer = ObservationNormalizer(spec.obs_dim, mute_constant=True)
     actor = make_actor(spec, normalizer)
     critic = make_critic(spec, normalizer)
     log_std = actor_log_std(actor)

@@ -75,6 +75,31 @@ def test_normalizer_matches_numpy_over_batches():
     np.testing.assert_allclose(z.numpy(), (allx[:3] - allx.mean(0)) / np.sqrt(allx.var(0) + 1e-8), rtol=1e-5)
 
 
+def test_normalizer_mutes_features_that_were_constant_in_training(tmp_path):
+    rng = np.random.default_rng(0)
+    data = rng.normal(0.0, 1.0, size=(200, 4))
+    data[:, 2] = 6.6162  # a body mass: the same in every training observation
+    muted, plain = ObservationNormalizer(4, mute_constant=True), ObservationNormalizer(4)
+    for n in (muted, plain):
+        n.update(torch.as_tensor(data))
+    probe = torch.as_tensor(data[:5].copy())
+    probe[:, 2] *= 1.002  # the body 0.2% heavier
+    z_muted, z_plain = muted(probe), plain(probe)
+    assert (z_plain[:, 2].abs() == 10.0).all()  # 10^4 stds away, clipped: what the policy saw before
+    assert (z_muted[:, 2] == 0.0).all()
+    torch.testing.assert_close(z_muted[:, [0, 1, 3]], z_plain[:, [0, 1, 3]], rtol=0, atol=0)
+    # the flag travels in the policy file; files written before it load with it off
+    spec = PolicySpec(4, 2, (-1.0,) * 2, (1.0,) * 2, mute_constant_obs=True)
+    actor = make_actor(spec)
+    actor_normalizer(actor).update(torch.as_tensor(data))
+    path = save_policy(tmp_path / "m.pt", actor, spec, robot="walker2d")
+    assert load_policy(path).policy_spec.mute_constant_obs and actor_normalizer(load_policy(path)).mute_constant
+    payload = torch.load(path, weights_only=True)
+    del payload["spec"]["mute_constant_obs"]
+    torch.save(payload, tmp_path / "old.pt")
+    assert not actor_normalizer(load_policy(tmp_path / "old.pt")).mute_constant
+
+
 def test_return_scaler_matches_a_plain_loop():
     rng = np.random.default_rng(1)
     r, d = rng.normal(size=(3, 20)), rng.random((3, 20)) < 0.1

@@ -50,11 +50,18 @@ class ObservationNormalizer(nn.Module):
     """``clip((obs - loc) / scale, -clip, clip)`` with running statistics held as buffers.
 
     The statistics only change through :meth:`update`; in evaluation they are frozen.
+
+    ``mute_constant``: features that never varied in training (std below 1e-4 of their
+    magnitude) come out as 0 instead of ``(obs - loc) / sqrt(eps)``. Humanoid's observation
+    holds each body's mass (in ``cinert``): constant in training, so without muting a body 0.2%
+    longer moves those inputs by ~10^4 standard deviations (clipped to 10), and the policy
+    falls for a reason that has nothing to do with its gait.
     """
 
-    def __init__(self, dim: int, clip: float = 10.0, eps: float = 1e-8):
+    def __init__(self, dim: int, clip: float = 10.0, eps: float = 1e-8, mute_constant: bool = False):
         super().__init__()
         self.clip, self.eps = float(clip), float(eps)
+        self.mute_constant = bool(mute_constant)
         self.register_buffer("loc", torch.zeros(dim, dtype=torch.float64))
         self.register_buffer("var", torch.ones(dim, dtype=torch.float64))
         self.register_buffer("count", torch.tensor(eps, dtype=torch.float64))
@@ -75,7 +82,11 @@ class ObservationNormalizer(nn.Module):
 
     @property
     def scale(self) -> torch.Tensor:
-        return torch.sqrt(self.var + self.eps)
+        scale = torch.sqrt(self.var + self.eps)
+        if self.mute_constant:
+            constant = self.var.sqrt() <= 1e-4 * (1.0 + self.loc.abs())
+            scale = torch.where(constant, torch.full_like(scale, torch.inf), scale)
+        return scale
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Normalised observation as float32 (the networks' dtype), whatever the input dtype:
@@ -109,6 +120,9 @@ class PolicySpec:
     hidden: tuple[int, ...] = (64, 64)
     activation: str = "tanh"
     init_log_std: float = -0.5
+    #: the normaliser outputs 0 for features constant in training (see ObservationNormalizer);
+    #: False in policy files written before it existed.
+    mute_constant_obs: bool = False
 
     def __post_init__(self):
         if self.activation not in _ACTIVATIONS:
@@ -137,7 +151,7 @@ def make_actor(
     spec: PolicySpec, normalizer: ObservationNormalizer | None = None, *, deterministic: bool = False
 ) -> ProbabilisticActor:
     """``"observation"`` (raw) -> ``"action"`` in the bounds, a TanhNormal policy."""
-    normalizer = normalizer or ObservationNormalizer(spec.obs_dim)
+    normalizer = normalizer or ObservationNormalizer(spec.obs_dim, mute_constant=spec.mute_constant_obs)
     head = _GaussianHead(_mlp(spec.obs_dim, spec.act_dim, spec, 0.01), spec.act_dim, spec.init_log_std)
     module = TensorDictModule(nn.Sequential(normalizer, head), in_keys=["observation"], out_keys=["loc", "scale"])
     return ProbabilisticActor(
@@ -192,6 +206,7 @@ def save_policy(
             "hidden": list(spec.hidden),
             "activation": spec.activation,
             "init_log_std": spec.init_log_std,
+            "mute_constant_obs": spec.mute_constant_obs,
         },
         "actor_state": {k: v.detach().cpu().clone() for k, v in actor.state_dict().items()},
         "config": dict(config or {}),
@@ -265,6 +280,7 @@ def load_policy(
         hidden=tuple(s["hidden"]),
         activation=s["activation"],
         init_log_std=float(s.get("init_log_std", -0.5)),
+        mute_constant_obs=bool(s.get("mute_constant_obs", False)),
     )
     actor = make_actor(spec, deterministic=deterministic)
     try:
