@@ -97,14 +97,14 @@ def physics_limit(robot: str, models, trace: dict, seconds: float) -> float:
     batch = mujoco.batch.Batch(models[0], B, nthread=0, persistent=True)
     batch.set_models(models)
     qpos, qvel, ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
-    pos = {"t": len(trace["ctrl"])}
+    pos = {"t": len(trace["ctrl"]), "passes": 0}
 
     def step():
         t = pos["t"]
-        if t == len(trace["ctrl"]) and "replayed" not in pos and "first" in pos:
-            pos["replayed"] = float(np.abs(qpos - trace["final_qpos"]).max())
         if t == len(trace["ctrl"]):  # start (again) where the env started
-            pos["first"] = True
+            if pos["passes"] == 1:  # the first full pass must have ended where the env did
+                pos["replayed"] = float(np.abs(qpos - trace["final_qpos"]).max())
+            pos["passes"] += 1
             batch.reset()
             qpos[:], qvel[:] = trace["qpos"], trace["qvel"]
             batch.forward()

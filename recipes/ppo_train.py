@@ -160,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
         init_log_std=cfg.init_log_std,
         mute_constant_obs=True,  # features constant in training (body masses) carry no information
     )
-    normalizer = ObservationNormalizer(spec.obs_dim, mute_constant=True)
+    normalizer = ObservationNormalizer(spec.obs_dim, mute_constant=spec.mute_constant_obs)
     actor = make_actor(spec, normalizer)
     critic = make_critic(spec, normalizer)
     log_std = actor_log_std(actor)
