@@ -60,7 +60,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--bounds", default="resample", help="resample | clip (DE box handling)")
     p.add_argument("--target", default="reevaluate", help="reevaluate (Algorithm 1) | cached target fitness")
     p.add_argument("--no-crn", action="store_true", help="distinct episode seeds per candidate")
-    p.add_argument("--policy", default=None, help="policy file (default: the shipped policy of the robot)")
+    p.add_argument(
+        "--policy",
+        default=None,
+        help="policy file, or the name of a shipped policy (e.g. walker2d-v1; default: the robot's current one)",
+    )
     p.add_argument("--worlds", type=int, default=256, help="worlds simulated at once")
     p.add_argument("--threads", type=int, default=0, help="physics threads (0: all CPUs)")
     p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length")
@@ -147,9 +151,13 @@ def resolve_config(args: argparse.Namespace) -> dict:
                 "train one with recipes/ppo_train.py and pass --policy"
             )
         cfg["policy"] = args.robot
+    elif args.policy in shipped_policies():
+        cfg["policy"] = args.policy
     else:
         cfg["policy"] = os.path.abspath(args.policy)
-    load_policy(cfg["policy"], robot=args.robot)  # missing, corrupt or mismatched: ValueError now
+    # missing, corrupt or mismatched: ValueError now. The digest names the exact file: a shipped
+    # name moves to a newer policy when one is shipped, and a resumed run must not switch.
+    cfg["policy_sha256"] = load_policy(cfg["policy"], robot=args.robot).sha256
     if cfg["render"]:
         from torchrl_abs.viz import check_rendering
 
@@ -158,6 +166,17 @@ def resolve_config(args: argparse.Namespace) -> dict:
         except RuntimeError as e:
             raise ValueError(f"{e}; or pass --no-render") from None
     return cfg
+
+
+def check_same_policy(cfg: dict) -> None:
+    """A resumed run must evaluate the policy it started with (ValueError if the file changed)."""
+    digest = load_policy(cfg["policy"], robot=cfg["robot"]).sha256
+    started = cfg.get("policy_sha256")
+    if started is not None and digest != started:
+        raise ValueError(
+            f"--resume: policy {cfg['policy']!r} is not the file this run started with (sha256 {started[:12]}..., "
+            f"now {digest[:12]}...); shipped policies replaced by newer ones stay available as <robot>-v<N>"
+        )
 
 
 def episode_seeds(cfg: dict, generation: int, n: int) -> torch.Tensor:
@@ -258,7 +277,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError(f"--resume: {out} is not a resumable attack run (no config.json / state.pt)")
             with open(os.path.join(out, "config.json")) as f:
                 cfg = json.load(f)
-            load_policy(cfg["policy"], robot=cfg["robot"])
+            check_same_policy(cfg)
             state = torch.load(state_path, map_location="cpu", weights_only=True)
         else:
             cfg = resolve_config(args)
@@ -398,6 +417,7 @@ def main(argv: list[str] | None = None) -> int:
             "seconds": search_wall,
         },
         "policy": cfg["policy"],
+        "policy_sha256": policy.sha256,
     }
     write_json(os.path.join(out, "result.json"), result)
     if cfg["render"]:

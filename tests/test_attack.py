@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -14,7 +15,7 @@ import numpy as np
 import pytest
 import torch
 
-from torchrl_abs.policies import PolicySpec, make_actor, save_policy, shipped_policies
+from torchrl_abs.policies import PolicySpec, make_actor, policy_digest, save_policy, shipped_policies
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RECIPE = os.path.join(ROOT, "recipes", "de_attack.py")
@@ -165,6 +166,34 @@ def test_resume_after_a_kill_gives_the_uninterrupted_result(policy_file, tmp_pat
     for key in ("clean_reward", "attacked_reward", "random_reward"):
         assert a[key] == b[key]
     assert a["budget"]["episodes"] == b["budget"]["episodes"]
+
+
+def test_resume_refuses_a_policy_file_that_changed(policy_file, tmp_path, capsys):
+    """A shipped name or a path may later hold another policy: a resumed run must not switch."""
+    mine = tmp_path / "mine.pt"
+    shutil.copy(policy_file, mine)
+    out = tmp_path / "run"
+    argv = _tiny(mine, out, "--no-render")
+    argv[argv.index("--generations") + 1] = "1"
+    assert _recipe().main(argv) == 0
+    config = json.loads((out / "config.json").read_text())
+    result = json.loads((out / "result.json").read_text())
+    assert config["policy_sha256"] == result["policy_sha256"] == policy_digest(mine)
+
+    torch.manual_seed(1)  # another policy of the same robot, saved over the same path
+    spec = PolicySpec(17, 6, (-1.0,) * 6, (1.0,) * 6)
+    save_policy(mine, make_actor(spec), spec, robot="walker2d")
+    assert _recipe().main(["--resume", str(out)]) == 2
+    assert "not the file this run started with" in capsys.readouterr().err
+
+
+def test_shipped_policies_are_addressed_by_name(tmp_path):
+    """``--policy NAME`` names a shipped policy (current or archived ``<robot>-v<N>``), not a path."""
+    recipe = _recipe()
+    for name, path in shipped_policies().items():
+        args = recipe.make_parser().parse_args(["--robot", name.split("-v")[0], "--policy", name, "--no-render"])
+        cfg = recipe.resolve_config(args)
+        assert cfg["policy"] == name and cfg["policy_sha256"] == policy_digest(path)
 
 
 @pytest.mark.skipif("walker2d" not in shipped_policies(), reason="no shipped walker2d policy")

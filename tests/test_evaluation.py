@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -9,8 +11,8 @@ from tensordict import TensorDict
 from torchrl.envs import step_mdp
 
 from torchrl_abs.envs import MultiBodyEnv
-from torchrl_abs.evaluation import EpisodeNoise, Evaluator, confidence_interval
-from torchrl_abs.policies import PolicySpec, actor_normalizer, make_actor
+from torchrl_abs.evaluation import EpisodeNoise, Evaluator, confidence_interval, proportion_interval
+from torchrl_abs.policies import PolicySpec, actor_normalizer, make_actor, policy_digest
 
 
 def _policy(robot="walker2d", obs_dim=17, act_dim=6, seed=0):
@@ -129,3 +131,65 @@ def test_confidence_interval():
     mean, lo, hi = confidence_interval(x)
     assert lo < mean < hi and hi - lo == pytest.approx(2 * 1.959964 * x.std(ddof=1) / 20, rel=1e-6)
     assert confidence_interval([3.0]) == (3.0, 3.0, 3.0)
+
+
+@pytest.mark.parametrize("k,n", [(0, 50), (3, 50), (33, 500), (50, 50), (1, 1), (7, 13)])
+def test_proportion_interval_is_scipys_wilson_interval(k, n):
+    from scipy.stats import binomtest
+
+    ref = binomtest(k, n).proportion_ci(0.95, method="wilson")
+    rate, lo, hi = proportion_interval(k, n)
+    assert rate == k / n
+    np.testing.assert_allclose([lo, hi], [ref.low, ref.high], rtol=1e-9, atol=1e-12)
+
+
+def test_proportion_interval_rejects_impossible_counts():
+    for k, n in [(-1, 5), (6, 5), (0, 0)]:
+        with pytest.raises(ValueError, match="successes <= trials"):
+            proportion_interval(k, n)
+
+
+def _evaluate_recipe():
+    import importlib.util
+    import os
+
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "recipes", "evaluate.py")
+    spec = importlib.util.spec_from_file_location("evaluate", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_evaluate_recipe_reports_falls_with_their_interval(policy_file, tmp_path, capsys):
+    out = tmp_path / "eval.json"
+    argv = ["--policy", str(policy_file), "--episodes", "6", "--worlds", "4", "--max-episode-steps", "80"]
+    assert _evaluate_recipe().main([*argv, "--json", str(out)]) == 0
+    s = json.loads(out.read_text())
+    ep = s["per_episode"]
+    assert s["episodes"] == len(ep["returns"]) == 6  # two batches of 4 worlds, the last one cut to 2
+    # a fall is an episode that ended before the time limit
+    assert ep["falls"] == [n < 80 for n in ep["lengths"]]
+    assert s["falls"] == sum(ep["falls"]) and s["fall_rate"] == s["falls"] / 6
+    assert s["fall_rate_ci95"][0] <= s["fall_rate"] <= s["fall_rate_ci95"][1]
+    assert s["return_ci95"][0] <= s["return_mean"] <= s["return_ci95"][1]
+    assert np.isclose(s["return_mean"], np.mean(ep["returns"]))
+    assert s["policy_sha256"] == policy_digest(policy_file)
+    assert f"falls {s['falls']}/6" in capsys.readouterr().out
+    # the same seed gives the same episodes
+    again = tmp_path / "again.json"
+    assert _evaluate_recipe().main([*argv, "--json", str(again)]) == 0
+    assert json.loads(again.read_text())["per_episode"] == ep
+
+
+@pytest.mark.parametrize(
+    "extra,message",
+    [(["--episodes", "0"], "episodes must be >= 1"), (["--worlds", "0"], "worlds must be >= 1")],
+)
+def test_evaluate_recipe_rejects_bad_arguments(policy_file, capsys, extra, message):
+    assert _evaluate_recipe().main(["--policy", str(policy_file), *extra]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_evaluate_recipe_rejects_a_missing_policy(tmp_path, capsys):
+    assert _evaluate_recipe().main(["--policy", str(tmp_path / "nope.pt")]) == 2
+    assert "no such file" in capsys.readouterr().err

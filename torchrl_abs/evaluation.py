@@ -24,7 +24,7 @@ from torchrl.envs import step_mdp
 
 from torchrl_abs.envs import DELTA_KEY, MultiBodyEnv
 
-__all__ = ["EpisodeNoise", "Evaluator", "confidence_interval"]
+__all__ = ["EpisodeNoise", "Evaluator", "confidence_interval", "proportion_interval"]
 
 
 class EpisodeNoise:
@@ -247,3 +247,20 @@ def confidence_interval(samples, level: float = 0.95) -> tuple[float, float, flo
     z = NormalDist().inv_cdf(0.5 + level / 2)
     half = z * float(x.std(ddof=1)) / np.sqrt(len(x))
     return mean, mean - half, mean + half
+
+
+def proportion_interval(successes: int, trials: int, level: float = 0.95) -> tuple[float, float, float]:
+    """A rate and its Wilson score interval: ``(rate, lo, hi)`` (e.g. a fall rate from k of n).
+
+    Wilson's interval stays inside [0, 1] and is not degenerate at 0 of n, unlike the normal
+    approximation: 0 falls in 50 episodes still admits a true rate up to 7%.
+    """
+    if trials < 1 or not 0 <= successes <= trials:
+        raise ValueError(f"need 0 <= successes <= trials and trials >= 1, got {successes} of {trials}")
+    from statistics import NormalDist
+
+    z = NormalDist().inv_cdf(0.5 + level / 2)
+    p, n = successes / trials, trials
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return p, max(0.0, float(centre - half)), min(1.0, float(centre + half))

@@ -17,6 +17,7 @@ changes them.
 
 from __future__ import annotations
 
+import hashlib
 import os
 from dataclasses import dataclass
 from importlib import resources
@@ -36,6 +37,7 @@ __all__ = [
     "load_policy_file",
     "make_actor",
     "make_critic",
+    "policy_digest",
     "save_policy",
     "shipped_policies",
 ]
@@ -238,8 +240,18 @@ def load_policy_file(path: str | os.PathLike) -> dict[str, Any]:
     return payload
 
 
+def policy_digest(path: str | os.PathLike) -> str:
+    """SHA-256 of a policy file: what a result records to name the exact policy it measured."""
+    with open(path, "rb") as f:
+        return hashlib.sha256(f.read()).hexdigest()
+
+
 def shipped_policies() -> dict[str, str]:
-    """Robot name -> path of the policy shipped inside the package."""
+    """Name -> path of the policies shipped inside the package.
+
+    ``<robot>`` is the current policy of a robot; ``<robot>-v<N>`` an earlier one, kept so that
+    results measured on it stay reproducible (``load_policy("walker2d-v1")``).
+    """
     try:
         folder = resources.files(_SHIPPED)
     except ModuleNotFoundError:
@@ -258,7 +270,8 @@ def load_policy(
             evaluates the stochastic policy, the default).
         robot: if given, the file must be a policy of this robot.
 
-    The returned module also has ``.robot``, ``.policy_spec``, ``.config``, ``.results`` and ``.path``.
+    The returned module also has ``.robot``, ``.policy_spec``, ``.config``, ``.results``, ``.path``
+    and ``.sha256`` (:func:`policy_digest` of the file).
     """
     shipped = shipped_policies()
     name = os.fspath(name_or_path)
@@ -291,4 +304,5 @@ def load_policy(
     actor.requires_grad_(False)  # a loaded policy is for evaluation: its actions carry no graph
     actor.robot, actor.policy_spec = payload["robot"], spec
     actor.config, actor.results, actor.path = payload.get("config", {}), payload.get("results", {}), path
+    actor.sha256 = policy_digest(path)
     return actor

@@ -242,10 +242,11 @@ class ReturnScaler:
 
 
 @torch.no_grad()
-def evaluate_policy(env, policy, episodes: int) -> dict[str, float]:
+def evaluate_policy(env, policy, episodes: int, *, per_episode: bool = False) -> dict:
     """Run ``episodes`` full episodes (one per world, in batches of the env's size).
 
-    Returns mean/std return, mean forward velocity (m/s), fall rate and mean length.
+    Returns mean/std return, mean forward velocity (m/s), fall rate and mean length; with
+    ``per_episode`` also the lists ``returns``, ``velocities``, ``lengths`` and ``falls``.
     """
     B = env.batch_size[0]
     returns, lengths, velocities, falls = [], [], [], []
@@ -274,7 +275,7 @@ def evaluate_policy(env, policy, episodes: int) -> dict[str, float]:
         velocities += (vel[:take] / length[:take].clamp(min=1)).tolist()
         falls += fell[:take].tolist()
         remaining -= take
-    return {
+    summary = {
         "return_mean": float(np.mean(returns)),
         "return_std": float(np.std(returns)),
         "velocity_mean": float(np.mean(velocities)),
@@ -282,3 +283,6 @@ def evaluate_policy(env, policy, episodes: int) -> dict[str, float]:
         "length_mean": float(np.mean(lengths)),
         "episodes": len(returns),
     }
+    if per_episode:
+        summary.update(returns=returns, velocities=velocities, lengths=lengths, falls=[bool(f) for f in falls])
+    return summary
