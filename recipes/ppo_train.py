@@ -123,13 +123,19 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         state = torch.load(ckpt_path, map_location="cpu", weights_only=True)
         cfg = PPOConfig(**{**state["config"], "hidden": tuple(state["config"]["hidden"])})
-        for name in RESUMABLE:  # the settings a resumed run may change
-            if getattr(args, name) is not None:
-                setattr(cfg, name, getattr(args, name))
+        changes = list(state.get("changes", []))
+        for name in RESUMABLE:  # the settings a resumed run may change; each change is recorded
+            new = getattr(args, name)
+            if new is not None and new != getattr(cfg, name):
+                old = getattr(cfg, name)
+                changes.append({"iteration": state["iteration"], "setting": name, "from": old, "to": new})
+                setattr(cfg, name, new)
         cfg.validate()
     elif os.path.exists(ckpt_path):
         print(f"error: {out} already holds a run: pass --resume to continue it or another --out", file=sys.stderr)
         return 2
+    else:
+        changes = []
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, "config.json"), "w") as f:
         json.dump(config_to_dict(cfg), f, indent=2)
@@ -189,6 +195,10 @@ def main(argv: list[str] | None = None) -> int:
         iteration, frames, wall, history = state["iteration"], state["frames"], state["wall"], list(state["history"])
         torch.set_rng_state(state["torch_rng"])
         base_env.set_seed(cfg.seed + iteration)
+        bound = cfg.log_std_bound(iteration)
+        if bound is not None:  # a lowered cap holds from the resumed iteration on (also for a finished run)
+            with torch.no_grad():
+                log_std.clamp_(max=bound)
 
     def checkpoint() -> None:
         payload = {
@@ -201,6 +211,7 @@ def main(argv: list[str] | None = None) -> int:
             "frames": frames,
             "wall": wall,
             "history": history,
+            "changes": changes,
             "torch_rng": torch.get_rng_state(),
         }
         torch.save(payload, ckpt_path + ".tmp")
@@ -219,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     bar = tqdm(total=cfg.iterations, initial=iteration, desc=f"ppo {cfg.robot}", unit="it")
     t_start = time.perf_counter() - wall
     collect_t0 = time.perf_counter()
-    for data in collector:
+    for data in collector if iteration < cfg.iterations else ():  # a finished run: straight to its policy file
         if iteration >= cfg.iterations:
             break
         t_collect = time.perf_counter() - collect_t0
@@ -301,7 +312,9 @@ def main(argv: list[str] | None = None) -> int:
     actor.eval()
     final_env = MultiBodyEnv(cfg.robot, num_worlds=min(cfg.final_eval_episodes, 64), seed=cfg.seed + 20_000, **episode)
     final = evaluate_policy(final_env, actor, cfg.final_eval_episodes)
-    results = {**final, "frames": frames, "wall_time_s": wall, "iterations": iteration}
+    # settings changed by --resume (iteration: where the change took effect): with them the
+    # config above reproduces the run
+    results = {**final, "frames": frames, "wall_time_s": wall, "iterations": iteration, "resumes": changes}
     policy_path = os.path.join(out, "policy.pt")
     save_policy(policy_path, actor, spec, robot=cfg.robot, config=config_to_dict(cfg), results=results)
     with open(os.path.join(out, "results.json"), "w") as f:

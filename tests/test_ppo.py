@@ -15,6 +15,7 @@ from torchrl_abs.envs import MultiBodyEnv
 from torchrl_abs.policies import (
     ObservationNormalizer,
     PolicySpec,
+    actor_log_std,
     actor_normalizer,
     load_policy,
     make_actor,
@@ -205,6 +206,30 @@ def test_log_std_cap_is_annealed_and_holds_after_every_update(tmp_path):
     (log_std,) = [v for k, v in ckpt["actor"].items() if k.endswith("log_std")]
     assert (log_std <= -2.0 + 1e-6).all()
     assert [round(row["train/log_std"], 4) for row in ckpt["history"]][:2] == [-0.5 - 1.5 / 8, -0.5 - 3.0 / 8]
+
+
+def test_resume_lowers_the_cap_of_a_finished_run_and_records_it(tmp_path):
+    """``--resume --final-log-std X`` on a finished run: no more updates, the cap projects the
+    log std at once, the policy file is rewritten and its results say what changed when."""
+    recipe = _recipe()
+    out = str(tmp_path / "run")
+    assert recipe.main([*TINY, "--out", out]) == 0
+    before = load_policy(os.path.join(out, "policy.pt"))
+    assert before.results["resumes"] == []
+    assert (actor_log_std(before) > -1.0).all()  # free log std, two iterations from -0.5
+    assert recipe.main(["--out", out, "--resume", "--final-log-std", "-3.0"]) == 0
+    after = load_policy(os.path.join(out, "policy.pt"))
+    torch.testing.assert_close(actor_log_std(after), torch.full_like(actor_log_std(before), -3.0))
+    assert after.results["resumes"] == [{"iteration": 4, "setting": "final_log_std", "from": None, "to": -3.0}]
+    assert after.results["iterations"] == before.results["iterations"] == 4
+    mean_weights = {k: v for k, v in after.state_dict().items() if "log_std" not in k}
+    for k, v in mean_weights.items():  # only the noise changed
+        torch.testing.assert_close(v, before.state_dict()[k], msg=k)
+    ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
+    assert len(ckpt["history"]) == 4 and ckpt["changes"] == after.results["resumes"]
+    # a resumed run that changes nothing records nothing
+    assert recipe.main(["--out", out, "--resume", "--final-log-std", "-3.0"]) == 0
+    assert load_policy(os.path.join(out, "policy.pt")).results["resumes"] == after.results["resumes"]
 
 
 @pytest.mark.parametrize(("env", "workers"), [("gym", 1), ("parallel", 2)])
