@@ -61,6 +61,12 @@ def run_sweep(argv: list[str] | None = None) -> int:
         for eps in strengths:
             run = os.path.join(out, f"{attack}-eps{eps:g}")
             if os.path.isfile(os.path.join(run, "result.json")):
+                with open(os.path.join(run, "config.json")) as f:
+                    try:  # a finished run is reused only while its policy file is unchanged
+                        recipe.check_same_policy(json.load(f))
+                    except ValueError as e:
+                        print(f"error: {run}: {e}", file=sys.stderr)
+                        return 2
                 print(f"reusing {run}")
             elif os.path.isfile(os.path.join(run, "state.pt")):
                 print(f"resuming {run}")

@@ -164,3 +164,8 @@ def test_sweep_reuses_finished_runs(tmp_path, monkeypatch):
     assert len(clean) == 2 and clean[0].split(",")[2] == clean[1].split(",")[2]
     result = json.loads((out / "length-eps0.05" / "result.json").read_text())
     assert "asymmetry" in result["diagnostics"] and "center_of_mass" in result["diagnostics"]
+    # the policy file replaced by another one: the finished runs are no longer reused
+    torch.manual_seed(1)
+    save_policy(tmp_path / "p.pt", make_actor(pspec), pspec, robot="walker2d")
+    assert sweep.run_sweep(argv) == 2
+    assert calls == []
