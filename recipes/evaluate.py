@@ -26,6 +26,9 @@ from torchrl_abs.evaluation import confidence_interval, proportion_interval
 from torchrl_abs.policies import load_policy, shipped_policies
 from torchrl_abs.ppo import evaluate_policy
 
+#: what evaluate_policy(per_episode=True) adds: lists with one value per episode
+PER_EPISODE = ("returns", "velocities", "lengths", "falls")
+
 
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -73,23 +76,22 @@ def evaluate(args: argparse.Namespace) -> dict:
         "deterministic": args.deterministic,
         "seed": args.seed,
         "max_episode_steps": args.max_episode_steps,
-        **{k: v for k, v in ev.items() if k not in ("returns", "velocities", "lengths", "falls")},
+        **{k: v for k, v in ev.items() if k not in PER_EPISODE},
         "return_ci95": [r_lo, r_hi],
         "falls": falls,
         "fall_rate_ci95": [f_lo, f_hi],
         "seconds": seconds,
-        "per_episode": {k: ev[k] for k in ("returns", "velocities", "lengths", "falls")},
+        "per_episode": {k: ev[k] for k in PER_EPISODE},
     }
 
 
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     try:
-        summary = evaluate(args)
+        s = evaluate(args)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    s = summary
     mode = "deterministic" if s["deterministic"] else "stochastic"
     print(
         f"{s['policy']} ({s['robot']}, {mode}, {s['episodes']} episodes, seed {s['seed']}): "
@@ -101,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
         with open(args.json, "w") as f:
-            json.dump(summary, f, indent=2)
+            json.dump(s, f, indent=2)
     return 0
 
 

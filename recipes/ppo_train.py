@@ -125,9 +125,8 @@ def main(argv: list[str] | None = None) -> int:
         cfg = PPOConfig(**{**state["config"], "hidden": tuple(state["config"]["hidden"])})
         changes = list(state.get("changes", []))
         for name in RESUMABLE:  # the settings a resumed run may change; each change is recorded
-            new = getattr(args, name)
-            if new is not None and new != getattr(cfg, name):
-                old = getattr(cfg, name)
+            old, new = getattr(cfg, name), getattr(args, name)
+            if new is not None and new != old:
                 changes.append({"iteration": state["iteration"], "setting": name, "from": old, "to": new})
                 setattr(cfg, name, new)
         cfg.validate()
