@@ -12,7 +12,6 @@ collection and updates; start-up is excluded.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import os
 import tempfile
@@ -24,9 +23,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def ours(frames: int) -> float:
-    spec = importlib.util.spec_from_file_location("ppo_train", os.path.join(HERE, "..", "recipes", "ppo_train.py"))
-    recipe = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(recipe)
+    from torchrl_abs import training as recipe
+
     with tempfile.TemporaryDirectory() as tmp:
         argv = ["--robot", "walker2d", "--total-frames", str(frames), "--eval-every", "100000"]
         argv += ["--final-eval-episodes", "1", "--max-episode-steps", "1000", "--out", tmp]

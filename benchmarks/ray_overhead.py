@@ -23,7 +23,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
 import csv
-import importlib.util
 import json
 import tempfile
 import time
@@ -34,10 +33,9 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def _recipe():
-    spec = importlib.util.spec_from_file_location("de_attack", os.path.join(HERE, "..", "recipes", "de_attack.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    from torchrl_abs.cli import attack
+
+    return attack
 
 
 def per_generation_times(run: str) -> np.ndarray:

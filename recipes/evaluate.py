@@ -1,111 +1,17 @@
-"""Evaluate a policy on its robot's Gymnasium v5 task: return, velocity and fall rate with intervals.
+"""Evaluate a policy on its robot's task: return, velocity and fall rate with intervals.
 
     python recipes/evaluate.py --policy walker2d                      # the shipped policy, 500 episodes
     python recipes/evaluate.py --policy runs/ppo-ant-0/policy.pt --episodes 200 --deterministic
     python recipes/evaluate.py --policy humanoid --json runs/humanoid-eval.json
 
-Runs full episodes (1000 steps unless the policy falls) on the batched env, whose task is
-Gymnasium's bit for bit, with the stochastic policy as in the paper (``--deterministic``: the
-Gaussian's mean). Prints the mean return with its 95% confidence interval, the forward
-velocity, and the fall rate (episodes that terminated before the time limit) with its Wilson
-95% interval: 50 episodes pin a fall rate only to about +-6 points, so the default is 500.
+A thin command line over :func:`torchrl_abs.cli.evaluate.evaluate` (see that module).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import os
 import sys
-import time
 
-import torch
-
-from torchrl_abs.envs import MultiBodyEnv
-from torchrl_abs.evaluation import confidence_interval, proportion_interval
-from torchrl_abs.policies import load_policy, shipped_policies
-from torchrl_abs.ppo import evaluate_policy
-
-#: what evaluate_policy(per_episode=True) adds: lists with one value per episode
-PER_EPISODE = ("returns", "velocities", "lengths", "falls")
-
-
-def make_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument(
-        "--policy", required=True, help=f"policy file, or a shipped policy name ({sorted(shipped_policies())})"
-    )
-    p.add_argument("--episodes", type=int, default=500, help="episodes to run (>= 1)")
-    p.add_argument("--deterministic", action="store_true", help="act with the Gaussian's mean instead of sampling")
-    p.add_argument(
-        "--seed", type=int, default=20_000, help="seed of the episodes (ppo_train's final evaluation: its seed + 20000)"
-    )
-    p.add_argument("--worlds", type=int, default=256, help="worlds simulated at once (>= 1)")
-    p.add_argument("--threads", type=int, default=0, help="physics threads (0: all CPUs)")
-    p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length (>= 1)")
-    p.add_argument("--json", default=None, metavar="FILE", help="also write the summary (and per-episode values) here")
-    return p
-
-
-def evaluate(args: argparse.Namespace) -> dict:
-    """Load, run and summarise; ValueError names a bad argument."""
-    for name in ("episodes", "worlds", "max_episode_steps"):
-        if getattr(args, name) < 1:
-            raise ValueError(f"{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
-    policy = load_policy(args.policy, deterministic=args.deterministic)
-    torch.set_num_threads(1)
-    torch.manual_seed(args.seed)  # the policy samples its actions from torch's generator
-    env = MultiBodyEnv(
-        policy.robot,
-        num_worlds=min(args.episodes, args.worlds),
-        seed=args.seed,
-        num_threads=args.threads or None,
-        max_episode_steps=args.max_episode_steps,
-    )
-    t0 = time.perf_counter()
-    ev = evaluate_policy(env, policy, args.episodes, per_episode=True)
-    seconds = time.perf_counter() - t0
-    env.close()
-    _, r_lo, r_hi = confidence_interval(ev["returns"])
-    falls = sum(ev["falls"])
-    _, f_lo, f_hi = proportion_interval(falls, ev["episodes"])
-    return {
-        "policy": args.policy,
-        "policy_sha256": policy.sha256,
-        "robot": policy.robot,
-        "deterministic": args.deterministic,
-        "seed": args.seed,
-        "max_episode_steps": args.max_episode_steps,
-        **{k: v for k, v in ev.items() if k not in PER_EPISODE},
-        "return_ci95": [r_lo, r_hi],
-        "falls": falls,
-        "fall_rate_ci95": [f_lo, f_hi],
-        "seconds": seconds,
-        "per_episode": {k: ev[k] for k in PER_EPISODE},
-    }
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = make_parser().parse_args(argv)
-    try:
-        s = evaluate(args)
-    except ValueError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    mode = "deterministic" if s["deterministic"] else "stochastic"
-    print(
-        f"{s['policy']} ({s['robot']}, {mode}, {s['episodes']} episodes, seed {s['seed']}): "
-        f"return {s['return_mean']:.0f} ± {s['return_std']:.0f} (mean 95% CI [{s['return_ci95'][0]:.0f}, "
-        f"{s['return_ci95'][1]:.0f}]), velocity {s['velocity_mean']:.2f} m/s, "
-        f"falls {s['falls']}/{s['episodes']} = {100 * s['fall_rate']:.1f}% "
-        f"(95% CI [{100 * s['fall_rate_ci95'][0]:.1f}, {100 * s['fall_rate_ci95'][1]:.1f}]%), {s['seconds']:.0f} s"
-    )
-    if args.json:
-        os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
-        with open(args.json, "w") as f:
-            json.dump(s, f, indent=2)
-    return 0
-
+from torchrl_abs.cli.evaluate import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import shutil
@@ -22,10 +21,9 @@ RECIPE = os.path.join(ROOT, "recipes", "de_attack.py")
 
 
 def _recipe():
-    spec = importlib.util.spec_from_file_location("de_attack", RECIPE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    from torchrl_abs.cli import attack
+
+    return attack
 
 
 def _tiny(policy_file, out, *extra):
@@ -87,11 +85,18 @@ def test_baselines_run_with_the_same_cli(policy_file, tmp_path, optimizer):
         (["--eps", "0"], "eps must be in (0, 1)"),
         (["--eps", "1.5"], "eps must be in (0, 1)"),
         (["--robot", "hopper"], "robot must be one of"),
-        (["--attack", "mass"], "attack must be one of"),
-        (["--pop-size", "3"], "pop-size must be >= 4"),
-        (["--generations", "0"], "generations must be >= 1"),
-        (["--episodes", "0"], "episodes must be >= 1"),
-        (["--optimizer", "pso"], "optimizer must be one of"),
+        (["--attack", "mass"], "argument --attack: invalid choice: 'mass'"),
+        (["--pop-size", "3"], "pop-size must be an integer in [4,"),
+        (["--generations", "0"], "generations must be an integer in [1,"),
+        (["--episodes", "0"], "episodes must be an integer in [1,"),
+        (["--optimizer", "pso"], "argument --optimizer: invalid choice: 'pso'"),
+        (["--crossover", "2"], "crossover must be in [0, 1]"),
+        (["--mutation", "nan"], "mutation must be in [0, 2]"),
+        (["--seed", "-1"], "seed must be an integer in [0, 8999]"),
+        (["--seed", "1e20"], "argument --seed: invalid int value"),
+        (["--worlds", "100000000"], "worlds must be an integer in [1, 10000000]"),
+        (["--worlds", "1000000", "--pop-size", "1000", "--episodes", "100"], "more than the"),
+        (["--resume", "x"], "takes no other option"),
     ],
 )
 def test_bad_arguments_write_nothing(policy_file, tmp_path, capsys, extra, message):
@@ -192,8 +197,8 @@ def test_shipped_policies_are_addressed_by_name(tmp_path):
     recipe = _recipe()
     for name, path in shipped_policies().items():
         args = recipe.make_parser().parse_args(["--robot", name.split("-v")[0], "--policy", name, "--no-render"])
-        cfg = recipe.resolve_config(args)
-        assert cfg["policy"] == name and cfg["policy_sha256"] == policy_digest(path)
+        cfg = recipe.config_from_args(args).resolved()
+        assert cfg.policy == name and cfg.policy_sha256 == policy_digest(path)
 
 
 @pytest.mark.skipif("walker2d" not in shipped_policies(), reason="no shipped walker2d policy")

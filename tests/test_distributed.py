@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 
@@ -25,10 +24,9 @@ def ray_local():
 
 
 def _recipe():
-    spec = importlib.util.spec_from_file_location("de_attack", os.path.join(ROOT, "recipes", "de_attack.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    from torchrl_abs.cli import attack
+
+    return attack
 
 
 def test_ray_evaluation_equals_local(ray_local, policy_file):

@@ -150,14 +150,9 @@ def test_proportion_interval_rejects_impossible_counts():
 
 
 def _evaluate_recipe():
-    import importlib.util
-    import os
+    from torchrl_abs.cli import evaluate
 
-    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "recipes", "evaluate.py")
-    spec = importlib.util.spec_from_file_location("evaluate", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return evaluate
 
 
 def test_evaluate_recipe_reports_falls_with_their_interval(policy_file, tmp_path, capsys):

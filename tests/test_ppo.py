@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 
@@ -11,7 +10,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from torchrl_abs.envs import MultiBodyEnv
+from torchrl_abs.evaluation import Evaluator, evaluate_policy
 from torchrl_abs.policies import (
     ObservationNormalizer,
     PolicySpec,
@@ -22,7 +21,7 @@ from torchrl_abs.policies import (
     save_policy,
     shipped_policies,
 )
-from torchrl_abs.ppo import PPOConfig, ReturnScaler, evaluate_policy
+from torchrl_abs.ppo import PPOConfig, ReturnScaler
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TINY = [
@@ -52,10 +51,9 @@ TINY = [
 
 
 def _recipe():
-    spec = importlib.util.spec_from_file_location("ppo_train", os.path.join(ROOT, "recipes", "ppo_train.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    from torchrl_abs import training
+
+    return training
 
 
 def _spec(obs_dim=17, act_dim=6):
@@ -144,8 +142,8 @@ def test_evaluation_leaves_the_statistics_frozen():
     norm = actor_normalizer(actor)
     norm.update(torch.randn(50, 17))
     before = {k: v.clone() for k, v in norm.state_dict().items()}
-    env = MultiBodyEnv("walker2d", num_worlds=4, seed=0, max_episode_steps=30)
-    result = evaluate_policy(env, actor, episodes=6)
+    evaluator = Evaluator("walker2d", actor, num_worlds=4, max_episode_steps=30)
+    result = evaluate_policy(evaluator, episodes=6, seed=0)
     assert result["episodes"] == 6 and 1 <= result["length_mean"] <= 30
     for k, v in norm.state_dict().items():
         torch.testing.assert_close(v, before[k], rtol=0, atol=0)
@@ -266,7 +264,44 @@ def test_bad_arguments_are_rejected(argv, message, capsys, tmp_path):
 
 def test_resume_without_checkpoint_is_rejected(tmp_path, capsys):
     assert _recipe().main(["--out", str(tmp_path / "none"), "--resume"]) == 2
-    assert "no checkpoint" in capsys.readouterr().err
+    assert "not a resumable ppo run" in capsys.readouterr().err
+
+
+def test_training_refuses_a_folder_that_is_not_its_own(tmp_path, capsys):
+    attack = tmp_path / "attack"
+    attack.mkdir()
+    (attack / "config.json").write_text("{}")
+    (attack / "state.pt").write_bytes(b"x")
+    assert _recipe().main([*TINY, "--out", str(attack)]) == 2
+    assert "holds a attack run, not a ppo run" in capsys.readouterr().err
+    assert sorted(os.listdir(attack)) == ["config.json", "state.pt"]
+
+
+def test_ctrl_c_saves_a_checkpoint_and_prints_the_resume_command(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    argv = [*TINY, "--total-frames", "200000", "--checkpoint-every", "1000", "--out", str(out)]
+    proc = subprocess.Popen(
+        [sys.executable, os.path.join(ROOT, "recipes", "ppo_train.py"), *argv],
+        env={**os.environ, "PYTHONPATH": ROOT},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.time() + 120
+    while time.time() < deadline and not (out / "logs").exists():
+        time.sleep(0.2)
+    time.sleep(3.0)  # some iterations in
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-2000:]
+    assert "--resume" in err and "Traceback" not in err
+    state = torch.load(out / "checkpoint.pt", weights_only=True)
+    assert state["iteration"] >= 1
 
 
 def test_paper_preset_has_the_paper_values():

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 
@@ -87,9 +86,8 @@ def test_missing_gl_gives_the_fix(monkeypatch, tmp_path, capsys):
     monkeypatch.setattr(mujoco, "Renderer", broken)
     with pytest.raises(RuntimeError, match="MUJOCO_GL=egl"):
         viz.check_rendering()
-    spec = importlib.util.spec_from_file_location("de_attack", os.path.join(ROOT, "recipes", "de_attack.py"))
-    recipe = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(recipe)
+    from torchrl_abs.cli import attack as recipe
+
     pspec = PolicySpec(17, 6, (-1.0,) * 6, (1.0,) * 6)
     policy = save_policy(tmp_path / "p.pt", make_actor(pspec), pspec, robot="walker2d")
     out = tmp_path / "run"
@@ -127,10 +125,9 @@ def test_com_shift_follows_a_heavier_part():
     assert same["shift_m"] == [0.0, 0.0, 0.0]
 
 
-def test_sweep_reuses_finished_runs(tmp_path, monkeypatch):
-    spec = importlib.util.spec_from_file_location("sweep", os.path.join(ROOT, "recipes", "sweep.py"))
-    sweep = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(sweep)
+def test_sweep_reuses_finished_runs_only_when_their_settings_match(tmp_path, monkeypatch, capsys):
+    from torchrl_abs import sweep
+
     pspec = PolicySpec(17, 6, (-1.0,) * 6, (1.0,) * 6)
     torch.manual_seed(0)
     policy = save_policy(tmp_path / "p.pt", make_actor(pspec), pspec, robot="walker2d")
@@ -138,34 +135,35 @@ def test_sweep_reuses_finished_runs(tmp_path, monkeypatch):
     tiny = ["--policy", str(policy), "--pop-size", "4", "--generations", "1", "--episodes", "2", "--repeats", "2"]
     tiny += ["--max-episode-steps", "30", "--worlds", "8"]
     argv = ["--robot", "walker2d", "--eps", "0", "0.05", "--out", str(out), "--no-render", *tiny]
-    assert sweep.run_sweep(argv) == 0
+    assert sweep.main(argv) == 0
     rows = (out / "sweep.csv").read_text().splitlines()
     assert len(rows) == 1 + 4 and (out / "sweep.png").is_file()
     stamps = {p: os.path.getmtime(out / p / "result.json") for p in ("length-eps0.05", "thickness-eps0.05")}
     calls = []
-    original = sweep._attack_recipe
+    original = sweep.run_attack
 
-    def counting():
-        recipe = original()
-        main = recipe.main
+    def counting(*a, **k):
+        calls.append(a)
+        return original(*a, **k)
 
-        def wrapped(a):
-            calls.append(a)
-            return main(a)
-
-        recipe.main = wrapped
-        return recipe
-
-    monkeypatch.setattr(sweep, "_attack_recipe", counting)
-    assert sweep.run_sweep(argv) == 0
+    monkeypatch.setattr(sweep, "run_attack", counting)
+    assert sweep.main(argv) == 0
     assert calls == []  # nothing recomputed
     assert stamps == {p: os.path.getmtime(out / p / "result.json") for p in stamps}
     clean = [r for r in rows[1:] if r.split(",")[1] == "0.0"]
     assert len(clean) == 2 and clean[0].split(",")[2] == clean[1].split(",")[2]
     result = json.loads((out / "length-eps0.05" / "result.json").read_text())
     assert "asymmetry" in result["diagnostics"] and "center_of_mass" in result["diagnostics"]
+    capsys.readouterr()
+    # other settings than the finished runs': refused, naming the difference, nothing recomputed
+    other = [a if a != "1" else "2" for a in argv]  # --generations 2
+    assert sweep.main(other) == 2
+    assert "generations: 1 -> 2" in capsys.readouterr().err
+    assert sweep.main([*argv, "--seed", "3"]) == 2
+    assert "seed: 0 -> 3" in capsys.readouterr().err
     # the policy file replaced by another one: the finished runs are no longer reused
     torch.manual_seed(1)
     save_policy(tmp_path / "p.pt", make_actor(pspec), pspec, robot="walker2d")
-    assert sweep.run_sweep(argv) == 2
+    assert sweep.main(argv) == 2
+    assert "not the file this run started with" in capsys.readouterr().err
     assert calls == []

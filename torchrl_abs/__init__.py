@@ -22,11 +22,16 @@ _LAZY = {
     "DifferentialEvolution": "torchrl_abs.evolution",
     "CMAES": "torchrl_abs.evolution",
     "RandomSearch": "torchrl_abs.evolution",
+    "AttackConfig": "torchrl_abs.attack",
+    "AttackResult": "torchrl_abs.attack",
+    "run_attack": "torchrl_abs.attack",
 }
 
 __all__ = [
     "ATTACKS",
     "CMAES",
+    "AttackConfig",
+    "AttackResult",
     "BodyShapeSpace",
     "DifferentialEvolution",
     "Evaluator",
@@ -40,6 +45,7 @@ __all__ = [
     "load_policy",
     "register_robot",
     "robot_names",
+    "run_attack",
     "save_policy",
 ]
 

@@ -24,7 +24,7 @@ from torchrl.envs import step_mdp
 
 from torchrl_abs.envs import DELTA_KEY, MultiBodyEnv
 
-__all__ = ["EpisodeNoise", "Evaluator", "confidence_interval", "proportion_interval"]
+__all__ = ["EpisodeNoise", "Evaluator", "confidence_interval", "evaluate_policy", "proportion_interval"]
 
 
 class EpisodeNoise:
@@ -49,7 +49,12 @@ class Evaluator:
         deterministic: act with the policy's mode instead of sampling (default: sample, as
             the paper evaluates the stochastic policy).
         max_episode_steps: episode length.
-        num_threads, backend, follow_body_height: passed to the env.
+        num_threads, backend, follow_body_height, task_kwargs: passed to the env (e.g.
+            ``terminate_when_unhealthy=False`` to keep simulating after a fall, as the videos do).
+
+    This is the project's one episode loop: the attack, the held-out selection, the final
+    evaluation, training-time evaluation (:func:`evaluate_policy`), ``recipes/evaluate.py`` and
+    the videos (:func:`torchrl_abs.viz.record_episode`, through ``on_step``) all run it.
     """
 
     def __init__(
@@ -65,6 +70,7 @@ class Evaluator:
         num_threads: int | None = None,
         backend: str = "auto",
         follow_body_height: bool = False,
+        **task_kwargs,
     ):
         self.env = MultiBodyEnv(
             robot,
@@ -76,6 +82,7 @@ class Evaluator:
             backend=backend,
             follow_body_height=follow_body_height,
             max_episode_steps=max_episode_steps,
+            **task_kwargs,
         )
         if getattr(policy, "robot", robot) != robot:
             raise ValueError(f"policy is for robot {policy.robot!r}, the evaluator for {robot!r}")
@@ -116,7 +123,7 @@ class Evaluator:
 
     # ------------------------------------------------------------------ episodes
     @torch.no_grad()
-    def evaluate(self, deltas, episodes: int, seeds=None, progress=None) -> TensorDict:
+    def evaluate(self, deltas, episodes: int, seeds=None, progress=None, on_step=None) -> TensorDict:
         """Run ``episodes`` episodes of each body.
 
         Args:
@@ -125,6 +132,9 @@ class Evaluator:
             seeds: (N, M) int64 episode seeds; default ``m`` for every candidate (common
                 random numbers over candidates).
             progress: optional callable ``progress(episodes_done)``.
+            on_step: optional callable ``on_step(env, td)`` after every env step, with the
+                step's TensorDict (``td["next", "reward"]``, ...) while the worlds still hold
+                the new state (e.g. to render a frame).
 
         Returns:
             TensorDict [N, M]: ``return`` (float64), ``length``, ``fell`` (terminated before
@@ -192,6 +202,8 @@ class Evaluator:
             base = noise[torch.arange(B), t.clamp(max=self.noise.max_steps - 1)]
             td["action"] = self.actions(td["observation"], base)
             td = env.step(td)
+            if on_step is not None:
+                on_step(env, td)
             nxt = td["next"]
             self.steps_simulated += int(active.sum())
             r = nxt["reward"].reshape(B).to(torch.float64)
@@ -216,6 +228,42 @@ class Evaluator:
                 if next_episode < total:
                     td, _ = assign(worlds, td)
         return TensorDict({k: v.reshape(N, M) for k, v in out.items()}, batch_size=[N, M])
+
+
+@torch.no_grad()
+def evaluate_policy(
+    evaluator: Evaluator, episodes: int, *, seed: int = 0, per_episode: bool = False, progress=None
+) -> dict:
+    """Full episodes of the evaluator's policy on the clean body, episode ``i`` with seed ``seed + i``.
+
+    Returns mean/std return, mean forward velocity (m/s), fall rate and mean length; with
+    ``per_episode`` also the lists ``returns``, ``velocities``, ``lengths`` and ``falls``.
+    Same seed, same episodes (reset noise and action noise come from each episode's seed).
+    """
+    episodes = int(episodes)
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    zero = torch.zeros(1, evaluator.space.dim, dtype=torch.float64)
+    seeds = (int(seed) + torch.arange(episodes)).reshape(1, episodes)
+    out = evaluator.evaluate(zero, episodes, seeds=seeds, progress=progress)[0]
+    returns, lengths = out["return"].numpy(), out["length"].numpy()
+    velocities, falls = out["x_velocity"].numpy(), out["fell"].numpy() | out["unstable"].numpy()
+    summary = {
+        "return_mean": float(np.mean(returns)),
+        "return_std": float(np.std(returns)),
+        "velocity_mean": float(np.mean(velocities)),
+        "fall_rate": float(np.mean(falls)),
+        "length_mean": float(np.mean(lengths)),
+        "episodes": episodes,
+    }
+    if per_episode:
+        summary.update(
+            returns=returns.tolist(),
+            velocities=velocities.tolist(),
+            lengths=lengths.tolist(),
+            falls=[bool(f) for f in falls],
+        )
+    return summary
 
 
 def _rowwise(module: torch.nn.Module, x: torch.Tensor):

@@ -9,14 +9,12 @@ import argparse
 import dataclasses
 from dataclasses import dataclass, field, fields
 
-import numpy as np
 import torch
 
-from torchrl_abs.robots import get_robot
+from torchrl_abs.robots import get_robot, simulated_robots
 
-__all__ = ["PRESETS", "PPOConfig", "ReturnScaler", "config_from_args", "evaluate_policy", "make_parser"]
+__all__ = ["PRESETS", "PPOConfig", "ReturnScaler", "config_from_args", "make_parser", "preset_values"]
 
-ROBOTS = ("walker2d", "ant", "humanoid", "dmc-walker")
 ENVS = ("batched", "gym", "parallel")
 
 
@@ -24,7 +22,9 @@ ENVS = ("batched", "gym", "parallel")
 class PPOConfig:
     """PPO hyperparameters (each field's ``help`` is its CLI help)."""
 
-    robot: str = field(default="walker2d", metadata={"help": f"robot to train, one of {list(ROBOTS)}"})
+    robot: str = field(
+        default="walker2d", metadata={"help": "robot to train: a registered robot with a task (see torchrl_abs.robots)"}
+    )
     preset: str = field(default="tuned", metadata={"help": "'tuned' (fast, per robot) or 'paper' (SMC 2022 values)"})
     env: str = field(
         default="batched",
@@ -93,8 +93,8 @@ class PPOConfig:
         return self.init_log_std + (self.final_log_std - self.init_log_std) * frac
 
     def validate(self) -> PPOConfig:
-        if self.robot not in ROBOTS:
-            raise ValueError(f"robot must be one of {list(ROBOTS)}, got {self.robot!r}")
+        if self.robot not in simulated_robots():
+            raise ValueError(f"robot must be one of {simulated_robots()}, got {self.robot!r}")
         if self.preset not in PRESETS:
             raise ValueError(f"preset must be one of {list(PRESETS)}, got {self.preset!r}")
         if self.env not in ENVS:
@@ -122,22 +122,21 @@ class PPOConfig:
         return self
 
 
-#: per-preset, per-robot overrides of the defaults. "paper": the SMC 2022 hyperparameters
-#: (lr 3e-5, 10 epochs, clip 0.1, minibatch 256, horizon 2048); "tuned": large-batch
-#: settings that use the batched env well on a few cores.
+#: per-preset overrides of the defaults: "paper", the SMC 2022 hyperparameters (lr 3e-5,
+#: 10 epochs, clip 0.1, minibatch 256, horizon 2048), the same for every robot; "tuned",
+#: large-batch settings that use the batched env well on a few cores, per robot (a robot
+#: not listed, e.g. one a user registered, trains with the defaults).
+PAPER_HYPERPARAMETERS: dict = {
+    "lr": 3e-5,
+    "epochs": 10,
+    "clip_epsilon": 0.1,
+    "minibatch_size": 256,
+    "num_worlds": 1,
+    "rollout_steps": 2048,
+    "anneal_lr": False,
+}
 PRESETS: dict[str, dict[str, dict]] = {
-    "paper": {
-        robot: {
-            "lr": 3e-5,
-            "epochs": 10,
-            "clip_epsilon": 0.1,
-            "minibatch_size": 256,
-            "num_worlds": 1,
-            "rollout_steps": 2048,
-            "anneal_lr": False,
-        }
-        for robot in ROBOTS
-    },
+    "paper": {},  # PAPER_HYPERPARAMETERS for every robot
     "tuned": {
         "walker2d": {},
         "ant": {"total_frames": 15_000_000},
@@ -151,6 +150,13 @@ PRESETS: dict[str, dict[str, dict]] = {
         "dmc-walker": {"total_frames": 10_000_000},
     },
 }
+
+
+def preset_values(preset: str, robot: str) -> dict:
+    """The overrides of ``preset`` for ``robot`` (a copy)."""
+    if preset == "paper":
+        return dict(PAPER_HYPERPARAMETERS)
+    return dict(PRESETS[preset].get(robot, {}))
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -188,9 +194,9 @@ def config_from_args(args: argparse.Namespace) -> PPOConfig:
     preset = args.preset or PPOConfig.preset
     if preset not in PRESETS:
         raise ValueError(f"preset must be one of {list(PRESETS)}, got {preset!r}")
-    if robot not in ROBOTS:
-        raise ValueError(f"robot must be one of {list(ROBOTS)}, got {robot!r}")
-    values = {**PRESETS[preset][robot]}
+    if robot not in simulated_robots():
+        raise ValueError(f"robot must be one of {simulated_robots()}, got {robot!r}")
+    values = preset_values(preset, robot)
     for f in fields(PPOConfig):
         v = getattr(args, f.name, None)
         if v is not None:
@@ -239,50 +245,3 @@ class ReturnScaler:
 
     def load_state_dict(self, state: dict) -> None:
         self.ret, self.mean, self.var, self.count = state["ret"], state["mean"], state["var"], state["count"]
-
-
-@torch.no_grad()
-def evaluate_policy(env, policy, episodes: int, *, per_episode: bool = False) -> dict:
-    """Run ``episodes`` full episodes (one per world, in batches of the env's size).
-
-    Returns mean/std return, mean forward velocity (m/s), fall rate and mean length; with
-    ``per_episode`` also the lists ``returns``, ``velocities``, ``lengths`` and ``falls``.
-    """
-    B = env.batch_size[0]
-    returns, lengths, velocities, falls = [], [], [], []
-    remaining = episodes
-    while remaining > 0:
-        td = env.reset()
-        ret = torch.zeros(B, dtype=torch.float64)
-        vel = torch.zeros(B, dtype=torch.float64)
-        length = torch.zeros(B, dtype=torch.long)
-        alive = torch.ones(B, dtype=torch.bool)
-        fell = torch.zeros(B, dtype=torch.bool)
-        while alive.any():
-            td = policy(td)
-            td = env.step(td)
-            nxt = td["next"]
-            r = nxt["reward"].reshape(B).to(torch.float64)
-            ret += torch.where(alive, r, 0.0)
-            vel += torch.where(alive, nxt["info", "x_velocity"].reshape(B).to(torch.float64), 0.0)
-            length += alive.long()
-            fell |= alive & nxt["terminated"].reshape(B)
-            alive &= ~nxt["done"].reshape(B)
-            td = nxt.exclude("reward", "done", "terminated", "truncated")
-        take = min(B, remaining)
-        returns += ret[:take].tolist()
-        lengths += length[:take].tolist()
-        velocities += (vel[:take] / length[:take].clamp(min=1)).tolist()
-        falls += fell[:take].tolist()
-        remaining -= take
-    summary = {
-        "return_mean": float(np.mean(returns)),
-        "return_std": float(np.std(returns)),
-        "velocity_mean": float(np.mean(velocities)),
-        "fall_rate": float(np.mean(falls)),
-        "length_mean": float(np.mean(lengths)),
-        "episodes": len(returns),
-    }
-    if per_episode:
-        summary.update(returns=returns, velocities=velocities, lengths=lengths, falls=[bool(f) for f in falls])
-    return summary

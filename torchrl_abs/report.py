@@ -1,50 +1,89 @@
-"""Tables, JSON and plots for an attack's run folder."""
+"""Tables, CSV, JSON and plots for run folders (every file written atomically)."""
 
 from __future__ import annotations
 
 import csv
-import json
-import os
+import io
 
 import numpy as np
 
-__all__ = ["plot_fitness", "write_history_csv", "write_json", "write_table"]
+from torchrl_abs.io import atomic_write, write_json
+
+__all__ = ["diagnostics_text", "plot_fitness", "pyplot", "write_csv", "write_history_csv", "write_json", "write_table"]
 
 
-def write_json(path: str, payload: dict) -> None:
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(payload, f, indent=2)
-    os.replace(tmp, path)
-
-
-def write_history_csv(path: str, history: list[dict]) -> None:
-    if not history:
-        return
-    keys = list(history[0].keys())
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        w.writerows(history)
-
-
-def write_table(path: str, names: list[str], delta: np.ndarray, nominal: np.ndarray, *, title: str) -> str:
-    """Per-part perturbation in percent, like the paper's Tables I-III (Markdown)."""
-    lines = [f"# {title}", "", "| body part | nominal | perturbed | delta (%) |", "|---|---:|---:|---:|"]
-    for name, d, b in zip(names, np.asarray(delta), np.asarray(nominal), strict=True):
-        lines.append(f"| {name} | {b:.4f} | {b * (1 + d):.4f} | {100 * d:+.2f} |")
-    text = "\n".join(lines) + "\n"
-    with open(path, "w") as f:
-        f.write(text)
-    return text
-
-
-def plot_fitness(path: str, history: list[dict], *, title: str, clean: float | None = None) -> None:
+def pyplot():
+    """matplotlib's pyplot on the file-only Agg backend (no display needed): the one plotting setup."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def write_csv(path: str, rows: list[dict], fieldnames: list[str] | None = None) -> None:
+    """Rows of dicts as CSV (columns: ``fieldnames`` or the union of the rows' keys, in order)."""
+    if fieldnames is None:
+        fieldnames = list(dict.fromkeys(k for row in rows for k in row))
+    buffer = io.StringIO(newline="")
+    w = csv.DictWriter(buffer, fieldnames=fieldnames)
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write(path, buffer.getvalue())
+
+
+def write_history_csv(path: str, history: list[dict]) -> None:
+    if history:
+        write_csv(path, history, list(history[0].keys()))
+
+
+def write_table(path: str | None, names: list[str], delta: np.ndarray, nominal: np.ndarray, *, title: str) -> str:
+    """Per-part perturbation in percent, like the paper's Tables I-III (Markdown); ``path=None``: text only."""
+    lines = [f"# {title}", "", "| body part | nominal | perturbed | delta (%) |", "|---|---:|---:|---:|"]
+    for name, d, b in zip(names, np.asarray(delta), np.asarray(nominal), strict=True):
+        lines.append(f"| {name} | {b:.4f} | {b * (1 + d):.4f} | {100 * d:+.2f} |")
+    text = "\n".join(lines) + "\n"
+    if path is not None:
+        atomic_write(path, text)
+    return text
+
+
+def diagnostics_text(diag: dict, summary: dict, reduction: float, selection: dict | None = None) -> str:
+    """The rewards, the held-out selection and the body diagnostics of an attack (Markdown)."""
+    a, c = diag["asymmetry"], diag["center_of_mass"]
+    lines = ["", "## Rewards (Eq. 9: mean of R M-episode means, 95% CI)", ""]
+    for name in ("clean", "attacked", "random"):
+        s = summary[name]
+        lines.append(f"- {name}: {s['mean']:.1f} [{s['ci95'][0]:.1f}, {s['ci95'][1]:.1f}], falls {s['fall_rate']:.0%}")
+    lines.append(f"- reduction: {reduction:.1f}%")
+    if selection and selection.get("method") == "heldout":
+        lines += [
+            "",
+            "## Held-out selection",
+            "",
+            f"- {selection['top']} best distinct bodies of the search re-evaluated on {selection['episodes']} "
+            "held-out episodes each",
+            f"- chosen: search fitness {selection['chosen_search_fitness']:.1f}, "
+            f"held-out {selection['chosen_heldout_fitness']:.1f}",
+        ]
+        if selection.get("search_winner_heldout_fitness") is not None:
+            lines.append(
+                f"- the search's own best: search fitness {selection['candidates'][0]['search_fitness']:.1f}, "
+                f"held-out {selection['search_winner_heldout_fitness']:.1f}"
+            )
+    lines += ["", "## Diagnostics", ""]
+    if a["index"] is not None:
+        lines.append(f"- left-right asymmetry index: {a['index']:.2f} (0 symmetric, 1 fully opposite)")
+        lines += [f"  - {k}: {v:+.2f} points" for k, v in a["pairs"].items()]
+    shift = ", ".join(f"{v * 100:+.2f}" for v in c["shift_m"])
+    lines.append(f"- centre of mass shift in the root frame (x, y, z): ({shift}) cm")
+    lines.append(f"- mass: {c['mass_clean_kg']:.3f} -> {c['mass_perturbed_kg']:.3f} kg")
+    return "\n".join(lines) + "\n"
+
+
+def plot_fitness(path: str, history: list[dict], *, title: str, clean: float | None = None) -> None:
+    plt = pyplot()
     g = [h["generation"] for h in history]
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(g, [h["best"] for h in history], "o-", label="best so far (G_min)")
@@ -54,6 +93,9 @@ def plot_fitness(path: str, history: list[dict], *, title: str, clean: float | N
     ax.fill_between(g, mean - std, mean + std, alpha=0.2, label="population ± std")
     if clean is not None:
         ax.axhline(clean, color="k", ls="--", lw=1, label="clean body")
+        lo, hi = ax.get_ylim()  # keep the reference line inside the axes, not on their edge
+        top = max(hi, clean)
+        ax.set_ylim(min(lo, 0.0), top + 0.08 * (top - min(lo, 0.0)))
     ax.set_xlabel("generation")
     ax.set_ylabel("mean return of M episodes (fitness)")
     ax.set_title(title)

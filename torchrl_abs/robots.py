@@ -1,10 +1,12 @@
-"""The robot registry: a name maps to an MJCF source and the human names of its parts.
+"""The robot registry: everything the package knows about a robot, in one place.
 
 A robot is an MJCF file read as it is installed (Gymnasium's and dm_control's files are
-read, never modified) plus, optionally, a table of display names for its geoms so that
-reports use the names of the paper's tables ("right thigh", "left back foot", ...).
-Which parts exist, their lengths and thicknesses are derived from the MJCF itself by
-:mod:`torchrl_abs.morphology`; nothing here is a hand-typed coordinate.
+read, never modified), the locomotion task its worlds run (observation, reward, termination),
+the Gymnasium id of that task when there is one, the paper's DE population size, and a table
+of display names for its geoms so that reports use the names of the paper's tables ("right
+thigh", "left back foot", ...). Which parts exist, their lengths and thicknesses are derived
+from the MJCF itself by :mod:`torchrl_abs.morphology`; nothing here is a hand-typed
+coordinate. The batched env, training, the attack and the benchmarks all read this registry.
 
 Adding a robot::
 
@@ -18,7 +20,7 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-__all__ = ["Robot", "get_robot", "register_robot", "robot_names"]
+__all__ = ["Robot", "get_robot", "register_robot", "robot_names", "simulated_robots"]
 
 
 def _gymnasium_asset(filename: str) -> Callable[[], str]:
@@ -28,6 +30,19 @@ def _gymnasium_asset(filename: str) -> Callable[[], str]:
         return os.path.join(os.path.dirname(gymnasium.__file__), "envs", "mujoco", "assets", filename)
 
     return path
+
+
+def _task(class_name: str) -> Callable[..., object]:
+    """A lazy factory of one of :mod:`torchrl_abs.envs.tasks`' tasks (that module imports the
+    morphology, which imports this registry)."""
+
+    def make(**overrides):
+        from torchrl_abs.envs import tasks
+
+        return getattr(tasks, class_name)(**overrides)
+
+    make.__qualname__ = class_name
+    return make
 
 
 def _dm_control_suite_asset(filename: str) -> Callable[[], str]:
@@ -51,6 +66,11 @@ class Robot:
             underscores turned into spaces. Order of parts is always the MJCF order.
         gym_id: the Gymnasium id whose task this robot runs (``None`` if none).
         exclude_geoms: geoms that are not body parts (e.g. decorations).
+        task: factory ``task(**overrides) -> Task`` of the locomotion task the batched env
+            runs for this robot (``None``: the robot has a body-shape model but no task, so it
+            can be drawn and exported, not simulated, trained or attacked).
+        paper_pop_size: the DE population size of the paper's experiments (2 x its thickness
+            dimensions); ``None``: the attack uses 2 x the dimensions of the searched space.
     """
 
     name: str
@@ -58,6 +78,14 @@ class Robot:
     part_names: dict[str, str] = field(default_factory=dict)
     gym_id: str | None = None
     exclude_geoms: tuple[str, ...] = ()
+    task: Callable[..., object] | None = None
+    paper_pop_size: int | None = None
+
+    def make_task(self, **overrides):
+        """The robot's task with keyword overrides of its constants (ValueError without one)."""
+        if self.task is None:
+            raise ValueError(f"robot {self.name!r} has no task: register it with Robot(task=...) to simulate it")
+        return self.task(**overrides)
 
     def resolve_xml_path(self) -> str:
         path = self.xml_path() if callable(self.xml_path) else self.xml_path
@@ -75,6 +103,8 @@ WALKER2D = Robot(
     name="walker2d",
     xml_path=_gymnasium_asset("walker2d_v5.xml"),
     gym_id="Walker2d-v5",
+    task=_task("Walker2dTask"),
+    paper_pop_size=14,
     part_names={
         "torso_geom": "torso",
         "thigh_geom": "right thigh",
@@ -93,6 +123,8 @@ ANT = Robot(
     name="ant",
     xml_path=_gymnasium_asset("ant.xml"),
     gym_id="Ant-v5",
+    task=_task("AntTask"),
+    paper_pop_size=26,
     part_names={
         "torso_geom": "torso",
         "aux_1_geom": "left front thigh",
@@ -114,6 +146,8 @@ HUMANOID = Robot(
     name="humanoid",
     xml_path=_gymnasium_asset("humanoid.xml"),
     gym_id="Humanoid-v5",
+    task=_task("HumanoidTask"),
+    paper_pop_size=38,
     part_names={
         "torso1": "torso",
         "head": "head",
@@ -139,6 +173,8 @@ DMC_WALKER = Robot(
     name="dmc-walker",
     xml_path=_dm_control_suite_asset("walker.xml"),
     gym_id=None,
+    task=_task("DMCWalkerTask"),
+    paper_pop_size=14,  # as Walker2d: the same seven parts
     part_names={
         "torso": "torso",
         "right_thigh": "right thigh",
@@ -156,6 +192,11 @@ _REGISTRY: dict[str, Robot] = {r.name: r for r in (WALKER2D, ANT, HUMANOID, DMC_
 def robot_names() -> list[str]:
     """Names of the registered robots."""
     return list(_REGISTRY)
+
+
+def simulated_robots() -> list[str]:
+    """Names of the registered robots that have a task (the batched env can run them)."""
+    return [name for name, robot in _REGISTRY.items() if robot.task is not None]
 
 
 def get_robot(name: str | Robot) -> Robot:

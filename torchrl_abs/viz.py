@@ -26,6 +26,7 @@ __all__ = [
     "filmstrip",
     "part_colours",
     "record_episode",
+    "render_attack",
     "render_body",
     "side_by_side",
     "write_video",
@@ -108,10 +109,9 @@ def render_body(
 
 def side_by_side(images: list[np.ndarray], labels: list[str] | None = None, path: str | None = None) -> np.ndarray:
     """Concatenate images horizontally (with titles when matplotlib is there) and write a PNG."""
-    import matplotlib
+    from torchrl_abs.report import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, axes = plt.subplots(1, len(images), figsize=(3.2 * len(images), 3.5))
     axes = np.atleast_1d(axes)
@@ -132,10 +132,9 @@ def filmstrip(
     rows: list[list[np.ndarray]], labels: list[str], path: str, *, frames: int = 8, steps_per_frame: int = 1
 ) -> np.ndarray:
     """Evenly spaced frames of each animation, one row per animation (paper Figs. 3c, 5c, 7c)."""
-    import matplotlib
+    from torchrl_abs.report import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, axes = plt.subplots(len(rows), frames, figsize=(1.6 * frames, 1.8 * len(rows)), squeeze=False)
     for r, (seq, label) in enumerate(zip(rows, labels, strict=True)):
@@ -193,45 +192,103 @@ def record_episode(
     width: int = 320,
     height: int = 240,
     colour: bool = True,
+    progress=None,
 ) -> tuple[list[np.ndarray], dict]:
     """Frames of one episode of ``policy`` on the body ``delta`` (same seed: same noise).
 
-    The simulation runs for ``steps`` env steps even after a fall, so that the fall is seen.
-    Returns ``(frames, info)`` with ``info["fell_at"]`` (step of the first termination or None)
-    and ``info["return"]`` (return up to the first termination or the end).
+    The episode runs on the :class:`~torchrl_abs.evaluation.Evaluator` (the same loop, reset
+    noise and action noise as an attack's episode of that seed), for ``steps`` env steps even
+    after a fall, so that the fall is seen; a frame is rendered every ``every`` steps.
+    Returns ``(frames, info)`` with ``info["fell_at"]`` (step of the first unhealthy state or
+    None) and ``info["return"]`` (return up to that step or the end). ``progress(done, total)``
+    is called with the steps simulated.
     """
     import torch
 
-    from torchrl_abs.envs import MultiBodyEnv
-    from torchrl_abs.evaluation import EpisodeNoise, Evaluator
+    from torchrl_abs.evaluation import Evaluator
 
-    env = MultiBodyEnv(robot, num_worlds=1, attack=attack, eps=eps, max_episode_steps=10**9)
-    reset = env.reset_with_delta(torch.as_tensor(np.asarray(delta, dtype=np.float64)[None]))
-    reset["episode_seed"] = torch.tensor([seed])
-    td = env.reset(reset)
-    actor = Evaluator(robot, policy, attack=attack, eps=eps, num_worlds=1, max_episode_steps=steps)
-    noise = EpisodeNoise(steps, env.nu).table(seed)
-    model = env.worlds.models[0]
-    if colour:
-        model = colour_body(model, *part_colours(env.space, delta), eps)
-    frames, fell_at, ret = [], None, 0.0
+    ev = Evaluator(
+        robot,
+        policy,
+        attack=attack,
+        eps=eps,
+        num_worlds=1,
+        max_episode_steps=steps,
+        num_threads=1,
+        terminate_when_unhealthy=False,
+    )
+    frames: list[np.ndarray] = []
+    state = {"t": 0, "fell_at": None, "return": 0.0, "renderer": None, "model": None}
     cam = BodyCamera(distance=None)
-    with mujoco.Renderer(model, height, width) as r:
-        for t in range(steps):
-            td["action"] = actor.actions(td["observation"], noise[t : t + 1])
-            td = env.step(td)
-            if fell_at is None:
-                ret += float(td["next", "reward"])
-                if bool(td["next", "terminated"]):
-                    fell_at = t + 1
-            td = td["next"].exclude("reward", "done", "terminated", "truncated")
-            if t % every == 0:
-                data = env.worlds.get_data(0)
-                mujoco.mj_forward(env.worlds.models[0], data)
-                camera = cam.make(model, data)
-                camera.lookat[2] = max(0.6, camera.lookat[2])
-                r.update_scene(data, camera=camera)
-                frames.append(r.render().copy())
-    actor.close()
-    env.close()
-    return frames, {"fell_at": fell_at, "return": ret}
+
+    def on_step(env, td) -> None:
+        t = state["t"]
+        if state["fell_at"] is None:
+            state["return"] += float(td["next", "reward"].reshape(-1)[0])
+            if not env.healthy()[0] or bool(td["next", "terminated"].reshape(-1)[0]):
+                state["fell_at"] = t + 1
+        if t % every == 0:
+            model = env.worlds.models[0]
+            if state["renderer"] is None:
+                state["model"] = colour_body(model, *part_colours(env.space, delta), eps) if colour else model
+                state["renderer"] = mujoco.Renderer(state["model"], height, width)
+            data = env.worlds.get_data(0)
+            mujoco.mj_forward(model, data)
+            camera = cam.make(state["model"], data)
+            camera.lookat[2] = max(0.6, camera.lookat[2])
+            state["renderer"].update_scene(data, camera=camera)
+            frames.append(state["renderer"].render().copy())
+        state["t"] = t + 1
+        if progress is not None:
+            progress(state["t"], steps)
+
+    try:
+        d = torch.as_tensor(np.asarray(delta, dtype=np.float64)[None])
+        ev.evaluate(d, 1, seeds=torch.tensor([[int(seed)]]), on_step=on_step)
+    finally:
+        if state["renderer"] is not None:
+            state["renderer"].close()
+        ev.close()
+    return frames, {"fell_at": state["fell_at"], "return": state["return"]}
+
+
+def render_attack(out: str, space, policy, delta, *, steps: int = 300, seed: int | None = None, progress=None) -> None:
+    """An attack's pictures in ``out``: body.png (clean beside adversarial, colour-coded),
+    filmstrip.png and walk.mp4 (clean and attacked body side by side, same policy and seed).
+
+    ``progress(done, total)`` counts the simulated steps of both episodes.
+    """
+    from torchrl_abs.attack.config import FINAL_SEED_BASE
+
+    seed = FINAL_SEED_BASE if seed is None else seed
+    eps, attack = space.eps, space.attack
+    delta = np.asarray(delta, dtype=np.float64)
+    zero = np.zeros(space.dim)
+    images = [
+        render_body(colour_body(space.apply(d), *part_colours(space, d), eps), width=360, height=360)
+        for d in (zero, delta)
+    ]
+    side_by_side(images, ["clean", f"{attack} attack, eps {eps}"], os.path.join(out, "body.png"))
+    every = 3
+    kwargs = dict(attack=attack, eps=eps, seed=seed, steps=steps, every=every)
+    done = [0, 0]
+
+    def report(k):
+        return (
+            None if progress is None else (lambda n, _total: (done.__setitem__(k, n), progress(sum(done), 2 * steps)))
+        )
+
+    clean_frames, clean_info = record_episode(space.robot.name, policy, zero, progress=report(0), **kwargs)
+    adv_frames, adv_info = record_episode(space.robot.name, policy, delta, progress=report(1), **kwargs)
+
+    def label(name, info):
+        return f"{name}" + (f" (falls at {info['fell_at']})" if info["fell_at"] else "")
+
+    filmstrip(
+        [clean_frames, adv_frames],
+        [label("clean", clean_info), label("attacked", adv_info)],
+        os.path.join(out, "filmstrip.png"),
+        steps_per_frame=every,
+    )
+    both = [np.concatenate([a, b], axis=1) for a, b in zip(clean_frames, adv_frames, strict=True)]
+    write_video(both, os.path.join(out, "walk.mp4"), fps=20)

@@ -157,6 +157,10 @@ class MultiBodyEnv(EnvBase):
         """Mark worlds as done so that, with ``freeze_done``, they are not simulated until reset."""
         self._done[np.asarray(worlds)] = True
 
+    def healthy(self) -> np.ndarray:
+        """(B,) bool: whether each world's current state is inside the task's healthy windows."""
+        return np.asarray(self.task.healthy(self.worlds.state, self._z_range), dtype=bool)
+
     @property
     def delta(self) -> np.ndarray:
         """(B, D) the perturbation each world currently carries."""

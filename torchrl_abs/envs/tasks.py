@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-__all__ = ["TASKS", "AntTask", "DMCWalkerTask", "HumanoidTask", "Task", "Walker2dTask", "get_task"]
+__all__ = ["AntTask", "DMCWalkerTask", "HumanoidTask", "Task", "Walker2dTask", "get_task"]
 
 
 #: info terms of the tasks with planar velocity and a contact cost (Ant, Humanoid)
@@ -284,16 +284,11 @@ class DMCWalkerTask(Task):
         return qpos, np.zeros((n, model.nv))
 
 
-TASKS: dict[str, type[Task]] = {
-    "walker2d": Walker2dTask,
-    "ant": AntTask,
-    "humanoid": HumanoidTask,
-    "dmc-walker": DMCWalkerTask,
-}
+def get_task(robot, **overrides) -> Task:
+    """The task of a registered robot (its :attr:`Robot.task`), with keyword overrides of its constants."""
+    from torchrl_abs.robots import get_robot, simulated_robots
 
-
-def get_task(robot: str, **overrides) -> Task:
-    """The Gymnasium v5 task of a robot, with keyword overrides of its constants."""
-    if robot not in TASKS:
-        raise ValueError(f"robot must be one of {list(TASKS)} for the batched env, got {robot!r}")
-    return TASKS[robot](**overrides)
+    entry = get_robot(robot)
+    if entry.task is None:
+        raise ValueError(f"robot must be one of {simulated_robots()} for the batched env, got {entry.name!r}")
+    return entry.make_task(**overrides)

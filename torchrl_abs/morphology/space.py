@@ -147,10 +147,10 @@ class BodyShapeSpace:
 
     def write_xml(self, delta, path: str | os.PathLike) -> str:
         """Write :meth:`to_xml` to ``path`` (loadable by ``gymnasium.make(..., xml_file=path)``)."""
-        path = os.fspath(path)
-        with open(path, "w") as f:
-            f.write(self.to_xml(delta))
-        return path
+        from torchrl_abs.io import atomic_write
+
+        text = self.to_xml(delta)  # validates delta before the file is touched
+        return atomic_write(path, text)
 
     def measure(self, model: mujoco.MjModel) -> np.ndarray:
         """The (D,) lengths / radii of this space's parts in a compiled model."""

@@ -1,0 +1,171 @@
+"""The attack as a library: run_attack from Python, its config, the held-out selection, run folders."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+import torch
+
+from torchrl_abs.attack import Archive, AttackConfig, AttackResult, run_attack, select_heldout
+from torchrl_abs.evolution import DifferentialEvolution
+from torchrl_abs.io import RunFolder
+
+TINY = dict(pop_size=5, generations=2, episodes=3, repeats=3, max_episode_steps=40, worlds=16, render=False)
+
+
+def test_run_attack_from_python_in_a_few_lines(policy_file, tmp_path):
+    seen = []
+    config = AttackConfig(robot="walker2d", policy=str(policy_file), eps=0.1, **TINY)
+    result = run_attack(config, out=tmp_path / "run", on_generation=seen.append)
+    assert isinstance(result, AttackResult)
+    assert [row["generation"] for row in seen] == [0, 1, 2]
+    assert len(result.delta_best) == 7 and max(abs(d) for d in result.delta_best) <= 0.1
+    on_disk = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert on_disk == json.loads(json.dumps(result.to_dict()))
+    sel = result.selection
+    assert sel["method"] == "heldout" and sel["top"] == 3 and sel["episodes"] == 6
+    chosen = sel["candidates"][sel["chosen"]]
+    assert chosen["delta"] == result.delta_best
+    assert chosen["heldout_fitness"] == min(c["heldout_fitness"] for c in sel["candidates"])
+    # the search's own best is validated first, and its held-out fitness recorded
+    assert sel["candidates"][0]["search_fitness"] <= max(c["search_fitness"] for c in sel["candidates"])
+    assert result.provenance["version"]
+    assert json.loads((tmp_path / "run" / "run.json").read_text())["kind"] == "attack"
+
+
+def test_run_attack_without_a_folder_writes_nothing(policy_file, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = run_attack(AttackConfig(policy=str(policy_file), select_top=0, **TINY))
+    assert result.out is None and result.selection["method"] == "search-best"
+    assert os.listdir(tmp_path) == []
+
+
+def test_config_is_validated_in_one_place(policy_file):
+    cfg = AttackConfig(policy=str(policy_file), render=False).resolved()
+    assert (cfg.pop_size, cfg.generations, cfg.episodes, cfg.repeats) == (8, 10, 8, 10)
+    assert cfg.select_top == 4 and cfg.select_episodes == 16 and len(cfg.policy_sha256) == 64
+    paper = AttackConfig(robot="walker2d", policy=str(policy_file), preset="paper", render=False).resolved()
+    assert (paper.pop_size, paper.generations, paper.episodes, paper.repeats) == (14, 100, 50, 100)
+    for bad, message in [
+        (dict(eps=0.0), "eps must be in (0, 1)"),
+        (dict(robot="nope"), "robot must be one of"),
+        (dict(optimizer="pso"), "optimizer must be one of"),
+        (dict(seed=-5), "seed must be an integer in [0, 8999]"),
+        (dict(seed=True), "seed must be an integer"),
+        (dict(mutation=(float("nan"),)), "mutation must be in [0, 2]"),
+        (dict(mutation=(1.0, 0.5)), "F_lo must be <= F_hi"),
+        (dict(crossover=2.0), "crossover must be in [0, 1]"),
+        (dict(select_top=-1), "select-top must be an integer"),
+        (dict(generations=10**6, episodes=10**3, crn=False), "more than its stream holds"),
+    ]:
+        with pytest.raises(ValueError, match=_re(message)):
+            AttackConfig(policy=str(policy_file), render=False, **bad).resolved()
+    assert AttackConfig.from_dict(cfg.to_dict()) == cfg
+
+
+def _re(text: str) -> str:
+    import re
+
+    return re.escape(text)
+
+
+def test_heldout_selection_beats_the_winners_curse_on_a_known_problem():
+    """A noisy sphere: the search's best single evaluation is lucky; validation picks better bodies."""
+    gen = torch.Generator().manual_seed(0)
+    dim, eps = 4, 1.0
+
+    def true_fitness(d):
+        return (d**2).sum(-1)
+
+    def noisy(d, n):  # mean of n noisy episodes
+        return true_fitness(d) + torch.randn(len(d), n, generator=gen, dtype=torch.float64).mean(-1) * 2.0
+
+    wins = 0
+    for trial in range(10):
+        de = DifferentialEvolution(dim, eps, 12, seed=trial)
+        archive = Archive(dim)
+        for _ in range(15):
+            cand = de.ask()
+            fit = noisy(cand["delta"], 2)
+            de.tell(cand.set("fitness", fit))
+            archive.add(cand["delta"], fit)
+        chosen = select_heldout(archive, lambda d: noisy(d, 50), k=6, search_best=de.best_delta)
+        assert chosen["candidates"][0]["delta"] == de.best_delta.tolist()
+        wins += int(true_fitness(chosen["delta"]) <= true_fitness(de.best_delta))
+    assert wins >= 8  # held-out choice no worse than the search winner in (nearly) every trial
+
+
+def test_archive_groups_repeated_evaluations():
+    a = Archive(2)
+    f64 = torch.float64
+    a.add(torch.tensor([[0.1, 0.0], [0.0, 0.2]], dtype=f64), torch.tensor([1.0, 5.0]))
+    a.add(torch.tensor([[0.1, 0.0]], dtype=f64), torch.tensor([3.0]))
+    assert a.mean(torch.tensor([0.1, 0.0], dtype=f64)) == (2.0, 2)
+    deltas, means, counts = a.top(5)
+    assert deltas.tolist() == [[0.1, 0.0], [0.0, 0.2]] and means.tolist() == [2.0, 5.0] and counts.tolist() == [2, 1]
+    b = Archive(2)
+    b.load_state_dict(a.state_dict())
+    assert b.top(5)[0].tolist() == deltas.tolist()
+
+
+def test_run_folders_refuse_other_kinds_and_concurrent_use(policy_file, tmp_path):
+    ppo = tmp_path / "ppo"
+    RunFolder(ppo, "ppo").create({"robot": "walker2d"})
+    with pytest.raises(ValueError, match="holds a ppo run, not a attack run"):
+        run_attack(AttackConfig(policy=str(policy_file), **TINY), out=ppo)
+    with pytest.raises(ValueError, match="is not a resumable attack run"):
+        run_attack(AttackConfig(policy=str(policy_file), **TINY), out=ppo, resume=True)
+    assert sorted(os.listdir(ppo)) == ["config.json", "run.json"]
+    folder = RunFolder(tmp_path / "busy", "attack")
+    folder.create({})
+    with folder.lock(), pytest.raises(ValueError, match="is in use by process"), RunFolder(folder.root, "x").lock():
+        pass
+
+
+def test_corrupt_checkpoint_and_config_name_the_file(policy_file, tmp_path):
+    out = tmp_path / "run"
+    run_attack(AttackConfig(policy=str(policy_file), **TINY), out=out)
+    (out / "state.pt").write_bytes(b"\x00not a checkpoint")
+    with pytest.raises(ValueError, match=r"state\.pt is corrupt"):
+        run_attack(AttackConfig.from_dict(json.loads((out / "config.json").read_text())), out=out, resume=True)
+    (out / "config.json").write_text("{not json")
+    with pytest.raises(ValueError, match=r"config\.json is corrupt"):
+        run_attack(AttackConfig(policy=str(policy_file), **TINY), out=out, resume=True)
+
+
+def test_resume_refuses_other_settings(policy_file, tmp_path):
+    out = tmp_path / "run"
+    cfg = AttackConfig(policy=str(policy_file), **TINY)
+    run_attack(cfg, out=out)
+    with pytest.raises(ValueError, match="generations: 2 -> 3"):
+        run_attack(cfg.replace(generations=3), out=out, resume=True)
+
+
+def test_atomic_write_keeps_the_old_file_when_writing_fails(tmp_path, monkeypatch):
+    from torchrl_abs import io
+
+    path = tmp_path / "f.json"
+    io.write_json(path, {"a": 1})
+
+    def broken(*a, **k):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(io.os, "fsync", broken)
+    with pytest.raises(OSError, match="no space left"):
+        io.write_json(path, {"a": 2})
+    assert json.loads(path.read_text()) == {"a": 1}
+    assert [p.name for p in tmp_path.iterdir()] == ["f.json"]
+
+
+def test_write_xml_validates_before_touching_the_file(tmp_path):
+    from torchrl_abs import BodyShapeSpace
+
+    space = BodyShapeSpace("walker2d", "length", 0.05)
+    path = tmp_path / "body.xml"
+    path.write_text("keep me")
+    with pytest.raises(ValueError):
+        space.write_xml(np.full(7, 0.5), path)
+    assert path.read_text() == "keep me"

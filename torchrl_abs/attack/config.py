@@ -1,0 +1,308 @@
+"""The attack's settings: one typed config, its presets, and every check in one place.
+
+    >>> from torchrl_abs.attack import AttackConfig
+    >>> cfg = AttackConfig(robot="walker2d", attack="length", eps=0.05).resolved()  # doctest: +SKIP
+    >>> cfg.pop_size, cfg.generations, cfg.episodes, cfg.repeats                  # doctest: +SKIP
+    (8, 10, 8, 10)
+
+``resolved()`` fills what the preset decides (population, generations, episodes, repeats,
+the held-out selection), checks every value and the policy file, and returns a new config
+whose every field is concrete: the one written to ``config.json`` and used by the run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+__all__ = [
+    "BACKENDS",
+    "BOUNDS",
+    "FINAL_SEED_BASE",
+    "MAX_SEED",
+    "PRESETS",
+    "SEARCH_SEED_BASE",
+    "TARGETS",
+    "VALIDATION_SEED_BASE",
+    "AttackConfig",
+]
+
+#: what a preset sets (None: the robot's paper population, see ``Robot.paper_pop_size``)
+PRESETS: dict[str, dict[str, int | None]] = {
+    "quick": {"pop_size": 8, "generations": 10, "episodes": 8, "repeats": 10},
+    "paper": {"pop_size": None, "generations": 100, "episodes": 50, "repeats": 100},
+}
+BOUNDS = ("resample", "clip")
+TARGETS = ("reevaluate", "cached")
+BACKENDS = ("local", "ray")
+
+#: Episode seeds come from three disjoint streams: the search's (from 10^6, offset by the run
+#: seed x 100003 and the generation), the held-out selection's (from 2 x 10^9, offset by the run
+#: seed) and the final evaluation's (from 10^9, the same for every run so that the clean body of
+#: two runs is evaluated on the same episodes). MAX_SEED keeps the streams apart.
+SEARCH_SEED_BASE = 1_000_000
+FINAL_SEED_BASE = 1_000_000_000
+VALIDATION_SEED_BASE = 2_000_000_000
+SEED_STRIDE = 100_003
+MAX_SEED = 8_999
+#: bytes a world needs beyond its action-noise table (MjData arena, compiled model), measured
+#: with margin on Humanoid: the memory check of ``resolved()`` uses it
+WORLD_BYTES = 16 * 2**20
+
+
+def _help(text: str) -> dict:
+    return {"help": text}
+
+
+@dataclass(frozen=True)
+class AttackConfig:
+    """Every setting of an attack (each field's ``help`` is its CLI help).
+
+    Fields left ``None`` are decided by :meth:`resolved` from the preset and the robot.
+    """
+
+    robot: str = field(default="walker2d", metadata=_help("registered robot with a task"))
+    policy: str | None = field(
+        default=None,
+        metadata=_help("policy file, or a shipped policy name such as walker2d-v1 (default: the robot's current one)"),
+    )
+    attack: str = field(default="length", metadata=_help("what delta scales: length, thickness or both"))
+    eps: float = field(default=0.05, metadata=_help("bound of ||delta||_inf, in (0, 1)"))
+    preset: str = field(default="quick", metadata=_help("quick (minutes) or paper (NP 14/26/38, G 100, M 50, R 100)"))
+    optimizer: str = field(default="de", metadata=_help("de (Algorithm 1), cmaes or random"))
+    pop_size: int | None = field(default=None, metadata=_help("NP, candidates per generation (>= 4)"))
+    generations: int | None = field(default=None, metadata=_help("generations after the initial population (>= 1)"))
+    episodes: int | None = field(default=None, metadata=_help("M, episodes per fitness (>= 1)"))
+    repeats: int | None = field(default=None, metadata=_help("R, repeats of the final M-episode evaluation (Eq. 9)"))
+    mutation: tuple[float, ...] = field(default=(0.5, 1.0), metadata=_help("DE's F, or F_lo F_hi to dither"))
+    crossover: float = field(default=0.7, metadata=_help("DE's CR, in [0, 1]"))
+    bounds: str = field(default="resample", metadata=_help("DE box handling: resample or clip"))
+    target: str = field(default="reevaluate", metadata=_help("DE targets: reevaluate (Algorithm 1) or cached"))
+    crn: bool = field(default=True, metadata=_help("common random numbers: one seed row per generation"))
+    select_top: int | None = field(
+        default=None,
+        metadata=_help("held-out selection: the k best distinct candidates re-evaluated (default ceil(NP/2); 0: off)"),
+    )
+    select_episodes: int | None = field(
+        default=None, metadata=_help("episodes per candidate of the held-out selection (default 2 M)")
+    )
+    worlds: int = field(default=256, metadata=_help("worlds simulated at once"))
+    threads: int = field(default=0, metadata=_help("physics threads (0: all CPUs)"))
+    max_episode_steps: int = field(default=1000, metadata=_help("episode length in env steps"))
+    deterministic: bool = field(default=False, metadata=_help("act with the policy's mode instead of sampling"))
+    seed: int = field(default=0, metadata=_help(f"seed of the search, an integer in [0, {MAX_SEED}]"))
+    backend: str = field(default="local", metadata=_help("local, or ray (candidates split over Ray actors)"))
+    ray_address: str | None = field(default=None, metadata=_help("Ray cluster address (default: a local Ray)"))
+    ray_actors: int | None = field(default=None, metadata=_help("Ray actors (default: one per CPU of the cluster)"))
+    render: bool = field(default=True, metadata=_help("pictures and the walking animation of the result"))
+    render_steps: int = field(default=300, metadata=_help("env steps of the walking animation"))
+    policy_sha256: str | None = field(default=None, metadata=_help("filled by resolved(): the policy file's digest"))
+
+    # ------------------------------------------------------------------ dict form
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["mutation"] = list(self.mutation)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> AttackConfig:
+        """A config from ``config.json`` (runs older than the held-out selection ran without it)."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown attack settings {unknown}")
+        values = dict(data)
+        values.setdefault("select_top", 0)
+        values.setdefault("select_episodes", 0)
+        m = values.get("mutation", (0.5, 1.0))
+        values["mutation"] = tuple(m) if isinstance(m, list | tuple) else (float(m),)
+        return cls(**values)
+
+    def replace(self, **changes) -> AttackConfig:
+        return dataclasses.replace(self, **changes)
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def rounds(self) -> int:
+        """ask/tell rounds of the search: DE evaluates its initial population first."""
+        return self.generations + (1 if self.optimizer == "de" else 0)
+
+    @property
+    def de_kwargs(self) -> dict:
+        if self.optimizer != "de":
+            return {}
+        return {
+            "mutation": self.mutation[0] if len(self.mutation) == 1 else tuple(self.mutation),
+            "crossover": self.crossover,
+            "bounds": self.bounds,
+            "reevaluate_target": self.target == "reevaluate",
+        }
+
+    def candidates_per_round(self) -> int:
+        """The most candidates one ask returns (DE re-evaluating its targets asks 2 NP)."""
+        return self.pop_size * (2 if self.optimizer == "de" and self.target == "reevaluate" else 1)
+
+    # ------------------------------------------------------------------ checks
+    def resolved(self, *, check_policy: bool = True, check_rendering: bool = True) -> AttackConfig:
+        """The concrete config: preset values filled in, everything checked (ValueError names the setting).
+
+        Checks the values, the seed streams and the memory the run will need before anything is
+        written; with ``check_policy`` loads the policy file (missing, corrupt, another robot's:
+        ValueError) and records its SHA-256; with ``check_rendering`` (and ``render``) checks
+        that offscreen OpenGL works.
+        """
+        from torchrl_abs.evolution import OPTIMIZERS
+        from torchrl_abs.morphology import ATTACKS
+        from torchrl_abs.robots import get_robot, simulated_robots
+
+        if self.robot not in simulated_robots():
+            raise ValueError(f"robot must be one of {simulated_robots()}, got {self.robot!r}")
+        if self.attack not in ATTACKS:
+            raise ValueError(f"attack must be one of {list(ATTACKS)}, got {self.attack!r}")
+        _check_real("eps", self.eps, lo=0.0, hi=1.0, open_lo=True, open_hi=True)
+        if self.preset not in PRESETS:
+            raise ValueError(f"preset must be one of {list(PRESETS)}, got {self.preset!r}")
+        if self.optimizer not in OPTIMIZERS:
+            raise ValueError(f"optimizer must be one of {list(OPTIMIZERS)}, got {self.optimizer!r}")
+        if self.target not in TARGETS:
+            raise ValueError(f"target must be one of {list(TARGETS)}, got {self.target!r}")
+        if self.bounds not in BOUNDS:
+            raise ValueError(f"bounds must be one of {list(BOUNDS)}, got {self.bounds!r}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {list(BACKENDS)}, got {self.backend!r}")
+        mutation = tuple(self.mutation) if isinstance(self.mutation, list | tuple) else (self.mutation,)
+        if len(mutation) not in (1, 2):
+            raise ValueError(f"mutation takes one value (F) or two (F_lo F_hi), got {list(mutation)}")
+        for F in mutation:
+            _check_real("mutation", F, lo=0.0, hi=2.0)
+        if len(mutation) == 2 and mutation[0] > mutation[1]:
+            raise ValueError(f"mutation F_lo must be <= F_hi, got {list(mutation)}")
+        _check_real("crossover", self.crossover, lo=0.0, hi=1.0)
+        _check_int("seed", self.seed, lo=0, hi=MAX_SEED)
+
+        preset = PRESETS[self.preset]
+        robot = get_robot(self.robot)
+        pop = _first(self.pop_size, preset["pop_size"], robot.paper_pop_size)
+        if pop is None:  # a registered robot without a paper population: 2 x the dimensions
+            from torchrl_abs.morphology import BodyShapeSpace
+
+            pop = max(8, 2 * BodyShapeSpace(self.robot, self.attack, self.eps).dim)
+        cfg = self.replace(
+            mutation=mutation,
+            pop_size=pop,
+            generations=_first(self.generations, preset["generations"]),
+            episodes=_first(self.episodes, preset["episodes"]),
+            repeats=_first(self.repeats, preset["repeats"]),
+        )
+        _check_int("pop_size", cfg.pop_size, lo=4, hi=100_000)
+        for name in ("generations", "episodes", "repeats", "worlds", "max_episode_steps"):
+            _check_int(name, getattr(cfg, name), lo=1, hi=10**7)
+        _check_int("threads", cfg.threads, lo=0, hi=4096)
+        _check_int("render_steps", cfg.render_steps, lo=1, hi=10**6)
+        if cfg.ray_actors is not None:
+            _check_int("ray_actors", cfg.ray_actors, lo=1, hi=100_000)
+        k = math.ceil(cfg.pop_size / 2) if cfg.select_top is None else cfg.select_top
+        _check_int("select_top", k, lo=0, hi=100_000)
+        m_val = 2 * cfg.episodes if cfg.select_episodes is None else cfg.select_episodes
+        _check_int("select_episodes", m_val, lo=1 if k else 0, hi=10**7)
+        cfg = cfg.replace(select_top=k, select_episodes=m_val if k else 0)
+        cfg._check_seed_streams()
+        cfg._check_memory()
+        if cfg.backend == "ray":
+            try:
+                from torchrl_abs.distributed import require_ray
+
+                require_ray()
+            except ImportError as e:
+                raise ValueError(str(e)) from None
+        if check_policy:
+            cfg = cfg.replace(**_resolve_policy(cfg.policy, cfg.robot))
+        if check_rendering and cfg.render:
+            from torchrl_abs.viz import check_rendering as _check
+
+            try:
+                _check()
+            except RuntimeError as e:
+                raise ValueError(f"{e}; or pass render=False (--no-render)") from None
+        return cfg
+
+    def _check_seed_streams(self) -> None:
+        per_round = self.episodes * (1 if self.crn else self.candidates_per_round())
+        search_end = SEARCH_SEED_BASE + self.seed * SEED_STRIDE + self.rounds * per_round
+        if search_end > FINAL_SEED_BASE:
+            raise ValueError(
+                f"the search needs {self.rounds * per_round} episode seeds from seed {self.seed}: more than its "
+                f"stream holds; lower generations, episodes or seed, or keep crn on"
+            )
+        if self.repeats * self.episodes > VALIDATION_SEED_BASE - FINAL_SEED_BASE:
+            raise ValueError(f"repeats x episodes ({self.repeats * self.episodes}) exceeds the final seed stream")
+
+    def _check_memory(self) -> None:
+        from torchrl_abs.robots import get_robot
+
+        nu = 64  # an upper bound of the actuators of the registered robots when no model is built
+        try:
+            from torchrl_abs.morphology import body_model
+
+            nu = body_model(get_robot(self.robot)).model.nu
+        except Exception:  # the robot's file is checked elsewhere; the bound stays conservative
+            pass
+        worlds = min(self.worlds, self.candidates_per_round() * self.episodes, 10**9)
+        need = worlds * (WORLD_BYTES + self.max_episode_steps * nu * 4)
+        have = _available_memory()
+        if have is not None and need > 0.8 * have:
+            raise ValueError(
+                f"worlds ({self.worlds}) x max_episode_steps ({self.max_episode_steps}) need about "
+                f"{need / 2**30:.1f} GiB, more than the {have / 2**30:.1f} GiB this machine has available"
+            )
+
+
+def _first(*values):
+    """The first value that is not None (an explicit 0 stays 0, and is then checked)."""
+    return next((v for v in values if v is not None), None)
+
+
+def _check_int(name: str, value, *, lo: int, hi: int) -> None:
+    flag = name.replace("_", "-")
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise ValueError(f"{flag} must be an integer in [{lo}, {hi}], got {value!r}")
+
+
+def _check_real(name, value, *, lo, hi, open_lo=False, open_hi=False) -> None:
+    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    ok = ok and (lo < value if open_lo else lo <= value) and (value < hi if open_hi else value <= hi)
+    if not ok:
+        left, right = "(" if open_lo else "[", ")" if open_hi else "]"
+        raise ValueError(f"{name} must be in {left}{lo:g}, {hi:g}{right}, got {value!r}")
+
+
+def _resolve_policy(policy: str | None, robot: str) -> dict:
+    """``policy`` (a shipped name stays a name, a path becomes absolute) and its digest."""
+    from torchrl_abs.policies import load_policy, shipped_policies
+
+    if policy is None:
+        if robot not in shipped_policies():
+            raise ValueError(
+                f"no shipped policy for robot {robot!r} (shipped: {sorted(shipped_policies())}): "
+                "train one with recipes/ppo_train.py and pass policy (--policy)"
+            )
+        policy = robot
+    elif policy not in shipped_policies():
+        policy = os.path.abspath(policy)
+    # missing, corrupt or mismatched: ValueError now. The digest names the exact file: a shipped
+    # name moves to a newer policy when one is shipped, and a resumed run must not switch.
+    return {"policy": policy, "policy_sha256": load_policy(policy, robot=robot).sha256}
+
+
+def _available_memory() -> int | None:
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        return None
+    return None

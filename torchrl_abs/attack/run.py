@@ -1,0 +1,445 @@
+"""The attack as a library call: search, held-out selection, final evaluation, run folder.
+
+    >>> from torchrl_abs.attack import AttackConfig, run_attack
+    >>> result = run_attack(AttackConfig(robot="walker2d", eps=0.05), out="runs/my-attack")  # doctest: +SKIP
+    >>> result.reduction_percent, result.delta_best_percent                                 # doctest: +SKIP
+
+Algorithm 1 of Azakami et al. (SMC 2022): every generation's candidates x M episodes run as one
+batch on the batched env; the fitness is the mean return. After the search the ``select_top``
+best distinct bodies are re-evaluated on held-out seeds (:mod:`.selection`), and the winner is
+evaluated against the clean body and random bodies of the same eps (Eq. 9: R repeats of
+M-episode means on fresh seeds). With ``out`` the run folder holds config.json, state.pt (a
+checkpoint after every generation: ``resume=True`` continues a killed run to the identical
+result), history.csv, result.json, table.md, adversarial_body.xml, fitness.png and, with
+``render``, body.png, filmstrip.png and walk.mp4.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+from torchrl_abs.attack.config import (
+    FINAL_SEED_BASE,
+    SEARCH_SEED_BASE,
+    SEED_STRIDE,
+    VALIDATION_SEED_BASE,
+    AttackConfig,
+)
+from torchrl_abs.attack.selection import Archive, select_heldout
+from torchrl_abs.evaluation import Evaluator, confidence_interval
+from torchrl_abs.io import RunFolder, provenance, write_json
+from torchrl_abs.morphology import BodyShapeSpace, asymmetry, com_shift
+
+__all__ = [
+    "RUN_KIND",
+    "AttackResult",
+    "episode_seeds",
+    "final_evaluation",
+    "load_config",
+    "make_evaluator",
+    "reduction",
+    "run_attack",
+]
+
+log = logging.getLogger(__name__)
+
+#: the kind recorded in an attack's run folder (other recipes refuse such a folder)
+RUN_KIND = "attack"
+
+#: progress(phase, done, total): phase is "search" (rounds), "selection", "final" (episodes) or "render"
+Progress = Callable[[str, int, int], None]
+
+
+@dataclass
+class AttackResult:
+    """What an attack found (the fields of ``result.json``)."""
+
+    robot: str
+    attack: str
+    eps: float
+    optimizer: str
+    parts: list[str]
+    delta_best: list[float]
+    delta_best_percent: dict[str, float]
+    search_best_fitness: float
+    clean_reward: dict
+    attacked_reward: dict
+    random_reward: dict
+    reduction_percent: float
+    random_reduction_percent: float
+    selection: dict
+    diagnostics: dict
+    evaluation: dict
+    budget: dict
+    policy: str
+    policy_sha256: str
+    provenance: dict = field(default_factory=dict)
+    out: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d.pop("out")
+        return d
+
+
+def reduction(clean: float, attacked: float) -> float:
+    """Reward reduction in percent of the clean reward."""
+    return 100.0 * (clean - attacked) / abs(clean) if clean else float("nan")
+
+
+def episode_seeds(cfg: AttackConfig, round_: int, n: int) -> torch.Tensor:
+    """(n, M) seeds of a search round's candidates: the same row for all with common random numbers."""
+    M = cfg.episodes
+    base = SEARCH_SEED_BASE + cfg.seed * SEED_STRIDE + round_ * M * (1 if cfg.crn else cfg.candidates_per_round())
+    if cfg.crn:
+        return (base + torch.arange(M)).expand(n, M).clone()
+    return base + torch.arange(n * M).reshape(n, M)
+
+
+def validation_seeds(cfg: AttackConfig, n: int) -> torch.Tensor:
+    """(n, M_val) held-out seeds of the selection, the same row for every body."""
+    base = VALIDATION_SEED_BASE + cfg.seed * SEED_STRIDE
+    return (base + torch.arange(cfg.select_episodes)).expand(n, -1).clone()
+
+
+def make_evaluator(cfg: AttackConfig, policy):
+    """The local :class:`Evaluator`, or a ``RayEvaluator`` with the same interface (``backend="ray"``)."""
+    common = dict(
+        attack=cfg.attack,
+        eps=cfg.eps,
+        num_worlds=cfg.worlds,
+        deterministic=cfg.deterministic,
+        max_episode_steps=cfg.max_episode_steps,
+        num_threads=cfg.threads or None,
+    )
+    if cfg.backend == "ray":
+        from torchrl_abs.distributed import RayEvaluator
+
+        return RayEvaluator(cfg.robot, policy.path, num_actors=cfg.ray_actors, address=cfg.ray_address, **common)
+    return Evaluator(cfg.robot, policy, **common)
+
+
+def final_evaluation(
+    evaluator, space: BodyShapeSpace, delta: torch.Tensor, repeats: int, episodes: int, *, seed: int = 0, progress=None
+) -> dict[str, dict]:
+    """Eq. 9: R repeats of M-episode means of the clean body, ``delta`` and random bodies.
+
+    Every repeat ``r`` plays the same M seeds (from 10^9) on the three bodies; the random bodies
+    are uniform in the eps-box, one per repeat (drawn from ``seed``). Returns ``{"clean",
+    "attacked", "random"}``, each ``{"mean", "ci95": [lo, hi], "fall_rate"}`` (95% normal
+    interval of the mean of the R repeat means).
+    """
+    R, M = int(repeats), int(episodes)
+    rng = np.random.default_rng(seed + 777)
+    random_deltas = torch.as_tensor(space.sample(R, rng))
+    delta = torch.as_tensor(delta, dtype=torch.float64)
+    bodies = torch.cat([torch.zeros(R, space.dim, dtype=torch.float64), delta.expand(R, -1), random_deltas])
+    seeds = FINAL_SEED_BASE + torch.arange(R * M).reshape(R, M)
+    out = evaluator.evaluate(bodies, M, seeds=seeds.repeat(3, 1), progress=progress)
+    means = out["return"].mean(-1).numpy()
+    falls = out["fell"].double().mean(-1).numpy()
+    summary = {}
+    for k, name in enumerate(("clean", "attacked", "random")):
+        m, lo, hi = confidence_interval(means[k * R : (k + 1) * R])
+        summary[name] = {"mean": m, "ci95": [lo, hi], "fall_rate": float(falls[k * R : (k + 1) * R].mean())}
+    return summary
+
+
+def load_config(out: str) -> AttackConfig:
+    """The config of the attack run in ``out`` (ValueError naming the file if it is not one)."""
+    folder = RunFolder(out, RUN_KIND)
+    return AttackConfig.from_dict(folder.read_config())
+
+
+def _progress_bars(enabled: bool) -> Progress | None:
+    """tqdm bars per phase (``progress=True``)."""
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    bars: dict[str, Any] = {}
+    labels = {
+        "search": ("search (initial population + generations)", "gen"),
+        "selection": ("held-out selection", "ep"),
+        "final": ("final evaluation (clean, attacked, random)", "ep"),
+        "render": ("pictures and animation", "step"),
+    }
+
+    def update(phase: str, done: int, total: int) -> None:
+        bar = bars.get(phase)
+        if bar is None:
+            desc, unit = labels.get(phase, (phase, "it"))
+            bar = bars[phase] = tqdm(total=total, desc=desc, unit=unit)
+        bar.update(done - bar.n)
+        if done >= total:
+            bar.close()
+
+    return update
+
+
+def run_attack(
+    config: AttackConfig,
+    out: str | os.PathLike | None = None,
+    *,
+    resume: bool = False,
+    progress: bool | Progress = False,
+    on_generation: Callable[[dict], None] | None = None,
+    evaluator=None,
+) -> AttackResult:
+    """Run an attack; returns its :class:`AttackResult`.
+
+    Args:
+        config: the settings (resolved and checked here; a ``ValueError`` names a bad one before
+            anything is written).
+        out: run folder (created; must be new or empty unless ``resume``). ``None``: nothing is
+            written, no checkpoint, no pictures.
+        resume: continue the run in ``out`` from its checkpoint with its recorded config; ``config``
+            must then equal it (ValueError naming the settings that differ).
+        progress: ``True`` for tqdm bars, or ``progress(phase, done, total)``.
+        on_generation: called with each round's history row (generation, best, mean, ...).
+        evaluator: an evaluator to use instead of building one (e.g. shared across attacks); it
+            must match the config's robot, attack, eps and policy.
+    """
+    report = _progress_bars(progress) if isinstance(progress, bool) else progress
+    folder = RunFolder(out, RUN_KIND) if out is not None else None
+    state = None
+    if folder is not None and resume:
+        recorded = AttackConfig.from_dict(folder.read_config())
+        cfg = config.resolved(check_rendering=recorded.render)
+        _check_same_run(recorded, cfg)
+        cfg = recorded
+        state = folder.load_state("state.pt")
+    else:
+        cfg = config.resolved()
+        if folder is not None:
+            folder.create(cfg.to_dict())
+    with folder.lock() if folder is not None else _nullcontext():
+        return _run(cfg, folder, state, report, on_generation, evaluator)
+
+
+class _nullcontext:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+def _check_same_run(recorded: AttackConfig, requested: AttackConfig) -> None:
+    """A resumed run continues with its own settings: refuse a request that differs."""
+    if recorded.policy_sha256 is not None and requested.policy_sha256 != recorded.policy_sha256:
+        raise ValueError(
+            f"resume: policy {recorded.policy!r} is not the file this run started with (sha256 "
+            f"{recorded.policy_sha256[:12]}..., now {str(requested.policy_sha256)[:12]}...); shipped policies "
+            "replaced by newer ones stay available as <robot>-v<N>"
+        )
+    a, b = recorded.to_dict(), requested.to_dict()
+    differ = sorted(k for k in a if k != "policy_sha256" and a[k] != b[k])
+    if differ:
+        changes = ", ".join(f"{k}: {a[k]!r} -> {b[k]!r}" for k in differ)
+        raise ValueError(f"resume continues the run with its recorded settings; these differ: {changes}")
+
+
+def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator) -> AttackResult:
+    from torchrl_abs.evolution import make_optimizer
+    from torchrl_abs.policies import load_policy
+
+    torch.set_num_threads(1)
+    space = BodyShapeSpace(cfg.robot, cfg.attack, cfg.eps)
+    policy = load_policy(cfg.policy, robot=cfg.robot, deterministic=cfg.deterministic)
+    own_evaluator = evaluator is None
+    evaluator = make_evaluator(cfg, policy) if own_evaluator else evaluator
+    try:
+        opt = make_optimizer(cfg.optimizer, space.dim, cfg.eps, cfg.pop_size, seed=cfg.seed, **cfg.de_kwargs)
+        archive = Archive(space.dim)
+        history, episodes_done, steps_done, wall, step = [], 0, 0, 0.0, 0
+        if state is not None:
+            opt.load_state_dict(state["optimizer"])
+            history, step = list(state["history"]), int(state["step"])
+            episodes_done, steps_done, wall = int(state["episodes"]), int(state["steps"]), float(state["wall"])
+            if "archive" in state:
+                archive.load_state_dict(state["archive"])
+
+        # ---- search
+        offset = 1 if cfg.optimizer == "de" else 0  # DE's round 0 is its initial population
+        t0 = time.perf_counter() - wall
+        if report:
+            report("search", step, cfg.rounds)
+        while step < cfg.rounds:
+            cand = opt.ask()
+            seeds = episode_seeds(cfg, step, len(cand))
+            steps_before = evaluator.steps_simulated
+            result = evaluator.evaluate(cand["delta"], cfg.episodes, seeds=seeds)
+            fitness = result["return"].mean(-1)
+            opt.tell(cand.set("fitness", fitness))
+            archive.add(cand["delta"], fitness)
+            step += 1
+            episodes_done += result.numel()
+            steps_done += evaluator.steps_simulated - steps_before
+            wall = time.perf_counter() - t0
+            pop_fit = getattr(opt, "fitness", fitness).to(torch.float64)
+            row = {
+                "generation": step - offset,
+                "best": opt.best_fitness,
+                "mean": float(pop_fit.mean()),
+                "std": float(pop_fit.std()) if len(pop_fit) > 1 else 0.0,
+                "candidates_mean": float(fitness.mean()),
+                "fall_rate": float(result["fell"].double().mean()),
+                "episodes": episodes_done,
+                "env_steps": steps_done,
+                "wall_time_s": round(wall, 3),
+            }
+            history.append(row)
+            if folder is not None:
+                folder.save_state(
+                    "state.pt",
+                    {
+                        "optimizer": opt.state_dict(),
+                        "archive": archive.state_dict(),
+                        "history": history,
+                        "step": step,
+                        "episodes": episodes_done,
+                        "steps": steps_done,
+                        "wall": wall,
+                    },
+                )
+                from torchrl_abs.report import write_history_csv
+
+                write_history_csv(folder.path("history.csv"), history)
+            if on_generation is not None:
+                on_generation(dict(row))
+            if report:
+                report("search", step, cfg.rounds)
+        search_wall = wall
+
+        # ---- held-out selection among the best distinct bodies
+        search_best = opt.best_delta.to(torch.float64)
+        t_sel = time.perf_counter()
+        if cfg.select_top > 0 and len(archive) > 0:
+            k = min(cfg.select_top, len(archive))
+
+            def heldout(deltas: torch.Tensor) -> torch.Tensor:
+                total = len(deltas) * cfg.select_episodes
+                cb = (lambda n: report("selection", n, total)) if report else None
+                r = evaluator.evaluate(
+                    deltas, cfg.select_episodes, seeds=validation_seeds(cfg, len(deltas)), progress=cb
+                )
+                return r["return"].mean(-1)
+
+            include = search_best if _in_archive(archive, search_best) else None
+            chosen = select_heldout(archive, heldout, k, search_best=include)
+            delta_best = chosen["delta"]
+            selection = {
+                "method": "heldout",
+                "top": k,
+                "episodes": cfg.select_episodes,
+                "chosen": chosen["index"],
+                "chosen_search_fitness": chosen["candidates"][chosen["index"]]["search_fitness"],
+                "chosen_heldout_fitness": chosen["candidates"][chosen["index"]]["heldout_fitness"],
+                "search_winner_heldout_fitness": chosen["candidates"][0]["heldout_fitness"]
+                if include is not None
+                else None,
+                "candidates": chosen["candidates"],
+            }
+        else:
+            delta_best = search_best
+            selection = {"method": "search-best", "top": 0, "episodes": 0}
+        selection["seconds"] = time.perf_counter() - t_sel
+
+        # ---- final evaluation, Eq. 9
+        R, M = cfg.repeats, cfg.episodes
+        t_eval = time.perf_counter()
+        cb = (lambda n: report("final", n, 3 * R * M)) if report else None
+        summary = final_evaluation(evaluator, space, delta_best, R, M, seed=cfg.seed, progress=cb)
+        if not torch.equal(delta_best, search_best):
+            # what the search alone would have reported, on the same final seeds: the selection's gain
+            seeds = FINAL_SEED_BASE + torch.arange(R * M).reshape(R, M)
+            r = evaluator.evaluate(search_best.expand(R, -1), M, seeds=seeds)
+            m, lo, hi = confidence_interval(r["return"].mean(-1).numpy())
+            selection["search_best_reward"] = {
+                "mean": m,
+                "ci95": [lo, hi],
+                "fall_rate": float(r["fell"].double().mean()),
+            }
+        eval_wall = time.perf_counter() - t_eval
+        clean, attacked = summary["clean"]["mean"], summary["attacked"]["mean"]
+
+        names = space.names
+        d = delta_best.numpy()
+        diagnostics = {
+            "asymmetry": asymmetry(names, d, cfg.eps),
+            "center_of_mass": com_shift(space.apply(np.zeros(space.dim)), space.apply(d)),
+        }
+        result = AttackResult(
+            robot=cfg.robot,
+            attack=cfg.attack,
+            eps=cfg.eps,
+            optimizer=cfg.optimizer,
+            parts=names,
+            delta_best=delta_best.tolist(),
+            delta_best_percent={n: round(100 * float(x), 3) for n, x in zip(names, delta_best, strict=True)},
+            search_best_fitness=opt.best_fitness,
+            clean_reward=summary["clean"],
+            attacked_reward=summary["attacked"],
+            random_reward=summary["random"],
+            reduction_percent=reduction(clean, attacked),
+            random_reduction_percent=reduction(clean, summary["random"]["mean"]),
+            selection=selection,
+            diagnostics=diagnostics,
+            evaluation={"repeats": R, "episodes_per_repeat": M, "seconds": eval_wall},
+            budget={
+                "generations": cfg.generations,
+                "pop_size": cfg.pop_size,
+                "episodes": episodes_done,
+                "env_steps": steps_done,
+                "seconds": search_wall,
+            },
+            policy=cfg.policy,
+            policy_sha256=cfg.policy_sha256,
+            provenance=provenance(),
+            out=folder.root if folder is not None else None,
+        )
+        if folder is not None:
+            _write_run_folder(folder, cfg, space, policy, result, history, report)
+        return result
+    finally:
+        if own_evaluator:
+            evaluator.close()
+
+
+def _in_archive(archive: Archive, delta: torch.Tensor) -> bool:
+    try:
+        archive.mean(delta)
+    except KeyError:
+        return False
+    return True
+
+
+def _write_run_folder(folder, cfg, space, policy, result: AttackResult, history, report) -> None:
+    from torchrl_abs.report import diagnostics_text, plot_fitness, write_table
+
+    title = f"{cfg.robot} {cfg.attack} attack, eps = {cfg.eps} ({cfg.optimizer})"
+    d = np.asarray(result.delta_best)
+    summary = {"clean": result.clean_reward, "attacked": result.attacked_reward, "random": result.random_reward}
+    text = write_table(None, space.names, d, space.nominal, title=title)
+    text += diagnostics_text(result.diagnostics, summary, result.reduction_percent, result.selection)
+    from torchrl_abs.io import atomic_write
+
+    atomic_write(folder.path("table.md"), text)
+    space.write_xml(d, folder.path("adversarial_body.xml"))
+    plot_fitness(folder.path("fitness.png"), history, title=title, clean=result.clean_reward["mean"])
+    write_json(folder.path("result.json"), result.to_dict())
+    if cfg.render:
+        from torchrl_abs.viz import render_attack
+
+        cb = (lambda n, total: report("render", n, total)) if report else None
+        render_attack(folder.root, space, policy, d, steps=cfg.render_steps, progress=cb)

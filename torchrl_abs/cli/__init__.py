@@ -1,0 +1,1 @@
+"""Command lines of the recipes (``recipes/*.py`` are thin wrappers around these)."""

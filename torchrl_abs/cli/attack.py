@@ -1,0 +1,138 @@
+"""Command line of the attack (``recipes/de_attack.py``): one flag per :class:`AttackConfig` field.
+
+    python recipes/de_attack.py                                   # quick attack on the shipped Walker2d policy
+    python recipes/de_attack.py --robot walker2d --attack length --eps 0.05 --preset paper --out runs/w-len
+    python recipes/de_attack.py --resume runs/w-len              # continue a killed run
+    python recipes/de_attack.py --optimizer cmaes --out runs/w-cma   # baselines: random | cmaes
+
+Searches delta with b_adv = (1 + delta) * b, ||delta||_inf <= eps, minimising the mean return
+of M episodes of the stochastic policy; every generation's candidates x episodes run as one
+batch on the batched env. Then re-evaluates the best bodies on held-out seeds, evaluates the
+winner against the clean body and random bodies (Eq. 9: R repeats of M-episode means on fresh
+seeds) and writes the run folder: config.json, history.csv, state.pt (checkpoint),
+result.json, table.md, adversarial_body.xml, fitness.png, body.png, filmstrip.png, walk.mp4.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from dataclasses import MISSING, fields
+
+from torchrl_abs.attack.config import BACKENDS, BOUNDS, PRESETS, TARGETS, AttackConfig
+
+__all__ = ["config_from_args", "main", "make_parser"]
+
+#: flags whose default the preset decides, and what it is
+_PRESET_DEFAULTS = {
+    name: ", ".join(
+        f"{p}: {v[name] if v[name] is not None else 'the paper NP of the robot'}" for p, v in PRESETS.items()
+    )
+    for name in ("pop_size", "generations", "episodes", "repeats")
+}
+_CHOICES = {
+    "attack": ("length", "thickness", "both"),
+    "preset": tuple(PRESETS),
+    "optimizer": ("de", "random", "cmaes"),
+    "bounds": BOUNDS,
+    "target": TARGETS,
+    "backend": BACKENDS,
+}
+#: booleans whose flag turns a default-on setting off
+_NEGATED = {"crn": "--no-crn", "render": "--no-render"}
+_INTERNAL = ("policy_sha256",)
+
+
+def make_parser() -> argparse.ArgumentParser:
+    """The attack's parser; every option's help shows its effective default."""
+    p = argparse.ArgumentParser(
+        prog="de_attack.py",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        argument_default=argparse.SUPPRESS,  # only what was given reaches the config
+    )
+    for f in fields(AttackConfig):
+        if f.name in _INTERNAL:
+            continue
+        text = f.metadata["help"]
+        default = f.default if f.default is not MISSING else None
+        if f.name in _NEGATED:
+            p.add_argument(_NEGATED[f.name], dest=f.name, action="store_false", help=f"{text} (on unless given)")
+            continue
+        flag = "--" + f.name.replace("_", "-")
+        if f.name == "deterministic":
+            p.add_argument(flag, action="store_true", help=text)
+        elif f.name == "mutation":
+            p.add_argument(flag, type=float, nargs="+", metavar="F", help=f"{text} (default: 0.5 1.0)")
+        elif f.name in _PRESET_DEFAULTS:
+            p.add_argument(flag, type=int, help=f"{text} (default from --preset: {_PRESET_DEFAULTS[f.name]})")
+        elif f.name == "select_top":
+            p.add_argument(flag, type=int, help=text)
+        elif f.name == "select_episodes":
+            p.add_argument(flag, type=int, help=text)
+        elif f.name in ("policy", "ray_address"):
+            p.add_argument(flag, type=str, help=text)
+        elif f.name == "ray_actors":
+            p.add_argument(flag, type=int, help=text)
+        else:
+            kind = type(default)
+            choices = _CHOICES.get(f.name)
+            extra = {"choices": choices} if choices else {}
+            p.add_argument(flag, type=kind, help=f"{text} (default: {default})", **extra)
+    p.add_argument(
+        "--out", type=str, help="run folder (default: runs/attack-<robot>-<attack>-<eps>-<optimizer>-<seed>)"
+    )
+    p.add_argument("--resume", type=str, metavar="DIR", help="continue the run in DIR with its recorded settings")
+    return p
+
+
+def config_from_args(args: argparse.Namespace) -> AttackConfig:
+    """The (unresolved) config of the given flags; the rest keeps the dataclass defaults."""
+    values = {k: v for k, v in vars(args).items() if k not in ("out", "resume")}
+    if "mutation" in values:
+        values["mutation"] = tuple(values["mutation"])
+    return AttackConfig(**values)
+
+
+def default_out(cfg: AttackConfig) -> str:
+    return os.path.join("runs", f"attack-{cfg.robot}-{cfg.attack}-{cfg.eps}-{cfg.optimizer}-{cfg.seed}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    from torchrl_abs.attack.run import load_config, run_attack
+
+    try:
+        args = make_parser().parse_args(argv)
+    except SystemExit as e:  # argparse printed the problem (or --help)
+        return int(e.code or 0)
+    given = sorted(k for k in vars(args) if k != "resume")
+    try:
+        if getattr(args, "resume", None):
+            if given:
+                flags = ", ".join("--" + k.replace("_", "-") for k in given)
+                raise ValueError(
+                    f"--resume continues the run with its recorded settings and takes no other option (got {flags}); "
+                    "start a new run with another --out to change them"
+                )
+            out = args.resume
+            cfg = load_config(out)
+            resume = True
+        else:
+            cfg = config_from_args(args).resolved()
+            out = getattr(args, "out", None) or default_out(cfg)
+            resume = False
+        result = run_attack(cfg, out, resume=resume, progress=True)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: continue with  python recipes/de_attack.py --resume {out}", file=sys.stderr)
+        return 130
+    title = f"{result.robot} {result.attack} attack, eps = {result.eps} ({result.optimizer})"
+    print(
+        f"{title}: clean {result.clean_reward['mean']:.0f} -> attacked {result.attacked_reward['mean']:.0f} "
+        f"({result.reduction_percent:.1f}% reduction; random delta {result.random_reward['mean']:.0f}), "
+        f"search {result.budget['seconds'] / 60:.1f} min, {result.budget['episodes']} episodes -> {out}"
+    )
+    return 0

@@ -1,0 +1,112 @@
+"""Evaluate a policy on its robot's Gymnasium v5 task: return, velocity and fall rate with intervals.
+
+    python recipes/evaluate.py --policy walker2d                      # the shipped policy, 500 episodes
+    python recipes/evaluate.py --policy runs/ppo-ant-0/policy.pt --episodes 200 --deterministic
+    python recipes/evaluate.py --policy humanoid --json runs/humanoid-eval.json
+
+Runs full episodes (1000 steps unless the policy falls) on the batched env, whose task is
+Gymnasium's bit for bit, with the stochastic policy as in the paper (``--deterministic``: the
+Gaussian's mean), on the attack's episode loop: episode i has seed ``--seed`` + i (its reset
+noise and its action noise), so a rerun repeats every episode. Prints the mean return with its
+95% confidence interval, the forward velocity, and the fall rate (episodes that terminated
+before the time limit) with its Wilson 95% interval: 50 episodes pin a fall rate only to about
++-6 points, so the default is 500.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import torch
+from tqdm import tqdm
+
+from torchrl_abs.evaluation import Evaluator, confidence_interval, evaluate_policy, proportion_interval
+from torchrl_abs.io import write_json
+from torchrl_abs.policies import load_policy, shipped_policies
+
+#: what evaluate_policy(per_episode=True) adds: lists with one value per episode
+PER_EPISODE = ("returns", "velocities", "lengths", "falls")
+
+
+def make_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument(
+        "--policy", required=True, help=f"policy file, or a shipped policy name ({sorted(shipped_policies())})"
+    )
+    p.add_argument("--episodes", type=int, default=500, help="episodes to run (>= 1)")
+    p.add_argument("--deterministic", action="store_true", help="act with the Gaussian's mean instead of sampling")
+    p.add_argument(
+        "--seed", type=int, default=20_000, help="seed of the episodes (ppo_train's final evaluation: its seed + 20000)"
+    )
+    p.add_argument("--worlds", type=int, default=256, help="worlds simulated at once (>= 1)")
+    p.add_argument("--threads", type=int, default=0, help="physics threads (0: all CPUs)")
+    p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length (>= 1)")
+    p.add_argument("--json", default=None, metavar="FILE", help="also write the summary (and per-episode values) here")
+    return p
+
+
+def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
+    """Load, run and summarise; ValueError names a bad argument."""
+    for name in ("episodes", "worlds", "max_episode_steps"):
+        if getattr(args, name) < 1:
+            raise ValueError(f"{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    if not 0 <= args.seed <= 2**62:
+        raise ValueError(f"seed must be an integer in [0, 2**62], got {args.seed}")
+    policy = load_policy(args.policy, deterministic=args.deterministic)
+    torch.set_num_threads(1)
+    evaluator = Evaluator(
+        policy.robot,
+        policy,
+        num_worlds=min(args.episodes, args.worlds),
+        deterministic=args.deterministic,
+        num_threads=args.threads or None,
+        max_episode_steps=args.max_episode_steps,
+    )
+    t0 = time.perf_counter()
+    with tqdm(total=args.episodes, desc=f"evaluating {args.policy}", unit="ep", disable=not progress) as bar:
+        ev = evaluate_policy(
+            evaluator, args.episodes, seed=args.seed, per_episode=True, progress=lambda n: bar.update(n - bar.n)
+        )
+    seconds = time.perf_counter() - t0
+    evaluator.close()
+    _, r_lo, r_hi = confidence_interval(ev["returns"])
+    falls = sum(ev["falls"])
+    _, f_lo, f_hi = proportion_interval(falls, ev["episodes"])
+    return {
+        "policy": args.policy,
+        "policy_sha256": policy.sha256,
+        "robot": policy.robot,
+        "deterministic": args.deterministic,
+        "seed": args.seed,
+        "max_episode_steps": args.max_episode_steps,
+        **{k: v for k, v in ev.items() if k not in PER_EPISODE},
+        "return_ci95": [r_lo, r_hi],
+        "falls": falls,
+        "fall_rate_ci95": [f_lo, f_hi],
+        "seconds": seconds,
+        "per_episode": {k: ev[k] for k in PER_EPISODE},
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    try:
+        s = evaluate(args, progress=True)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    mode = "deterministic" if s["deterministic"] else "stochastic"
+    print(
+        f"{s['policy']} ({s['robot']}, {mode}, {s['episodes']} episodes, seed {s['seed']}): "
+        f"return {s['return_mean']:.0f} ± {s['return_std']:.0f} (mean 95% CI [{s['return_ci95'][0]:.0f}, "
+        f"{s['return_ci95'][1]:.0f}]), velocity {s['velocity_mean']:.2f} m/s, "
+        f"falls {s['falls']}/{s['episodes']} = {100 * s['fall_rate']:.1f}% "
+        f"(95% CI [{100 * s['fall_rate_ci95'][0]:.1f}, {100 * s['fall_rate_ci95'][1]:.1f}]%), {s['seconds']:.0f} s"
+    )
+    if args.json:
+        os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
+        write_json(args.json, s)
+    return 0

@@ -1,0 +1,199 @@
+"""Files the project writes: atomic writes, run folders that know their kind, provenance.
+
+Every file is written whole or not at all (:func:`atomic_write`: a temporary file in the same
+folder, then ``os.replace``). A run folder (:class:`RunFolder`) records what kind of run it
+holds and which code produced it in ``run.json``; a recipe refuses a folder of another kind
+or one that is not a run, and a second process working in the same folder is refused while
+the first holds its lock.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import fcntl
+import json
+import os
+import subprocess
+import tempfile
+from typing import Any
+
+__all__ = ["RunFolder", "atomic_write", "provenance", "write_json"]
+
+RUN_FILE = "run.json"
+LOCK_FILE = ".lock"
+
+
+def atomic_write(path: str | os.PathLike, data: str | bytes) -> str:
+    """Write ``data`` to ``path`` whole or not at all (the old file stays until the new one is complete)."""
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix="-" + os.path.basename(path))
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data.encode() if isinstance(data, str) else data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException as e:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        if isinstance(e, OSError) and e.errno == errno.ENOSPC:
+            raise OSError(
+                errno.ENOSPC, f"no space left on the device writing {path}; the previous file is intact"
+            ) from e
+        raise
+    return path
+
+
+def write_json(path: str | os.PathLike, payload: Any) -> str:
+    return atomic_write(path, json.dumps(payload, indent=2) + "\n")
+
+
+def provenance() -> dict:
+    """The project version and, from a git checkout, its commit and whether the tree was dirty."""
+    from torchrl_abs import __version__
+
+    info: dict[str, Any] = {"version": __version__, "git_commit": None, "git_dirty": None}
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    if not os.path.exists(os.path.join(root, ".git")):
+        return info
+    try:
+        run = dict(cwd=root, capture_output=True, text=True, timeout=10, check=True)
+        info["git_commit"] = subprocess.run(["git", "rev-parse", "HEAD"], **run).stdout.strip()
+        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], **run).stdout
+        info["git_dirty"] = bool(status.strip())
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return info
+
+
+class RunFolder:
+    """The folder of one run of one kind (``"attack"``, ``"ppo"``, ``"sweep"``, ...).
+
+    Args:
+        root: the folder.
+        kind: the kind of run it holds; another kind's folder is refused.
+    """
+
+    def __init__(self, root: str | os.PathLike, kind: str):
+        self.root = os.fspath(root)
+        self.kind = kind
+
+    def path(self, name: str) -> str:
+        return os.path.join(self.root, name)
+
+    # ------------------------------------------------------------------ identity
+    def recorded_kind(self) -> str | None:
+        """The kind in ``run.json``; for folders older than it, guessed from their files."""
+        marker = self.path(RUN_FILE)
+        if os.path.isfile(marker):
+            try:
+                with open(marker) as f:
+                    return json.load(f).get("kind")
+            except (OSError, ValueError, AttributeError):
+                raise ValueError(f"{marker} is corrupt: it does not say what kind of run {self.root} holds") from None
+        if os.path.isfile(self.path("state.pt")) and os.path.isfile(self.path("config.json")):
+            return "attack"
+        if os.path.isfile(self.path("checkpoint.pt")):
+            return "ppo"
+        return None
+
+    def is_empty(self) -> bool:
+        return not os.path.exists(self.root) or not os.listdir(self.root)
+
+    def create(self, config: dict) -> None:
+        """Make the folder for a new run and write ``run.json`` and ``config.json``.
+
+        Refuses (ValueError naming the folder) a non-empty folder: a run of this kind can be
+        resumed instead, anything else belongs to someone else.
+        """
+        if os.path.exists(self.root) and not os.path.isdir(self.root):
+            raise ValueError(f"out {self.root} is a file, not a folder")
+        if not self.is_empty():
+            kind = self.recorded_kind()
+            if kind == self.kind:
+                hint = f"it holds a {kind} run: continue it with resume (--resume {self.root}) or choose another out"
+            elif kind is not None:
+                hint = f"it holds a {kind} run, not a {self.kind} run: choose another out"
+            else:
+                hint = "it is not a run folder: choose another out"
+            raise ValueError(f"out folder {self.root} exists and is not empty ({hint})")
+        os.makedirs(self.root, exist_ok=True)
+        from torchrl_abs import __version__
+
+        write_json(self.path(RUN_FILE), {"kind": self.kind, "created_by": provenance(), "version": __version__})
+        write_json(self.path("config.json"), config)
+
+    def read_config(self) -> dict:
+        """``config.json`` of an existing run of this kind (ValueError naming the folder or file)."""
+        if not os.path.isdir(self.root):
+            raise ValueError(f"{self.root} is not a resumable {self.kind} run (no such folder)")
+        kind = self.recorded_kind()
+        if kind != self.kind:
+            what = f"a {kind} run" if kind else "not a run folder"
+            raise ValueError(f"{self.root} is not a resumable {self.kind} run (it is {what})")
+        path = self.path("config.json")
+        try:
+            with open(path) as f:
+                config = json.load(f)
+        except FileNotFoundError:
+            raise ValueError(f"{self.root} is not a resumable {self.kind} run (no config.json)") from None
+        except (OSError, ValueError) as e:
+            raise ValueError(
+                f"{path} is corrupt ({e}); the run cannot be resumed: start it anew in another out"
+            ) from None
+        if not isinstance(config, dict):
+            raise ValueError(f"{path} is corrupt (not a JSON object); start the run anew in another out")
+        return config
+
+    # ------------------------------------------------------------------ checkpoints
+    def save_state(self, name: str, payload: dict) -> None:
+        """A checkpoint, written whole or not at all (the previous one stays if writing fails)."""
+        import io
+
+        import torch
+
+        buffer = io.BytesIO()
+        torch.save(payload, buffer)
+        atomic_write(self.path(name), buffer.getvalue())
+
+    def load_state(self, name: str) -> dict:
+        """A checkpoint written by :meth:`save_state` (``weights_only``: no code is unpickled)."""
+        import torch
+
+        path = self.path(name)
+        if not os.path.isfile(path):
+            raise ValueError(f"{self.root} is not a resumable {self.kind} run (no {name})")
+        try:
+            state = torch.load(path, map_location="cpu", weights_only=True)
+        except Exception as e:
+            raise ValueError(
+                f"checkpoint {path} is corrupt or unreadable ({type(e).__name__}): the run cannot be resumed; "
+                "start it anew in another out"
+            ) from None
+        if not isinstance(state, dict):
+            raise ValueError(f"checkpoint {path} is corrupt (not a checkpoint); start the run anew in another out")
+        return state
+
+    # ------------------------------------------------------------------ lock
+    @contextlib.contextmanager
+    def lock(self):
+        """Hold the folder's lock while working in it; another holder: ValueError naming it."""
+        os.makedirs(self.root, exist_ok=True)
+        path = self.path(LOCK_FILE)
+        f = open(path, "a+")
+        try:
+            try:
+                fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                f.seek(0)
+                holder = f.read().strip() or "another process"
+                raise ValueError(f"{self.root} is in use by {holder}: wait for it to finish") from None
+            f.seek(0)
+            f.truncate()
+            f.write(f"process {os.getpid()}")
+            f.flush()
+            yield self
+        finally:
+            f.close()

@@ -1,0 +1,201 @@
+"""The paper's epsilon sweep: attacks at eps in {0, 0.01, 0.05, 0.1} x {length, thickness}.
+
+    python recipes/sweep.py --robot walker2d                     # quick attacks, out: runs/sweep-walker2d
+    python recipes/sweep.py --robot walker2d --preset paper --out runs/sweep-w
+
+Each (attack, eps > 0) is one :func:`~torchrl_abs.attack.run_attack` run in
+OUT/<attack>-eps<eps>: a finished run (result.json) is reused only when its recorded settings
+equal the requested ones (otherwise the sweep stops and names the difference), an interrupted
+one (state.pt) is resumed, a missing one started. Any option of ``de_attack.py`` passes through
+(``--preset paper``, ``--pop-size 14``, ``--policy walker2d-v1``, ...). eps = 0 is the clean
+body, evaluated in every run on the same seeds. Writes OUT/sweep.csv, OUT/sweep.png (average
+rewards with 95% CIs, paper Figs. 4, 6, 8), and, from the eps = 0.05 runs (or the largest
+eps), OUT/walk.mp4 and filmstrip.png: clean, length attack and thickness attack with the same
+policy and seed (paper Figs. 3c, 5c, 7c).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+from torchrl_abs.attack import AttackConfig, run_attack
+from torchrl_abs.attack.run import RUN_KIND, _check_same_run
+from torchrl_abs.io import RunFolder
+from torchrl_abs.report import pyplot, write_csv
+
+__all__ = ["main", "make_parser", "plot_sweep", "run_sweep"]
+
+SWEEP_KIND = "sweep"
+
+
+def make_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="sweep.py",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="Every other option is passed to each attack (see de_attack.py --help).",
+    )
+    p.add_argument("--robot", default="walker2d", help="registered robot with a task (default: walker2d)")
+    p.add_argument(
+        "--eps",
+        type=float,
+        nargs="+",
+        default=[0.0, 0.01, 0.05, 0.1],
+        help="attack strengths (default: 0 0.01 0.05 0.1)",
+    )
+    p.add_argument(
+        "--attacks",
+        nargs="+",
+        default=["length", "thickness"],
+        choices=["length", "thickness", "both"],
+        help="attack kinds (default: length thickness)",
+    )
+    p.add_argument("--out", default=None, help="sweep folder (default: runs/sweep-<robot>)")
+    p.add_argument("--no-render", action="store_true", help="skip the comparison animation and filmstrip")
+    p.add_argument("--render-steps", type=int, default=300, help="env steps of the animation (default: 300)")
+    return p
+
+
+def run_sweep(
+    base: AttackConfig, out: str, *, eps_values, attacks, render: bool = True, render_steps: int = 300, progress=False
+) -> list[dict]:
+    """Run (or reuse, or resume) every attack of the sweep in ``out``; returns the rows of sweep.csv.
+
+    ``base`` carries every setting but ``attack`` and ``eps`` (its ``render`` is ignored: the
+    sweep renders one comparison of all attacks instead).
+    """
+    if any(not 0 <= e < 1 for e in eps_values):
+        raise ValueError(f"eps values must be in [0, 1), got {list(eps_values)}")
+    strengths = sorted({e for e in eps_values if e > 0})
+    if not strengths:
+        raise ValueError("eps: no value > 0 to attack")
+    requests = {(a, e): base.replace(attack=a, eps=e, render=False).resolved() for a in attacks for e in strengths}
+    folder = RunFolder(out, SWEEP_KIND)
+    if folder.is_empty():
+        folder.create({"robot": base.robot, "eps": list(eps_values), "attacks": list(attacks)})
+    elif folder.recorded_kind() != SWEEP_KIND:
+        folder.create({})  # raises, naming what the folder holds
+    results = {}
+    with folder.lock():
+        for (attack, eps), cfg in requests.items():  # check every finished run before running anything
+            run = os.path.join(out, f"{attack}-eps{eps:g}")
+            if os.path.isfile(os.path.join(run, "result.json")):
+                recorded = AttackConfig.from_dict(RunFolder(run, RUN_KIND).read_config())
+                try:
+                    _check_same_run(recorded, cfg)
+                except ValueError as e:
+                    raise ValueError(f"{run} holds another run than requested: {e}") from None
+        for (attack, eps), cfg in requests.items():
+            run = os.path.join(out, f"{attack}-eps{eps:g}")
+            if os.path.isfile(os.path.join(run, "result.json")):
+                print(f"reusing {run}", file=sys.stderr)
+            else:
+                resume = os.path.isfile(os.path.join(run, "state.pt"))
+                print(f"{'resuming' if resume else 'running'} {run}", file=sys.stderr)
+                run_attack(cfg, run, resume=resume, progress=progress)
+            with open(os.path.join(run, "result.json")) as f:
+                results[(attack, eps)] = json.load(f)
+        rows = _rows(results, eps_values, attacks)
+        write_csv(os.path.join(out, "sweep.csv"), rows)
+        plot_sweep(os.path.join(out, "sweep.png"), rows, attacks, sorted(set(eps_values)), base.robot)
+        if render:
+            render_comparison(out, base.robot, results, attacks, strengths, render_steps)
+    return rows
+
+
+def _rows(results: dict, eps_values, attacks) -> list[dict]:
+    clean = next(iter(results.values()))["clean_reward"]
+    rows = []
+    for e in sorted(set(eps_values)):
+        for attack in attacks:
+            r = clean if e == 0 else results[(attack, e)]["attacked_reward"]
+            rows.append(
+                {
+                    "attack": attack,
+                    "eps": e,
+                    "reward_mean": r["mean"],
+                    "ci95_lo": r["ci95"][0],
+                    "ci95_hi": r["ci95"][1],
+                    "fall_rate": r["fall_rate"],
+                    "reduction_percent": 0.0 if e == 0 else results[(attack, e)]["reduction_percent"],
+                    "random_reward_mean": clean["mean"] if e == 0 else results[(attack, e)]["random_reward"]["mean"],
+                }
+            )
+    return rows
+
+
+def plot_sweep(path, rows, attacks, eps_values, robot) -> None:
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    width = 0.8 / len(attacks)
+    x = np.arange(len(eps_values))
+    for k, attack in enumerate(attacks):
+        sel = [next(r for r in rows if r["attack"] == attack and r["eps"] == e) for e in eps_values]
+        mean = np.array([r["reward_mean"] for r in sel])
+        err = np.array([[r["reward_mean"] - r["ci95_lo"] for r in sel], [r["ci95_hi"] - r["reward_mean"] for r in sel]])
+        ax.bar(x + (k - (len(attacks) - 1) / 2) * width, mean, width, yerr=err, capsize=3, label=attack)
+    ax.set_xticks(x, [f"{e:g}" for e in eps_values])
+    ax.set_xlabel("attack strength eps")
+    ax.set_ylabel("average reward (mean of M-episode means)")
+    ax.set_title(f"{robot}: adversarial body shapes")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def render_comparison(out, robot, results, attacks, strengths, steps) -> None:
+    from torchrl_abs.policies import load_policy
+    from torchrl_abs.viz import check_rendering, filmstrip, record_episode, write_video
+
+    check_rendering()
+    eps = 0.05 if 0.05 in strengths else max(strengths)
+    rows, labels = [], []
+    first = results[(attacks[0], eps)]
+    policy = load_policy(first["policy"], robot=robot)
+    every = 3
+    bodies = [("clean", attacks[0], np.zeros(len(first["delta_best"])))]
+    bodies += [(f"{a} attack", a, np.array(results[(a, eps)]["delta_best"])) for a in attacks]
+    for name, attack, delta in bodies:
+        frames, info = record_episode(robot, policy, delta, attack=attack, eps=eps, seed=0, steps=steps, every=every)
+        rows.append(frames)
+        labels.append(name + (f" (falls at {info['fell_at']})" if info["fell_at"] else ""))
+    filmstrip(rows, labels, os.path.join(out, "filmstrip.png"), steps_per_frame=every)
+    stacked = [np.concatenate(frames, axis=0) for frames in zip(*rows, strict=True)]
+    write_video(stacked, os.path.join(out, "walk.mp4"), fps=20)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from torchrl_abs.cli.attack import config_from_args
+    from torchrl_abs.cli.attack import make_parser as attack_parser
+
+    args, passthrough = make_parser().parse_known_args(argv)
+    try:
+        attack_args = attack_parser().parse_args(passthrough)
+        if any(k in vars(attack_args) for k in ("out", "resume", "attack", "eps", "robot")):
+            raise ValueError("--out, --resume, --attack, --eps and --robot are the sweep's own options")
+        base = config_from_args(attack_args).replace(robot=args.robot)
+        out = args.out or os.path.join("runs", f"sweep-{args.robot}")
+        rows = run_sweep(
+            base,
+            out,
+            eps_values=args.eps,
+            attacks=args.attacks,
+            render=not args.no_render,
+            render_steps=args.render_steps,
+            progress=True,
+        )
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: rerun the same command to resume {out}", file=sys.stderr)
+        return 130
+    print(f"sweep of {args.robot}: {len(rows)} rows -> {out}/sweep.csv, sweep.png")
+    return 0

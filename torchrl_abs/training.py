@@ -1,0 +1,419 @@
+"""PPO training of a walker with TorchRL on the batched multi-body env (``recipes/ppo_train.py``).
+
+    >>> from torchrl_abs.ppo import PPOConfig
+    >>> from torchrl_abs.training import train_ppo
+    >>> train_ppo(PPOConfig(robot="walker2d", total_frames=20_000), "runs/smoke")  # doctest: +SKIP
+
+The script ``recipes/ppo_train.py`` is its command line:
+
+    python recipes/ppo_train.py --robot walker2d                # tuned preset
+    python recipes/ppo_train.py --robot ant --preset paper      # the paper's hyperparameters
+    python recipes/ppo_train.py --robot walker2d --out runs/w --resume   # continue a killed run
+    python recipes/ppo_train.py --robot walker2d --env parallel --num-worlds 8   # TorchRL ParallelEnv
+
+The run folder gets: config.json, checkpoint.pt (every --checkpoint-every iterations),
+history.csv and curve.png (training and evaluation returns), TorchRL logger output under
+logs/, and at the end policy.pt: one file that ``torchrl_abs.load_policy(path)`` loads.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import signal
+import sys
+import time
+
+import numpy as np
+import torch
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
+from torchrl.envs import EnvBase, EnvCreator, GymEnv, ParallelEnv, RewardSum, TransformedEnv
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+from tqdm import tqdm
+
+from torchrl_abs.envs import MultiBodyEnv
+from torchrl_abs.evaluation import Evaluator, evaluate_policy
+from torchrl_abs.io import RunFolder, write_json
+from torchrl_abs.policies import (
+    ObservationNormalizer,
+    PolicySpec,
+    actor_log_std,
+    make_actor,
+    make_critic,
+    save_policy,
+)
+from torchrl_abs.ppo import (
+    PPOConfig,
+    ReturnScaler,
+    config_from_args,
+    config_to_dict,
+    make_parser,
+)
+from torchrl_abs.robots import get_robot
+
+#: what ``--resume`` may change (the rest comes from the checkpoint): the length of the run
+#: (the learning-rate and log-std schedules follow it) and the log-std cap.
+RESUMABLE = ("total_frames", "final_log_std")
+
+
+def make_train_env(cfg: PPOConfig, episode: dict) -> EnvBase:
+    """The env training episodes are collected from (``--env``); ``episode``: the batched env's
+    ``num_threads`` and ``max_episode_steps``, as for the evaluation env."""
+    if cfg.env == "batched":
+        return MultiBodyEnv(cfg.robot, num_worlds=cfg.num_worlds, seed=cfg.seed, **episode)
+    make = functools.partial(GymEnv, get_robot(cfg.robot).gym_id, max_episode_steps=cfg.max_episode_steps)
+    env = make() if cfg.env == "gym" else ParallelEnv(cfg.num_worlds, EnvCreator(make))
+    env.set_seed(cfg.seed)
+    return env
+
+
+def make_logger(cfg: PPOConfig, out: str):
+    if cfg.logger == "csv":
+        from torchrl.record.loggers import CSVLogger
+
+        return CSVLogger(exp_name="ppo", log_dir=os.path.join(out, "logs"))
+    if cfg.logger == "tensorboard":
+        from torchrl.record.loggers import TensorboardLogger
+
+        return TensorboardLogger(exp_name="ppo", log_dir=os.path.join(out, "logs"))
+    from torchrl.record.loggers import WandbLogger
+
+    return WandbLogger(exp_name=f"ppo-{cfg.robot}", project="torchrl-abs", log_dir=os.path.join(out, "logs"))
+
+
+#: the kind recorded in a training run folder (other recipes refuse such a folder)
+RUN_KIND = "ppo"
+#: seeds of the periodic evaluation episodes (the same episodes every time) and of the final one
+EVAL_SEED_OFFSET, FINAL_SEED_OFFSET = 10_000, 20_000
+
+
+def write_history(out: str, history: list[dict]) -> None:
+    from torchrl_abs.report import pyplot, write_csv
+
+    write_csv(os.path.join(out, "history.csv"), history, sorted({k for row in history for k in row}))
+    plt = pyplot()
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    train = [(r["frames"], r["train/episode_return"]) for r in history if "train/episode_return" in r]
+    evals = [(r["frames"], r["eval/return_mean"], r["eval/return_std"]) for r in history if "eval/return_mean" in r]
+    if train:
+        ax.plot(*zip(*train, strict=True), label="training episodes (mean return)", alpha=0.7)
+    if evals:
+        f_, m_, s_ = (np.array(v) for v in zip(*evals, strict=True))
+        ax.errorbar(f_, m_, yerr=s_, fmt="o-", capsize=3, label="evaluation (stochastic policy)")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("episode return")
+    ax.set_title(os.path.basename(os.path.abspath(out)))
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "curve.png"), dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The command line: parse, check, train (exit 2 on a bad setting, 130 on Ctrl-C)."""
+    args = make_parser().parse_args(argv)
+    try:
+        cfg = config_from_args(args)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    out = args.out or os.path.join("runs", f"ppo-{cfg.robot}-{cfg.seed}")
+    overrides = {name: getattr(args, name) for name in RESUMABLE if getattr(args, name, None) is not None}
+    try:
+        r = train_ppo(cfg, out, resume=args.resume, overrides=overrides, progress=True)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(
+            f"\ninterrupted: checkpoint saved; continue with  python recipes/ppo_train.py --out {out} --resume",
+            file=sys.stderr,
+        )
+        return 130
+    print(
+        f"{r['robot']}: return {r['return_mean']:.0f} ± {r['return_std']:.0f} "
+        f"over {r['episodes']} episodes, velocity {r['velocity_mean']:.2f} m/s, "
+        f"fall rate {r['fall_rate']:.0%}, {r['frames']} frames in {r['wall_time_s'] / 60:.1f} min -> {r['policy_path']}"
+    )
+    return 0
+
+
+def train_ppo(
+    cfg: PPOConfig,
+    out: str,
+    *,
+    resume: bool = False,
+    overrides: dict | None = None,
+    progress: bool = False,
+) -> dict:
+    """Train (or continue with ``resume``) the run in ``out``; returns the final evaluation results.
+
+    ``overrides``: with ``resume``, new values of the settings in :data:`RESUMABLE` (each change
+    is recorded). On SIGINT/SIGTERM a checkpoint is written and ``KeyboardInterrupt`` raised.
+    """
+    folder = RunFolder(out, RUN_KIND)
+    ckpt_path = os.path.join(out, "checkpoint.pt")
+    state = None
+    cfg = cfg.validate()
+    if resume:
+        folder.read_config()  # a ppo run folder with a readable config, else ValueError
+        state = folder.load_state("checkpoint.pt")
+        cfg = PPOConfig(**{**state["config"], "hidden": tuple(state["config"]["hidden"])})
+        changes = list(state.get("changes", []))
+        for name, new in (overrides or {}).items():  # the settings a resumed run may change; each is recorded
+            if name not in RESUMABLE:
+                raise ValueError(f"resume may change only {list(RESUMABLE)}, not {name!r}")
+            old = getattr(cfg, name)
+            if new is not None and new != old:
+                changes.append({"iteration": state["iteration"], "setting": name, "from": old, "to": new})
+                setattr(cfg, name, new)
+        cfg.validate()
+        write_json(os.path.join(out, "config.json"), config_to_dict(cfg))
+    else:
+        folder.create(config_to_dict(cfg))
+        changes = []
+    with folder.lock():
+        return _train(cfg, out, ckpt_path, state, changes, progress)
+
+
+def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progress: bool) -> dict:
+    torch.manual_seed(cfg.seed)
+    # Collection: the physics threads use the cores and the policy sees one small batch per step,
+    # so torch gets one thread. The update runs while the physics is idle: it gets all of them
+    # (1.85x faster for Humanoid's 256x256 nets on 2 cores).
+    torch.set_num_threads(1)
+    threads = cfg.threads or None
+    update_threads = cfg.threads or os.cpu_count() or 1
+
+    # ---- environments (evaluation always on the batched env: the same task, bit for bit)
+    episode = {"num_threads": threads, "max_episode_steps": cfg.max_episode_steps}
+    base_env = make_train_env(cfg, episode)
+    env = TransformedEnv(base_env, RewardSum())
+    probe = MultiBodyEnv(cfg.robot, num_worlds=1, **episode)  # the robot's observation and action sizes
+
+    # ---- models
+    low, high = probe.action_spec.low[0], probe.action_spec.high[0]
+    spec = PolicySpec(
+        obs_dim=probe.obs_dim,
+        act_dim=probe.nu,
+        action_low=tuple(low.tolist()),
+        action_high=tuple(high.tolist()),
+        hidden=tuple(cfg.hidden),
+        activation=cfg.activation,
+        init_log_std=cfg.init_log_std,
+        mute_constant_obs=True,  # features constant in training (body masses) carry no information
+    )
+    normalizer = ObservationNormalizer(spec.obs_dim, mute_constant=spec.mute_constant_obs)
+    actor = make_actor(spec, normalizer)
+    critic = make_critic(spec, normalizer)
+    log_std = actor_log_std(actor)
+    probe.close()
+    # evaluation on the project's one episode loop (the attack's Evaluator): same seeds every time
+    evaluator = Evaluator(
+        cfg.robot,
+        actor,
+        num_worlds=min(cfg.eval_episodes, 64),
+        num_threads=threads,
+        max_episode_steps=cfg.max_episode_steps,
+    )
+
+    # ---- loss, advantage, optimiser
+    loss_module = ClipPPOLoss(
+        actor_network=actor,
+        critic_network=critic,
+        clip_epsilon=cfg.clip_epsilon,
+        entropy_bonus=cfg.entropy_coef > 0,
+        entropy_coeff=cfg.entropy_coef,
+        critic_coeff=cfg.critic_coef,
+        loss_critic_type="l2",
+        normalize_advantage=True,
+    )
+    advantage = GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic, average_gae=False)
+    optim = torch.optim.Adam(loss_module.parameters(), lr=cfg.lr, eps=1e-5)
+    scaler = ReturnScaler(cfg.env_rows, cfg.gamma)
+
+    iteration, frames, wall, history = 0, 0, 0.0, []
+    if state is not None:
+        actor.load_state_dict(state["actor"])
+        critic.load_state_dict(state["critic"])
+        optim.load_state_dict(state["optim"])
+        scaler.load_state_dict(state["scaler"])
+        iteration, frames, wall, history = state["iteration"], state["frames"], state["wall"], list(state["history"])
+        torch.set_rng_state(state["torch_rng"])
+        base_env.set_seed(cfg.seed + iteration)
+        bound = cfg.log_std_bound(iteration)
+        if bound is not None:  # a lowered cap holds from the resumed iteration on (also for a finished run)
+            with torch.no_grad():
+                log_std.clamp_(max=bound)
+
+    def checkpoint() -> None:
+        payload = {
+            "config": config_to_dict(cfg),
+            "actor": actor.state_dict(),
+            "critic": critic.state_dict(),
+            "optim": optim.state_dict(),
+            "scaler": scaler.state_dict(),
+            "iteration": iteration,
+            "frames": frames,
+            "wall": wall,
+            "history": history,
+            "changes": changes,
+            "torch_rng": torch.get_rng_state(),
+        }
+        RunFolder(out, RUN_KIND).save_state("checkpoint.pt", payload)
+        write_history(out, history)
+
+    collector = Collector(
+        env, actor, frames_per_batch=cfg.frames_per_batch, total_frames=-1, auto_register_policy_transforms=False
+    )
+    buffer = ReplayBuffer(
+        storage=LazyTensorStorage(cfg.frames_per_batch),
+        sampler=SamplerWithoutReplacement(),
+        batch_size=cfg.minibatch_size,
+    )
+    logger = make_logger(cfg, out)
+    updates_per_epoch = cfg.frames_per_batch // cfg.minibatch_size
+
+    bar = tqdm(total=cfg.iterations, initial=iteration, desc=f"ppo {cfg.robot}", unit="it", disable=not progress)
+    t_start = time.perf_counter() - wall
+    collect_t0 = time.perf_counter()
+    stop = _StopRequest()
+    with stop:
+        for data in collector if iteration < cfg.iterations else ():  # a finished run: straight to its policy file
+            if iteration >= cfg.iterations:
+                break
+            t_collect = time.perf_counter() - collect_t0
+            t0 = time.perf_counter()
+            frames += data.numel()
+            if data.ndim == 1:  # one GymEnv: [T] -> [1, T]
+                data = data.unsqueeze(0)
+            # data: [B, T]. Episode returns of the episodes that ended in this batch.
+            done = data["next", "done"].squeeze(-1)
+            ended = data["next", "episode_reward"].squeeze(-1)[done]
+            raw_reward = data["next", "reward"]
+            if cfg.scale_rewards:
+                data["next", "reward"] = scaler(raw_reward.squeeze(-1), done).unsqueeze(-1)
+
+            if cfg.anneal_lr:
+                for group in optim.param_groups:
+                    group["lr"] = cfg.lr * (1.0 - iteration / cfg.iterations)
+            bound = cfg.log_std_bound(iteration + 1)
+            torch.set_num_threads(update_threads)
+            for _ in range(cfg.epochs):
+                with torch.no_grad():
+                    advantage(data)
+                buffer.extend(data.reshape(-1))
+                for _ in range(updates_per_epoch):
+                    batch = buffer.sample()
+                    losses = loss_module(batch)
+                    total = losses["loss_objective"] + losses["loss_critic"] + losses.get("loss_entropy", 0.0)
+                    optim.zero_grad(set_to_none=True)
+                    total.backward()
+                    torch.nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.max_grad_norm)
+                    optim.step()
+                    if bound is not None:  # projection onto the log-std cap
+                        with torch.no_grad():
+                            log_std.clamp_(max=bound)
+            torch.set_num_threads(1)
+            normalizer.update(data["observation"])  # after the update: fixed during collect + update
+            iteration += 1
+            t_update = time.perf_counter() - t0
+
+            row = {
+                "iteration": iteration,
+                "frames": frames,
+                "time/collect": t_collect,
+                "time/update": t_update,
+                "train/reward": float(raw_reward.mean()),
+                "train/loss_objective": float(losses["loss_objective"].detach()),
+                "train/loss_critic": float(losses["loss_critic"].detach()),
+                "train/lr": optim.param_groups[0]["lr"],
+                "train/log_std": float(log_std.detach().mean()),
+            }
+            if len(ended):
+                row["train/episode_return"] = float(ended.mean())
+            if iteration % cfg.eval_every == 0 or iteration == cfg.iterations:
+                actor.eval()
+                ev = evaluate_policy(evaluator, cfg.eval_episodes, seed=cfg.seed + EVAL_SEED_OFFSET)
+                actor.train()
+                row.update({f"eval/{k}": v for k, v in ev.items()})
+            wall = time.perf_counter() - t_start
+            row["time/wall"] = wall
+            history.append(row)
+            for k, v in row.items():
+                if k not in ("iteration", "frames"):
+                    logger.log_scalar(k, v, step=frames)
+            bar.update(1)
+            bar.set_postfix(
+                ret=f"{row.get('train/episode_return', float('nan')):.0f}",
+                eval=f"{row.get('eval/return_mean', float('nan')):.0f}",
+                fps=f"{data.numel() / (t_collect + t_update):.0f}",
+            )
+            if iteration % cfg.checkpoint_every == 0:
+                checkpoint()
+            if stop.requested:  # Ctrl-C / SIGTERM: keep the finished iterations, then stop
+                checkpoint()
+                bar.close()
+                collector.shutdown()
+                raise KeyboardInterrupt
+            collector.update_policy_weights_()
+            collect_t0 = time.perf_counter()
+    bar.close()
+    collector.shutdown()
+    checkpoint()
+
+    # ---- final evaluation (stochastic policy, full episodes) and the policy file
+    actor.eval()
+    evaluator.close()
+    final_evaluator = Evaluator(
+        cfg.robot,
+        actor,
+        num_worlds=min(cfg.final_eval_episodes, 64),
+        num_threads=threads,
+        max_episode_steps=cfg.max_episode_steps,
+    )
+    final = evaluate_policy(final_evaluator, cfg.final_eval_episodes, seed=cfg.seed + FINAL_SEED_OFFSET)
+    final_evaluator.close()
+    # settings changed by --resume (iteration: where the change took effect): with them the
+    # config above reproduces the run
+    results = {**final, "frames": frames, "wall_time_s": wall, "iterations": iteration, "resumes": changes}
+    policy_path = os.path.join(out, "policy.pt")
+    save_policy(policy_path, actor, spec, robot=cfg.robot, config=config_to_dict(cfg), results=results)
+    write_json(os.path.join(out, "results.json"), results)
+    return {**results, "policy_path": policy_path, "robot": cfg.robot}
+
+
+class _StopRequest:
+    """Within the context, the first SIGINT/SIGTERM only sets ``requested`` (the loop stops at the end
+    of its iteration, after a checkpoint); a second one interrupts at once."""
+
+    def __init__(self):
+        self.requested = False
+        self._previous = {}
+
+    def _handle(self, signum, frame):
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __enter__(self):
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        return False
+
+
+if __name__ == "__main__":
+    sys.exit(main())
