@@ -14,7 +14,9 @@ evaluated on the whole batch every step (except the physics limit), on distinct 
   torchrl_parallel  TorchRL ParallelEnv of GymEnv, 2 and 8 workers (best reported)
   envpool           EnvPool, if it is installed here or in --envpool-python's venv (optional)
 
-An env step is frame_skip physics steps. The machine is shared and noisy: read the ratios.
+An env step is frame_skip physics steps. The machine is shared and noisy: read the ratios. The
+batched env and its physics limit run ``--repeats`` times interleaved (batched, limit, batched,
+limit, ...); the medians are reported with the range of the per-repeat ratio.
 """
 
 from __future__ import annotations
@@ -235,6 +237,7 @@ def main() -> None:
     parser.add_argument("--robots", nargs="+", default=["walker2d", "ant", "humanoid"], choices=list(ENVPOOL_IDS))
     parser.add_argument("--seconds", type=float, default=5.0, help="measuring time per path (s)")
     parser.add_argument("--worlds", type=int, nargs="+", default=[256, 700], help="batch sizes of the batched env")
+    parser.add_argument("--repeats", type=int, default=3, help="interleaved repeats of batched vs physics limit")
     parser.add_argument("--skip-slow-peers", action="store_true", help="skip 8-worker ParallelEnv/AsyncVectorEnv")
     parser.add_argument("--json", type=str, default=None, help="write the results to this JSON file")
     parser.add_argument("--envpool-python", default=None, help="python of a venv with EnvPool (it pins old deps)")
@@ -250,13 +253,20 @@ def main() -> None:
     for robot in args.robots:
         space = BodyShapeSpace(robot, "length", eps=0.05)
         r: dict[str, float | None] = {}
+        ratios: dict[int, list[float]] = {}
         for B in args.worlds:
             deltas = space.sample(B, 0)
-            r[f"batched_{B}"] = batched(robot, deltas, args.seconds, None)
-            trace = record_trace(robot, deltas, steps=max(20, int(args.seconds * r[f"batched_{B}"] / B)))
-            r[f"physics_limit_{B}"] = physics_limit(robot, space.apply_batch(deltas), trace, args.seconds)
-            del trace
-            gc.collect()  # 700 worlds' MjData, three times over: the peers below fork
+            models = space.apply_batch(deltas)
+            runs_b, runs_p = [], []
+            for _ in range(args.repeats):  # interleaved: batched, limit, batched, limit, ...
+                runs_b.append(batched(robot, deltas, args.seconds, None))
+                trace = record_trace(robot, deltas, steps=max(20, int(args.seconds * runs_b[-1] / B)))
+                runs_p.append(physics_limit(robot, models, trace, args.seconds))
+                del trace
+                gc.collect()  # 700 worlds' MjData, three times over: the peers below fork
+            r[f"batched_{B}"], r[f"physics_limit_{B}"] = float(np.median(runs_b)), float(np.median(runs_p))
+            ratios[B] = [b / p for b, p in zip(runs_b, runs_p, strict=True)]
+            r[f"ratio_runs_{B}"] = ratios[B]
         best = max(args.worlds, key=lambda B: r[f"batched_{B}"])
         r["batched"], r["physics_limit"] = r[f"batched_{best}"], r[f"physics_limit_{best}"]
         r["gym_single"] = gym_single(robot, args.seconds)
@@ -272,9 +282,14 @@ def main() -> None:
 
         print(f"\n{robot} (env steps/s, {os.cpu_count()} CPUs)")
         for k, v in r.items():
-            print(f"  {k:22s} {'n/a' if v is None else f'{v:10.0f}'}")
+            if not k.startswith("ratio_runs"):
+                print(f"  {k:22s} {'n/a' if v is None else f'{v:10.0f}'}")
         for B in args.worlds:
-            print(f"  batched / physics_limit, {B:4d} worlds {r[f'batched_{B}'] / r[f'physics_limit_{B}']:.2f}")
+            q = ratios[B]
+            print(
+                f"  batched / physics_limit, {B:4d} worlds: median {np.median(q):.2f} "
+                f"(range {min(q):.2f}-{max(q):.2f} over {len(q)} interleaved repeats)"
+            )
         print(f"  batched / gym_single       {r['batched'] / r['gym_single']:.2f}")
         print(f"  batched / torchrl_parallel {r['batched'] / r['torchrl_parallel']:.2f}")
         if r["envpool"]:

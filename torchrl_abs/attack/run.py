@@ -205,7 +205,8 @@ def run_attack(
         resume: continue the run in ``out`` from its checkpoint with its recorded config; ``config``
             must then equal it (ValueError naming the settings that differ).
         progress: ``True`` for tqdm bars, or ``progress(phase, done, total)``.
-        on_generation: called with each round's history row (generation, best, mean, ...).
+        on_generation: called with each round's history row (generation, best, mean, ...) and
+            ``best_delta``, the optimiser's best body so far.
         evaluator: an evaluator to use instead of building one (e.g. shared across attacks); it
             must match the config's robot, attack, eps and policy.
     """
@@ -315,8 +316,8 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator) -> 
                 from torchrl_abs.report import write_history_csv
 
                 write_history_csv(folder.path("history.csv"), history)
-            if on_generation is not None:
-                on_generation(dict(row))
+            if on_generation is not None:  # the row, plus the optimiser's current best body
+                on_generation({**row, "best_delta": opt.best_delta.tolist()})
             if report:
                 report("search", step, cfg.rounds)
         search_wall = wall
