@@ -18,6 +18,7 @@ changes them.
 from __future__ import annotations
 
 import hashlib
+import itertools
 import os
 from dataclasses import dataclass
 from importlib import resources
@@ -259,6 +260,62 @@ def shipped_policies() -> dict[str, str]:
     return {p.name[: -len(".pt")]: str(p) for p in folder.iterdir() if p.name.endswith(".pt")}
 
 
+#: largest hidden layer a policy file may declare (checked before anything is allocated)
+MAX_HIDDEN = 4096
+
+
+def _checked_spec(path: str, payload: dict) -> PolicySpec:
+    """The file's :class:`PolicySpec`, every field checked against the file and its robot first."""
+    s = payload["spec"]
+    if not isinstance(s, dict):
+        raise ValueError(f"policy file {path}: 'spec' is not a mapping")
+    missing = [k for k in ("obs_dim", "act_dim", "action_low", "action_high", "hidden", "activation") if k not in s]
+    if missing:
+        raise ValueError(f"policy file {path}: spec lacks {missing}")
+    try:
+        obs_dim, act_dim = int(s["obs_dim"]), int(s["act_dim"])
+        hidden = tuple(int(h) for h in s["hidden"])
+        low, high = tuple(float(x) for x in s["action_low"]), tuple(float(x) for x in s["action_high"])
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"policy file {path}: malformed spec ({e})") from None
+    if not (1 <= obs_dim <= 100_000 and 1 <= act_dim <= 10_000 and all(1 <= h <= MAX_HIDDEN for h in hidden)):
+        raise ValueError(
+            f"policy file {path}: implausible sizes (obs_dim {obs_dim}, act_dim {act_dim}, hidden {list(hidden)}; "
+            f"hidden layers up to {MAX_HIDDEN})"
+        )
+    state = payload["actor_state"]
+    if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
+        raise ValueError(f"policy file {path}: 'actor_state' is not a state dict of tensors")
+    widths = [obs_dim, *hidden, act_dim]
+    weights = [v for k, v in state.items() if k.endswith("weight") and v.ndim == 2]
+    if [tuple(w.shape) for w in weights] != [(b, a) for a, b in itertools.pairwise(widths)]:
+        raise ValueError(f"policy file {path} does not match its architecture (spec {widths}, weights differ)")
+    robot = payload["robot"]
+    try:
+        from torchrl_abs.envs import get_task
+        from torchrl_abs.morphology import body_model
+
+        model = body_model(robot).model
+        want_obs, want_act = get_task(robot).obs_dim(model.nq, model.nv, model.nbody), model.nu
+    except ValueError:
+        want_obs = want_act = None  # a robot this installation does not know: checked when it runs
+    if want_obs is not None and (obs_dim, act_dim) != (want_obs, want_act):
+        raise ValueError(
+            f"policy file {path} is labelled robot {robot!r}, whose observation has {want_obs} and action "
+            f"{want_act} entries, but the policy takes {obs_dim} and gives {act_dim}"
+        )
+    return PolicySpec(
+        obs_dim=obs_dim,
+        act_dim=act_dim,
+        action_low=low,
+        action_high=high,
+        hidden=hidden,
+        activation=s["activation"],
+        init_log_std=float(s.get("init_log_std", -0.5)),
+        mute_constant_obs=bool(s.get("mute_constant_obs", False)),
+    )
+
+
 def load_policy(
     name_or_path: str | os.PathLike, *, deterministic: bool = False, robot: str | None = None
 ) -> ProbabilisticActor:
@@ -284,22 +341,14 @@ def load_policy(
     payload = load_policy_file(path)
     if robot is not None and payload["robot"] != robot:
         raise ValueError(f"policy {path} is for robot {payload['robot']!r}, not {robot!r}")
-    s = payload["spec"]
-    spec = PolicySpec(
-        obs_dim=int(s["obs_dim"]),
-        act_dim=int(s["act_dim"]),
-        action_low=tuple(s["action_low"]),
-        action_high=tuple(s["action_high"]),
-        hidden=tuple(s["hidden"]),
-        activation=s["activation"],
-        init_log_std=float(s.get("init_log_std", -0.5)),
-        mute_constant_obs=bool(s.get("mute_constant_obs", False)),
-    )
+    spec = _checked_spec(path, payload)
     actor = make_actor(spec, deterministic=deterministic)
     try:
         actor.load_state_dict(payload["actor_state"])
     except RuntimeError as e:
         raise ValueError(f"policy file {path} does not match its architecture: {e}") from None
+    if not all(torch.isfinite(t).all() for t in actor.state_dict().values() if t.is_floating_point()):
+        raise ValueError(f"policy file {path} holds non-finite (NaN or infinite) weights or statistics")
     actor.eval()
     actor.requires_grad_(False)  # a loaded policy is for evaluation: its actions carry no graph
     actor.robot, actor.policy_spec = payload["robot"], spec

@@ -237,6 +237,12 @@ class MultiBodyEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action").detach().cpu().numpy().astype(np.float64)
+        B = self.batch_size[0]
+        if action.shape != (B, self.nu):
+            raise ValueError(f"action must have shape ({B}, {self.nu}) for {self.robot}, got {tuple(action.shape)}")
+        bad_action = ~np.isfinite(action).all(axis=1)
+        if bad_action.any():  # a non-finite action ends that world's episode as unstable
+            action = np.where(bad_action[:, None], 0.0, action)
         s = self.worlds.state
         frozen = self._done.copy() if self.freeze_done else None
         active = None if frozen is None or not frozen.any() else np.flatnonzero(~frozen)
@@ -248,7 +254,11 @@ class MultiBodyEnv(EnvBase):
         velocity = (after - before) / dt
         healthy = self.task.healthy(s, self._z_range)
         reward, terms = self.task.reward(s, action, velocity, healthy)
-        unstable = self.worlds.unstable
+        unstable = self.worlds.unstable | bad_action
+        if bad_action.any():
+            self.worlds.unstable[bad_action] = True  # reported in info until the world is reset
+        reward = np.where(np.isfinite(reward), reward, 0.0)
+        unstable = unstable | ~np.isfinite(s["qpos"]).all(axis=1) | ~np.isfinite(s["qvel"]).all(axis=1)
         terminated = (~healthy & self.task.terminate_when_unhealthy) | unstable
         reward = np.where(unstable, 0.0, reward)
         self._steps += 1

@@ -45,15 +45,22 @@ def copy_model_into(dst: mujoco.MjModel, src: mujoco.MjModel) -> None:
 
     Both must have the same sizes (models compiled from one MJCF with other dimensions).
     """
-    for name in dir(src):
+    pairs = []
+    for name in dir(src):  # check the whole layout first: a change is applied whole or not at all
         if name.startswith("_"):
             continue
         value = getattr(src, name)
         if not isinstance(value, np.ndarray):
             continue
-        target = getattr(dst, name)
-        if target.shape != value.shape:
-            raise ValueError(f"model field {name} has shape {value.shape}, the env's has {target.shape}")
+        target = getattr(dst, name, None)
+        if not isinstance(target, np.ndarray) or target.shape != value.shape:
+            shape = None if target is None else getattr(target, "shape", None)
+            raise ValueError(
+                f"wrong robot: the env's MuJoCo model does not have the layout of this robot's model (field {name} "
+                f"has shape {value.shape} in the robot's model, {shape} in the env's); nothing was changed"
+            )
+        pairs.append((target, value))
+    for target, value in pairs:
         if target.size:
             np.copyto(target, value)
     for name in _STAT_FIELDS:
