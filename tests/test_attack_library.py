@@ -169,3 +169,22 @@ def test_write_xml_validates_before_touching_the_file(tmp_path):
     with pytest.raises(ValueError):
         space.write_xml(np.full(7, 0.5), path)
     assert path.read_text() == "keep me"
+
+
+def test_a_committed_result_is_reproduced_exactly_by_the_code():
+    """results/reproducibility/: a small run folder made by this code; rerunning its config must give its numbers."""
+    root = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "results", "reproducibility")
+    run = os.path.join(root, "walker2d-length-tiny")
+    if not os.path.isdir(run):
+        pytest.skip("results/ is not part of this checkout")
+    recorded = json.loads(open(os.path.join(run, "result.json")).read())
+    cfg = AttackConfig.from_dict(json.loads(open(os.path.join(run, "config.json")).read()))
+    from torchrl_abs.policies import load_policy
+
+    assert load_policy(cfg.policy).sha256 == cfg.policy_sha256, (
+        "the shipped policy changed: rerun results/reproducibility (see its run.json) and the results measured on it"
+    )
+    again = run_attack(cfg).to_dict()
+    for key in ("delta_best", "clean_reward", "attacked_reward", "random_reward", "search_best_fitness"):
+        assert again[key] == recorded[key], key
+    assert again["selection"]["candidates"] == recorded["selection"]["candidates"]

@@ -254,6 +254,7 @@ def test_recipe_trains_on_torchrl_gym_and_parallel_envs(tmp_path, env, workers):
         (["--lr", "2"], "lr must be in"),
         (["--final-log-std", "-9"], "final_log_std must be in"),
         (["--logger", "neptune"], "logger must be one of"),
+        (["--seed", "-3"], "seed must be an integer in [0,"),
     ],
 )
 def test_bad_arguments_are_rejected(argv, message, capsys, tmp_path):

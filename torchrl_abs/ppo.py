@@ -16,6 +16,8 @@ from torchrl_abs.robots import get_robot, simulated_robots
 __all__ = ["PRESETS", "PPOConfig", "ReturnScaler", "config_from_args", "make_parser", "preset_values"]
 
 ENVS = ("batched", "gym", "parallel")
+#: seeds of training runs (the evaluation episodes use seed + 10000 and seed + 20000 + i)
+MAX_SEED = 2**31 - 1 - 30_000
 
 
 @dataclass
@@ -95,6 +97,8 @@ class PPOConfig:
     def validate(self) -> PPOConfig:
         if self.robot not in simulated_robots():
             raise ValueError(f"robot must be one of {simulated_robots()}, got {self.robot!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed <= MAX_SEED:
+            raise ValueError(f"seed must be an integer in [0, {MAX_SEED}], got {self.seed!r}")
         if self.preset not in PRESETS:
             raise ValueError(f"preset must be one of {list(PRESETS)}, got {self.preset!r}")
         if self.env not in ENVS:
