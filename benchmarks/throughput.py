@@ -41,7 +41,9 @@ def gym_id(robot: str) -> str:
     return get_robot(robot).gym_id
 
 
-ENVPOOL_IDS = {"walker2d": "Walker2d-v4", "ant": "Ant-v4", "humanoid": "Humanoid-v4"}
+def envpool_id(robot: str) -> str:
+    """EnvPool 1.2.5 ships Gymnasium's v4 MuJoCo tasks: the robot's v5 id with v4."""
+    return gym_id(robot).replace("-v5", "-v4")
 
 
 def mlp(obs_dim: int, act_dim: int) -> nn.Module:
@@ -205,11 +207,11 @@ def torchrl_parallel(robot: str, seconds: float, n: int) -> float:
         env.close()
 
 
-def envpool(robot: str, seconds: float, n: int = 64, python: str | None = None) -> float | None:
-    """EnvPool (sync, 64 envs, all threads) with the MLP in the loop; in another interpreter
-    (``python``, a virtual environment where EnvPool installs) if given."""
+def envpool(task_id: str, seconds: float, n: int = 64, python: str | None = None) -> float | None:
+    """EnvPool (sync, 64 envs, all threads) on ``task_id`` with the MLP in the loop; in another
+    interpreter (``python``, a virtual environment where EnvPool installs) if given."""
     if python:
-        cmd = [python, os.path.abspath(__file__), "--only-envpool", robot, "--seconds", str(seconds)]
+        cmd = [python, os.path.abspath(__file__), "--only-envpool", task_id, "--seconds", str(seconds)]
         done = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if done.returncode != 0:
             print(f"envpool in {python} failed: {done.stderr.strip()[-300:]}", file=sys.stderr)
@@ -219,7 +221,7 @@ def envpool(robot: str, seconds: float, n: int = 64, python: str | None = None) 
         import envpool as ep
     except ImportError:
         return None
-    env = ep.make_gymnasium(ENVPOOL_IDS[robot], num_envs=n, num_threads=os.cpu_count() or 1)
+    env = ep.make_gymnasium(task_id, num_envs=n, num_threads=os.cpu_count() or 1)
     policy = mlp(env.observation_space.shape[0], env.action_space.shape[0])
     obs, _ = env.reset()
     state = {"obs": obs}
@@ -234,14 +236,14 @@ def envpool(robot: str, seconds: float, n: int = 64, python: str | None = None) 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--robots", nargs="+", default=["walker2d", "ant", "humanoid"], choices=list(ENVPOOL_IDS))
+    parser.add_argument("--robots", nargs="+", default=["walker2d", "ant", "humanoid"], help="robots with a gym_id")
     parser.add_argument("--seconds", type=float, default=5.0, help="measuring time per path (s)")
     parser.add_argument("--worlds", type=int, nargs="+", default=[256, 700], help="batch sizes of the batched env")
     parser.add_argument("--repeats", type=int, default=3, help="interleaved repeats of batched vs physics limit")
     parser.add_argument("--skip-slow-peers", action="store_true", help="skip 8-worker ParallelEnv/AsyncVectorEnv")
     parser.add_argument("--json", type=str, default=None, help="write the results to this JSON file")
     parser.add_argument("--envpool-python", default=None, help="python of a venv with EnvPool (it pins old deps)")
-    parser.add_argument("--only-envpool", default=None, metavar="ROBOT", help=argparse.SUPPRESS)
+    parser.add_argument("--only-envpool", default=None, metavar="TASK_ID", help=argparse.SUPPRESS)
     args = parser.parse_args()
     torch.set_num_threads(1)
     if args.only_envpool:  # child process in the EnvPool venv: print steps/s only
@@ -277,7 +279,7 @@ def main() -> None:
             r[f"torchrl_parallel_{n}"] = torchrl_parallel(robot, args.seconds, n)
         r["gym_vector"] = max(r[k] for k in r if k.startswith(("gym_sync", "gym_async")))
         r["torchrl_parallel"] = max(r[f"torchrl_parallel_{n}"] for n in counts)
-        r["envpool"] = envpool(robot, args.seconds, python=args.envpool_python)
+        r["envpool"] = envpool(envpool_id(robot), args.seconds, python=args.envpool_python)
         results[robot] = r
 
         print(f"\n{robot} (env steps/s, {os.cpu_count()} CPUs)")

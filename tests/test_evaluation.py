@@ -178,7 +178,12 @@ def test_evaluate_recipe_reports_falls_with_their_interval(policy_file, tmp_path
 
 @pytest.mark.parametrize(
     "extra,message",
-    [(["--episodes", "0"], "episodes must be >= 1"), (["--worlds", "0"], "worlds must be >= 1")],
+    [
+        (["--episodes", "0"], "episodes must be >= 1"),
+        (["--worlds", "0"], "worlds must be >= 1"),
+        (["--seed", "-1"], "seed must be an integer in [0,"),
+        (["--episodes", "100000", "--worlds", "100000", "--max-episode-steps", "100000"], "more than the"),
+    ],
 )
 def test_evaluate_recipe_rejects_bad_arguments(policy_file, capsys, extra, message):
     assert _evaluate_recipe().main(["--policy", str(policy_file), *extra]) == 2

@@ -8,8 +8,9 @@ import pytest
 
 from torchrl_abs import ATTACKS, BodyShapeSpace, Robot, body_model, get_robot, register_robot, robot_names
 from torchrl_abs.morphology.geometry import closest_point_on_segment, lowest_point
+from torchrl_abs.robots import simulated_robots
 
-ROBOTS = ["walker2d", "ant", "humanoid", "dmc-walker"]
+ROBOTS = simulated_robots()  # every robot the package ships
 GEOMETRY_FIELDS = [
     "geom_size",
     "geom_pos",

@@ -19,6 +19,8 @@ Ray is optional: ``pip install -e ".[ray]"``.
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import torch
 from tensordict import TensorDict
@@ -99,6 +101,7 @@ class RayEvaluator:
         threads = evaluator_kwargs.pop("num_threads", None) or max(1, int(cpus_per_actor))
         self._args = (robot, str(policy), {**evaluator_kwargs, "num_threads": threads})
         self._remote = ray.remote(num_cpus=cpus_per_actor, max_restarts=0)(_EvalWorker)
+        self._cpus_per_actor = float(cpus_per_actor)
         self.actors = [self._new_actor() for _ in range(int(num_actors))]
         self.max_retries = int(max_retries)
         self.steps_simulated = 0
@@ -106,6 +109,26 @@ class RayEvaluator:
 
     def _new_actor(self):
         return self._remote.remote(*self._args)
+
+    def _lost_errors(self) -> tuple[type[BaseException], ...]:
+        """Errors that mean an actor or its node is gone (not an error of the evaluation itself)."""
+        ex = self._ray.exceptions
+        names = ("RayActorError", "ActorDiedError", "ActorUnavailableError", "NodeDiedError", "ObjectLostError")
+        return tuple(getattr(ex, n) for n in names if hasattr(ex, n))
+
+    def _replace(self, dead):
+        """Drop a dead actor; its work goes to a new actor if the cluster has room for one (a killed
+        process), else to a surviving actor (a lost node took its CPUs with it)."""
+        self.actors = [a for a in self.actors if a != dead]
+        with contextlib.suppress(Exception):
+            self._ray.kill(dead)
+        free = self._ray.available_resources().get("CPU", 0.0)
+        if free >= self._cpus_per_actor or not self.actors:
+            actor = self._new_actor()
+            self.actors.append(actor)
+            return actor
+        self._next = (getattr(self, "_next", -1) + 1) % len(self.actors)
+        return self.actors[self._next]
 
     def close(self) -> None:
         for a in self.actors:
@@ -125,20 +148,22 @@ class RayEvaluator:
         shares = [s for s in np.array_split(np.arange(N), len(self.actors)) if len(s)]
         results: dict[int, dict] = {}
         attempts = dict.fromkeys(range(len(shares)), 0)
-        pending = {self.actors[k].evaluate.remote(deltas[idx], M, seeds[idx]): k for k, idx in enumerate(shares)}
+        owner = {k: self.actors[k] for k in range(len(shares))}
+        pending = {owner[k].evaluate.remote(deltas[idx], M, seeds[idx]): k for k, idx in enumerate(shares)}
+        lost = self._lost_errors()
         while pending:
             ready, _ = self._ray.wait(list(pending), num_returns=1)
             ref = ready[0]
             k = pending.pop(ref)
             try:
                 fields, steps = self._ray.get(ref)
-            except (self._ray.exceptions.RayActorError, self._ray.exceptions.ActorDiedError) as e:
+            except lost as e:
                 attempts[k] += 1
                 if attempts[k] > self.max_retries:
                     raise RuntimeError(f"share {k} failed {attempts[k]} times: {e}") from e
-                self.actors[k] = self._new_actor()  # replace the dead actor, run its share again
+                owner[k] = self._replace(owner[k])  # run the share again elsewhere: same episodes, same result
                 self.replaced += 1
-                pending[self.actors[k].evaluate.remote(deltas[shares[k]], M, seeds[shares[k]])] = k
+                pending[owner[k].evaluate.remote(deltas[shares[k]], M, seeds[shares[k]])] = k
                 continue
             results[k] = fields
             self.steps_simulated += steps

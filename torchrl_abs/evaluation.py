@@ -24,7 +24,35 @@ from torchrl.envs import step_mdp
 
 from torchrl_abs.envs import DELTA_KEY, MultiBodyEnv
 
-__all__ = ["EpisodeNoise", "Evaluator", "confidence_interval", "evaluate_policy", "proportion_interval"]
+__all__ = ["EpisodeNoise", "Evaluator", "check_memory", "confidence_interval", "evaluate_policy", "proportion_interval"]
+
+
+#: bytes a world needs besides its action-noise table (MjData arena, compiled model), measured
+#: with a margin on Humanoid
+WORLD_BYTES = 16 * 2**20
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to a new allocation (Linux ``MemAvailable``), or None if unknown."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        return None
+    return None
+
+
+def check_memory(num_worlds: int, max_episode_steps: int, nu: int) -> None:
+    """ValueError naming the settings if ``num_worlds`` worlds with their noise tables would not fit."""
+    need = int(num_worlds) * (WORLD_BYTES + int(max_episode_steps) * int(nu) * 4)
+    have = available_memory()
+    if have is not None and need > 0.8 * have:
+        raise ValueError(
+            f"worlds ({num_worlds}) x max_episode_steps ({max_episode_steps}) need about {need / 2**30:.1f} GiB, "
+            f"more than the {have / 2**30:.1f} GiB this machine has available"
+        )
 
 
 class EpisodeNoise:
@@ -72,6 +100,9 @@ class Evaluator:
         follow_body_height: bool = False,
         **task_kwargs,
     ):
+        from torchrl_abs.morphology import body_model
+
+        check_memory(num_worlds, max_episode_steps, body_model(robot).model.nu)
         self.env = MultiBodyEnv(
             robot,
             num_worlds=num_worlds,

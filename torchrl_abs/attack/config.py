@@ -48,9 +48,6 @@ FINAL_SEED_BASE = 1_000_000_000
 VALIDATION_SEED_BASE = 2_000_000_000
 SEED_STRIDE = 100_003
 MAX_SEED = 8_999
-#: bytes a world needs beyond its action-noise table (MjData arena, compiled model), measured
-#: with margin on Humanoid: the memory check of ``resolved()`` uses it
-WORLD_BYTES = 16 * 2**20
 
 
 def _help(text: str) -> dict:
@@ -241,23 +238,11 @@ class AttackConfig:
             raise ValueError(f"repeats x episodes ({self.repeats * self.episodes}) exceeds the final seed stream")
 
     def _check_memory(self) -> None:
-        from torchrl_abs.robots import get_robot
+        from torchrl_abs.evaluation import check_memory
+        from torchrl_abs.morphology import body_model
 
-        nu = 64  # an upper bound of the actuators of the registered robots when no model is built
-        try:
-            from torchrl_abs.morphology import body_model
-
-            nu = body_model(get_robot(self.robot)).model.nu
-        except Exception:  # the robot's file is checked elsewhere; the bound stays conservative
-            pass
-        worlds = min(self.worlds, self.candidates_per_round() * self.episodes, 10**9)
-        need = worlds * (WORLD_BYTES + self.max_episode_steps * nu * 4)
-        have = _available_memory()
-        if have is not None and need > 0.8 * have:
-            raise ValueError(
-                f"worlds ({self.worlds}) x max_episode_steps ({self.max_episode_steps}) need about "
-                f"{need / 2**30:.1f} GiB, more than the {have / 2**30:.1f} GiB this machine has available"
-            )
+        worlds = min(self.worlds, self.candidates_per_round() * self.episodes)
+        check_memory(worlds, self.max_episode_steps, body_model(self.robot).model.nu)
 
 
 def _first(*values):
@@ -295,14 +280,3 @@ def _resolve_policy(policy: str | None, robot: str) -> dict:
     # missing, corrupt or mismatched: ValueError now. The digest names the exact file: a shipped
     # name moves to a newer policy when one is shipped, and a resumed run must not switch.
     return {"policy": policy, "policy_sha256": load_policy(policy, robot=robot).sha256}
-
-
-def _available_memory() -> int | None:
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        return None
-    return None
