@@ -22,3 +22,10 @@ def policy_file(tmp_path_factory):
     actor = make_actor(spec)
     actor_normalizer(actor).update(torch.randn(100, 17))
     return save_policy(tmp_path_factory.mktemp("policy") / "walker.pt", actor, spec, robot="walker2d")
+
+
+@pytest.fixture(autouse=True)
+def _run_in_a_temporary_folder(tmp_path, monkeypatch):
+    """Every test runs in its own folder: whatever writes to the working directory (MuJoCo's
+    MUJOCO_LOG.TXT on a warning, a default runs/ folder) stays out of the checkout."""
+    monkeypatch.chdir(tmp_path)

@@ -167,3 +167,20 @@ def test_sweep_reuses_finished_runs_only_when_their_settings_match(tmp_path, mon
     assert sweep.main(argv) == 2
     assert "not the file this run started with" in capsys.readouterr().err
     assert calls == []
+
+
+def test_body_picture_shows_left_and_right_parts_apart_with_a_legend(tmp_path):
+    _gl_or_skip()
+    space = BodyShapeSpace("walker2d", "length", 0.05)
+    delta = np.array([0.05 if n.startswith("right") else -0.05 if n.startswith("left") else 0.0 for n in space.names])
+    images, labels = viz.body_views(space, delta, width=96, height=96)
+    assert labels == ["right parts", "left parts"]
+
+    def share(img, colour):  # pixels close to a pure colour of the scale
+        return float((np.abs(img.astype(float) / 255 - colour[:3]).max(-1) < 0.25).mean())
+
+    right, left = images
+    assert share(right, viz.BLUE) > 0.002 and share(right, viz.RED) < 0.0005  # the longer right leg only
+    assert share(left, viz.RED) > 0.002 and share(left, viz.BLUE) < 0.0005  # the shorter left leg only
+    out = viz.side_by_side(images, labels, str(tmp_path / "body.png"), legend_eps=0.05)
+    assert (tmp_path / "body.png").stat().st_size > 1000 and out.shape[0] > 96

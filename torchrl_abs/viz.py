@@ -21,6 +21,7 @@ import numpy as np
 __all__ = [
     "GL_HELP",
     "BodyCamera",
+    "body_views",
     "check_rendering",
     "colour_body",
     "filmstrip",
@@ -29,6 +30,7 @@ __all__ = [
     "render_attack",
     "render_body",
     "side_by_side",
+    "side_parts",
     "write_video",
 ]
 
@@ -107,19 +109,47 @@ def render_body(
         return r.render().copy()
 
 
-def side_by_side(images: list[np.ndarray], labels: list[str] | None = None, path: str | None = None) -> np.ndarray:
-    """Concatenate images horizontally (with titles when matplotlib is there) and write a PNG."""
+def side_by_side(
+    images: list[np.ndarray],
+    labels: list[str] | None = None,
+    path: str | None = None,
+    *,
+    legend_eps: float | None = None,
+    attack: str = "length",
+) -> np.ndarray:
+    """Concatenate images horizontally (with titles) and write a PNG.
+
+    ``legend_eps``: add the colour scale of :func:`colour_body` under the images (red: shorter or
+    thinner, grey: unchanged, blue: longer or thicker; full colour at ``|delta| = eps``).
+    """
+    from matplotlib.colors import LinearSegmentedColormap
+
     from torchrl_abs.report import pyplot
 
     plt = pyplot()
-
-    fig, axes = plt.subplots(1, len(images), figsize=(3.2 * len(images), 3.5))
-    axes = np.atleast_1d(axes)
-    for ax, img, label in zip(axes, images, labels or [""] * len(images), strict=True):
+    extra = 0.9 if legend_eps else 0.0
+    fig = plt.figure(figsize=(3.2 * len(images), 3.5 + extra))
+    grid = fig.add_gridspec(2, len(images), height_ratios=[3.5, 0.12 if legend_eps else 1e-3], hspace=0.25)
+    for k, (img, label) in enumerate(zip(images, labels or [""] * len(images), strict=True)):
+        ax = fig.add_subplot(grid[0, k])
         ax.imshow(img)
         ax.set_title(label, fontsize=9)
         ax.axis("off")
-    fig.tight_layout()
+    if legend_eps:
+        cax = fig.add_subplot(grid[1, :])
+        cmap = LinearSegmentedColormap.from_list("delta", [RED[:3], NEUTRAL[:3], BLUE[:3]])
+        cax.imshow(np.linspace(0, 1, 256)[None, :], aspect="auto", cmap=cmap, extent=(-legend_eps, legend_eps, 0, 1))
+        cax.set_yticks([])
+        words = ("shorter", "longer") if attack == "length" else ("thinner", "thicker")
+        if attack == "both":
+            words = ("shorter / thinner", "longer / thicker")
+        cax.set_xticks(
+            [-legend_eps, 0, legend_eps], [f"{words[0]}, -{legend_eps:g}", "unchanged", f"{words[1]}, +{legend_eps:g}"]
+        )
+        cax.set_xlabel("delta of the part (colour intensity |delta| / eps)", fontsize=8)
+        cax.tick_params(labelsize=8)
+    else:
+        fig.tight_layout()
     fig.canvas.draw()
     out = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
     if path:
@@ -165,6 +195,32 @@ def write_video(frames: list[np.ndarray], path: str, fps: int = 30) -> str:
     else:
         imageio.mimsave(path, frames, fps=fps, macro_block_size=1)
     return path
+
+
+def side_parts(space) -> dict[str, list[int]]:
+    """Geom ids of the parts named right / left (empty dict if the robot has no such pairs)."""
+    sides: dict[str, list[int]] = {"right": [], "left": []}
+    for part, name in zip(space.parts, space.names, strict=True):
+        for side in sides:
+            if name.startswith(side + " ") or f" {side} " in f" {name} ":
+                sides[side].append(part.geom_id)
+    return sides if sides["right"] and sides["left"] else {}
+
+
+def body_views(space, delta, *, width: int = 360, height: int = 360) -> tuple[list[np.ndarray], list[str]]:
+    """Pictures of the colour-coded body ``delta``: one per side (the other side's parts hidden) for
+    robots with right / left parts, so that a planar walker's two legs do not cover each other."""
+    model = colour_body(space.apply(delta), *part_colours(space, delta), space.eps)
+    sides = side_parts(space)
+    if not sides:
+        return [render_body(model, width=width, height=height)], [""]
+    images, labels = [], []
+    for side, other in (("right", "left"), ("left", "right")):
+        m = copy.deepcopy(model)
+        m.geom_rgba[sides[other], 3] = 0.0  # hidden
+        images.append(render_body(m, width=width, height=height))
+        labels.append(f"{side} parts")
+    return images, labels
 
 
 def part_colours(space, delta) -> tuple[list[int], np.ndarray]:
@@ -264,11 +320,12 @@ def render_attack(out: str, space, policy, delta, *, steps: int = 300, seed: int
     eps, attack = space.eps, space.attack
     delta = np.asarray(delta, dtype=np.float64)
     zero = np.zeros(space.dim)
-    images = [
-        render_body(colour_body(space.apply(d), *part_colours(space, d), eps), width=360, height=360)
-        for d in (zero, delta)
-    ]
-    side_by_side(images, ["clean", f"{attack} attack, eps {eps}"], os.path.join(out, "body.png"))
+    images, labels = [], []
+    for name, d in (("clean", zero), (f"{attack} attack, eps {eps}", delta)):
+        views, sides = body_views(space, d)
+        images += views
+        labels += [f"{name}: {side}" if side else name for side in sides]
+    side_by_side(images, labels, os.path.join(out, "body.png"), legend_eps=eps, attack=attack)
     every = 3
     kwargs = dict(attack=attack, eps=eps, seed=seed, steps=steps, every=every)
     done = [0, 0]
