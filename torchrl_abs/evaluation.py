@@ -71,7 +71,9 @@ class Evaluator:
 
     Args:
         robot: robot of the batched env.
-        policy: an actor from :func:`~torchrl_abs.policies.load_policy` / ``make_actor``.
+        policy: an actor from :func:`~torchrl_abs.policies.load_policy` / ``make_actor``, or any
+            policy :func:`torchrl_abs.adapters.as_policy` wraps (TensorDictModule, nn.Module,
+            TorchScript, Stable-Baselines3 model, numpy callable).
         attack, eps: the body-shape space of the candidates.
         num_worlds: B, worlds simulated at once.
         deterministic: act with the policy's mode instead of sampling (default: sample, as
@@ -115,11 +117,12 @@ class Evaluator:
             max_episode_steps=max_episode_steps,
             **task_kwargs,
         )
-        if getattr(policy, "robot", robot) != robot:
-            raise ValueError(f"policy is for robot {policy.robot!r}, the evaluator for {robot!r}")
-        self.policy = policy
-        self.params = policy.module[0]  # observation -> loc, scale
-        self.dist_module = policy.module[1]
+        from torchrl_abs.adapters import as_policy
+
+        self.policy = as_policy(policy, deterministic=deterministic)
+        if self.policy.robot is not None and self.policy.robot != robot:
+            raise ValueError(f"policy is for robot {self.policy.robot!r}, the evaluator for {robot!r}")
+        self.policy.check_sizes(self.env.obs_dim, self.env.nu, robot)
         self.deterministic = bool(deterministic)
         self.noise = EpisodeNoise(max_episode_steps, self.env.nu)
         self.space = self.env.space
@@ -129,28 +132,11 @@ class Evaluator:
         self.env.close()
 
     # ------------------------------------------------------------------ actions
-    def _dist(self, loc, scale):
-        return self.dist_module.get_dist(TensorDict({"loc": loc, "scale": scale}, batch_size=loc.shape[:-1]))
-
-    @torch.no_grad()
     def actions(self, observation: torch.Tensor, base_noise: torch.Tensor) -> torch.Tensor:
-        """Actions (B, A) of the policy for the given standard-normal base noise (B, A).
-
-        Every linear layer is computed as an elementwise product summed over its inputs, row
-        by row, so that an episode's actions do not depend on which other episodes share the
-        batch or where in it they sit: GEMM and even batched GEMV kernels round differently
-        with the batch size, which would make results depend on the number of worlds, the
-        chunking, or the machines of a distributed run (about 0.5 ms per step for 700 worlds
-        and a 64x64 network).
-        """
-        loc, scale = _rowwise(self.params.module, observation)
-        dist = self._dist(loc, scale)
-        if self.deterministic:
-            return dist.deterministic_sample
-        x = loc + scale * base_noise
-        for t in dist.transforms:
-            x = t(x)
-        return x
+        """Actions (B, A) of the policy for the given standard-normal base noise (B, A); see
+        :mod:`torchrl_abs.adapters` (the project's own actors are computed row by row, so that
+        an episode does not depend on the batch it ran in)."""
+        return self.policy.actions(observation, base_noise)
 
     # ------------------------------------------------------------------ episodes
     @torch.no_grad()
@@ -295,24 +281,6 @@ def evaluate_policy(
             falls=[bool(f) for f in falls],
         )
     return summary
-
-
-def _rowwise(module: torch.nn.Module, x: torch.Tensor):
-    """Forward ``module`` with every ``nn.Linear`` as a per-row product-and-sum (batch-invariant)."""
-    if isinstance(module, torch.nn.Linear):
-        y = (x.unsqueeze(-2) * module.weight).sum(-1)
-        return y + module.bias if module.bias is not None else y
-    if isinstance(module, torch.nn.Sequential):
-        for m in module:
-            x = _rowwise(m, x)
-        return x
-    if hasattr(module, "net") and hasattr(module, "log_std"):  # the policy's Gaussian head
-        loc = _rowwise(module.net, x)
-        return loc, module.log_std.clamp(-5.0, 2.0).exp().expand_as(loc)
-    children = list(module.children())
-    if not children:  # elementwise layers: activations, the observation normaliser
-        return module(x)
-    raise TypeError(f"cannot evaluate {type(module).__name__} row by row")
 
 
 def confidence_interval(samples, level: float = 0.95) -> tuple[float, float, float]:

@@ -260,6 +260,64 @@ def shipped_policies() -> dict[str, str]:
     return {p.name[: -len(".pt")]: str(p) for p in folder.iterdir() if p.name.endswith(".pt")}
 
 
+#: prefixes of policy names that are not the project's own files
+POLICY_PREFIXES = ("torchscript", "sb3")
+
+
+def parse_policy_name(name: str) -> tuple[str, str, dict[str, str]]:
+    """``(kind, path, options)`` of a policy name: ``torchscript:PATH``, ``sb3:PATH[?vecnormalize=FILE]``,
+    or a project policy file / shipped name (kind ``"torchrl-abs"``). Files are also recognised by
+    their content: an SB3 zip (``policy.pth`` inside) or a TorchScript archive (``constants.pkl``)."""
+    name = os.fspath(name)
+    for prefix in POLICY_PREFIXES:
+        if name.startswith(prefix + ":"):
+            rest = name[len(prefix) + 1 :]
+            path, _, query = rest.partition("?")
+            options = dict(item.split("=", 1) for item in query.split("&") if "=" in item)
+            unknown = sorted(set(options) - ({"vecnormalize"} if prefix == "sb3" else set()))
+            if unknown:
+                raise ValueError(f"policy {name!r}: unknown option(s) {unknown}")
+            return prefix, path, options
+    if os.path.isfile(name):
+        import zipfile
+
+        if zipfile.is_zipfile(name):
+            with zipfile.ZipFile(name) as z:
+                entries = z.namelist()
+            if "policy.pth" in entries:
+                return "sb3", name, {}
+            if any("/code/" in e for e in entries) or any(e.endswith("/constants.pkl") for e in entries):
+                return "torchscript", name, {}
+    return "torchrl-abs", name, {}
+
+
+def canonical_policy_name(name: str) -> str:
+    """The name with its file path made absolute (a shipped name stays a name)."""
+    kind, path, options = parse_policy_name(name)
+    if kind == "torchrl-abs":
+        return name if name in shipped_policies() else os.path.abspath(path)
+    query = "&".join(f"{k}={os.path.abspath(v)}" for k, v in sorted(options.items()))
+    return f"{kind}:{os.path.abspath(path)}" + (f"?{query}" if query else "")
+
+
+def _load_foreign(kind: str, path: str, options: dict, *, robot: str | None, deterministic: bool):
+    """A TorchScript or SB3 policy as an adapter, its sizes checked against ``robot`` when given."""
+    from torchrl_abs.adapters import load_sb3, load_torchscript
+
+    if kind == "torchscript":
+        adapter = load_torchscript(path)
+    else:
+        adapter = load_sb3(path, vecnormalize=options.get("vecnormalize"), deterministic=deterministic)
+    adapter.robot = robot
+    if robot is not None:
+        from torchrl_abs.envs import get_task
+        from torchrl_abs.morphology import body_model
+
+        model = body_model(robot).model
+        adapter.check_sizes(get_task(robot).obs_dim(model.nq, model.nv, model.nbody), model.nu, robot)
+    return adapter
+
+
 #: largest hidden layer a policy file may declare (checked before anything is allocated)
 MAX_HIDDEN = 4096
 
@@ -332,6 +390,9 @@ def load_policy(
     """
     shipped = shipped_policies()
     name = os.fspath(name_or_path)
+    kind, path, options = parse_policy_name(name)
+    if kind != "torchrl-abs":
+        return _load_foreign(kind, path, options, robot=robot, deterministic=deterministic)
     path = shipped[name] if name in shipped else name
     if name not in shipped and not os.path.exists(path):
         raise ValueError(

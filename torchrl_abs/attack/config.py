@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -64,7 +63,10 @@ class AttackConfig:
     robot: str = field(default="walker2d", metadata=_help("registered robot with a task"))
     policy: str | None = field(
         default=None,
-        metadata=_help("policy file, or a shipped policy name such as walker2d-v1 (default: the robot's current one)"),
+        metadata=_help(
+            "policy: a shipped name such as walker2d-v1, a policy file, torchscript:PATH or "
+            "sb3:PATH[?vecnormalize=STATS.pkl] (default: the robot's current shipped policy)"
+        ),
     )
     attack: str = field(default="length", metadata=_help("what delta scales: length, thickness or both"))
     eps: float = field(default=0.05, metadata=_help("bound of ||delta||_inf, in (0, 1)"))
@@ -266,7 +268,7 @@ def _check_real(name, value, *, lo, hi, open_lo=False, open_hi=False) -> None:
 
 def _resolve_policy(policy: str | None, robot: str) -> dict:
     """``policy`` (a shipped name stays a name, a path becomes absolute) and its digest."""
-    from torchrl_abs.policies import load_policy, shipped_policies
+    from torchrl_abs.policies import canonical_policy_name, load_policy, shipped_policies
 
     if policy is None:
         if robot not in shipped_policies():
@@ -275,8 +277,8 @@ def _resolve_policy(policy: str | None, robot: str) -> dict:
                 "train one with recipes/ppo_train.py and pass policy (--policy)"
             )
         policy = robot
-    elif policy not in shipped_policies():
-        policy = os.path.abspath(policy)
+    else:
+        policy = canonical_policy_name(policy)
     # missing, corrupt or mismatched: ValueError now. The digest names the exact file: a shipped
     # name moves to a newer policy when one is shipped, and a resumed run must not switch.
     return {"policy": policy, "policy_sha256": load_policy(policy, robot=robot).sha256}

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from torchrl_abs.adapters import as_policy
 from torchrl_abs.attack.config import (
     FINAL_SEED_BASE,
     SEARCH_SEED_BASE,
@@ -82,6 +83,7 @@ class AttackResult:
     budget: dict
     policy: str
     policy_sha256: str
+    policy_info: dict = field(default_factory=dict)
     provenance: dict = field(default_factory=dict)
     out: str | None = None
 
@@ -124,7 +126,7 @@ def make_evaluator(cfg: AttackConfig, policy):
     if cfg.backend == "ray":
         from torchrl_abs.distributed import RayEvaluator
 
-        return RayEvaluator(cfg.robot, policy.path, num_actors=cfg.ray_actors, address=cfg.ray_address, **common)
+        return RayEvaluator(cfg.robot, cfg.policy, num_actors=cfg.ray_actors, address=cfg.ray_address, **common)
     return Evaluator(cfg.robot, policy, **common)
 
 
@@ -406,6 +408,7 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator) -> 
             },
             policy=cfg.policy,
             policy_sha256=cfg.policy_sha256,
+            policy_info=as_policy(policy, deterministic=cfg.deterministic).describe(),
             provenance=provenance(),
             out=folder.root if folder is not None else None,
         )

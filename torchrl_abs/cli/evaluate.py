@@ -34,7 +34,13 @@ PER_EPISODE = ("returns", "velocities", "lengths", "falls")
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument(
-        "--policy", required=True, help=f"policy file, or a shipped policy name ({sorted(shipped_policies())})"
+        "--policy",
+        required=True,
+        help=f"a shipped policy name ({sorted(shipped_policies())}), a policy file, torchscript:PATH or "
+        "sb3:PATH[?vecnormalize=STATS.pkl]",
+    )
+    p.add_argument(
+        "--robot", default=None, help="the robot (default: the policy file's own; needed for torchscript: and sb3:)"
     )
     p.add_argument("--episodes", type=int, default=500, help="episodes to run (>= 1)")
     p.add_argument("--deterministic", action="store_true", help="act with the Gaussian's mean instead of sampling")
@@ -55,10 +61,13 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
             raise ValueError(f"{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     if not 0 <= args.seed <= 2**62:
         raise ValueError(f"seed must be an integer in [0, 2**62], got {args.seed}")
-    policy = load_policy(args.policy, deterministic=args.deterministic)
+    policy = load_policy(args.policy, deterministic=args.deterministic, robot=args.robot)
+    robot = args.robot or getattr(policy, "robot", None)
+    if robot is None:
+        raise ValueError(f"robot: {args.policy} does not say which robot it is for: pass --robot")
     torch.set_num_threads(1)
     evaluator = Evaluator(
-        policy.robot,
+        robot,
         policy,
         num_worlds=min(args.episodes, args.worlds),
         deterministic=args.deterministic,
@@ -78,7 +87,8 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
     return {
         "policy": args.policy,
         "policy_sha256": policy.sha256,
-        "robot": policy.robot,
+        "robot": robot,
+        "policy_info": evaluator.policy.describe(),
         "deterministic": args.deterministic,
         "seed": args.seed,
         "max_episode_steps": args.max_episode_steps,

@@ -1,0 +1,427 @@
+"""Policies from anywhere, behind one small protocol that the :class:`~torchrl_abs.evaluation.Evaluator` calls.
+
+A policy adapter maps a batch of raw observations to actions, given each world's standard-normal
+base noise for this step (drawn from the episode's seed)::
+
+    actions = adapter.actions(observation, base_noise)   # (B, obs) float32, (B, act) -> (B, act)
+
+A stochastic policy whose Gaussian the adapter can reach turns the base noise into its action
+noise (``noise == "episode"``): an episode's actions then depend only on its seed, so common
+random numbers and reproducible runs hold for it as for the project's own policies. A policy
+that samples inside itself (``noise == "own"``) is stochastic but not reproducible per episode;
+a deterministic one ignores the noise (``noise == "none"``). Results record which.
+
+:func:`as_policy` wraps what a user has:
+
+- the project's own actors (:func:`~torchrl_abs.policies.load_policy`, ``make_actor``), computed
+  row by row so that an episode does not depend on the batch it ran in (``batch_invariant``);
+- any TorchRL ``TensorDictModule`` / ``ProbabilisticActor`` reading ``"observation"`` and
+  writing ``"action"``;
+- any ``torch.nn.Module`` (TorchScript included) mapping observations to actions;
+- a Stable-Baselines3 model (PPO, SAC, TD3), with its ``VecNormalize`` statistics;
+- a plain callable on numpy arrays, ``(B, obs) -> (B, act)``.
+
+Files load by a prefix in the policy name (``--policy`` of every recipe): ``torchscript:PATH``,
+``sb3:PATH`` (``sb3:PATH?vecnormalize=STATS.pkl``), or a project policy file / shipped name.
+Other policies than the project's own give the same result on every batch layout up to float
+rounding (their matrix products round with the batch size); Ray runs of them agree with local
+runs to that rounding, not bit for bit.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import warnings
+from collections.abc import Callable
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+__all__ = [
+    "ActorAdapter",
+    "CallableAdapter",
+    "ModuleAdapter",
+    "PolicyAdapter",
+    "SB3Adapter",
+    "TensorDictAdapter",
+    "as_policy",
+    "export_torchscript",
+    "load_sb3",
+    "load_torchscript",
+]
+
+NOISE_KINDS = ("episode", "own", "none")
+
+
+def file_digest(*paths: str) -> str:
+    """SHA-256 over the files that make a policy (e.g. an SB3 zip and its VecNormalize statistics)."""
+    h = hashlib.sha256()
+    for path in paths:
+        with open(path, "rb") as f:
+            h.update(f.read())
+    return h.hexdigest()
+
+
+class PolicyAdapter:
+    """Base of the adapters: the sizes, how the policy draws its noise, and where it came from.
+
+    Attributes:
+        robot: the robot the policy is for, when known (``None``: checked by sizes only).
+        obs_dim, act_dim: sizes of observation and action (``None`` until first checked).
+        noise: ``"episode"``, ``"own"`` or ``"none"`` (see the module docstring).
+        batch_invariant: an episode's actions do not depend on the other rows of the batch.
+        path, sha256: the file the policy was loaded from and its digest (``None`` for objects).
+    """
+
+    robot: str | None = None
+    obs_dim: int | None = None
+    act_dim: int | None = None
+    noise: str = "none"
+    batch_invariant: bool = False
+    path: str | None = None
+    sha256: str | None = None
+    kind: str = "policy"
+
+    def actions(self, observation: torch.Tensor, base_noise: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def describe(self) -> dict:
+        return {
+            "kind": self.kind,
+            "noise": self.noise,
+            "batch_invariant": self.batch_invariant,
+            "path": self.path,
+            "sha256": self.sha256,
+        }
+
+    def check_sizes(self, obs_dim: int, act_dim: int, robot: str) -> None:
+        """ValueError naming both sizes if the policy does not fit the robot (one probe call if unknown)."""
+        if self.obs_dim is None or self.act_dim is None:
+            probe = torch.zeros(2, obs_dim)
+            try:
+                out = self.actions(probe, torch.zeros(2, act_dim))
+            except Exception as e:
+                raise ValueError(
+                    f"the policy does not accept {robot}'s observation of {obs_dim} entries: "
+                    f"{type(e).__name__}: {str(e)[:200]}"
+                ) from None
+            self.obs_dim, got = obs_dim, tuple(out.shape)
+            if got != (2, act_dim):
+                raise ValueError(
+                    f"the policy maps {robot}'s observation of {obs_dim} entries to actions of shape {got[1:]}, "
+                    f"but {robot} has {act_dim} actuators"
+                )
+            self.act_dim = act_dim
+        if (self.obs_dim, self.act_dim) != (obs_dim, act_dim):
+            raise ValueError(
+                f"the policy takes observations of {self.obs_dim} entries and gives {self.act_dim} actions; "
+                f"{robot} observes {obs_dim} entries and has {act_dim} actuators"
+            )
+
+
+class ActorAdapter(PolicyAdapter):
+    """The project's own actor (``make_actor`` / ``load_policy``), computed row by row."""
+
+    kind = "torchrl-abs"
+    batch_invariant = True
+
+    def __init__(self, actor, *, deterministic: bool = False):
+        self.actor = actor
+        self.params, self.dist_module = actor.module[0], actor.module[1]
+        spec = getattr(actor, "policy_spec", None)
+        self.robot = getattr(actor, "robot", None)
+        self.obs_dim, self.act_dim = (spec.obs_dim, spec.act_dim) if spec is not None else (None, None)
+        self.deterministic = bool(deterministic)
+        self.noise = "none" if deterministic else "episode"
+        self.path, self.sha256 = getattr(actor, "path", None), getattr(actor, "sha256", None)
+
+    @torch.no_grad()
+    def actions(self, observation, base_noise):
+        """Every linear layer is an elementwise product summed over its inputs, row by row, so that
+        an episode's actions do not depend on which other episodes share the batch or where in it
+        they sit: GEMM and even batched GEMV kernels round differently with the batch size, which
+        would make results depend on the number of worlds, the chunking, or the machines of a
+        distributed run (about 0.5 ms per step for 700 worlds and a 64x64 network)."""
+        loc, scale = _rowwise(self.params.module, observation)
+        dist = self.dist_module.get_dist(TensorDict({"loc": loc, "scale": scale}, batch_size=loc.shape[:-1]))
+        if self.deterministic:
+            return dist.deterministic_sample
+        x = loc + scale * base_noise
+        for t in dist.transforms:
+            x = t(x)
+        return x
+
+
+class TensorDictAdapter(PolicyAdapter):
+    """Any TorchRL ``TensorDictModule`` reading ``"observation"`` and writing ``"action"``.
+
+    A ``ProbabilisticActor`` with a (Tanh)Normal distribution gets its noise from the episode seed;
+    other distributions sample with torch's generator (``noise == "own"``).
+    """
+
+    kind = "tensordict"
+
+    def __init__(self, module, *, deterministic: bool = False):
+        self.module = module
+        self.deterministic = bool(deterministic)
+        self.robot = getattr(module, "robot", None)
+        self.path, self.sha256 = getattr(module, "path", None), getattr(module, "sha256", None)
+        self._get_dist = getattr(module, "get_dist", None)
+        self.noise = "none" if deterministic or self._get_dist is None else "episode"
+
+    @torch.no_grad()
+    def actions(self, observation, base_noise):
+        td = TensorDict({"observation": observation}, batch_size=observation.shape[:1])
+        if self._get_dist is None:
+            return self.module(td)["action"]
+        dist = self._get_dist(td)
+        if self.deterministic:
+            for name in ("deterministic_sample", "mode", "mean"):
+                value = getattr(dist, name, None)
+                if value is not None:
+                    return value
+        inner, loc, scale = dist, getattr(dist, "loc", None), getattr(dist, "scale", None)
+        while (loc is None or scale is None) and hasattr(inner, "base_dist"):  # Independent(Normal), ...
+            inner = inner.base_dist
+            loc, scale = getattr(inner, "loc", None), getattr(inner, "scale", None)
+        if loc is None or scale is None or loc.shape != base_noise.shape:
+            self.noise = "own"  # a distribution whose Gaussian cannot be reached: it samples itself
+            return dist.sample()
+        x = loc + scale * base_noise
+        for t in getattr(dist, "transforms", []):
+            x = t(x)
+        return x
+
+
+class ModuleAdapter(PolicyAdapter):
+    """A ``torch.nn.Module`` (or TorchScript module) ``observation (B, obs) -> action (B, act)``; deterministic."""
+
+    kind = "module"
+
+    def __init__(self, module: torch.nn.Module, *, obs_dtype: torch.dtype = torch.float32):
+        self.module = module.eval() if hasattr(module, "eval") else module
+        self.obs_dtype = obs_dtype
+
+    @torch.no_grad()
+    def actions(self, observation, base_noise):
+        out = self.module(observation.to(self.obs_dtype))
+        if isinstance(out, tuple | list):
+            out = out[0]
+        return torch.as_tensor(out).to(torch.float32)
+
+
+class CallableAdapter(PolicyAdapter):
+    """A plain Python callable on numpy arrays: ``fn(observation (B, obs)) -> action (B, act)``."""
+
+    kind = "callable"
+
+    def __init__(self, fn: Callable[[np.ndarray], np.ndarray]):
+        self.fn = fn
+
+    def actions(self, observation, base_noise):
+        out = np.asarray(self.fn(observation.detach().cpu().numpy().astype(np.float64)), dtype=np.float32)
+        return torch.as_tensor(out)
+
+
+class SB3Adapter(PolicyAdapter):
+    """A Stable-Baselines3 PPO, SAC or TD3 model, acting as SB3's ``predict`` does.
+
+    Observations are normalised with the ``VecNormalize`` statistics when given (SB3's formula:
+    ``clip((obs - mean) / sqrt(var + epsilon), -clip_obs, clip_obs)``). PPO: the Gaussian's mean
+    (deterministic) or mean + std x the episode's noise, clipped to the action bounds; SAC:
+    tanh of its squashed Gaussian, mapped to the bounds; TD3: its deterministic actor.
+    """
+
+    kind = "sb3"
+
+    def __init__(self, model, *, normalize: dict | None = None, deterministic: bool = False):
+        self.model, self.policy = model, model.policy
+        self.algo = type(model).__name__
+        if self.algo not in ("PPO", "A2C", "SAC", "TD3", "DDPG"):
+            raise ValueError(f"SB3 algorithm {self.algo} is not supported (PPO, A2C, SAC, TD3, DDPG)")
+        space = model.action_space
+        self.low = torch.as_tensor(space.low, dtype=torch.float32)
+        self.high = torch.as_tensor(space.high, dtype=torch.float32)
+        self.obs_dim, self.act_dim = int(np.prod(model.observation_space.shape)), int(np.prod(space.shape))
+        self.normalize = normalize
+        self.deterministic = bool(deterministic) or self.algo in ("TD3", "DDPG")
+        self.noise = "none" if self.deterministic else "episode"
+
+    def _obs(self, observation: torch.Tensor) -> torch.Tensor:
+        x = observation.to(torch.float64)
+        n = self.normalize
+        if n is not None:
+            x = ((x - n["mean"]) / torch.sqrt(n["var"] + n["epsilon"])).clamp(-n["clip_obs"], n["clip_obs"])
+        return x.to(torch.float32)
+
+    @torch.no_grad()
+    def actions(self, observation, base_noise):
+        obs = self._obs(observation)
+        if self.algo in ("PPO", "A2C"):
+            gauss = self.policy.get_distribution(obs).distribution
+            a = gauss.mean if self.deterministic else gauss.mean + gauss.stddev * base_noise
+            return torch.maximum(torch.minimum(a, self.high), self.low)
+        if self.algo == "SAC":
+            mean, log_std, _ = self.policy.actor.get_action_dist_params(obs)
+            u = mean if self.deterministic else mean + log_std.exp() * base_noise
+            scaled = torch.tanh(u)
+        else:  # TD3, DDPG: a deterministic actor in [-1, 1]
+            scaled = self.policy.actor(obs)
+        return self.low + 0.5 * (scaled + 1.0) * (self.high - self.low)
+
+
+class _MeanAction(torch.nn.Module):
+    """The deterministic action of a project actor as a plain module (for TorchScript export)."""
+
+    def __init__(self, actor):
+        super().__init__()
+        self.body = actor.module[0].module  # normaliser -> Gaussian head
+        probe = actor.get_dist(TensorDict({"observation": torch.zeros(1, actor.policy_spec.obs_dim)}, [1]))
+        self._transforms = list(probe.transforms)
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        x, _ = self.body(observation)
+        for t in self._transforms:  # tanh, then the affine map to the action bounds
+            x = torch.tanh(x) if "Tanh" in type(t).__name__ else t(x)
+        return x
+
+
+def export_torchscript(actor, path: str) -> str:
+    """Write the deterministic action of a project policy (``load_policy(...)``) as a TorchScript file."""
+    import io
+
+    from torchrl_abs.io import atomic_write
+
+    module = _MeanAction(actor).eval()
+    example = torch.zeros(1, actor.policy_spec.obs_dim)
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # TorchScript is what deployed policies ship as
+        traced = torch.jit.trace(module, example, check_trace=False)
+        buffer = io.BytesIO()
+        torch.jit.save(traced, buffer)
+    return atomic_write(path, buffer.getvalue())
+
+
+def load_torchscript(path: str) -> ModuleAdapter:
+    """A TorchScript file (``torch.jit.save``) as a deterministic policy."""
+    if not os.path.isfile(path):
+        raise ValueError(f"TorchScript policy not found: {path}")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            module = torch.jit.load(path, map_location="cpu")
+    except Exception as e:
+        raise ValueError(f"{path} is not a TorchScript file: {type(e).__name__}: {str(e)[:200]}") from None
+    adapter = ModuleAdapter(module)
+    adapter.kind, adapter.path, adapter.sha256 = "torchscript", path, file_digest(path)
+    return adapter
+
+
+def load_sb3(path: str, *, vecnormalize: str | None = None, deterministic: bool = False) -> SB3Adapter:
+    """A Stable-Baselines3 model file (``model.save``), with its ``VecNormalize`` statistics file.
+
+    Both are read with SB3's own loaders, which unpickle parts of their files: load only files
+    you trust. Needs ``pip install "torchrl-abs[sb3]"``.
+    """
+    try:
+        import stable_baselines3 as sb3
+    except ImportError:
+        raise ValueError("sb3: policies need Stable-Baselines3: pip install -e '.[sb3]'") from None
+    if not os.path.isfile(path):
+        raise ValueError(f"SB3 model not found: {path}")
+    import zipfile
+
+    if not zipfile.is_zipfile(path):
+        raise ValueError(f"{path} is not a Stable-Baselines3 model (.zip)")
+    import json
+
+    with zipfile.ZipFile(path) as z:
+        try:
+            data = json.loads(z.read("data").decode()) if "data" in z.namelist() else {}
+        except ValueError:
+            data = {}
+    module = str(data.get("policy_class", {}).get("__module__", "")) if isinstance(data, dict) else ""
+    algo = None
+    if module.startswith("stable_baselines3.sac"):
+        algo = "SAC"
+    elif module.startswith("stable_baselines3.td3"):
+        algo = "TD3"  # TD3's loader also reads DDPG files (DDPG is a TD3)
+    elif module == "stable_baselines3.common.policies":
+        algo = "PPO" if "clip_range" in data else "A2C"
+    if algo is None:
+        raise ValueError(f"{path}: cannot tell which SB3 algorithm saved it (PPO, SAC, TD3, A2C, DDPG)")
+    model = getattr(sb3, algo).load(path, device="cpu")
+    normalize = None
+    files = [path]
+    if vecnormalize:
+        if not os.path.isfile(vecnormalize):
+            raise ValueError(f"VecNormalize statistics not found: {vecnormalize}")
+        import pickle
+
+        with open(vecnormalize, "rb") as f:
+            vn = pickle.load(f)  # SB3's VecNormalize.save format (a pickle): trusted files only
+        rms = vn.obs_rms
+        normalize = {
+            "mean": torch.as_tensor(rms.mean, dtype=torch.float64),
+            "var": torch.as_tensor(rms.var, dtype=torch.float64),
+            "epsilon": float(vn.epsilon),
+            "clip_obs": float(vn.clip_obs),
+        }
+        if not vn.norm_obs:
+            normalize = None
+        files.append(vecnormalize)
+    adapter = SB3Adapter(model, normalize=normalize, deterministic=deterministic)
+    adapter.path, adapter.sha256 = path, file_digest(*files)
+    return adapter
+
+
+def as_policy(policy, *, deterministic: bool = False) -> PolicyAdapter:
+    """Wrap ``policy`` (any of the kinds of the module docstring) in its adapter."""
+    from tensordict.nn import TensorDictModuleBase
+
+    if isinstance(policy, PolicyAdapter):
+        return policy
+    if _is_project_actor(policy):
+        return ActorAdapter(policy, deterministic=deterministic)
+    if isinstance(policy, TensorDictModuleBase):
+        return TensorDictAdapter(policy, deterministic=deterministic)
+    if isinstance(policy, torch.nn.Module | torch.jit.ScriptModule):
+        return ModuleAdapter(policy)
+    if hasattr(policy, "policy") and hasattr(policy, "predict") and hasattr(policy, "action_space"):
+        return SB3Adapter(policy, deterministic=deterministic)
+    if callable(policy):
+        return CallableAdapter(policy)
+    raise ValueError(
+        f"policy must be a policy file or name, a TensorDictModule, an nn.Module, an SB3 model or a callable, "
+        f"got {type(policy).__name__}"
+    )
+
+
+def _is_project_actor(policy) -> bool:
+    from torchrl_abs.policies import _GaussianHead
+
+    module = getattr(policy, "module", None)
+    try:
+        return isinstance(module[0].module[1], _GaussianHead)
+    except (TypeError, IndexError, AttributeError, KeyError):
+        return False
+
+
+def _rowwise(module: torch.nn.Module, x: torch.Tensor):
+    """Forward ``module`` with every ``nn.Linear`` as a per-row product-and-sum (batch-invariant)."""
+    if isinstance(module, torch.nn.Linear):
+        y = (x.unsqueeze(-2) * module.weight).sum(-1)
+        return y + module.bias if module.bias is not None else y
+    if isinstance(module, torch.nn.Sequential):
+        for m in module:
+            x = _rowwise(m, x)
+        return x
+    if hasattr(module, "net") and hasattr(module, "log_std"):  # the policy's Gaussian head
+        loc = _rowwise(module.net, x)
+        return loc, module.log_std.clamp(-5.0, 2.0).exp().expand_as(loc)
+    children = list(module.children())
+    if not children:  # elementwise layers: activations, the observation normaliser
+        return module(x)
+    raise TypeError(f"cannot evaluate {type(module).__name__} row by row")
