@@ -263,6 +263,11 @@ def test_bad_arguments_are_rejected(argv, message, capsys, tmp_path):
     assert not os.path.exists(tmp_path / "x")
 
 
+def test_resume_refuses_settings_it_cannot_change(tmp_path, capsys):
+    assert _recipe().main(["--out", str(tmp_path / "x"), "--resume", "--lr", "0.1"]) == 2
+    assert "may change only --total-frames, --final-log-std, not --lr" in capsys.readouterr().err
+
+
 def test_resume_without_checkpoint_is_rejected(tmp_path, capsys):
     assert _recipe().main(["--out", str(tmp_path / "none"), "--resume"]) == 2
     assert "not a resumable ppo run" in capsys.readouterr().err

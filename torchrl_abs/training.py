@@ -118,6 +118,16 @@ def main(argv: list[str] | None = None) -> int:
     """The command line: parse, check, train (exit 2 on a bad setting, 130 on Ctrl-C)."""
     args = make_parser().parse_args(argv)
     try:
+        if args.resume:
+            others = sorted(
+                k for k, v in vars(args).items() if v is not None and k not in ("out", "resume", *RESUMABLE)
+            )
+            if others:
+                flags = ", ".join("--" + k.replace("_", "-") for k in others)
+                raise ValueError(
+                    f"--resume continues the run with its recorded settings; it may change only "
+                    f"{', '.join('--' + k.replace('_', '-') for k in RESUMABLE)}, not {flags}"
+                )
         cfg = config_from_args(args)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
