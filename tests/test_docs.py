@@ -1,4 +1,5 @@
-"""Every Python code block of the README runs as pasted (each in a fresh folder, as a script)."""
+"""Every Python code block of the README and the docs runs as pasted (each in a fresh folder, as a script);
+the recipes' --help shows real defaults; the docs home page is the README."""
 
 from __future__ import annotations
 
@@ -12,12 +13,20 @@ import pytest
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def _blocks() -> list[tuple[int, str]]:
-    with open(os.path.join(ROOT, "README.md")) as f:
-        text = f.read()
-    out = []
-    for m in re.finditer(r"^```python\n(.*?)^```", text, flags=re.S | re.M):
-        out.append((text[: m.start()].count("\n") + 1, m.group(1)))
+def _blocks() -> list[tuple[str, str]]:
+    """(where, code) of every Python block of the README and the docs pages, each code once."""
+    files = [os.path.join(ROOT, "README.md")]
+    docs = os.path.join(ROOT, "docs")
+    files += sorted(os.path.join(docs, f) for f in os.listdir(docs) if f.endswith(".md"))
+    out, seen = [], set()
+    for path in files:
+        with open(path) as f:
+            text = f.read()
+        for m in re.finditer(r"^```python\n(.*?)^```", text, flags=re.S | re.M):
+            if m.group(1) not in seen:
+                seen.add(m.group(1))
+                where = f"{os.path.relpath(path, ROOT)}:{text[: m.start()].count(chr(10)) + 1}"
+                out.append((where, m.group(1)))
     return out
 
 
@@ -28,12 +37,42 @@ def test_the_readme_has_code_blocks():
     assert len(BLOCKS) >= 5
 
 
-@pytest.mark.parametrize(("line", "code"), BLOCKS, ids=[f"README.md:{line}" for line, _ in BLOCKS])
-def test_readme_block_runs_as_pasted(tmp_path, line, code):
+@pytest.mark.parametrize(("line", "code"), BLOCKS, ids=[where for where, _ in BLOCKS])
+def test_docs_block_runs_as_pasted(tmp_path, line, code):
     script = tmp_path / "snippet.py"
     script.write_text(code)
     env = {**os.environ, "PYTHONPATH": ROOT, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     done = subprocess.run(
         [sys.executable, str(script)], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900
     )
-    assert done.returncode == 0, f"README.md line {line}:\n{done.stderr[-3000:]}"
+    assert done.returncode == 0, f"{line}:\n{done.stderr[-3000:]}"
+
+
+def _help(main) -> str:
+    import contextlib
+    import io
+
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        assert main(["--help"]) == 0
+    return buffer.getvalue()
+
+
+def test_every_recipe_help_shows_real_defaults():
+    from torchrl_abs import sweep, training
+    from torchrl_abs.cli import attack, evaluate
+
+    for main in (attack.main, evaluate.main, training.main, sweep.main):
+        text = _help(main)
+        assert "default: None" not in text and "(default: None" not in text, main.__module__
+    assert "default: 20000000; tuned preset: ant: 15000000" in " ".join(_help(training.main).split())
+    assert "default from --preset: quick: 8" in " ".join(_help(attack.main).split())
+
+
+def test_docs_index_is_the_readme_with_site_links():
+    with open(os.path.join(ROOT, "README.md")) as f:
+        expected = f.read().replace("](docs/", "](").replace("(docs/img/", "(img/")
+    expected = expected.replace("[CITATION.cff](CITATION.cff)", "`CITATION.cff`")
+    expected = expected.replace("[license](LICENSE)", "license (`LICENSE`)")
+    with open(os.path.join(ROOT, "docs", "index.md")) as f:
+        assert f.read() == expected, "docs/index.md is made from README.md: run python .ci/sync_docs_index.py"

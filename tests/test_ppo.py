@@ -247,13 +247,13 @@ def test_recipe_trains_on_torchrl_gym_and_parallel_envs(tmp_path, env, workers):
     ("argv", "message"),
     [
         (["--robot", "hopper"], "robot must be one of"),
-        (["--env", "envpool"], "env must be one of"),
+        (["--env", "envpool"], "argument --env: invalid choice: 'envpool'"),
         (["--robot", "dmc-walker", "--env", "gym"], "trains with env 'batched'"),
-        (["--preset", "fast"], "preset must be one of"),
+        (["--preset", "fast"], "argument --preset: invalid choice: 'fast'"),
         (["--num-worlds", "2", "--rollout-steps", "8", "--minibatch-size", "64"], "minibatch_size"),
         (["--lr", "2"], "lr must be in"),
         (["--final-log-std", "-9"], "final_log_std must be in"),
-        (["--logger", "neptune"], "logger must be one of"),
+        (["--logger", "neptune"], "argument --logger: invalid choice: 'neptune'"),
         (["--seed", "-3"], "seed must be an integer in [0,"),
     ],
 )

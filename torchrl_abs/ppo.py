@@ -163,22 +163,43 @@ def preset_values(preset: str, robot: str) -> dict:
     return dict(PRESETS[preset].get(robot, {}))
 
 
+def _default_text(f) -> str:
+    """The effective default of a field: the dataclass value and every preset that overrides it."""
+    value = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+    shown = " ".join(map(str, value)) if isinstance(value, tuple) else value
+    if value is None:
+        shown = "none (off)"
+    overrides = [f"{robot}: {v[f.name]}" for robot, v in PRESETS["tuned"].items() if f.name in v]
+    text = f"default: {shown}"
+    if overrides:
+        text += f"; tuned preset: {', '.join(str(o) for o in overrides)}"
+    if f.name in PAPER_HYPERPARAMETERS:
+        text += f"; paper preset: {PAPER_HYPERPARAMETERS[f.name]}"
+    return f"({text})"
+
+
+_CHOICES = {"preset": tuple(PRESETS), "env": ENVS, "logger": ("csv", "tensorboard", "wandb")}
+
+
 def make_parser() -> argparse.ArgumentParser:
+    """The training command line; every option's help shows its effective default, presets included."""
     parser = argparse.ArgumentParser(
+        prog="ppo_train.py",
         description="Train a PPO walker with TorchRL on the batched multi-body env.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     for f in fields(PPOConfig):
         flag = "--" + f.name.replace("_", "-")
+        text = f"{f.metadata['help']} {_default_text(f)}"
         if f.type in ("bool", bool):
-            parser.add_argument(flag, type=_bool, default=None, metavar="{true,false}", help=f.metadata["help"])
+            parser.add_argument(flag, type=_bool, default=None, metavar="{true,false}", help=text)
         elif f.name == "hidden":
-            parser.add_argument(flag, type=int, nargs="+", default=None, help=f.metadata["help"])
+            parser.add_argument(flag, type=int, nargs="+", default=None, help=text)
         elif f.name == "final_log_std":
-            parser.add_argument(flag, type=float, default=None, help=f.metadata["help"])
+            parser.add_argument(flag, type=float, default=None, help=text)
         else:
             kind = {"int": int, "float": float, "str": str}[f.type if isinstance(f.type, str) else f.type.__name__]
-            parser.add_argument(flag, type=kind, default=None, help=f.metadata["help"])
+            extra = {"choices": _CHOICES[f.name]} if f.name in _CHOICES else {}
+            parser.add_argument(flag, type=kind, default=None, help=text, **extra)
     parser.add_argument("--out", type=str, default=None, help="run folder (default: runs/ppo-<robot>-<seed>)")
     parser.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     return parser

@@ -175,7 +175,10 @@ def main(argv: list[str] | None = None) -> int:
     from torchrl_abs.cli.attack import config_from_args
     from torchrl_abs.cli.attack import make_parser as attack_parser
 
-    args, passthrough = make_parser().parse_known_args(argv)
+    try:
+        args, passthrough = make_parser().parse_known_args(argv)
+    except SystemExit as e:  # argparse printed the problem (or --help)
+        return int(e.code or 0)
     try:
         attack_args = attack_parser().parse_args(passthrough)
         if any(k in vars(attack_args) for k in ("out", "resume", "attack", "eps", "robot")):

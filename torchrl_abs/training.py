@@ -116,7 +116,10 @@ def write_history(out: str, history: list[dict]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """The command line: parse, check, train (exit 2 on a bad setting, 130 on Ctrl-C)."""
-    args = make_parser().parse_args(argv)
+    try:
+        args = make_parser().parse_args(argv)
+    except SystemExit as e:  # argparse printed the problem (or --help)
+        return int(e.code or 0)
     try:
         if args.resume:
             others = sorted(

@@ -102,7 +102,10 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = make_parser().parse_args(argv)
+    try:
+        args = make_parser().parse_args(argv)
+    except SystemExit as e:  # argparse printed the problem (or --help)
+        return int(e.code or 0)
     try:
         s = evaluate(args, progress=True)
     except ValueError as e:
