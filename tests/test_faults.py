@@ -121,3 +121,97 @@ def test_policy_with_the_wrong_robot_sizes_is_refused(tmp_path):
     path = save_policy(tmp_path / "p.pt", make_actor(spec), spec, robot="walker2d")
     with pytest.raises(ValueError, match="takes 20 and gives 6"):
         load_policy(path)
+
+
+# ---------------------------------------------------------------------- the recipes' bad inputs, as a table
+def _attack(*extra):
+    from torchrl_abs.cli import attack
+
+    return attack.main, ["--no-render", "--pop-size", "4", "--generations", "1", "--episodes", "2", *extra]
+
+
+def _train(*extra):
+    from torchrl_abs import training
+
+    return training.main, [
+        "--total-frames",
+        "2048",
+        "--num-worlds",
+        "8",
+        "--rollout-steps",
+        "64",
+        "--minibatch-size",
+        "256",
+        *extra,
+    ]
+
+
+def _evaluate(*extra):
+    from torchrl_abs.cli import evaluate
+
+    return evaluate.main, ["--policy", "walker2d", "--episodes", "2", *extra]
+
+
+def _sweep(*extra):
+    from torchrl_abs import sweep
+
+    return sweep.main, ["--no-render", "--eps", "0", "0.05", "--generations", "1", *extra]
+
+
+BAD_INPUTS = [
+    # (recipe, extra argv, expected message); every one must exit 2 and leave the out folder as it was
+    (_attack, ["--crossover", "2"], "crossover must be in [0, 1]"),
+    (_attack, ["--mutation", "nan"], "mutation must be in [0, 2]"),
+    (_attack, ["--seed", "1e20"], "invalid int value"),
+    (_attack, ["--seed", "-800"], "seed must be an integer in [0, 8999]"),
+    (_attack, ["--pop-size", "1000000000"], "pop-size must be an integer in [4, 100000]"),
+    (_attack, ["--max-episode-steps", "100000000"], "max-episode-steps must be an integer in [1, 10000000]"),
+    (_attack, ["--worlds", "5000000", "--pop-size", "100000", "--episodes", "100"], "more than the"),
+    (_attack, ["--policy", "no/such/file.pt"], "no such file"),
+    (_train, ["--seed", "-1"], "seed must be an integer in [0,"),
+    (_train, ["--lr", "nan"], "lr must be in"),
+    (_evaluate, ["--seed", "-5"], "seed must be an integer in [0,"),
+    (_evaluate, ["--max-episode-steps", "0"], "max-episode-steps must be >= 1"),
+    (_sweep, ["--eps", "1.5"], "eps values must be in [0, 1)"),
+    (_sweep, ["--resume", "x"], "are the sweep's own options"),
+]
+
+
+@pytest.mark.parametrize(
+    ("recipe", "extra", "message"), BAD_INPUTS, ids=[f"{r.__name__[1:]}:{m}" for r, _, m in BAD_INPUTS]
+)
+def test_bad_input_is_refused_before_anything_is_written(tmp_path, capsys, recipe, extra, message):
+    out = tmp_path / "out"
+    main, argv = recipe(*extra)
+    if main.__module__ != "torchrl_abs.cli.evaluate":
+        argv += ["--out", str(out)]
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_corrupt_training_checkpoint_names_the_file(tmp_path, capsys):
+    from torchrl_abs import training
+    from torchrl_abs.io import RunFolder
+
+    out = tmp_path / "ppo"
+    RunFolder(out, "ppo").create({"robot": "walker2d"})
+    (out / "checkpoint.pt").write_bytes(b"\x00truncated")
+    assert training.main(["--out", str(out), "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert "checkpoint.pt is corrupt or unreadable" in err and "Traceback" not in err
+    assert (out / "checkpoint.pt").read_bytes() == b"\x00truncated"
+
+
+def test_two_processes_cannot_work_in_one_run_folder(policy_file, tmp_path, capsys):
+    """A second resume of a run in use is refused, naming the holder (no race on the checkpoint)."""
+    from torchrl_abs.attack import AttackConfig, run_attack
+    from torchrl_abs.io import RunFolder
+
+    out = tmp_path / "run"
+    cfg = AttackConfig(policy=str(policy_file), pop_size=4, generations=1, episodes=2, repeats=2, worlds=8)
+    cfg = cfg.replace(render=False, max_episode_steps=30)
+    run_attack(cfg, out=out)
+    with RunFolder(out, "attack").lock():  # another process holds it
+        with pytest.raises(ValueError, match="is in use by process"):
+            run_attack(cfg, out=out, resume=True)
