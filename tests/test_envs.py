@@ -30,7 +30,13 @@ from torchrl_abs.morphology import BodyShapeSpace
 
 gymnasium = pytest.importorskip("gymnasium")
 
-GYM = [("walker2d", "Walker2d-v5"), ("ant", "Ant-v5"), ("humanoid", "Humanoid-v5")]
+GYM = [
+    ("walker2d", "Walker2d-v5"),
+    ("ant", "Ant-v5"),
+    ("humanoid", "Humanoid-v5"),
+    ("hopper", "Hopper-v5"),
+    ("halfcheetah", "HalfCheetah-v5"),
+]
 ATOL = 1e-9
 
 
@@ -232,7 +238,7 @@ def test_unstable_world_ends_as_a_fall(robot, backend):
 
 def test_bad_arguments():
     with pytest.raises(ValueError, match="robot must be one of"):
-        MultiBodyEnv("hopper")
+        MultiBodyEnv("quadcopter")
     with pytest.raises(ValueError, match="num_worlds must be an int >= 1"):
         MultiBodyEnv("walker2d", num_worlds=0)
     env = MultiBodyEnv("walker2d", num_worlds=2, eps=0.05)

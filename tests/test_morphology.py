@@ -312,7 +312,7 @@ def test_bad_eps_is_rejected(eps):
 
 def test_unknown_robot_and_attack_are_rejected():
     with pytest.raises(ValueError, match=r"robot must be one of \['walker2d', 'ant', 'humanoid', 'dmc-walker'"):
-        BodyShapeSpace("hopper")
+        BodyShapeSpace("quadcopter")
     with pytest.raises(ValueError, match=r"attack must be one of \['length', 'thickness', 'both'\]"):
         BodyShapeSpace("walker2d", attack="mass")
 

@@ -246,7 +246,7 @@ def test_recipe_trains_on_torchrl_gym_and_parallel_envs(tmp_path, env, workers):
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--robot", "hopper"], "robot must be one of"),
+        (["--robot", "quadcopter"], "robot must be one of"),
         (["--env", "envpool"], "argument --env: invalid choice: 'envpool'"),
         (["--robot", "dmc-walker", "--env", "gym"], "trains with env 'batched'"),
         (["--preset", "fast"], "argument --preset: invalid choice: 'fast'"),

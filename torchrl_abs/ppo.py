@@ -200,6 +200,9 @@ def make_parser() -> argparse.ArgumentParser:
             kind = {"int": int, "float": float, "str": str}[f.type if isinstance(f.type, str) else f.type.__name__]
             extra = {"choices": _CHOICES[f.name]} if f.name in _CHOICES else {}
             parser.add_argument(flag, type=kind, default=None, help=text, **extra)
+    parser.add_argument(
+        "--register", nargs="+", default=None, metavar="MODULE", help="modules that register robots (default: none)"
+    )
     parser.add_argument("--out", type=str, default=None, help="run folder (default: runs/ppo-<robot>-<seed>)")
     parser.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     return parser

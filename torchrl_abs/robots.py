@@ -20,7 +20,15 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-__all__ = ["Robot", "get_robot", "register_robot", "robot_names", "simulated_robots"]
+__all__ = [
+    "Robot",
+    "get_robot",
+    "load_robot_modules",
+    "register_robot",
+    "robot_names",
+    "simulated_robots",
+    "validate_robot",
+]
 
 
 def _gymnasium_asset(filename: str) -> Callable[[], str]:
@@ -32,16 +40,19 @@ def _gymnasium_asset(filename: str) -> Callable[[], str]:
     return path
 
 
-def _task(class_name: str) -> Callable[..., object]:
-    """A lazy factory of one of :mod:`torchrl_abs.envs.tasks`' tasks (that module imports the
-    morphology, which imports this registry)."""
+def _task(name: str) -> Callable[..., object]:
+    """A lazy factory of a task of :mod:`torchrl_abs.envs.tasks`: a Gymnasium id of its
+    ``GYMNASIUM_TASKS`` or a task class name (that module imports the morphology, which imports
+    this registry, so it is imported when the task is made)."""
 
     def make(**overrides):
         from torchrl_abs.envs import tasks
 
-        return getattr(tasks, class_name)(**overrides)
+        if name in tasks.GYMNASIUM_TASKS:
+            return tasks.gymnasium_task(name, **overrides)
+        return getattr(tasks, name)(**overrides)
 
-    make.__qualname__ = class_name
+    make.__qualname__ = name
     return make
 
 
@@ -103,7 +114,7 @@ WALKER2D = Robot(
     name="walker2d",
     xml_path=_gymnasium_asset("walker2d_v5.xml"),
     gym_id="Walker2d-v5",
-    task=_task("Walker2dTask"),
+    task=_task("Walker2d-v5"),
     paper_pop_size=14,
     part_names={
         "torso_geom": "torso",
@@ -123,7 +134,7 @@ ANT = Robot(
     name="ant",
     xml_path=_gymnasium_asset("ant.xml"),
     gym_id="Ant-v5",
-    task=_task("AntTask"),
+    task=_task("Ant-v5"),
     paper_pop_size=26,
     part_names={
         "torso_geom": "torso",
@@ -146,7 +157,7 @@ HUMANOID = Robot(
     name="humanoid",
     xml_path=_gymnasium_asset("humanoid.xml"),
     gym_id="Humanoid-v5",
-    task=_task("HumanoidTask"),
+    task=_task("Humanoid-v5"),
     paper_pop_size=38,
     part_names={
         "torso1": "torso",
@@ -186,7 +197,34 @@ DMC_WALKER = Robot(
     },
 )
 
-_REGISTRY: dict[str, Robot] = {r.name: r for r in (WALKER2D, ANT, HUMANOID, DMC_WALKER)}
+# Gymnasium's Hopper-v5 and HalfCheetah-v5: the same LocomotionTask as the others, registered the
+# way a user registers a robot (a Robot with its MJCF, task and Gymnasium id)
+HOPPER = Robot(
+    name="hopper",
+    xml_path=_gymnasium_asset("hopper.xml"),
+    gym_id="Hopper-v5",
+    task=_task("Hopper-v5"),
+    part_names={"torso_geom": "torso", "thigh_geom": "thigh", "leg_geom": "leg", "foot_geom": "foot"},
+)
+
+HALF_CHEETAH = Robot(
+    name="halfcheetah",
+    xml_path=_gymnasium_asset("half_cheetah.xml"),
+    gym_id="HalfCheetah-v5",
+    task=_task("HalfCheetah-v5"),
+    part_names={
+        "torso": "torso",
+        "head": "head",
+        "bthigh": "back thigh",
+        "bshin": "back shin",
+        "bfoot": "back foot",
+        "fthigh": "front thigh",
+        "fshin": "front shin",
+        "ffoot": "front foot",
+    },
+)
+
+_REGISTRY: dict[str, Robot] = {r.name: r for r in (WALKER2D, ANT, HUMANOID, DMC_WALKER, HOPPER, HALF_CHEETAH)}
 
 
 def robot_names() -> list[str]:
@@ -209,11 +247,97 @@ def get_robot(name: str | Robot) -> Robot:
         raise ValueError(f"robot must be one of {robot_names()}, got {name!r}") from None
 
 
-def register_robot(robot: Robot, *, overwrite: bool = False) -> Robot:
-    """Add a robot to the registry so that it can be addressed by name."""
+def register_robot(robot: Robot, *, overwrite: bool = False, validate: bool = True) -> Robot:
+    """Add a robot to the registry so that every part of the package can use it by name.
+
+    With ``validate`` (default) the robot is checked first, with a message naming the robot and
+    its file: the MJCF exists, parses and compiles; every geom named in ``part_names`` exists;
+    the body-shape model finds its parts; and the task (if any) fits the model (its indices
+    within ``qpos``, an observation and at least one actuator).
+    """
     if not isinstance(robot, Robot):
         raise ValueError(f"robot must be a Robot, got {type(robot).__name__}")
+    if not isinstance(robot.name, str) or not robot.name:
+        raise ValueError(f"robot name must be a non-empty string, got {robot.name!r}")
     if robot.name in _REGISTRY and not overwrite:
         raise ValueError(f"robot {robot.name!r} is already registered (pass overwrite=True)")
+    if validate:
+        validate_robot(robot)
     _REGISTRY[robot.name] = robot
     return robot
+
+
+def validate_robot(robot: Robot) -> None:
+    """ValueError naming the robot and its file if the robot cannot be built, simulated or attacked."""
+    import mujoco
+
+    try:
+        path = robot.resolve_xml_path()
+    except FileNotFoundError as e:
+        raise ValueError(str(e)) from None
+    where = f"robot {robot.name!r} ({path})"
+    try:
+        model = mujoco.MjSpec.from_file(path).compile()
+    except Exception as e:  # mujoco raises ValueError for parse and compile errors
+        raise ValueError(f"{where}: the MJCF does not load: {str(e).strip()[:300]}") from None
+    geoms = {model.geom(g).name for g in range(model.ngeom)}
+    missing = sorted(set(robot.part_names) - geoms)
+    if missing:
+        raise ValueError(f"{where}: part_names names geoms the MJCF does not have: {missing}")
+    from torchrl_abs.morphology.body import BodyModel
+
+    try:
+        BodyModel(robot)
+    except ValueError as e:
+        raise ValueError(f"{where}: {e}") from None
+    if robot.task is None:
+        return
+    try:
+        task = robot.make_task()
+    except Exception as e:
+        raise ValueError(f"{where}: its task cannot be made: {type(e).__name__}: {e}") from None
+    if model.nu < 1:
+        raise ValueError(f"{where}: the model has no actuator for a policy to drive")
+    for name in ("skip_qpos", "z_index", "angle_index"):
+        index = getattr(task, name, None)
+        if index is not None and not 0 <= index < model.nq:
+            raise ValueError(f"{where}: task {name} = {index} is outside qpos (nq = {model.nq})")
+    try:
+        dim = task.obs_dim(model.nq, model.nv, model.nbody)
+    except Exception as e:
+        raise ValueError(f"{where}: the task does not fit the model: {type(e).__name__}: {e}") from None
+    if dim < 1:
+        raise ValueError(f"{where}: the task observes nothing (observation size {dim})")
+
+
+def load_robot_modules(modules) -> list[str]:
+    """Import modules that register robots (``--register mypkg.robots``); ValueError naming a missing one.
+
+    Modules listed by installed packages under the entry-point group ``torchrl_abs.robots`` are
+    imported too, once: a package that ships robots makes them available to every recipe.
+    """
+    import importlib
+
+    loaded = []
+    for name in [*_entry_point_modules(), *modules]:
+        if name in _LOADED_MODULES:
+            continue
+        try:
+            importlib.import_module(name)
+        except ImportError as e:
+            raise ValueError(f"register: cannot import module {name!r} ({e})") from None
+        _LOADED_MODULES.add(name)
+        loaded.append(name)
+    return loaded
+
+
+_LOADED_MODULES: set[str] = set()
+
+
+def _entry_point_modules() -> list[str]:
+    from importlib.metadata import entry_points
+
+    try:
+        return [ep.value.split(":")[0] for ep in entry_points(group="torchrl_abs.robots")]
+    except Exception:  # a broken installation's metadata must not break the registry
+        return []

@@ -121,9 +121,12 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as e:  # argparse printed the problem (or --help)
         return int(e.code or 0)
     try:
+        from torchrl_abs.robots import load_robot_modules
+
+        load_robot_modules(args.register or ())
         if args.resume:
             others = sorted(
-                k for k, v in vars(args).items() if v is not None and k not in ("out", "resume", *RESUMABLE)
+                k for k, v in vars(args).items() if v is not None and k not in ("out", "resume", "register", *RESUMABLE)
             )
             if others:
                 flags = ", ".join("--" + k.replace("_", "-") for k in others)

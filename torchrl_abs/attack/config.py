@@ -61,6 +61,9 @@ class AttackConfig:
     """
 
     robot: str = field(default="walker2d", metadata=_help("registered robot with a task"))
+    register: tuple[str, ...] = field(
+        default=(), metadata=_help("modules to import first that register robots (e.g. mypkg.robots)")
+    )
     policy: str | None = field(
         default=None,
         metadata=_help(
@@ -104,6 +107,7 @@ class AttackConfig:
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
         d["mutation"] = list(self.mutation)
+        d["register"] = list(self.register)
         return d
 
     @classmethod
@@ -116,6 +120,7 @@ class AttackConfig:
         values = dict(data)
         values.setdefault("select_top", 0)
         values.setdefault("select_episodes", 0)
+        values["register"] = tuple(values.get("register", ()))
         m = values.get("mutation", (0.5, 1.0))
         values["mutation"] = tuple(m) if isinstance(m, list | tuple) else (float(m),)
         return cls(**values)
@@ -155,8 +160,9 @@ class AttackConfig:
         """
         from torchrl_abs.evolution import OPTIMIZERS
         from torchrl_abs.morphology import ATTACKS
-        from torchrl_abs.robots import get_robot, simulated_robots
+        from torchrl_abs.robots import get_robot, load_robot_modules, simulated_robots
 
+        load_robot_modules(tuple(self.register))
         if self.robot not in simulated_robots():
             raise ValueError(f"robot must be one of {simulated_robots()}, got {self.robot!r}")
         if self.attack not in ATTACKS:

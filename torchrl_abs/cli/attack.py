@@ -63,6 +63,8 @@ def make_parser() -> argparse.ArgumentParser:
         flag = "--" + f.name.replace("_", "-")
         if f.name == "deterministic":
             p.add_argument(flag, action="store_true", help=text)
+        elif f.name == "register":
+            p.add_argument(flag, type=str, nargs="+", metavar="MODULE", help=f"{text} (default: none)")
         elif f.name == "mutation":
             p.add_argument(flag, type=float, nargs="+", metavar="F", help=f"{text} (default: 0.5 1.0)")
         elif f.name in _PRESET_DEFAULTS:
@@ -92,6 +94,8 @@ def config_from_args(args: argparse.Namespace) -> AttackConfig:
     values = {k: v for k, v in vars(args).items() if k not in ("out", "resume")}
     if "mutation" in values:
         values["mutation"] = tuple(values["mutation"])
+    if "register" in values:
+        values["register"] = tuple(values["register"])
     return AttackConfig(**values)
 
 

@@ -42,6 +42,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--robot", default=None, help="the robot (default: the policy file's own; needed for torchscript: and sb3:)"
     )
+    p.add_argument("--register", nargs="+", default=(), metavar="MODULE", help="modules that register robots")
     p.add_argument("--episodes", type=int, default=500, help="episodes to run (>= 1)")
     p.add_argument("--deterministic", action="store_true", help="act with the Gaussian's mean instead of sampling")
     p.add_argument(
@@ -61,6 +62,9 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
             raise ValueError(f"{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     if not 0 <= args.seed <= 2**62:
         raise ValueError(f"seed must be an integer in [0, 2**62], got {args.seed}")
+    from torchrl_abs.robots import load_robot_modules
+
+    load_robot_modules(args.register)
     policy = load_policy(args.policy, deterministic=args.deterministic, robot=args.robot)
     robot = args.robot or getattr(policy, "robot", None)
     if robot is None:

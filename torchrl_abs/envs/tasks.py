@@ -13,24 +13,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-__all__ = ["AntTask", "DMCWalkerTask", "HumanoidTask", "Task", "Walker2dTask", "get_task"]
-
-
-#: info terms of the tasks with planar velocity and a contact cost (Ant, Humanoid)
-_PLANAR_CONTACT_INFO = ("x_velocity", "y_velocity", "reward_forward", "reward_ctrl", "reward_contact", "reward_survive")
-
-
-def _planar_contact_reward(velocity, forward, survive, ctrl, contact) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """Gymnasium's ``forward + healthy - ctrl - contact`` and its info terms (Ant, Humanoid)."""
-    terms = {
-        "x_velocity": velocity[:, 0],
-        "y_velocity": velocity[:, 1],
-        "reward_forward": forward,
-        "reward_ctrl": -ctrl,
-        "reward_contact": -contact,
-        "reward_survive": survive,
-    }
-    return forward + survive - ctrl - contact, terms
+__all__ = ["GYMNASIUM_TASKS", "DMCWalkerTask", "LocomotionTask", "Task", "get_task", "gymnasium_task"]
 
 
 @dataclass
@@ -86,138 +69,232 @@ class Task:
         return init_qpos + noise_q, noise_v
 
 
-@dataclass
-class Walker2dTask(Task):
-    """Gymnasium ``Walker2d-v5``."""
-
-    frame_skip: int = 4
-    forward_reward_weight: float = 1.0
-    ctrl_cost_weight: float = 1e-3
-    healthy_reward: float = 1.0
-    healthy_z_range: tuple[float, float] = (0.8, 2.0)
-    healthy_angle_range: tuple[float, float] = (-1.0, 1.0)
-    reset_noise_scale: float = 5e-3
-    info_keys: tuple[str, ...] = ("x_velocity", "reward_forward", "reward_ctrl", "reward_survive")
-
-    def obs_dim(self, nq, nv, nbody):
-        return nq - 1 + nv
-
-    def observation(self, s):
-        return np.concatenate([s["qpos"][:, 1:], np.clip(s["qvel"], -10, 10)], axis=1)
-
-    def position(self, s, body_mass):
-        return np.stack([s["qpos"][:, 0], np.zeros(len(s["qpos"]))], axis=1)
-
-    def healthy(self, s, z_range):
-        z, angle = s["qpos"][:, 1], s["qpos"][:, 2]
-        lo, hi = self.healthy_angle_range
-        return (z_range[:, 0] < z) & (z < z_range[:, 1]) & (lo < angle) & (angle < hi)
-
-    def reward(self, s, action, velocity, healthy):
-        forward = self.forward_reward_weight * velocity[:, 0]
-        survive = healthy * self.healthy_reward
-        ctrl = self.ctrl_cost_weight * np.sum(np.square(action), axis=1)
-        terms = {"x_velocity": velocity[:, 0], "reward_forward": forward, "reward_ctrl": -ctrl}
-        terms["reward_survive"] = survive
-        return forward + survive - ctrl, terms
+#: MjData fields the observation terms read, in Gymnasium's order (bodies from 1: the world is left out)
+OBS_TERMS = ("cinert", "cvel", "qfrc_actuator", "cfrc_ext")
+POSITIONS = ("root_x", "root_body_xy", "mass_center")
+QVEL_NOISE = ("uniform", "normal")
 
 
 @dataclass
-class AntTask(Task):
-    """Gymnasium ``Ant-v5`` (contact forces in the observation, main body 1)."""
+class LocomotionTask(Task):
+    """A Gymnasium MuJoCo locomotion task as configuration (one class, a dict of values per env).
 
-    frame_skip: int = 5
+    What Gymnasium's v5 locomotion envs are made of, term by term:
+
+    Attributes:
+        skip_qpos: leading ``qpos`` entries left out of the observation (the root's x, or x and y).
+        qvel_clip: clip of ``qvel`` in the observation (``None``: unclipped).
+        obs_terms: further observation terms, in Gymnasium's order, each over bodies 1..:
+            ``"cinert"``, ``"cvel"``, ``"qfrc_actuator"`` (from entry ``qfrc_actuator_skip``),
+            ``"cfrc_ext"`` (clipped to ``contact_force_range`` if given).
+        forward_from: what the forward velocity differentiates: ``"root_x"`` (``qpos[0]``),
+            ``"root_body_xy"`` (the root body's x, y) or ``"mass_center"`` (the x, y of the
+            centre of mass).
+        forward_reward_weight, healthy_reward, ctrl_cost_weight, contact_cost_weight: the reward
+            ``w_f v_x + healthy_reward * healthy - ctrl_cost_weight |a|^2 - contact cost``.
+        contact_force_range: clip of ``cfrc_ext`` in the observation and the contact cost (Ant).
+        contact_cost_range: clip of the contact cost itself (Humanoid).
+        z_index: ``qpos`` index of the root height checked against the healthy z window
+            (``None``: no height check); ``z_inclusive``: the window includes its ends (Ant).
+        angle_index, healthy_angle_range: ``qpos`` index of the root pitch and its window.
+        healthy_state_range: window of every entry of ``(qpos, qvel)[2:]`` (Hopper).
+        require_finite: a state with a non-finite entry is unhealthy (Ant).
+        qvel_noise: reset noise of ``qvel``, ``"uniform"`` in ``[-s, s]`` or ``"normal"`` ``s N(0, 1)``.
+    """
+
+    skip_qpos: int = 1
+    qvel_clip: float | None = None
+    obs_terms: tuple[str, ...] = ()
+    qfrc_actuator_skip: int = 0
+    forward_from: str = "root_x"
     forward_reward_weight: float = 1.0
-    ctrl_cost_weight: float = 0.5
-    contact_cost_weight: float = 5e-4
-    healthy_reward: float = 1.0
-    healthy_z_range: tuple[float, float] = (0.2, 1.0)
-    contact_force_range: tuple[float, float] = (-1.0, 1.0)
-    reset_noise_scale: float = 0.1
-    needs_cfrc_ext: bool = True
-    fields: tuple[str, ...] = ("cfrc_ext", "xpos")
-    info_keys: tuple[str, ...] = _PLANAR_CONTACT_INFO
+    healthy_reward: float = 0.0
+    ctrl_cost_weight: float = 0.0
+    contact_cost_weight: float = 0.0
+    contact_force_range: tuple[float, float] | None = None
+    contact_cost_range: tuple[float, float] = (-np.inf, np.inf)
+    z_index: int | None = None
+    z_inclusive: bool = False
+    angle_index: int | None = None
+    healthy_angle_range: tuple[float, float] = (-np.inf, np.inf)
+    healthy_state_range: tuple[float, float] | None = None
+    require_finite: bool = False
+    qvel_noise: str = "uniform"
+
+    def __post_init__(self):
+        unknown = [t for t in self.obs_terms if t not in OBS_TERMS]
+        if unknown:
+            raise ValueError(f"obs_terms must be among {list(OBS_TERMS)}, got {unknown}")
+        if self.forward_from not in POSITIONS:
+            raise ValueError(f"forward_from must be one of {list(POSITIONS)}, got {self.forward_from!r}")
+        if self.qvel_noise not in QVEL_NOISE:
+            raise ValueError(f"qvel_noise must be one of {list(QVEL_NOISE)}, got {self.qvel_noise!r}")
+        contact = "cfrc_ext" in self.obs_terms or self.contact_cost_weight > 0
+        self.needs_cfrc_ext = contact
+        needed = [t for t in OBS_TERMS if t in self.obs_terms or (t == "cfrc_ext" and contact)]
+        needed += {"root_x": [], "root_body_xy": ["xpos"], "mass_center": ["xipos"]}[self.forward_from]
+        self.fields = tuple(needed)
+        keys = ["x_velocity"] + (["y_velocity"] if self.forward_from != "root_x" else [])
+        keys += ["reward_forward", "reward_ctrl"] + (["reward_contact"] if contact else [])
+        if self.healthy_reward or self.terminate_when_unhealthy:
+            keys.append("reward_survive")
+        self.info_keys = tuple(keys)
 
     def obs_dim(self, nq, nv, nbody):
-        return nq - 2 + nv + 6 * (nbody - 1)
+        sizes = {"cinert": 10 * (nbody - 1), "cvel": 6 * (nbody - 1), "cfrc_ext": 6 * (nbody - 1)}
+        sizes["qfrc_actuator"] = nv - self.qfrc_actuator_skip
+        return nq - self.skip_qpos + nv + sum(sizes[t] for t in self.obs_terms)
 
-    def _contact(self, s):
-        return np.clip(s["cfrc_ext"], *self.contact_force_range)
+    def _contact_forces(self, s):
+        f = s["cfrc_ext"]
+        return f if self.contact_force_range is None else np.clip(f, *self.contact_force_range)
 
     def observation(self, s):
         n = len(s["qpos"])
-        return np.concatenate([s["qpos"][:, 2:], s["qvel"], self._contact(s)[:, 1:].reshape(n, -1)], axis=1)
+        qvel = s["qvel"] if self.qvel_clip is None else np.clip(s["qvel"], -self.qvel_clip, self.qvel_clip)
+        parts = [s["qpos"][:, self.skip_qpos :], qvel]
+        for term in self.obs_terms:
+            if term == "qfrc_actuator":
+                parts.append(s["qfrc_actuator"][:, self.qfrc_actuator_skip :])
+            elif term == "cfrc_ext":
+                parts.append(self._contact_forces(s)[:, 1:].reshape(n, -1))
+            else:
+                parts.append(s[term][:, 1:].reshape(n, -1))
+        return np.concatenate(parts, axis=1)
 
     def position(self, s, body_mass):
-        return s["xpos"][:, 1, :2].copy()
-
-    def healthy(self, s, z_range):
-        finite = np.isfinite(s["qpos"]).all(axis=1) & np.isfinite(s["qvel"]).all(axis=1)
-        z = s["qpos"][:, 2]
-        return finite & (z_range[:, 0] <= z) & (z <= z_range[:, 1])
-
-    def reward(self, s, action, velocity, healthy):
-        forward = velocity[:, 0] * self.forward_reward_weight
-        survive = healthy * self.healthy_reward
-        ctrl = self.ctrl_cost_weight * np.sum(np.square(action), axis=1)
-        contact = self.contact_cost_weight * np.sum(np.square(self._contact(s)), axis=(1, 2))
-        return _planar_contact_reward(velocity, forward, survive, ctrl, contact)
-
-    def reset_noise(self, rng, n, nq, nv):
-        s = self.reset_noise_scale
-        return rng.uniform(-s, s, size=(n, nq)), s * rng.standard_normal(size=(n, nv))
-
-
-@dataclass
-class HumanoidTask(Task):
-    """Gymnasium ``Humanoid-v5`` (cinert, cvel, qfrc_actuator and cfrc_ext observed)."""
-
-    frame_skip: int = 5
-    forward_reward_weight: float = 1.25
-    ctrl_cost_weight: float = 0.1
-    contact_cost_weight: float = 5e-7
-    contact_cost_range: tuple[float, float] = (-np.inf, 10.0)
-    healthy_reward: float = 5.0
-    healthy_z_range: tuple[float, float] = (1.0, 2.0)
-    reset_noise_scale: float = 1e-2
-    needs_cfrc_ext: bool = True
-    fields: tuple[str, ...] = ("cfrc_ext", "cinert", "cvel", "qfrc_actuator", "xipos")
-    info_keys: tuple[str, ...] = _PLANAR_CONTACT_INFO
-
-    def obs_dim(self, nq, nv, nbody):
-        return (nq - 2) + nv + 10 * (nbody - 1) + 6 * (nbody - 1) + (nv - 6) + 6 * (nbody - 1)
-
-    def observation(self, s):
-        n = len(s["qpos"])
-        return np.concatenate(
-            [
-                s["qpos"][:, 2:],
-                s["qvel"],
-                s["cinert"][:, 1:].reshape(n, -1),
-                s["cvel"][:, 1:].reshape(n, -1),
-                s["qfrc_actuator"][:, 6:],
-                s["cfrc_ext"][:, 1:].reshape(n, -1),
-            ],
-            axis=1,
-        )
-
-    def position(self, s, body_mass):
+        if self.forward_from == "root_x":
+            return np.stack([s["qpos"][:, 0], np.zeros(len(s["qpos"]))], axis=1)
+        if self.forward_from == "root_body_xy":
+            return s["xpos"][:, 1, :2].copy()
         # Gymnasium's mass_center: sum_b m_b xipos_b / sum_b m_b, x and y
         num = np.einsum("wb,wbj->wj", body_mass, s["xipos"])
         return (num / body_mass.sum(axis=1, keepdims=True))[:, :2]
 
     def healthy(self, s, z_range):
-        z = s["qpos"][:, 2]
-        return (z_range[:, 0] < z) & (z < z_range[:, 1])
+        qpos, qvel = s["qpos"], s["qvel"]
+        ok = np.ones(len(qpos), dtype=bool)
+        if self.require_finite:
+            ok &= np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1)
+        if self.z_index is not None:
+            z = qpos[:, self.z_index]
+            if self.z_inclusive:
+                ok &= (z_range[:, 0] <= z) & (z <= z_range[:, 1])
+            else:
+                ok &= (z_range[:, 0] < z) & (z < z_range[:, 1])
+        if self.angle_index is not None:
+            lo, hi = self.healthy_angle_range
+            angle = qpos[:, self.angle_index]
+            ok &= (lo < angle) & (angle < hi)
+        if self.healthy_state_range is not None:
+            lo, hi = self.healthy_state_range
+            state = np.concatenate([qpos, qvel], axis=1)[:, 2:]  # Gymnasium's state_vector()[2:]
+            ok &= ((lo < state) & (state < hi)).all(axis=1)
+        return ok
 
     def reward(self, s, action, velocity, healthy):
         forward = self.forward_reward_weight * velocity[:, 0]
         survive = healthy * self.healthy_reward
-        ctrl = self.ctrl_cost_weight * np.sum(np.square(s["ctrl"]), axis=1)
-        contact = np.clip(
-            self.contact_cost_weight * np.sum(np.square(s["cfrc_ext"]), axis=(1, 2)), *self.contact_cost_range
+        ctrl = self.ctrl_cost_weight * np.sum(np.square(action), axis=1)
+        terms = {"x_velocity": velocity[:, 0]}
+        if self.forward_from != "root_x":
+            terms["y_velocity"] = velocity[:, 1]
+        terms.update(reward_forward=forward, reward_ctrl=-ctrl)
+        reward = forward + survive - ctrl
+        if "reward_contact" in self.info_keys:
+            contact = self.contact_cost_weight * np.sum(np.square(self._contact_forces(s)), axis=(1, 2))
+            contact = np.clip(contact, *self.contact_cost_range)
+            terms["reward_contact"] = -contact
+            reward = reward - contact
+        if "reward_survive" in self.info_keys:
+            terms["reward_survive"] = survive
+        return reward, terms
+
+    def reset_noise(self, rng, n, nq, nv):
+        s = self.reset_noise_scale
+        qpos = rng.uniform(-s, s, size=(n, nq))
+        qvel = (
+            rng.uniform(-s, s, size=(n, nv)) if self.qvel_noise == "uniform" else s * rng.standard_normal(size=(n, nv))
         )
-        return _planar_contact_reward(velocity, forward, survive, ctrl, contact)
+        return qpos, qvel
+
+
+#: Gymnasium's v5 MuJoCo locomotion envs as configurations of :class:`LocomotionTask`; the source
+#: of every value is the env's ``__init__`` (and ``is_healthy``, ``_get_obs``, ``reset_model``)
+GYMNASIUM_TASKS: dict[str, dict] = {
+    "Walker2d-v5": dict(
+        frame_skip=4,
+        skip_qpos=1,
+        qvel_clip=10.0,
+        ctrl_cost_weight=1e-3,
+        healthy_reward=1.0,
+        healthy_z_range=(0.8, 2.0),
+        z_index=1,
+        angle_index=2,
+        healthy_angle_range=(-1.0, 1.0),
+        reset_noise_scale=5e-3,
+    ),
+    "Hopper-v5": dict(
+        frame_skip=4,
+        skip_qpos=1,
+        qvel_clip=10.0,
+        ctrl_cost_weight=1e-3,
+        healthy_reward=1.0,
+        healthy_z_range=(0.7, np.inf),
+        z_index=1,
+        angle_index=2,
+        healthy_angle_range=(-0.2, 0.2),
+        healthy_state_range=(-100.0, 100.0),
+        reset_noise_scale=5e-3,
+    ),
+    "HalfCheetah-v5": dict(
+        frame_skip=5,
+        skip_qpos=1,
+        ctrl_cost_weight=0.1,
+        healthy_z_range=(-np.inf, np.inf),
+        terminate_when_unhealthy=False,
+        reset_noise_scale=0.1,
+        qvel_noise="normal",
+    ),
+    "Ant-v5": dict(
+        frame_skip=5,
+        skip_qpos=2,
+        obs_terms=("cfrc_ext",),
+        forward_from="root_body_xy",
+        ctrl_cost_weight=0.5,
+        contact_cost_weight=5e-4,
+        contact_force_range=(-1.0, 1.0),
+        healthy_reward=1.0,
+        healthy_z_range=(0.2, 1.0),
+        z_index=2,
+        z_inclusive=True,
+        require_finite=True,
+        reset_noise_scale=0.1,
+        qvel_noise="normal",
+    ),
+    "Humanoid-v5": dict(
+        frame_skip=5,
+        skip_qpos=2,
+        obs_terms=("cinert", "cvel", "qfrc_actuator", "cfrc_ext"),
+        qfrc_actuator_skip=6,
+        forward_from="mass_center",
+        forward_reward_weight=1.25,
+        ctrl_cost_weight=0.1,
+        contact_cost_weight=5e-7,
+        contact_cost_range=(-np.inf, 10.0),
+        healthy_reward=5.0,
+        healthy_z_range=(1.0, 2.0),
+        z_index=2,
+        reset_noise_scale=1e-2,
+    ),
+}
+
+
+def gymnasium_task(gym_id: str, **overrides) -> LocomotionTask:
+    """The :class:`LocomotionTask` of a Gymnasium v5 env id, with keyword overrides of its values."""
+    if gym_id not in GYMNASIUM_TASKS:
+        raise ValueError(f"gym_id must be one of {list(GYMNASIUM_TASKS)}, got {gym_id!r}")
+    return LocomotionTask(**{**GYMNASIUM_TASKS[gym_id], **overrides})
 
 
 @dataclass

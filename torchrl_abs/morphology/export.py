@@ -58,6 +58,12 @@ def spec_to_xml(spec: mujoco.MjSpec, model: mujoco.MjModel) -> str:
     for b, el in enumerate(bodies, start=1):
         _rewrite(el, "pos", model.body_pos[b], always=True)
         _rewrite(el, "quat", model.body_quat[b], always=True)
+        inertial = el.find("inertial")  # written when the compiler set the inertia (e.g. settotalmass)
+        if inertial is not None:
+            _rewrite(inertial, "pos", model.body_ipos[b], always=True)
+            _rewrite(inertial, "quat", model.body_iquat[b], always=True)
+            _rewrite(inertial, "mass", model.body_mass[b])
+            _rewrite(inertial, "diaginertia", model.body_inertia[b])
     for g, el in enumerate(geoms):
         _rewrite(el, "pos", model.geom_pos[g], always=True)
         _rewrite(el, "quat", model.geom_quat[g], always=True)
