@@ -16,6 +16,7 @@ nav:
       - Training and evaluating policies: training.md
       - The attack: attack.md
       - Bring your own policy: policies.md
+      - Bring your own robot: robots.md
       - Pictures, animations and the ε sweep: pictures.md
       - Running on a cluster (Ray): cluster.md
   - Benchmarks: benchmarks.md
