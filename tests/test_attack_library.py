@@ -188,3 +188,34 @@ def test_a_committed_result_is_reproduced_exactly_by_the_code():
     for key in ("delta_best", "clean_reward", "attacked_reward", "random_reward", "search_best_fitness"):
         assert again[key] == recorded[key], key
     assert again["selection"]["candidates"] == recorded["selection"]["candidates"]
+
+
+def test_a_run_stopped_before_its_first_checkpoint_can_start_again(policy_file, tmp_path):
+    """run.json and config.json only (it died in its first generation): a rerun or a resume starts it anew."""
+    out = tmp_path / "run"
+    cfg = AttackConfig(policy=str(policy_file), **TINY)
+    RunFolder(out, "attack").create(cfg.resolved().to_dict())
+    assert RunFolder(out, "attack").restartable()
+    run_attack(cfg, out=out, resume=True)  # resume: from scratch, with the recorded config
+    assert (out / "result.json").is_file() and not RunFolder(out, "attack").restartable()
+    with pytest.raises(ValueError, match="holds a attack run: continue it with resume"):
+        run_attack(cfg, out=out)  # a finished run is not overwritten
+    again = tmp_path / "again"
+    RunFolder(again, "attack").create({})
+    run_attack(cfg, out=again)  # a fresh run over the empty shell
+
+
+def test_written_files_get_the_usual_permissions(tmp_path):
+    from torchrl_abs.io import atomic_write
+
+    mask = os.umask(0o022)
+    try:
+        atomic_write(tmp_path / "f.txt", "x")
+    finally:
+        os.umask(mask)
+    assert (os.stat(tmp_path / "f.txt").st_mode & 0o777) == 0o644
+
+
+def test_a_sweep_folder_made_before_run_json_is_still_a_sweep(tmp_path):
+    (tmp_path / "sweep.csv").write_text("attack,eps\n")
+    assert RunFolder(tmp_path, "sweep").recorded_kind() == "sweep"

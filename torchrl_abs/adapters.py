@@ -179,9 +179,13 @@ class TensorDictAdapter(PolicyAdapter):
         dist = self._get_dist(td)
         if self.deterministic:
             for name in ("deterministic_sample", "mode", "mean"):
-                value = getattr(dist, name, None)
+                try:
+                    value = getattr(dist, name, None)
+                except (NotImplementedError, RuntimeError):
+                    value = None
                 if value is not None:
                     return value
+            raise ValueError(f"the policy's {type(dist).__name__} has no deterministic action (mode or mean)")
         inner, loc, scale = dist, getattr(dist, "loc", None), getattr(dist, "scale", None)
         while (loc is None or scale is None) and hasattr(inner, "base_dist"):  # Independent(Normal), ...
             inner = inner.base_dist
@@ -241,6 +245,13 @@ class SB3Adapter(PolicyAdapter):
         self.algo = type(model).__name__
         if self.algo not in ("PPO", "A2C", "SAC", "TD3", "DDPG"):
             raise ValueError(f"SB3 algorithm {self.algo} is not supported (PPO, A2C, SAC, TD3, DDPG)")
+        if getattr(model, "use_sde", False) or getattr(self.policy, "use_sde", False):
+            raise ValueError(
+                "SB3 models trained with gSDE (use_sde=True) are not supported: their noise is state-dependent"
+            )
+        if self.algo in ("PPO", "A2C") and getattr(self.policy, "squash_output", False):
+            raise ValueError("SB3 PPO/A2C policies with squash_output=True are not supported")
+        self.policy.set_training_mode(False)  # as SB3's predict does
         space = model.action_space
         self.low = torch.as_tensor(space.low, dtype=torch.float32)
         self.high = torch.as_tensor(space.high, dtype=torch.float32)
@@ -352,7 +363,12 @@ def load_sb3(path: str, *, vecnormalize: str | None = None, deterministic: bool 
         algo = "PPO" if "clip_range" in data else "A2C"
     if algo is None:
         raise ValueError(f"{path}: cannot tell which SB3 algorithm saved it (PPO, SAC, TD3, A2C, DDPG)")
-    model = getattr(sb3, algo).load(path, device="cpu")
+    try:
+        model = getattr(sb3, algo).load(path, device="cpu")
+    except Exception as e:  # SB3's loader: a truncated or foreign zip
+        raise ValueError(
+            f"{path}: Stable-Baselines3 cannot load it as {algo}: {type(e).__name__}: {str(e)[:200]}"
+        ) from None
     normalize = None
     files = [path]
     if vecnormalize:
@@ -360,9 +376,14 @@ def load_sb3(path: str, *, vecnormalize: str | None = None, deterministic: bool 
             raise ValueError(f"VecNormalize statistics not found: {vecnormalize}")
         import pickle
 
-        with open(vecnormalize, "rb") as f:
-            vn = pickle.load(f)  # SB3's VecNormalize.save format (a pickle): trusted files only
-        rms = vn.obs_rms
+        try:
+            with open(vecnormalize, "rb") as f:
+                vn = pickle.load(f)  # SB3's VecNormalize.save format (a pickle): trusted files only
+            rms = vn.obs_rms
+        except Exception as e:
+            raise ValueError(
+                f"{vecnormalize} is not SB3 VecNormalize statistics (VecNormalize.save): {type(e).__name__}: {e}"
+            ) from None
         normalize = {
             "mean": torch.as_tensor(rms.mean, dtype=torch.float64),
             "var": torch.as_tensor(rms.var, dtype=torch.float64),

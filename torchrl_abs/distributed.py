@@ -38,15 +38,21 @@ def require_ray():
     return ray
 
 
+#: seconds to wait for a replacement actor to start before its share goes to a surviving actor
+PLACE_TIMEOUT_S = 60.0
+
+
 class _EvalWorker:
     """The body of a Ray actor: a local Evaluator built from the policy file."""
 
-    def __init__(self, robot: str, policy: str, kwargs: dict):
+    def __init__(self, robot: str, policy: str, kwargs: dict, register: tuple[str, ...] = ()):
         import torch as _torch
 
         from torchrl_abs.evaluation import Evaluator
         from torchrl_abs.policies import load_policy
+        from torchrl_abs.robots import load_robot_modules
 
+        load_robot_modules(register)  # robots registered by the user's modules exist here too
         _torch.set_num_threads(1)
         deterministic = kwargs.get("deterministic", False)
         self.evaluator = Evaluator(robot, load_policy(policy, robot=robot, deterministic=deterministic), **kwargs)
@@ -73,6 +79,7 @@ class RayEvaluator:
             the running cluster).
         cpus_per_actor: CPUs reserved per actor (its physics threads).
         max_retries: re-runs of a share whose actor died, before giving up.
+        register: modules every actor imports first (robots registered with ``--register``).
         **evaluator_kwargs: passed to each actor's Evaluator (attack, eps, num_worlds, ...).
     """
 
@@ -85,6 +92,7 @@ class RayEvaluator:
         address: str | None = None,
         cpus_per_actor: float = 1,
         max_retries: int = 3,
+        register: tuple[str, ...] = (),
         **evaluator_kwargs,
     ):
         ray = require_ray()
@@ -99,7 +107,7 @@ class RayEvaluator:
         if num_actors < 1:
             raise ValueError(f"num_actors must be >= 1, got {num_actors}")
         threads = evaluator_kwargs.pop("num_threads", None) or max(1, int(cpus_per_actor))
-        self._args = (robot, str(policy), {**evaluator_kwargs, "num_threads": threads})
+        self._args = (robot, str(policy), {**evaluator_kwargs, "num_threads": threads}, tuple(register))
         self._remote = ray.remote(num_cpus=cpus_per_actor, max_restarts=0)(_EvalWorker)
         self._cpus_per_actor = float(cpus_per_actor)
         self.actors = [self._new_actor() for _ in range(int(num_actors))]
@@ -117,16 +125,26 @@ class RayEvaluator:
         return tuple(getattr(ex, n) for n in names if hasattr(ex, n))
 
     def _replace(self, dead):
-        """Drop a dead actor; its work goes to a new actor if the cluster has room for one (a killed
-        process), else to a surviving actor (a lost node took its CPUs with it)."""
+        """Drop a dead actor; its work goes to a new actor if one can be placed within
+        ``PLACE_TIMEOUT_S`` (a killed process freed its CPUs), else to a surviving actor (a lost
+        node took its CPUs with it). RuntimeError if no actor is left and none can be placed."""
         self.actors = [a for a in self.actors if a != dead]
         with contextlib.suppress(Exception):
             self._ray.kill(dead)
         free = self._ray.available_resources().get("CPU", 0.0)
         if free >= self._cpus_per_actor or not self.actors:
             actor = self._new_actor()
-            self.actors.append(actor)
-            return actor
+            ready, _ = self._ray.wait([actor.__ray_ready__.remote()], timeout=PLACE_TIMEOUT_S)
+            if ready:
+                self.actors.append(actor)
+                return actor
+            with contextlib.suppress(Exception):
+                self._ray.kill(actor)
+            if not self.actors:
+                raise RuntimeError(
+                    f"no Ray actor is left and none could be placed within {PLACE_TIMEOUT_S} s "
+                    "(the cluster has no free CPU for one)"
+                )
         self._next = (getattr(self, "_next", -1) + 1) % len(self.actors)
         return self.actors[self._next]
 

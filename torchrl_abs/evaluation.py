@@ -27,9 +27,9 @@ from torchrl_abs.envs import DELTA_KEY, MultiBodyEnv
 __all__ = ["EpisodeNoise", "Evaluator", "check_memory", "confidence_interval", "evaluate_policy", "proportion_interval"]
 
 
-#: bytes a world needs besides its action-noise table (MjData arena, compiled model), measured
-#: with a margin on Humanoid
-WORLD_BYTES = 16 * 2**20
+#: resident bytes a world needs besides its action-noise table (its MjData and compiled model
+#: touch about 0.5-1 MB; the 13-14 MB arena MuJoCo reserves per MjData is not touched), with margin
+WORLD_BYTES = 2 * 2**20
 
 
 def available_memory() -> int | None:

@@ -30,6 +30,7 @@ def atomic_write(path: str | os.PathLike, data: str | bytes) -> str:
     folder = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix="-" + os.path.basename(path))
     try:
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; a written file gets the usual mode
         with os.fdopen(fd, "wb") as f:
             f.write(data.encode() if isinstance(data, str) else data)
             f.flush()
@@ -44,6 +45,12 @@ def atomic_write(path: str | os.PathLike, data: str | bytes) -> str:
             ) from e
         raise
     return path
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def write_json(path: str | os.PathLike, payload: Any) -> str:
@@ -97,7 +104,18 @@ class RunFolder:
             return "attack"
         if os.path.isfile(self.path("checkpoint.pt")):
             return "ppo"
+        if os.path.isfile(self.path("sweep.csv")) or any(
+            os.path.isfile(os.path.join(self.root, d, "result.json")) and "-eps" in d for d in os.listdir(self.root)
+        ):
+            return "sweep"
         return None
+
+    def restartable(self) -> bool:
+        """The folder holds a run of this kind that was created but computed nothing yet (it died
+        or was stopped before its first checkpoint): starting it again loses nothing."""
+        if self.is_empty() or self.recorded_kind() != self.kind:
+            return False
+        return set(os.listdir(self.root)) <= {RUN_FILE, "config.json", LOCK_FILE, "logs", "history.csv", "curve.png"}
 
     def is_empty(self) -> bool:
         return not os.path.exists(self.root) or not os.listdir(self.root)
@@ -110,7 +128,7 @@ class RunFolder:
         """
         if os.path.exists(self.root) and not os.path.isdir(self.root):
             raise ValueError(f"out {self.root} is a file, not a folder")
-        if not self.is_empty():
+        if not self.is_empty() and not self.restartable():
             kind = self.recorded_kind()
             if kind == self.kind:
                 hint = f"it holds a {kind} run: continue it with resume (--resume {self.root}) or choose another out"

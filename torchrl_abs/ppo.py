@@ -105,7 +105,9 @@ class PPOConfig:
             raise ValueError(f"env must be one of {list(ENVS)}, got {self.env!r}")
         if self.env != "batched" and get_robot(self.robot).gym_id is None:
             raise ValueError(f"env {self.env!r} needs a Gymnasium task: robot {self.robot!r} trains with env 'batched'")
-        for name in ("total_frames", "num_worlds", "rollout_steps", "epochs", "minibatch_size", "max_episode_steps"):
+        names = ("total_frames", "num_worlds", "rollout_steps", "epochs", "minibatch_size", "max_episode_steps")
+        names += ("eval_every", "eval_episodes", "checkpoint_every", "final_eval_episodes")
+        for name in names:
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.minibatch_size > self.frames_per_batch:
@@ -121,6 +123,12 @@ class PPOConfig:
             raise ValueError(f"logger must be one of ['csv', 'tensorboard', 'wandb'], got {self.logger!r}")
         if self.final_log_std is not None and not -5.0 <= self.final_log_std <= 2.0:
             raise ValueError(f"final_log_std must be in [-5, 2] (the policy's log std range), got {self.final_log_std}")
+        if not self.hidden or any(
+            isinstance(h, bool) or not isinstance(h, int) or not 1 <= h <= 4096 for h in self.hidden
+        ):
+            raise ValueError(f"hidden must be layer widths in [1, 4096], got {list(self.hidden)}")
+        if self.threads < 0:
+            raise ValueError(f"threads must be >= 0 (0: all CPUs), got {self.threads}")
         if self.activation not in ("tanh", "relu", "elu"):
             raise ValueError(f"activation must be one of ['tanh', 'relu', 'elu'], got {self.activation!r}")
         return self

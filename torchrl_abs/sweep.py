@@ -197,8 +197,11 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except (OSError, RuntimeError) as e:
+        print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
-        print(f"\ninterrupted: rerun the same command to resume {out}", file=sys.stderr)
+        print("\ninterrupted: rerun the same command to resume the sweep", file=sys.stderr)
         return 130
     print(f"sweep of {args.robot}: {len(rows)} rows -> {out}/sweep.csv, sweep.png")
     return 0

@@ -145,11 +145,13 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except (OSError, RuntimeError) as e:  # the disk, a worker: said in one line, the run folder kept
+        print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
-        print(
-            f"\ninterrupted: checkpoint saved; continue with  python recipes/ppo_train.py --out {out} --resume",
-            file=sys.stderr,
-        )
+        saved = os.path.isfile(os.path.join(out, "checkpoint.pt"))
+        what = "checkpoint saved; continue" if saved else "nothing to keep yet; start again"
+        print(f"\ninterrupted: {what} with  python recipes/ppo_train.py --out {out} --resume", file=sys.stderr)
         return 130
     print(
         f"{r['robot']}: return {r['return_mean']:.0f} ± {r['return_std']:.0f} "
@@ -174,26 +176,29 @@ def train_ppo(
     """
     folder = RunFolder(out, RUN_KIND)
     ckpt_path = os.path.join(out, "checkpoint.pt")
-    state = None
     cfg = cfg.validate()
-    if resume:
-        folder.read_config()  # a ppo run folder with a readable config, else ValueError
-        state = folder.load_state("checkpoint.pt")
-        cfg = PPOConfig(**{**state["config"], "hidden": tuple(state["config"]["hidden"])})
-        changes = list(state.get("changes", []))
-        for name, new in (overrides or {}).items():  # the settings a resumed run may change; each is recorded
-            if name not in RESUMABLE:
-                raise ValueError(f"resume may change only {list(RESUMABLE)}, not {name!r}")
-            old = getattr(cfg, name)
-            if new is not None and new != old:
-                changes.append({"iteration": state["iteration"], "setting": name, "from": old, "to": new})
-                setattr(cfg, name, new)
-        cfg.validate()
-        write_json(os.path.join(out, "config.json"), config_to_dict(cfg))
-    else:
+    if not resume:
         folder.create(config_to_dict(cfg))
-        changes = []
-    with folder.lock():
+    with folder.lock():  # before anything of a resumed run is read or written
+        state, changes = None, []
+        if resume:
+            recorded = folder.read_config()  # a ppo run folder with a readable config, else ValueError
+            if folder.restartable():  # stopped before its first checkpoint: start it again
+                cfg = PPOConfig(**{**recorded, "hidden": tuple(recorded["hidden"])}).validate()
+            else:
+                state = folder.load_state("checkpoint.pt")
+                cfg = PPOConfig(**{**state["config"], "hidden": tuple(state["config"]["hidden"])})
+                changes = list(state.get("changes", []))
+            for name, new in (overrides or {}).items():  # the settings a resumed run may change; each is recorded
+                if name not in RESUMABLE:
+                    raise ValueError(f"resume may change only {list(RESUMABLE)}, not {name!r}")
+                old = getattr(cfg, name)
+                if new is not None and new != old:
+                    it = state["iteration"] if state is not None else 0
+                    changes.append({"iteration": it, "setting": name, "from": old, "to": new})
+                    setattr(cfg, name, new)
+            cfg.validate()
+            write_json(os.path.join(out, "config.json"), config_to_dict(cfg))
         return _train(cfg, out, ckpt_path, state, changes, progress)
 
 

@@ -249,8 +249,8 @@ class AttackConfig:
         from torchrl_abs.evaluation import check_memory
         from torchrl_abs.morphology import body_model
 
-        worlds = min(self.worlds, self.candidates_per_round() * self.episodes)
-        check_memory(worlds, self.max_episode_steps, body_model(self.robot).model.nu)
+        # the same figure as the Evaluator's own check: it is built with all the worlds asked for
+        check_memory(self.worlds, self.max_episode_steps, body_model(self.robot).model.nu)
 
 
 def _first(*values):

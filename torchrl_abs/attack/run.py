@@ -126,7 +126,14 @@ def make_evaluator(cfg: AttackConfig, policy):
     if cfg.backend == "ray":
         from torchrl_abs.distributed import RayEvaluator
 
-        return RayEvaluator(cfg.robot, cfg.policy, num_actors=cfg.ray_actors, address=cfg.ray_address, **common)
+        return RayEvaluator(
+            cfg.robot,
+            cfg.policy,
+            num_actors=cfg.ray_actors,
+            address=cfg.ray_address,
+            register=tuple(cfg.register),
+            **common,
+        )
     return Evaluator(cfg.robot, policy, **common)
 
 
@@ -220,7 +227,8 @@ def run_attack(
         cfg = config.resolved(check_rendering=recorded.render)
         _check_same_run(recorded, cfg)
         cfg = recorded
-        state = folder.load_state("state.pt")
+        # a run stopped before its first checkpoint starts again from its recorded config
+        state = None if folder.restartable() else folder.load_state("state.pt")
     else:
         cfg = config.resolved()
         if folder is not None:

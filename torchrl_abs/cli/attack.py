@@ -111,6 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as e:  # argparse printed the problem (or --help)
         return int(e.code or 0)
     given = sorted(k for k in vars(args) if k != "resume")
+    out = getattr(args, "resume", None) or getattr(args, "out", None)
     try:
         if getattr(args, "resume", None):
             if given:
@@ -130,8 +131,12 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except (OSError, RuntimeError) as e:  # the disk, the cluster: said in one line, the run folder kept
+        print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
-        print(f"\ninterrupted: continue with  python recipes/de_attack.py --resume {out}", file=sys.stderr)
+        hint = f": continue with  python recipes/de_attack.py --resume {out}" if out else ""
+        print(f"\ninterrupted{hint}", file=sys.stderr)
         return 130
     title = f"{result.robot} {result.attack} attack, eps = {result.eps} ({result.optimizer})"
     print(
