@@ -20,6 +20,7 @@ from typing import Any
 __all__ = [
     "BACKENDS",
     "BOUNDS",
+    "ENVS",
     "FINAL_SEED_BASE",
     "MAX_SEED",
     "PRESETS",
@@ -37,6 +38,7 @@ PRESETS: dict[str, dict[str, int | None]] = {
 BOUNDS = ("resample", "clip")
 TARGETS = ("reevaluate", "cached")
 BACKENDS = ("local", "ray")
+ENVS = ("batched", "serial", "parallel")
 
 #: Episode seeds come from three disjoint streams: the search's (from 10^6, offset by the run
 #: seed x 100003 and the generation), the held-out selection's (from 2 x 10^9, offset by the run
@@ -91,7 +93,14 @@ class AttackConfig:
     select_episodes: int | None = field(
         default=None, metadata=_help("episodes per candidate of the held-out selection (default 2 M)")
     )
-    worlds: int = field(default=256, metadata=_help("worlds simulated at once"))
+    env: str = field(
+        default="batched",
+        metadata=_help(
+            "where episodes run: batched (MultiBodyEnv), serial or parallel (TorchRL SerialEnv / ParallelEnv "
+            "of Gymnasium workers with the MorphologyTransform; worlds = workers)"
+        ),
+    )
+    worlds: int = field(default=256, metadata=_help("worlds simulated at once (workers of serial / parallel)"))
     threads: int = field(default=0, metadata=_help("physics threads (0: all CPUs)"))
     max_episode_steps: int = field(default=1000, metadata=_help("episode length in env steps"))
     deterministic: bool = field(default=False, metadata=_help("act with the policy's mode instead of sampling"))
@@ -178,6 +187,12 @@ class AttackConfig:
             raise ValueError(f"bounds must be one of {list(BOUNDS)}, got {self.bounds!r}")
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {list(BACKENDS)}, got {self.backend!r}")
+        if self.env not in ENVS:
+            raise ValueError(f"env must be one of {list(ENVS)}, got {self.env!r}")
+        if self.env != "batched" and get_robot(self.robot).gym_id is None:
+            raise ValueError(f"env {self.env!r} runs Gymnasium workers: robot {self.robot!r} has no Gymnasium id")
+        if self.env != "batched" and self.backend == "ray":
+            raise ValueError("backend 'ray' runs the batched env on every actor: use env 'batched' with it")
         mutation = tuple(self.mutation) if isinstance(self.mutation, list | tuple) else (self.mutation,)
         if len(mutation) not in (1, 2):
             raise ValueError(f"mutation takes one value (F) or two (F_lo F_hi), got {list(mutation)}")

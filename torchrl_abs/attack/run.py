@@ -114,7 +114,8 @@ def validation_seeds(cfg: AttackConfig, n: int) -> torch.Tensor:
 
 
 def make_evaluator(cfg: AttackConfig, policy):
-    """The local :class:`Evaluator`, or a ``RayEvaluator`` with the same interface (``backend="ray"``)."""
+    """The local :class:`Evaluator`, a ``RayEvaluator`` (``backend="ray"``) or a ``GymEvaluator``
+    (``env="serial"`` / ``"parallel"``), all with the same ``evaluate``."""
     common = dict(
         attack=cfg.attack,
         eps=cfg.eps,
@@ -123,6 +124,19 @@ def make_evaluator(cfg: AttackConfig, policy):
         max_episode_steps=cfg.max_episode_steps,
         num_threads=cfg.threads or None,
     )
+    if cfg.env != "batched":
+        from torchrl_abs.gym_evaluation import GymEvaluator
+
+        return GymEvaluator(
+            cfg.robot,
+            policy,
+            attack=cfg.attack,
+            eps=cfg.eps,
+            workers=cfg.worlds,
+            parallel=cfg.env == "parallel",
+            deterministic=cfg.deterministic,
+            max_episode_steps=cfg.max_episode_steps,
+        )
     if cfg.backend == "ray":
         from torchrl_abs.distributed import RayEvaluator
 

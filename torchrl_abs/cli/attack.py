@@ -20,7 +20,7 @@ import os
 import sys
 from dataclasses import MISSING, fields
 
-from torchrl_abs.attack.config import BACKENDS, BOUNDS, PRESETS, TARGETS, AttackConfig
+from torchrl_abs.attack.config import BACKENDS, BOUNDS, ENVS, PRESETS, TARGETS, AttackConfig
 
 __all__ = ["config_from_args", "main", "make_parser"]
 
@@ -38,6 +38,7 @@ _CHOICES = {
     "bounds": BOUNDS,
     "target": TARGETS,
     "backend": BACKENDS,
+    "env": ENVS,
 }
 #: booleans whose flag turns a default-on setting off
 _NEGATED = {"crn": "--no-crn", "render": "--no-render"}

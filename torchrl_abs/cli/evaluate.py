@@ -48,7 +48,13 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--seed", type=int, default=20_000, help="seed of the episodes (ppo_train's final evaluation: its seed + 20000)"
     )
-    p.add_argument("--worlds", type=int, default=256, help="worlds simulated at once (>= 1)")
+    p.add_argument(
+        "--env",
+        default="batched",
+        choices=["batched", "serial", "parallel"],
+        help="batched (MultiBodyEnv) or TorchRL SerialEnv / ParallelEnv of Gymnasium workers (default: batched)",
+    )
+    p.add_argument("--worlds", type=int, default=256, help="worlds simulated at once, workers of serial/parallel")
     p.add_argument("--threads", type=int, default=0, help="physics threads (0: all CPUs)")
     p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length (>= 1)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the summary (and per-episode values) here")
@@ -70,14 +76,26 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
     if robot is None:
         raise ValueError(f"robot: {args.policy} does not say which robot it is for: pass --robot")
     torch.set_num_threads(1)
-    evaluator = Evaluator(
-        robot,
-        policy,
-        num_worlds=min(args.episodes, args.worlds),
-        deterministic=args.deterministic,
-        num_threads=args.threads or None,
-        max_episode_steps=args.max_episode_steps,
-    )
+    if args.env == "batched":
+        evaluator = Evaluator(
+            robot,
+            policy,
+            num_worlds=min(args.episodes, args.worlds),
+            deterministic=args.deterministic,
+            num_threads=args.threads or None,
+            max_episode_steps=args.max_episode_steps,
+        )
+    else:
+        from torchrl_abs.gym_evaluation import GymEvaluator
+
+        evaluator = GymEvaluator(
+            robot,
+            policy,
+            workers=min(args.episodes, args.worlds),
+            parallel=args.env == "parallel",
+            deterministic=args.deterministic,
+            max_episode_steps=args.max_episode_steps,
+        )
     t0 = time.perf_counter()
     with tqdm(total=args.episodes, desc=f"evaluating {args.policy}", unit="ep", disable=not progress) as bar:
         ev = evaluate_policy(
@@ -92,6 +110,7 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
         "policy": args.policy,
         "policy_sha256": policy.sha256,
         "robot": robot,
+        "env": args.env,
         "policy_info": evaluator.policy.describe(),
         "deterministic": args.deterministic,
         "seed": args.seed,

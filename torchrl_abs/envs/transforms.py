@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 import torch
 from tensordict import TensorDictBase
-from torchrl.data import Bounded, Composite
+from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import Transform
 
 from torchrl_abs.morphology import BodyShapeSpace
@@ -85,6 +85,20 @@ def _find_mujoco(env):
     )
 
 
+#: reset key of an episode's seed: a Gymnasium base env draws its reset noise as ``reset(seed=...)``
+SEED_KEY = "episode_seed"
+
+
+def _seed_reset_noise(base_env, seed: int) -> None:
+    """Seed a Gymnasium env's reset noise exactly as ``env.reset(seed=seed)`` does."""
+    unwrapped = getattr(getattr(base_env, "_env", None), "unwrapped", None)
+    if unwrapped is None or not hasattr(unwrapped, "np_random"):
+        raise ValueError(f"episode_seed: {type(base_env).__name__} is not a Gymnasium env, whose reset noise it seeds")
+    from gymnasium.utils import seeding
+
+    unwrapped._np_random, unwrapped._np_random_seed = seeding.np_random(int(seed))
+
+
 class MorphologyTransform(Transform):
     """Rebuild the base env's MuJoCo model whenever a reset brings a body-shape delta.
 
@@ -94,6 +108,9 @@ class MorphologyTransform(Transform):
         attack: ``"length"``, ``"thickness"`` or ``"both"``.
         eps: bound of ``|delta|``.
         keep_clearance: see :class:`~torchrl_abs.morphology.BodyShapeSpace`.
+
+    A reset may also bring ``"episode_seed"`` (>= 0): a Gymnasium base env then draws that
+    episode's reset noise as ``env.reset(seed=episode_seed)`` does.
     """
 
     def __init__(self, robot: str, *, attack: str = "length", eps: float = 0.1, keep_clearance: bool = True):
@@ -112,10 +129,15 @@ class MorphologyTransform(Transform):
         state["morph"] = Composite(
             delta=self._delta_spec(state.shape, state.device), shape=state.shape, device=state.device
         )
+        state[SEED_KEY] = Unbounded(shape=state.shape, dtype=torch.int64, device=state.device)
         return input_spec
 
     # --------------------------------------------------------------- behaviour
     def _reset_env_preprocess(self, tensordict: TensorDictBase | None) -> TensorDictBase | None:
+        if tensordict is not None and SEED_KEY in tensordict.keys():
+            seed = int(tensordict.get(SEED_KEY).reshape(-1)[0])
+            if seed >= 0:
+                _seed_reset_noise(self.parent.base_env, seed)
         if tensordict is None or DELTA_KEY not in tensordict.keys(include_nested=True):
             return tensordict
         delta = tensordict.get(DELTA_KEY).detach().cpu().to(torch.float64).reshape(-1)
@@ -131,6 +153,7 @@ class MorphologyTransform(Transform):
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         tensordict_reset.set(DELTA_KEY, self.delta.clone().reshape(*tensordict_reset.batch_size, -1))
+        tensordict_reset.set(SEED_KEY, torch.full(tensordict_reset.batch_size, -1, dtype=torch.int64))
         return tensordict_reset
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:

@@ -1,0 +1,159 @@
+"""Evaluate bodies on TorchRL's own env stack: ``SerialEnv`` / ``ParallelEnv`` of Gymnasium workers.
+
+    >>> from torchrl_abs.gym_evaluation import GymEvaluator
+    >>> ev = GymEvaluator("walker2d", load_policy("walker2d"), workers=4, parallel=True)  # doctest: +SKIP
+    >>> ev.evaluate(deltas, episodes=8)["return"]                  # TensorDict [N, M], as Evaluator's
+
+Every worker is ``TransformedEnv(GymEnv(<the robot's Gymnasium id>), MorphologyTransform(robot))``:
+each candidate body arrives with the reset as ``("morph", "delta")`` and is compiled into the
+worker's own Gymnasium env, and each episode's seed seeds that env's reset noise exactly as
+``env.reset(seed=...)`` does. The policy's action noise comes from the same per-episode tables
+as in :class:`~torchrl_abs.evaluation.Evaluator`, so for the built-in robots an episode of a
+given seed is the batched env's episode of that seed (the physics is the same ``mj_step``):
+the same returns up to float rounding. It is slower than the batched env (one process per
+worker, Gymnasium's Python loop), and there for users whose pipelines are built on TorchRL's
+env stack, or to check the batched env against Gymnasium on their own policy.
+
+Episodes run in waves of ``workers`` episodes (one per worker); a worker whose episode ended
+idles until the wave ends. Gymnasium does not report a diverged simulation, so ``unstable`` is
+always False here.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import torch
+from tensordict import TensorDict
+
+from torchrl_abs.envs import DELTA_KEY
+from torchrl_abs.envs.transforms import SEED_KEY
+from torchrl_abs.evaluation import EpisodeNoise
+
+__all__ = ["GymEvaluator"]
+
+
+def _make_worker(gym_id: str, robot: str, attack: str, eps: float, max_episode_steps: int):
+    from torchrl.envs import GymEnv, TransformedEnv
+    from torchrl.envs.gym_like import default_info_dict_reader
+
+    from torchrl_abs.envs import MorphologyTransform
+
+    base = GymEnv(gym_id, max_episode_steps=max_episode_steps)
+    base.set_info_dict_reader(default_info_dict_reader(["x_velocity"]))
+    return TransformedEnv(base, MorphologyTransform(robot, attack=attack, eps=eps))
+
+
+class GymEvaluator:
+    """Run N bodies x M episodes on a TorchRL ``SerialEnv`` / ``ParallelEnv`` of Gymnasium workers.
+
+    Args:
+        robot: a registered robot with a Gymnasium id (``Robot.gym_id``).
+        policy: anything :func:`torchrl_abs.adapters.as_policy` wraps.
+        attack, eps: the body-shape space of the candidates.
+        workers: W, worker envs (episodes per wave).
+        parallel: ``ParallelEnv`` (one process per worker) instead of ``SerialEnv``.
+        deterministic, max_episode_steps: as for :class:`~torchrl_abs.evaluation.Evaluator`.
+    """
+
+    def __init__(
+        self,
+        robot: str,
+        policy,
+        *,
+        attack: str = "length",
+        eps: float = 0.05,
+        workers: int = 4,
+        parallel: bool = True,
+        deterministic: bool = False,
+        max_episode_steps: int = 1000,
+        **_ignored,
+    ):
+        import functools
+
+        from torchrl.envs import EnvCreator, ParallelEnv, SerialEnv
+
+        from torchrl_abs.adapters import as_policy
+        from torchrl_abs.morphology import BodyShapeSpace
+        from torchrl_abs.robots import get_robot
+
+        gym_id = get_robot(robot).gym_id
+        if gym_id is None:
+            raise ValueError(
+                f"env 'serial' / 'parallel' needs a Gymnasium id: robot {robot!r} has none (use 'batched')"
+            )
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f"workers must be an int >= 1, got {workers!r}")
+        self.space = BodyShapeSpace(robot, attack, eps)
+        self.robot, self.max_steps, self.workers = robot, int(max_episode_steps), workers
+        make = functools.partial(_make_worker, gym_id, robot, attack, eps, self.max_steps)
+        self.env = (ParallelEnv if parallel else SerialEnv)(workers, EnvCreator(make) if parallel else make)
+        self.policy = as_policy(policy, deterministic=deterministic)
+        nu = self.env.action_spec.shape[-1]
+        self.policy.check_sizes(self.env.observation_spec["observation"].shape[-1], nu, robot)
+        self.noise = EpisodeNoise(self.max_steps, nu)
+        self.steps_simulated = 0
+
+    def close(self) -> None:
+        if not self.env.is_closed:
+            self.env.close()
+
+    @torch.no_grad()
+    def evaluate(self, deltas, episodes: int, seeds=None, progress=None) -> TensorDict:
+        """(N, D) deltas x M episodes -> TensorDict [N, M] with ``return``, ``length``, ``fell``,
+        ``unstable`` (False) and ``x_velocity``, as :meth:`Evaluator.evaluate`."""
+        deltas = torch.as_tensor(self.space.validate(deltas, batch=True))
+        N, M, W = deltas.shape[0], int(episodes), self.workers
+        if M < 1:
+            raise ValueError(f"episodes must be >= 1, got {episodes}")
+        seeds = torch.arange(M).expand(N, M) if seeds is None else torch.as_tensor(seeds, dtype=torch.int64)
+        if seeds.shape != (N, M):
+            raise ValueError(f"seeds must have shape ({N}, {M}), got {tuple(seeds.shape)}")
+        flat_delta, flat_seed, total = deltas.repeat_interleave(M, dim=0), seeds.reshape(-1), N * M
+        out = {
+            "return": torch.zeros(total, dtype=torch.float64),
+            "length": torch.zeros(total, dtype=torch.int64),
+            "fell": torch.zeros(total, dtype=torch.bool),
+            "unstable": torch.zeros(total, dtype=torch.bool),
+            "x_velocity": torch.zeros(total, dtype=torch.float64),
+        }
+        done_count = 0
+        for start in range(0, total, W):
+            ids = torch.arange(start, min(start + W, total))
+            n = len(ids)
+            # idle workers of the last wave replay the wave's first episode (their results are dropped)
+            wave = torch.cat([ids, ids[:1].expand(W - n)])
+            reset = TensorDict({DELTA_KEY: flat_delta[wave], SEED_KEY: flat_seed[wave]}, batch_size=[W])
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message=".*step.*terminated.*")
+                td = self.env.reset(reset)
+                noise = torch.stack([self.noise.table(int(s)) for s in flat_seed[wave]])
+                alive = torch.ones(W, dtype=torch.bool)
+                ret = torch.zeros(W, dtype=torch.float64)
+                vel = torch.zeros(W, dtype=torch.float64)
+                length = torch.zeros(W, dtype=torch.int64)
+                fell = torch.zeros(W, dtype=torch.bool)
+                t = 0
+                while alive[:n].any():
+                    obs = td["observation"].to(torch.float32)  # as the batched env hands it to the policy
+                    td["action"] = self.policy.actions(obs, noise[:, min(t, self.max_steps - 1)])
+                    td = self.env.step(td)
+                    nxt = td["next"]
+                    self.steps_simulated += int(alive[:n].sum())
+                    ret += torch.where(alive, nxt["reward"].reshape(W).to(torch.float64), 0.0)
+                    vel += torch.where(alive, nxt["x_velocity"].reshape(W).to(torch.float64), 0.0)
+                    length += alive.long()
+                    term = nxt["terminated"].reshape(W)
+                    fell |= alive & term & (length < self.max_steps)
+                    alive &= ~nxt["done"].reshape(W)
+                    td = nxt.exclude("reward", "done", "terminated", "truncated")
+                    t += 1
+            e = ids
+            out["return"][e] = ret[:n]
+            out["length"][e] = length[:n]
+            out["fell"][e] = fell[:n]
+            out["x_velocity"][e] = vel[:n] / length[:n].clamp(min=1)
+            done_count += n
+            if progress is not None:
+                progress(done_count)
+        return TensorDict({k: v.reshape(N, M) for k, v in out.items()}, batch_size=[N, M])
