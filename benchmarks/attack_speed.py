@@ -17,8 +17,9 @@ Each side records its best body with a timestamp at every generation. Afterwards
 every recorded body is evaluated on the same held-out seeds, and a side's time is that of its
 first generation whose body reaches the threshold (a reward reduction of 90% against the clean
 body on those seeds); "> cap" if it never does within ``--cap-minutes``. The repeats are
-interleaved (authors, ours, authors, ours, ...) because the machine is noisy; the script
-prints the median and the range of each side's time and their ratio.
+interleaved (ours, authors, ours, authors, ...; ``--ours-repeats`` may give our side more) because
+the machine is noisy; the script prints each side's times, the medians and their ratio. Run it
+from a checkout that does not change while it runs (it imports the package lazily).
 """
 
 from __future__ import annotations
@@ -139,6 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--policy", default="walker2d", help="shipped policy name or file (default: walker2d)")
     p.add_argument("--eps", type=float, default=0.05)
     p.add_argument("--repeats", type=int, default=2, help="runs per side, interleaved (default: 2)")
+    p.add_argument("--ours-repeats", type=int, default=None, help="runs of our side (default: --repeats)")
     p.add_argument("--cap-minutes", type=float, default=45.0, help="time cap per run (default: 45)")
     p.add_argument("--threshold", type=float, default=90.0, help="reward reduction to reach, in percent")
     p.add_argument("--authors-episodes", type=int, default=50, help="M of the authors' side (default: 50)")
@@ -147,15 +149,19 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     cap = args.cap_minutes * 60
     runs = []
-    for k in range(args.repeats):
-        for side in ("authors", "ours"):
-            print(f"[{time.strftime('%H:%M:%S')}] repeat {k + 1}/{args.repeats}: {side}", file=sys.stderr, flush=True)
-            if side == "authors":
-                records = authors_side(args.policy, args.eps, args.authors_episodes, cap, seed=k)
-            else:
-                records = our_side(args.policy, args.eps, cap, seed=k)
-            runs.append({"side": side, "repeat": k, "records": records})
-            print(f"  {len(records)} generations in {records[-1]['time_s']:.0f} s", file=sys.stderr, flush=True)
+    ours_repeats = args.repeats if args.ours_repeats is None else args.ours_repeats
+    order = []  # interleaved: ours, authors, ours, authors, ... (each side up to its count)
+    for k in range(max(args.repeats, ours_repeats)):
+        order += [("ours", k)] if k < ours_repeats else []
+        order += [("authors", k)] if k < args.repeats else []
+    for side, k in order:
+        print(f"[{time.strftime('%H:%M:%S')}] {side}, repeat {k + 1}", file=sys.stderr, flush=True)
+        if side == "authors":
+            records = authors_side(args.policy, args.eps, args.authors_episodes, cap, seed=k)
+        else:
+            records = our_side(args.policy, args.eps, cap, seed=k)
+        runs.append({"side": side, "repeat": k, "records": records})
+        print(f"  {len(records)} generations in {records[-1]['time_s']:.0f} s", file=sys.stderr, flush=True)
     # untimed: every recorded body on the same held-out seeds
     deltas = [r["delta"] for run in runs for r in run["records"]]
     returns = heldout_returns(args.policy, args.eps, deltas, args.heldout_episodes)
