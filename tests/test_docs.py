@@ -41,6 +41,7 @@ def test_the_readme_has_code_blocks():
 def test_docs_block_runs_as_pasted(tmp_path, line, code):
     script = tmp_path / "snippet.py"
     script.write_text(code)
+    os.symlink(os.path.join(ROOT, "examples"), tmp_path / "examples")  # blocks "run from the repository root"
     env = {**os.environ, "PYTHONPATH": ROOT, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     done = subprocess.run(
         [sys.executable, str(script)], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900
