@@ -149,3 +149,19 @@ def test_wrong_files_give_clear_errors(tmp_path):
         load_policy(f"torchscript:{bad}", robot="walker2d")
     with pytest.raises(ValueError, match="not found"):
         load_policy(f"torchscript:{tmp_path / 'none.ts'}")
+
+
+def test_run_attack_takes_a_policy_object(tmp_path):
+    from torchrl_abs.attack import AttackConfig, run_attack
+
+    torch.manual_seed(0)
+    net = torch.nn.Sequential(torch.nn.Linear(17, 6), torch.nn.Tanh())
+    cfg = AttackConfig(robot="walker2d", pop_size=4, generations=1, episodes=2, repeats=2, worlds=8, render=False)
+    cfg = cfg.replace(max_episode_steps=40)
+    result = run_attack(cfg, out=tmp_path / "run", policy=net)
+    assert result.policy == "object:Sequential" and result.policy_sha256 is None
+    assert result.policy_info["kind"] == "module" and len(result.delta_best) == 7
+    again = run_attack(cfg, policy=lambda obs: np.tanh(obs[:, :6]))
+    assert again.policy == "object:function" and again.policy_info["kind"] == "callable"
+    with pytest.raises(ValueError, match="cannot be sent to Ray actors"):
+        run_attack(cfg.replace(backend="ray"), policy=net)

@@ -353,13 +353,17 @@ def test_robot_without_parts_is_rejected(tmp_path):
     path.write_text(
         '<mujoco><worldbody><body><joint type="free"/><geom type="box" size=".1 .1 .1"/></body></worldbody></mujoco>'
     )
-    register_robot(Robot(name="boxes-test", xml_path=str(path)), overwrite=True)
-    with pytest.raises(ValueError, match="no capsule, cylinder or sphere part"):
+    with pytest.raises(ValueError, match="no capsule, cylinder or sphere part"):  # refused at registration
+        register_robot(Robot(name="boxes-test", xml_path=str(path)), overwrite=True)
+    register_robot(Robot(name="boxes-test", xml_path=str(path)), overwrite=True, validate=False)
+    with pytest.raises(ValueError, match="no capsule, cylinder or sphere part"):  # and where it is used
         BodyShapeSpace("boxes-test")
 
 
 def test_missing_mjcf_is_reported(tmp_path):
-    register_robot(Robot(name="missing-test", xml_path=str(tmp_path / "nope.xml")), overwrite=True)
+    with pytest.raises(ValueError, match=r"MJCF file of robot 'missing-test' not found: .*nope\.xml"):
+        register_robot(Robot(name="missing-test", xml_path=str(tmp_path / "nope.xml")), overwrite=True)
+    register_robot(Robot(name="missing-test", xml_path=str(tmp_path / "nope.xml")), overwrite=True, validate=False)
     with pytest.raises(FileNotFoundError, match=r"nope\.xml"):
         BodyShapeSpace("missing-test")
 

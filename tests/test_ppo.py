@@ -91,7 +91,7 @@ def test_normalizer_mutes_features_that_were_constant_in_training(tmp_path):
     spec = PolicySpec(4, 2, (-1.0,) * 2, (1.0,) * 2, mute_constant_obs=True)
     actor = make_actor(spec)
     actor_normalizer(actor).update(torch.as_tensor(data))
-    path = save_policy(tmp_path / "m.pt", actor, spec, robot="walker2d")
+    path = save_policy(tmp_path / "m.pt", actor, spec, robot="tiny-test-robot")  # not registered: sizes unchecked
     assert load_policy(path).policy_spec.mute_constant_obs and actor_normalizer(load_policy(path)).mute_constant
     payload = torch.load(path, weights_only=True)
     del payload["spec"]["mute_constant_obs"]

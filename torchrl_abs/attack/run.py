@@ -82,7 +82,7 @@ class AttackResult:
     evaluation: dict
     budget: dict
     policy: str
-    policy_sha256: str
+    policy_sha256: str | None
     policy_info: dict = field(default_factory=dict)
     provenance: dict = field(default_factory=dict)
     out: str | None = None
@@ -217,6 +217,7 @@ def run_attack(
     progress: bool | Progress = False,
     on_generation: Callable[[dict], None] | None = None,
     evaluator=None,
+    policy=None,
 ) -> AttackResult:
     """Run an attack; returns its :class:`AttackResult`.
 
@@ -232,23 +233,34 @@ def run_attack(
             ``best_delta``, the optimiser's best body so far.
         evaluator: an evaluator to use instead of building one (e.g. shared across attacks); it
             must match the config's robot, attack, eps and policy.
+        policy: a policy object to attack instead of ``config.policy`` (a TensorDictModule, an
+            ``nn.Module``, an SB3 model, a numpy callable: see :mod:`torchrl_abs.adapters`); the
+            run records it as ``object:<type>`` without a file digest. Not with ``backend="ray"``.
     """
+    if policy is not None:
+        from torchrl_abs.adapters import as_policy
+
+        if config.backend == "ray":
+            raise ValueError("policy: a policy object cannot be sent to Ray actors: save it to a file and name it")
+        label = f"object:{type(policy).__name__}"
+        policy = as_policy(policy, deterministic=config.deterministic)
+        config = config.replace(policy=label, policy_sha256=None)
     report = _progress_bars(progress) if isinstance(progress, bool) else progress
     folder = RunFolder(out, RUN_KIND) if out is not None else None
     state = None
     if folder is not None and resume:
         recorded = AttackConfig.from_dict(folder.read_config())
-        cfg = config.resolved(check_rendering=recorded.render)
+        cfg = config.resolved(check_rendering=recorded.render, check_policy=policy is None)
         _check_same_run(recorded, cfg)
         cfg = recorded
         # a run stopped before its first checkpoint starts again from its recorded config
         state = None if folder.restartable() else folder.load_state("state.pt")
     else:
-        cfg = config.resolved()
+        cfg = config.resolved(check_policy=policy is None)
         if folder is not None:
             folder.create(cfg.to_dict())
     with folder.lock() if folder is not None else _nullcontext():
-        return _run(cfg, folder, state, report, on_generation, evaluator)
+        return _run(cfg, folder, state, report, on_generation, evaluator, policy)
 
 
 class _nullcontext:
@@ -274,13 +286,14 @@ def _check_same_run(recorded: AttackConfig, requested: AttackConfig) -> None:
         raise ValueError(f"resume continues the run with its recorded settings; these differ: {changes}")
 
 
-def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator) -> AttackResult:
+def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, policy=None) -> AttackResult:
     from torchrl_abs.evolution import make_optimizer
     from torchrl_abs.policies import load_policy
 
     torch.set_num_threads(1)
     space = BodyShapeSpace(cfg.robot, cfg.attack, cfg.eps)
-    policy = load_policy(cfg.policy, robot=cfg.robot, deterministic=cfg.deterministic)
+    if policy is None:
+        policy = load_policy(cfg.policy, robot=cfg.robot, deterministic=cfg.deterministic)
     own_evaluator = evaluator is None
     evaluator = make_evaluator(cfg, policy) if own_evaluator else evaluator
     try:
