@@ -159,7 +159,8 @@ PRESETS: dict[str, dict[str, dict]] = {
             "gamma": 0.99,
             "final_log_std": -2.0,
         },
-        "dmc-walker": {"total_frames": 10_000_000},
+        "hopper": {"total_frames": 10_000_000, "final_log_std": -2.0},
+        "dmc-walker": {"total_frames": 10_000_000, "final_log_std": -2.0},
     },
 }
 
