@@ -14,6 +14,7 @@ nav:
       - The batched env and the transform: env.md
   - Guides:
       - Training and evaluating policies: training.md
+      - Robust training: robust.md
       - The attack: attack.md
       - Bring your own policy: policies.md
       - Bring your own robot: robots.md

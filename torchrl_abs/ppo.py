@@ -16,6 +16,7 @@ from torchrl_abs.robots import get_robot, simulated_robots
 __all__ = ["PRESETS", "PPOConfig", "ReturnScaler", "config_from_args", "make_parser", "preset_values"]
 
 ENVS = ("batched", "gym", "parallel")
+MORPH_OPTIMIZERS = ("de", "cmaes")
 #: seeds of training runs (the evaluation episodes use seed + 10000 and seed + 20000 + i)
 MAX_SEED = 2**31 - 1 - 30_000
 
@@ -73,6 +74,28 @@ class PPOConfig:
         default=0, metadata={"help": "physics threads, and torch threads during the update (0: all CPUs)"}
     )
     logger: str = field(default="csv", metadata={"help": "csv | tensorboard | wandb"})
+    # ---- robust training over body shapes (torchrl_abs.robust)
+    morph: str = field(
+        default="none",
+        metadata={
+            "help": "bodies of the training worlds: 'none' (the nominal body), 'uniform' (a new delta uniform in "
+            "the eps box at every reset) or 'adversarial' (uniform, and a share of resets from an archive of "
+            "bodies found by attacking the current policy every morph_every iterations)"
+        },
+    )
+    morph_attack: str = field(
+        default="length", metadata={"help": "what the training deltas scale: length, thickness or both"}
+    )
+    morph_eps: float = field(default=0.05, metadata={"help": "bound of the training deltas, ||delta||_inf, in (0, 1)"})
+    morph_share: float = field(
+        default=0.5, metadata={"help": "adversarial: share of resets that draw their body from the archive"}
+    )
+    morph_every: int = field(default=25, metadata={"help": "adversarial: attack the current policy every N iterations"})
+    morph_archive: int = field(default=16, metadata={"help": "adversarial: bodies kept (the most recent attacks')"})
+    morph_optimizer: str = field(default="de", metadata={"help": "adversarial: the attack's optimiser, de or cmaes"})
+    morph_pop_size: int = field(default=8, metadata={"help": "adversarial: the attack's population (NP)"})
+    morph_generations: int = field(default=4, metadata={"help": "adversarial: the attack's generations"})
+    morph_episodes: int = field(default=4, metadata={"help": "adversarial: the attack's episodes per fitness (M)"})
 
     @property
     def env_rows(self) -> int:
@@ -131,7 +154,35 @@ class PPOConfig:
             raise ValueError(f"threads must be >= 0 (0: all CPUs), got {self.threads}")
         if self.activation not in ("tanh", "relu", "elu"):
             raise ValueError(f"activation must be one of ['tanh', 'relu', 'elu'], got {self.activation!r}")
+        self._validate_morph()
         return self
+
+    def _validate_morph(self) -> None:
+        from torchrl_abs.morphology import ATTACKS
+        from torchrl_abs.robust import MORPHS
+
+        if self.morph not in MORPHS:
+            raise ValueError(f"morph must be one of {list(MORPHS)}, got {self.morph!r}")
+        if self.morph_attack not in ATTACKS:
+            raise ValueError(f"morph_attack must be one of {list(ATTACKS)}, got {self.morph_attack!r}")
+
+        def real(v) -> bool:
+            return not isinstance(v, bool) and isinstance(v, int | float)
+
+        if not real(self.morph_eps) or not 0 < self.morph_eps < 1:
+            raise ValueError(f"morph_eps must be in (0, 1), got {self.morph_eps!r}")
+        if not real(self.morph_share) or not 0 <= self.morph_share <= 1:
+            raise ValueError(f"morph_share must be in [0, 1], got {self.morph_share!r}")
+        if self.morph_optimizer not in MORPH_OPTIMIZERS:
+            raise ValueError(f"morph_optimizer must be one of {list(MORPH_OPTIMIZERS)}, got {self.morph_optimizer!r}")
+        for name, lo in (("morph_every", 1), ("morph_archive", 1), ("morph_pop_size", 4), ("morph_generations", 1)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+        if isinstance(self.morph_episodes, bool) or not isinstance(self.morph_episodes, int) or self.morph_episodes < 1:
+            raise ValueError(f"morph_episodes must be an integer >= 1, got {self.morph_episodes!r}")
+        if self.morph != "none" and self.env != "batched":
+            raise ValueError(f"morph {self.morph!r} gives every training world its own body: it needs env 'batched'")
 
 
 #: per-preset overrides of the defaults: "paper", the SMC 2022 hyperparameters (lr 3e-5,
@@ -187,7 +238,14 @@ def _default_text(f) -> str:
     return f"({text})"
 
 
-_CHOICES = {"preset": tuple(PRESETS), "env": ENVS, "logger": ("csv", "tensorboard", "wandb")}
+_CHOICES = {
+    "preset": tuple(PRESETS),
+    "env": ENVS,
+    "logger": ("csv", "tensorboard", "wandb"),
+    "morph": ("none", "uniform", "adversarial"),
+    "morph_attack": ("length", "thickness", "both"),
+    "morph_optimizer": MORPH_OPTIMIZERS,
+}
 
 
 def make_parser() -> argparse.ArgumentParser:

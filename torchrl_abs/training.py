@@ -53,17 +53,24 @@ from torchrl_abs.ppo import (
     make_parser,
 )
 from torchrl_abs.robots import get_robot
+from torchrl_abs.robust import BodyArchive, BodyRandomization, BodySampler, attack_config
 
 #: what ``--resume`` may change (the rest comes from the checkpoint): the length of the run
 #: (the learning-rate and log-std schedules follow it) and the log-std cap.
 RESUMABLE = ("total_frames", "final_log_std")
 
 
-def make_train_env(cfg: PPOConfig, episode: dict) -> EnvBase:
+def make_train_env(cfg: PPOConfig, episode: dict, sampler: BodySampler | None = None) -> EnvBase:
     """The env training episodes are collected from (``--env``); ``episode``: the batched env's
-    ``num_threads`` and ``max_episode_steps``, as for the evaluation env."""
+    ``num_threads`` and ``max_episode_steps``, as for the evaluation env. With ``sampler``
+    (``--morph uniform|adversarial``) every reset world gets a body drawn by it."""
     if cfg.env == "batched":
-        return MultiBodyEnv(cfg.robot, num_worlds=cfg.num_worlds, seed=cfg.seed, **episode)
+        if sampler is None:
+            return MultiBodyEnv(cfg.robot, num_worlds=cfg.num_worlds, seed=cfg.seed, **episode)
+        base = MultiBodyEnv(
+            cfg.robot, num_worlds=cfg.num_worlds, seed=cfg.seed, attack=cfg.morph_attack, eps=cfg.morph_eps, **episode
+        )
+        return TransformedEnv(base, BodyRandomization(sampler))
     make = functools.partial(GymEnv, get_robot(cfg.robot).gym_id, max_episode_steps=cfg.max_episode_steps)
     env = make() if cfg.env == "gym" else ParallelEnv(cfg.num_worlds, EnvCreator(make))
     env.set_seed(cfg.seed)
@@ -88,6 +95,8 @@ def make_logger(cfg: PPOConfig, out: str):
 RUN_KIND = "ppo"
 #: seeds of the periodic evaluation episodes (the same episodes every time) and of the final one
 EVAL_SEED_OFFSET, FINAL_SEED_OFFSET = 10_000, 20_000
+#: seed of the body sampler (--morph): the run's seed plus this
+MORPH_SEED_OFFSET = 30_000
 
 
 def write_history(out: str, history: list[dict]) -> None:
@@ -213,8 +222,13 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
 
     # ---- environments (evaluation always on the batched env: the same task, bit for bit)
     episode = {"num_threads": threads, "max_episode_steps": cfg.max_episode_steps}
-    base_env = make_train_env(cfg, episode)
-    env = TransformedEnv(base_env, RewardSum())
+    sampler = make_sampler(cfg)
+    base_env = make_train_env(cfg, episode, sampler)
+    if isinstance(base_env, TransformedEnv):  # --morph: one transformed env, not two nested
+        base_env.append_transform(RewardSum())
+        env = base_env
+    else:
+        env = TransformedEnv(base_env, RewardSum())
     probe = MultiBodyEnv(cfg.robot, num_worlds=1, **episode)  # the robot's observation and action sizes
 
     # ---- models
@@ -266,6 +280,8 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
         scaler.load_state_dict(state["scaler"])
         iteration, frames, wall, history = state["iteration"], state["frames"], state["wall"], list(state["history"])
         torch.set_rng_state(state["torch_rng"])
+        if sampler is not None:  # the same stream of bodies and the same archive
+            sampler.load_state_dict(state["morph"])
         base_env.set_seed(cfg.seed + iteration)
         bound = cfg.log_std_bound(iteration)
         if bound is not None:  # a lowered cap holds from the resumed iteration on (also for a finished run)
@@ -285,6 +301,7 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
             "history": history,
             "changes": changes,
             "torch_rng": torch.get_rng_state(),
+            "morph": None if sampler is None else sampler.state_dict(),
         }
         RunFolder(out, RUN_KIND).save_state("checkpoint.pt", payload)
         write_history(out, history)
@@ -358,6 +375,11 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
             }
             if len(ended):
                 row["train/episode_return"] = float(ended.mean())
+            if sampler is not None:
+                row["morph/bodies_drawn"] = sampler.drawn
+                row["morph/from_archive"] = sampler.from_archive
+            if cfg.morph == "adversarial" and iteration % cfg.morph_every == 0:
+                row.update(_attack_current_policy(cfg, actor, sampler.archive, iteration))
             if iteration % cfg.eval_every == 0 or iteration == cfg.iterations:
                 actor.eval()
                 ev = evaluate_policy(evaluator, cfg.eval_episodes, seed=cfg.seed + EVAL_SEED_OFFSET)
@@ -382,6 +404,8 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
                 bar.close()
                 collector.shutdown()
                 raise KeyboardInterrupt
+            if iteration >= cfg.iterations:  # done: no further collection (it would draw bodies, noise)
+                break
             collector.update_policy_weights_()
             collect_t0 = time.perf_counter()
     bar.close()
@@ -407,6 +431,45 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
     save_policy(policy_path, actor, spec, robot=cfg.robot, config=config_to_dict(cfg), results=results)
     write_json(os.path.join(out, "results.json"), results)
     return {**results, "policy_path": policy_path, "robot": cfg.robot}
+
+
+def make_sampler(cfg: PPOConfig) -> BodySampler | None:
+    """The body sampler of ``--morph`` (None for ``none``): seeded from the run's seed."""
+    if cfg.morph == "none":
+        return None
+    from torchrl_abs.morphology import BodyShapeSpace
+
+    dim = BodyShapeSpace(cfg.robot, cfg.morph_attack, cfg.morph_eps).dim
+    if cfg.morph == "uniform":
+        return BodySampler(dim, cfg.morph_eps, seed=cfg.seed + MORPH_SEED_OFFSET)
+    archive = BodyArchive(cfg.morph_archive)
+    return BodySampler(dim, cfg.morph_eps, share=cfg.morph_share, archive=archive, seed=cfg.seed + MORPH_SEED_OFFSET)
+
+
+def _attack_current_policy(cfg: PPOConfig, actor, archive: BodyArchive, iteration: int) -> dict:
+    """Attack the current policy with the ``morph_*`` budget; its best body joins the archive.
+    The training's torch RNG is left as it was (the attack draws its own)."""
+    from torchrl_abs.attack import run_attack
+
+    index = iteration // cfg.morph_every
+    rng = torch.get_rng_state()
+    t0 = time.perf_counter()
+    actor.eval()
+    try:
+        result = run_attack(attack_config(cfg, index), policy=actor)
+    finally:
+        actor.train()
+        torch.set_rng_state(rng)
+        torch.set_num_threads(1)
+    attacked = result.attacked_reward["mean"]
+    archive.add(result.delta_best, attacked, iteration)
+    return {
+        "morph/attack_clean": result.clean_reward["mean"],
+        "morph/attack_return": attacked,
+        "morph/attack_reduction_percent": result.reduction_percent,
+        "morph/archive_size": len(archive),
+        "time/attack": time.perf_counter() - t0,
+    }
 
 
 class _StopRequest:

@@ -1,0 +1,141 @@
+"""Robust training over body shapes: the sampler, the reset transform, --morph uniform|adversarial."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+import torch
+from torchrl.collectors import Collector
+from torchrl.envs import TransformedEnv
+
+from torchrl_abs import training
+from torchrl_abs.envs import MultiBodyEnv
+from torchrl_abs.policies import load_policy
+from torchrl_abs.ppo import PPOConfig
+from torchrl_abs.robust import BodyArchive, BodyRandomization, BodySampler
+
+# a tiny training run: 512 frames per iteration, 50-step episodes
+TINY = ["--robot", "walker2d", "--total-frames", "2048", "--num-worlds", "8", "--rollout-steps", "64"]
+TINY += ["--minibatch-size", "256", "--epochs", "2", "--eval-every", "2", "--eval-episodes", "2"]
+TINY += ["--final-eval-episodes", "2", "--max-episode-steps", "50", "--checkpoint-every", "1"]
+
+ADVERSARIAL = ["--morph", "adversarial", "--morph-every", "1", "--morph-pop-size", "4"]
+ADVERSARIAL += ["--morph-generations", "1", "--morph-episodes", "1", "--morph-share", "1.0"]
+
+
+def test_sampler_draws_in_the_box_and_from_the_archive():
+    uniform = BodySampler(7, 0.05, seed=0).sample(1000)
+    assert uniform.shape == (1000, 7) and np.abs(uniform).max() <= 0.05
+    assert np.abs(uniform).max() > 0.049 and abs(uniform.mean()) < 0.005  # fills the box
+    archive = BodyArchive(2)
+    sampler = BodySampler(7, 0.05, share=1.0, archive=archive, seed=0)
+    assert np.abs(sampler.sample(3)).max() <= 0.05 and sampler.from_archive == 0  # empty archive: uniform
+    for k in range(3):  # the oldest body leaves a full archive
+        archive.add(np.full(7, 0.01 * (k + 1)), fitness=100.0 - k, iteration=k)
+    assert len(archive) == 2 and [e["iteration"] for e in archive.entries] == [1, 2]
+    drawn = sampler.sample(50)
+    assert {round(float(d[0]), 6) for d in drawn} == {0.02, 0.03}
+    half = BodySampler(7, 0.05, share=0.5, archive=archive, seed=1)
+    half.sample(2000)
+    assert 0.45 < half.from_archive / half.drawn < 0.55
+
+
+def test_sampler_state_round_trips():
+    archive = BodyArchive(4)
+    archive.add(np.full(4, 0.02), 10.0, 5)
+    a = BodySampler(4, 0.05, share=0.3, archive=archive, seed=3)
+    a.sample(17)
+    state = a.state_dict()
+    torch.save(state, "/dev/null")  # plain values: savable, and loadable with weights_only
+    b = BodySampler(4, 0.05, share=0.3, archive=BodyArchive(4), seed=99)
+    b.load_state_dict(state)
+    np.testing.assert_array_equal(a.sample(40), b.sample(40))
+    assert (a.drawn, a.from_archive) == (b.drawn, b.from_archive) and b.archive.entries == archive.entries
+
+
+def test_transform_gives_reset_worlds_new_bodies_and_keeps_the_others():
+    base = MultiBodyEnv("walker2d", num_worlds=4, attack="length", eps=0.05, seed=0, max_episode_steps=20)
+    env = TransformedEnv(base, BodyRandomization(BodySampler(base.space.dim, 0.05, seed=0)))
+    td = env.reset()
+    first = td["morph", "delta"].clone()
+    assert len({tuple(d) for d in first.tolist()}) == 4 and first.abs().max() <= 0.05
+    np.testing.assert_array_equal(base.delta, first.numpy())  # the env really carries them
+    reset = td.clone()
+    reset["_reset"] = torch.tensor([[True], [False], [True], [False]])
+    env.reset(reset)
+    after = torch.as_tensor(base.delta)
+    assert torch.equal(after[[1, 3]], first[[1, 3]])
+    assert not torch.equal(after[0], first[0]) and not torch.equal(after[2], first[2])
+
+
+def test_collector_episodes_run_on_different_bodies():
+    """A whole collection, as the trainer runs it: every episode's delta is recorded in the batch."""
+    cfg = PPOConfig(robot="walker2d", num_worlds=4, minibatch_size=256, morph="uniform", max_episode_steps=10)
+    cfg.validate()
+    sampler = training.make_sampler(cfg)
+    env = training.make_train_env(cfg, {"num_threads": 1, "max_episode_steps": 10}, sampler)
+    collector = Collector(env, None, frames_per_batch=4 * 35, total_frames=-1)
+    data = next(iter(collector))
+    collector.shutdown()
+    deltas = {tuple(d) for d in data["morph", "delta"].reshape(-1, 7).tolist()}
+    # 35 steps of 10-step episodes: at least 4 bodies per world (the first, and one per reset)
+    assert len(deltas) >= 16 and sampler.drawn >= 16
+    done = data["next", "done"].squeeze(-1)
+    for w in range(4):  # the body changes only across an episode boundary
+        d = data["morph", "delta"][w]
+        changes = (d[1:] != d[:-1]).any(-1)
+        assert torch.equal(changes, changes & done[w, :-1])
+
+
+def test_uniform_training_through_the_recipe(tmp_path):
+    out = str(tmp_path / "run")
+    assert training.main([*TINY, "--morph", "uniform", "--morph-eps", "0.03", "--out", out]) == 0
+    policy = load_policy(os.path.join(out, "policy.pt"))
+    assert policy.config["morph"] == "uniform" and policy.config["morph_eps"] == 0.03
+    ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
+    assert ckpt["morph"]["drawn"] > 8 and ckpt["morph"]["archive"] is None
+    assert ckpt["history"][-1]["morph/bodies_drawn"] == ckpt["morph"]["drawn"]
+
+
+def test_adversarial_training_fills_the_archive_and_resumes_it(tmp_path):
+    out = str(tmp_path / "run")
+    argv = [*TINY, *ADVERSARIAL, "--total-frames", "1024", "--out", out]  # 2 iterations of 512 frames
+    assert training.main(argv) == 0
+    ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
+    archive = ckpt["morph"]["archive"]["entries"]
+    assert [e["iteration"] for e in archive] == [1, 2]  # one attack per iteration, its body kept
+    assert all(np.abs(e["delta"]).max() <= 0.05 + 1e-12 for e in archive)
+    assert archive[0]["delta"] != archive[1]["delta"]
+    rows = ckpt["history"]
+    assert rows[-1]["morph/archive_size"] == 2 and rows[-1]["morph/attack_return"] == archive[1]["fitness"]
+    assert rows[-1]["morph/from_archive"] > 0  # share 1.0: resets after the first attack draw from it
+    # resume: the archive and the sampler continue from the checkpoint, the schedule goes on
+    assert training.main(["--out", out, "--resume", "--total-frames", "1536"]) == 0
+    resumed = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
+    entries = resumed["morph"]["archive"]["entries"]
+    assert entries[:2] == archive and [e["iteration"] for e in entries] == [1, 2, 3]
+    # cumulative counts: the resumed collector's first reset alone draws 8 bodies more
+    assert resumed["morph"]["drawn"] >= ckpt["morph"]["drawn"] + 8
+    assert load_policy(os.path.join(out, "policy.pt")).config["morph"] == "adversarial"
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--morph", "gaussian"], "argument --morph: invalid choice: 'gaussian'"),
+        (["--morph", "uniform", "--morph-eps", "1.5"], "morph_eps must be in (0, 1)"),
+        (["--morph", "uniform", "--morph-eps", "0"], "morph_eps must be in (0, 1)"),
+        (["--morph-share", "1.2"], "morph_share must be in [0, 1]"),
+        (["--morph-every", "0"], "morph_every must be an integer >= 1"),
+        (["--morph-pop-size", "2"], "morph_pop_size must be an integer >= 4"),
+        (["--morph-optimizer", "random"], "argument --morph-optimizer: invalid choice: 'random'"),
+        (["--morph-attack", "mass"], "argument --morph-attack: invalid choice: 'mass'"),
+        (["--morph", "uniform", "--env", "parallel", "--num-worlds", "32"], "needs env 'batched'"),
+    ],
+)
+def test_bad_morph_settings_are_rejected(argv, message, capsys, tmp_path):
+    assert training.main([*argv, "--out", str(tmp_path / "x")]) == 2
+    assert message in capsys.readouterr().err
+    assert not os.path.exists(tmp_path / "x")

@@ -1,0 +1,182 @@
+"""Robust training over body shapes (``ppo_train.py --morph uniform|adversarial``).
+
+Training worlds get a body at every reset, drawn by a :class:`BodySampler`:
+
+- ``uniform``: delta uniform in the box ``[-eps, eps]^D`` (domain randomisation over shape);
+- ``adversarial``: every ``morph_every`` iterations a small attack (:func:`torchrl_abs.attack.run_attack`,
+  DE or CMA-ES) against the current policy finds the body that hurts it most; the bodies found
+  are kept in a :class:`BodyArchive` (the most recent ``morph_archive``), and a reset draws from
+  the archive with probability ``morph_share``, from the box otherwise.
+
+The :class:`BodyRandomization` transform puts the drawn deltas into the reset TensorDict of the
+batched env, for the worlds being reset only (TorchRL's ``"_reset"`` mask), so the collector's
+partial resets give each new episode its own body:
+
+    >>> import torch
+    >>> from torchrl.envs import TransformedEnv
+    >>> from torchrl_abs.envs import MultiBodyEnv
+    >>> from torchrl_abs.robust import BodyRandomization, BodySampler
+    >>> base = MultiBodyEnv("walker2d", num_worlds=4, attack="length", eps=0.05, seed=0)
+    >>> env = TransformedEnv(base, BodyRandomization(BodySampler(base.space.dim, 0.05, seed=0)))
+    >>> td = env.reset()
+    >>> bool((td["morph", "delta"].abs() <= 0.05).all()), len(set(map(tuple, td["morph", "delta"].tolist())))
+    (True, 4)
+
+Sampler and archive state are plain Python values (``state_dict``), saved in the training
+checkpoint, so that ``--resume`` continues the same stream of bodies and the same archive.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.envs import Transform
+
+__all__ = ["MORPHS", "BodyArchive", "BodyRandomization", "BodySampler", "attack_config"]
+
+#: the values of ``--morph``
+MORPHS = ("none", "uniform", "adversarial")
+DELTA_KEY = ("morph", "delta")
+
+
+class BodyArchive:
+    """The most recent ``capacity`` adversarial bodies, with the attack's fitness and iteration."""
+
+    def __init__(self, capacity: int):
+        if isinstance(capacity, bool) or not isinstance(capacity, int) or capacity < 1:
+            raise ValueError(f"morph_archive must be an int >= 1, got {capacity!r}")
+        self.capacity = capacity
+        self.entries: list[dict] = []  # {"delta": [...], "fitness": float, "iteration": int}
+
+    def __len__(self) -> int:
+        return len(self.entries)
+
+    def add(self, delta, fitness: float, iteration: int) -> None:
+        delta = [float(x) for x in np.asarray(delta, float)]
+        self.entries.append({"delta": delta, "fitness": float(fitness), "iteration": int(iteration)})
+        del self.entries[: max(0, len(self.entries) - self.capacity)]
+
+    def deltas(self) -> np.ndarray:
+        return np.array([e["delta"] for e in self.entries], dtype=float)
+
+    def state_dict(self) -> dict:
+        return {"capacity": self.capacity, "entries": [dict(e) for e in self.entries]}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.capacity = int(state["capacity"])
+        self.entries = [dict(e) for e in state["entries"]]
+
+
+class BodySampler:
+    """Draws the body deltas of reset worlds: from ``archive`` with probability ``share`` (when it
+    holds any), otherwise uniform in ``[-eps, eps]^dim``. Seeded; its state round-trips."""
+
+    def __init__(self, dim: int, eps: float, *, share: float = 0.0, archive: BodyArchive | None = None, seed: int = 0):
+        if not 0.0 < float(eps) < 1.0:
+            raise ValueError(f"morph_eps must be in (0, 1), got {eps!r}")
+        if not 0.0 <= float(share) <= 1.0:
+            raise ValueError(f"morph_share must be in [0, 1], got {share!r}")
+        self.dim, self.eps, self.share = int(dim), float(eps), float(share)
+        self.archive = archive
+        self.rng = np.random.default_rng(seed)
+        self.drawn = 0  # deltas drawn so far
+        self.from_archive = 0  # of which from the archive
+
+    def sample(self, n: int) -> np.ndarray:
+        """(n, dim) deltas."""
+        out = self.rng.uniform(-self.eps, self.eps, size=(n, self.dim))
+        if self.archive is not None and len(self.archive) and self.share > 0:
+            pick = self.rng.random(n) < self.share
+            if pick.any():
+                bodies = self.archive.deltas()
+                out[pick] = bodies[self.rng.integers(len(bodies), size=int(pick.sum()))]
+                self.from_archive += int(pick.sum())
+        self.drawn += n
+        return out
+
+    def state_dict(self) -> dict:
+        return {
+            "rng": json.dumps(self.rng.bit_generator.state),  # PCG64's 128-bit ints, as text
+            "drawn": self.drawn,
+            "from_archive": self.from_archive,
+            "archive": None if self.archive is None else self.archive.state_dict(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.rng.bit_generator.state = json.loads(state["rng"])
+        self.drawn, self.from_archive = int(state["drawn"]), int(state["from_archive"])
+        if state.get("archive") is not None and self.archive is not None:
+            self.archive.load_state_dict(state["archive"])
+
+
+class BodyRandomization(Transform):
+    """At every reset, give the worlds being reset new bodies from ``sampler``.
+
+    The base env must be a :class:`~torchrl_abs.envs.MultiBodyEnv` whose ``eps`` is at least the
+    sampler's. Worlds not being reset keep their bodies (the env rebuilds only reset worlds).
+    """
+
+    def __init__(self, sampler: BodySampler):
+        super().__init__(in_keys=[], out_keys=[], in_keys_inv=[], out_keys_inv=[])
+        self.sampler = sampler
+
+    def _base(self):
+        from torchrl_abs.envs import MultiBodyEnv
+
+        base = self.parent.base_env
+        if not isinstance(base, MultiBodyEnv):
+            raise ValueError(f"BodyRandomization needs a MultiBodyEnv as base env, got {type(base).__name__}")
+        if base.space.dim != self.sampler.dim or base.space.eps < self.sampler.eps:
+            raise ValueError(
+                f"BodyRandomization: the sampler draws {self.sampler.dim} parts in eps {self.sampler.eps}, "
+                f"the env takes {base.space.dim} parts in eps {base.space.eps}"
+            )
+        return base
+
+    def _reset_env_preprocess(self, tensordict: TensorDictBase | None) -> TensorDictBase:
+        base = self._base()
+        B = base.batch_size[0]
+        if tensordict is None:
+            tensordict = TensorDict({}, batch_size=base.batch_size, device=base.device)
+        mask = np.ones(B, dtype=bool)
+        if "_reset" in tensordict.keys():
+            mask = tensordict.get("_reset").reshape(B).cpu().numpy().astype(bool)
+        delta = base.delta  # (B, D) what every world carries now
+        if mask.any():
+            delta[mask] = self.sampler.sample(int(mask.sum()))
+        tensordict.set(DELTA_KEY, torch.as_tensor(delta, dtype=torch.float64, device=base.device))
+        return tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return tensordict_reset
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        return next_tensordict
+
+
+def attack_config(cfg, index: int):
+    """The :class:`~torchrl_abs.attack.AttackConfig` of the ``index``-th attack of an adversarial
+    training run (``cfg``: its :class:`~torchrl_abs.ppo.PPOConfig`): the ``morph_*`` budget, one
+    final repeat, no held-out selection, no pictures; its own seed per attack."""
+    from torchrl_abs.attack import AttackConfig
+    from torchrl_abs.attack.config import MAX_SEED
+
+    return AttackConfig(
+        robot=cfg.robot,
+        attack=cfg.morph_attack,
+        eps=cfg.morph_eps,
+        optimizer=cfg.morph_optimizer,
+        pop_size=cfg.morph_pop_size,
+        generations=cfg.morph_generations,
+        episodes=cfg.morph_episodes,
+        repeats=1,
+        select_top=0,
+        worlds=max(4, min(256, cfg.morph_pop_size * cfg.morph_episodes)),
+        threads=cfg.threads,
+        max_episode_steps=cfg.max_episode_steps,
+        seed=(cfg.seed * 1009 + index) % (MAX_SEED + 1),
+        render=False,
+    )
