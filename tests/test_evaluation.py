@@ -12,7 +12,7 @@ from torchrl.envs import step_mdp
 
 from torchrl_abs.envs import MultiBodyEnv
 from torchrl_abs.evaluation import EpisodeNoise, Evaluator, confidence_interval, proportion_interval
-from torchrl_abs.policies import PolicySpec, actor_normalizer, make_actor, policy_digest
+from torchrl_abs.policies import PolicySpec, actor_normalizer, load_policy, make_actor, policy_digest
 
 
 def _policy(robot="walker2d", obs_dim=17, act_dim=6, seed=0):
@@ -193,3 +193,41 @@ def test_evaluate_recipe_rejects_bad_arguments(policy_file, capsys, extra, messa
 def test_evaluate_recipe_rejects_a_missing_policy(tmp_path, capsys):
     assert _evaluate_recipe().main(["--policy", str(tmp_path / "nope.pt")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_evaluate_recipe_runs_on_an_attacks_body(policy_file, tmp_path):
+    """--body RESULT: the episodes run on the attack's delta_best, equal to the Evaluator's own."""
+    delta = [0.05, -0.05, 0.03, -0.02, 0.05, 0.0, -0.04]
+    result = {"robot": "walker2d", "attack": "thickness", "eps": 0.05, "delta_best": delta, "parts": list("abcdefg")}
+    (tmp_path / "attack").mkdir()
+    (tmp_path / "attack" / "result.json").write_text(json.dumps(result))
+    argv = ["--policy", str(policy_file), "--episodes", "4", "--max-episode-steps", "60", "--seed", "7"]
+    out = tmp_path / "eval.json"
+    assert _evaluate_recipe().main([*argv, "--body", str(tmp_path / "attack"), "--json", str(out)]) == 0
+    s = json.loads(out.read_text())
+    assert s["body"]["delta"] == delta and s["body"]["attack"] == "thickness"
+    ev = Evaluator("walker2d", load_policy(str(policy_file)), attack="thickness", eps=0.05, num_worlds=4)
+    seeds = (7 + torch.arange(4)).reshape(1, 4)
+    ref = ev.evaluate(torch.tensor([delta], dtype=torch.float64), 4, seeds=seeds)[0]
+    np.testing.assert_array_equal(s["per_episode"]["returns"], ref["return"].numpy())
+    clean = tmp_path / "clean.json"
+    assert _evaluate_recipe().main([*argv, "--json", str(clean)]) == 0
+    assert json.loads(clean.read_text())["per_episode"]["returns"] != s["per_episode"]["returns"]
+
+
+@pytest.mark.parametrize(
+    ("result", "message"),
+    [
+        (None, "no attack result at"),
+        ({"robot": "ant", "attack": "length", "eps": 0.05, "delta_best": [0.0] * 8, "parts": []}, "a body of 'ant'"),
+        ({"robot": "walker2d", "eps": 0.05}, "is not an attack's result.json"),
+        ({"robot": "walker2d", "attack": "length", "eps": 0.05, "delta_best": [0.2] * 7, "parts": []}, "delta"),
+    ],
+)
+def test_evaluate_recipe_rejects_a_bad_body(policy_file, tmp_path, capsys, result, message):
+    path = tmp_path / "result.json"
+    if result is not None:
+        path.write_text(json.dumps(result))
+    argv = ["--policy", str(policy_file), "--episodes", "2", "--max-episode-steps", "20", "--body", str(path)]
+    assert _evaluate_recipe().main(argv) == 2
+    assert message in capsys.readouterr().err

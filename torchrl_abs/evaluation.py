@@ -249,9 +249,10 @@ class Evaluator:
 
 @torch.no_grad()
 def evaluate_policy(
-    evaluator: Evaluator, episodes: int, *, seed: int = 0, per_episode: bool = False, progress=None
+    evaluator: Evaluator, episodes: int, *, seed: int = 0, per_episode: bool = False, progress=None, delta=None
 ) -> dict:
-    """Full episodes of the evaluator's policy on the clean body, episode ``i`` with seed ``seed + i``.
+    """Full episodes of the evaluator's policy on the clean body (or on the body ``delta``, (D,),
+    in the evaluator's body-shape space), episode ``i`` with seed ``seed + i``.
 
     Returns mean/std return, mean forward velocity (m/s), fall rate and mean length; with
     ``per_episode`` also the lists ``returns``, ``velocities``, ``lengths`` and ``falls``.
@@ -260,9 +261,11 @@ def evaluate_policy(
     episodes = int(episodes)
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
-    zero = torch.zeros(1, evaluator.space.dim, dtype=torch.float64)
+    body = torch.zeros(1, evaluator.space.dim, dtype=torch.float64)
+    if delta is not None:
+        body = torch.as_tensor(evaluator.space.validate(np.asarray(delta, float)), dtype=torch.float64).reshape(1, -1)
     seeds = (int(seed) + torch.arange(episodes)).reshape(1, episodes)
-    out = evaluator.evaluate(zero, episodes, seeds=seeds, progress=progress)[0]
+    out = evaluator.evaluate(body, episodes, seeds=seeds, progress=progress)[0]
     returns, lengths = out["return"].numpy(), out["length"].numpy()
     velocities, falls = out["x_velocity"].numpy(), out["fell"].numpy() | out["unstable"].numpy()
     summary = {

@@ -57,6 +57,13 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--worlds", type=int, default=256, help="worlds simulated at once, workers of serial/parallel")
     p.add_argument("--threads", type=int, default=0, help="physics threads (0: all CPUs)")
     p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length (>= 1)")
+    p.add_argument(
+        "--body",
+        default=None,
+        metavar="RESULT",
+        help="evaluate on an attack's body instead of the nominal one: an attack's result.json or its run "
+        "folder (its attack, eps and delta_best; e.g. does another policy survive the body that felled this one?)",
+    )
     p.add_argument("--json", default=None, metavar="FILE", help="also write the summary (and per-episode values) here")
     return p
 
@@ -75,11 +82,14 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
     robot = args.robot or getattr(policy, "robot", None)
     if robot is None:
         raise ValueError(f"robot: {args.policy} does not say which robot it is for: pass --robot")
+    body = read_body(args.body, robot) if args.body else None
+    shape = {"attack": body["attack"], "eps": body["eps"]} if body else {}
     torch.set_num_threads(1)
     if args.env == "batched":
         evaluator = Evaluator(
             robot,
             policy,
+            **shape,
             num_worlds=min(args.episodes, args.worlds),
             deterministic=args.deterministic,
             num_threads=args.threads or None,
@@ -93,13 +103,19 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
             policy,
             workers=min(args.episodes, args.worlds),
             parallel=args.env == "parallel",
+            **shape,
             deterministic=args.deterministic,
             max_episode_steps=args.max_episode_steps,
         )
     t0 = time.perf_counter()
     with tqdm(total=args.episodes, desc=f"evaluating {args.policy}", unit="ep", disable=not progress) as bar:
         ev = evaluate_policy(
-            evaluator, args.episodes, seed=args.seed, per_episode=True, progress=lambda n: bar.update(n - bar.n)
+            evaluator,
+            args.episodes,
+            seed=args.seed,
+            per_episode=True,
+            progress=lambda n: bar.update(n - bar.n),
+            delta=None if body is None else body["delta"],
         )
     seconds = time.perf_counter() - t0
     evaluator.close()
@@ -115,6 +131,7 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
         "deterministic": args.deterministic,
         "seed": args.seed,
         "max_episode_steps": args.max_episode_steps,
+        "body": body,
         **{k: v for k, v in ev.items() if k not in PER_EPISODE},
         "return_ci95": [r_lo, r_hi],
         "falls": falls,
@@ -122,6 +139,31 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
         "seconds": seconds,
         "per_episode": {k: ev[k] for k in PER_EPISODE},
     }
+
+
+def read_body(path: str, robot: str) -> dict:
+    """The body of an attack's ``result.json`` (or run folder): ``{"source", "attack", "eps", "delta", "parts"}``."""
+    import json
+
+    file = os.path.join(path, "result.json") if os.path.isdir(path) else path
+    try:
+        with open(file) as f:
+            result = json.load(f)
+        body = {
+            "source": os.path.abspath(file),
+            "attack": result["attack"],
+            "eps": float(result["eps"]),
+            "delta": [float(x) for x in result["delta_best"]],
+            "parts": list(result["parts"]),
+        }
+        other = result["robot"]
+    except FileNotFoundError:
+        raise ValueError(f"body: no attack result at {file}") from None
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise ValueError(f"body: {file} is not an attack's result.json ({type(e).__name__}: {e})") from None
+    if other != robot:
+        raise ValueError(f"body: {file} is a body of {other!r}, the policy is for {robot!r}")
+    return body
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -138,6 +180,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
         return 1
     mode = "deterministic" if s["deterministic"] else "stochastic"
+    if s["body"]:
+        mode += f", body of {s['body']['source']}"
     print(
         f"{s['policy']} ({s['robot']}, {mode}, {s['episodes']} episodes, seed {s['seed']}): "
         f"return {s['return_mean']:.0f} ± {s['return_std']:.0f} (mean 95% CI [{s['return_ci95'][0]:.0f}, "
