@@ -61,9 +61,9 @@ def _help(main) -> str:
 
 def test_every_recipe_help_shows_real_defaults():
     from torchrl_abs import sweep, training
-    from torchrl_abs.cli import attack, evaluate
+    from torchrl_abs.cli import attack, evaluate, robustness
 
-    for main in (attack.main, evaluate.main, training.main, sweep.main):
+    for main in (attack.main, evaluate.main, training.main, sweep.main, robustness.main):
         text = _help(main)
         assert "default: None" not in text and "(default: None" not in text, main.__module__
     assert "default: 20000000; tuned preset: ant: 15000000" in " ".join(_help(training.main).split())

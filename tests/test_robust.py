@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 
 import numpy as np
@@ -139,3 +140,69 @@ def test_bad_morph_settings_are_rejected(argv, message, capsys, tmp_path):
     assert training.main([*argv, "--out", str(tmp_path / "x")]) == 2
     assert message in capsys.readouterr().err
     assert not os.path.exists(tmp_path / "x")
+
+
+# ---------------------------------------------------------------- recipes/robustness.py
+TINY_PROTOCOL = ["--pop-size", "4", "--generations", "1", "--episodes", "2", "--repeats", "2"]
+TINY_PROTOCOL += ["--clean-episodes", "3", "--body-episodes", "3", "--max-episode-steps", "40"]
+
+
+def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, capsys):
+    from torchrl_abs.cli import robustness
+
+    out = tmp_path / "cmp"
+    argv = ["--policy", "vanilla=walker2d", "--policy", "v1=walker2d-v1", "--out", str(out), "--eps", "0.05", "0.1"]
+    assert robustness.main([*argv, *TINY_PROTOCOL]) == 0
+    summary = json.loads((out / "protocol.json").read_text())
+    assert [(r["policy"], r["eps"]) for r in summary["rows"]] == [
+        ("vanilla", 0.05),
+        ("v1", 0.05),
+        ("vanilla", 0.1),
+        ("v1", 0.1),
+    ]
+    for r in summary["rows"]:  # each number is the one of its own attack or evaluation file
+        result = json.loads((out / r["policy"] / f"length-eps{r['eps']:g}" / "result.json").read_text())
+        assert r["attacked"] == result["attacked_reward"]["mean"] and r["random"] == result["random_reward"]["mean"]
+        clean = json.loads((out / r["policy"] / "clean.json").read_text())
+        assert r["clean"] == clean["return_mean"] and clean["episodes"] == 3
+        on_ref = json.loads((out / r["policy"] / f"reference-body-length-eps{r['eps']:g}.json").read_text())
+        reference = json.loads((out / "vanilla" / f"length-eps{r['eps']:g}" / "result.json").read_text())
+        assert on_ref["body"]["delta"] == reference["delta_best"] and r["reference"] == on_ref["return_mean"]
+    for name in ("table.md", "protocol.png"):
+        assert (out / name).is_file()
+    assert "| v1 | 0.1 |" in capsys.readouterr().out
+    # a second run reuses every finished attack; another budget in the same folder is refused
+    stamp = (out / "v1" / "length-eps0.1" / "result.json").stat().st_mtime_ns
+    assert robustness.main([*argv, *TINY_PROTOCOL]) == 0
+    assert (out / "v1" / "length-eps0.1" / "result.json").stat().st_mtime_ns == stamp
+    assert robustness.main([*argv, *TINY_PROTOCOL, "--pop-size", "6"]) == 2
+    assert "holds another attack than requested" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--policy", "walker2d"], "NAME=POLICY"),
+        (["--policy", "a=walker2d", "--policy", "a=walker2d-v1"], "given twice"),
+        (["--policy", "a=walker2d", "--policy", "b=ant"], "one robot"),
+        (["--policy", "a=walker2d", "--eps", "1.5"], "eps"),
+        (["--policy", "a=walker2d", "--clean-episodes", "0"], "clean-episodes must be >= 1"),
+        (["--policy", "a=walker2d", "--pop-size", "2"], "pop-size must be an integer in [4,"),
+    ],
+)
+def test_robustness_rejects_bad_settings_before_writing(argv, message, tmp_path, capsys):
+    from torchrl_abs.cli import robustness
+
+    assert robustness.main([*argv, "--out", str(tmp_path / "x")]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_robustness_refuses_a_folder_that_is_not_its_own(tmp_path, capsys):
+    from torchrl_abs.cli import robustness
+
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "notes.txt").write_text("mine")
+    assert robustness.main(["--policy", "a=walker2d", "--out", str(tmp_path / "other"), *TINY_PROTOCOL]) == 2
+    assert "is not a run folder" in capsys.readouterr().err
+    assert os.listdir(tmp_path / "other") == ["notes.txt"]

@@ -1,0 +1,16 @@
+"""Compare policies under body-shape attack: clean, random bodies, a fresh attack, another's adversarial body.
+
+    python recipes/robustness.py --policy vanilla=walker2d --policy robust=runs/walker2d-uniform/policy.pt \\
+        --out runs/robustness
+
+A thin command line over :mod:`torchrl_abs.cli.robustness` (see that module).
+"""
+
+from __future__ import annotations
+
+import sys
+
+from torchrl_abs.cli.robustness import main
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,284 @@
+"""Do robust policies survive the body-shape attack? Policies compared under attack, side by side.
+
+    python recipes/robustness.py --policy vanilla=walker2d \\
+        --policy uniform=training/ppo-walker2d-uniform-0/policy.pt \\
+        --policy adversarial=training/ppo-walker2d-adversarial-0/policy.pt --out results/robust-walker2d
+
+For every policy (the first one is the reference, e.g. the vanilla policy), at each ``--eps``:
+
+  clean       full episodes on the nominal body (``--clean-episodes``, 500: the fall rate's interval)
+  random      the attack's Eq. 9 evaluation of random bodies in the eps box
+  attacked    a fresh attack on this policy (``--pop-size 14 --generations 15 --episodes 20
+              --repeats 20``, held-out selection): the attacked return and its fall rate
+  reference   the reference policy's adversarial body (from its attack above) applied to this
+              policy (``--body-episodes``): does it survive the body that felled the reference?
+
+Each attack is a run folder under ``--out/<name>/<attack>-eps<eps>`` and is resumed, not rerun,
+when the script runs again with the same settings; each evaluation is a JSON file next to it.
+The script writes ``table.md``, ``protocol.json`` and ``protocol.png`` (a bar chart) in ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+KINDS = ("clean", "random", "attacked", "reference")
+LABELS = {
+    "clean": "clean body",
+    "random": "random bodies",
+    "attacked": "own adversarial body",
+    "reference": "reference's adversarial body",
+}
+
+
+def parse_policies(items: list[str]) -> dict[str, str]:
+    policies = {}
+    for item in items:
+        name, sep, policy = item.partition("=")
+        if not sep or not name or not policy:
+            raise ValueError(f"policy must be NAME=POLICY (a shipped name or a file), got {item!r}")
+        if name in policies:
+            raise ValueError(f"policy: the name {name!r} is given twice")
+        policies[name] = policy
+    if not policies:
+        raise ValueError("policy: give at least one NAME=POLICY")
+    return policies
+
+
+def _evaluate(policy: str, out: str, episodes: int, body: str | None, max_steps: int) -> dict:
+    """evaluate.py's summary, cached in ``out``."""
+    from torchrl_abs.cli import evaluate
+
+    if os.path.isfile(out):
+        with open(out) as f:
+            s = json.load(f)
+        if (
+            s["episodes"] == episodes
+            and s["policy"] == policy
+            and (s["body"] or {}).get("source")
+            == (os.path.abspath(os.path.join(body, "result.json")) if body else None)
+        ):
+            return s
+    argv = ["--policy", policy, "--episodes", str(episodes), "--max-episode-steps", str(max_steps), "--json", out]
+    if body:
+        argv += ["--body", body]
+    if evaluate.main(argv) != 0:
+        raise RuntimeError(f"evaluate.py {' '.join(argv)} failed")
+    with open(out) as f:
+        return json.load(f)
+
+
+#: the kind recorded in the output folder (other recipes refuse it, and it refuses theirs)
+RUN_KIND = "robustness"
+
+
+def _attack_folder(out: str, name: str, attack: str, eps: float) -> str:
+    return os.path.join(out, name, f"{attack}-eps{eps:g}")
+
+
+def _attack(cfg, folder: str) -> dict:
+    """The attack's result: a finished run folder is reused (checked beforehand), a killed one resumed."""
+    from torchrl_abs.attack import run_attack
+
+    if os.path.isfile(os.path.join(folder, "result.json")):
+        print(f"reusing {folder}", file=sys.stderr)
+        with open(os.path.join(folder, "result.json")) as f:
+            return json.load(f)
+    resume = os.path.isfile(os.path.join(folder, "state.pt"))
+    print(f"{'resuming' if resume else 'running'} {folder}", file=sys.stderr)
+    return run_attack(cfg, out=folder, resume=resume, progress=True).to_dict()
+
+
+def run_protocol(args) -> dict:
+    """Every check first (settings, policies, finished runs), then the attacks and evaluations."""
+    from torchrl_abs.attack import AttackConfig
+    from torchrl_abs.attack.run import _check_same_run
+    from torchrl_abs.io import RunFolder, atomic_write, write_json
+    from torchrl_abs.policies import load_policy
+
+    policies = parse_policies(args.policy)
+    for name in policies:
+        if os.sep in name or name in (".", ".."):
+            raise ValueError(f"policy: a name is a folder name under --out, got {name!r}")
+    for name in ("clean_episodes", "body_episodes", "max_episode_steps"):
+        if getattr(args, name) < 1:
+            raise ValueError(f"{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    robots = {name: load_policy(p).robot for name, p in policies.items()}
+    if len(set(robots.values())) != 1:
+        raise ValueError(f"policy: all policies must be for one robot, got {robots}")
+    robot = next(iter(robots.values()))
+    requests = {}
+    for eps in args.eps:
+        for name, policy in policies.items():
+            requests[name, eps] = AttackConfig(
+                robot=robot,
+                policy=policy,
+                attack=args.attack,
+                eps=eps,
+                pop_size=args.pop_size,
+                generations=args.generations,
+                episodes=args.episodes,
+                repeats=args.repeats,
+                max_episode_steps=args.max_episode_steps,
+                seed=args.seed,
+                render=args.render,
+            ).resolved()  # ValueError naming a bad setting, before anything is written
+    for (name, eps), cfg in requests.items():
+        run = _attack_folder(args.out, name, args.attack, eps)
+        if os.path.isfile(os.path.join(run, "result.json")):
+            try:
+                _check_same_run(AttackConfig.from_dict(RunFolder(run, "attack").read_config()), cfg)
+            except ValueError as e:
+                raise ValueError(f"{run} holds another attack than requested: {e}") from None
+    folder = RunFolder(args.out, RUN_KIND)
+    if folder.is_empty():
+        folder.create({"policies": policies, "attack": args.attack, "eps": list(args.eps)})
+    elif folder.recorded_kind() != RUN_KIND:
+        folder.create({})  # raises, naming what the folder holds
+    reference = next(iter(policies))
+    rows = []
+    with folder.lock():
+        for eps in args.eps:
+            attacks = {
+                name: _attack(requests[name, eps], _attack_folder(args.out, name, args.attack, eps))
+                for name in policies
+            }
+            for name, policy in policies.items():
+                clean = _evaluate(
+                    policy,
+                    os.path.join(args.out, name, "clean.json"),
+                    args.clean_episodes,
+                    None,
+                    args.max_episode_steps,
+                )
+                on_ref = _evaluate(
+                    policy,
+                    os.path.join(args.out, name, f"reference-body-{args.attack}-eps{eps:g}.json"),
+                    args.body_episodes,
+                    _attack_folder(args.out, reference, args.attack, eps),
+                    args.max_episode_steps,
+                )
+                a = attacks[name]
+                rows.append(
+                    {
+                        "policy": name,
+                        "file": policy,
+                        "eps": eps,
+                        "clean": clean["return_mean"],
+                        "clean_ci95": clean["return_ci95"],
+                        "clean_falls": clean["fall_rate"],
+                        "random": a["random_reward"]["mean"],
+                        "random_falls": a["random_reward"]["fall_rate"],
+                        "attacked": a["attacked_reward"]["mean"],
+                        "attacked_ci95": a["attacked_reward"]["ci95"],
+                        "attacked_falls": a["attacked_reward"]["fall_rate"],
+                        "attacked_share_of_clean": a["attacked_reward"]["mean"] / clean["return_mean"],
+                        "reference": on_ref["return_mean"],
+                        "reference_falls": on_ref["fall_rate"],
+                    }
+                )
+        summary = {
+            "robot": robot,
+            "attack": args.attack,
+            "reference": reference,
+            "budget": {k: getattr(args, k) for k in ("pop_size", "generations", "episodes", "repeats")},
+            "clean_episodes": args.clean_episodes,
+            "body_episodes": args.body_episodes,
+            "rows": rows,
+        }
+        write_json(os.path.join(args.out, "protocol.json"), summary)
+        atomic_write(os.path.join(args.out, "table.md"), markdown_table(summary))
+        plot(os.path.join(args.out, "protocol.png"), summary)
+    return summary
+
+
+def markdown_table(summary: dict) -> str:
+    lines = [
+        f"{summary['robot']}, {summary['attack']} attack; reference body: {summary['reference']}'s adversarial body",
+        "",
+        "| policy | eps | clean return (falls) | random δ (falls) | fresh attack (falls) | attacked / clean "
+        "| reference's body (falls) |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in summary["rows"]:
+        lines.append(
+            f"| {r['policy']} | {r['eps']:g} | {r['clean']:.0f} ({100 * r['clean_falls']:.1f}%) "
+            f"| {r['random']:.0f} ({100 * r['random_falls']:.0f}%) "
+            f"| {r['attacked']:.0f} ({100 * r['attacked_falls']:.0f}%) "
+            f"| {100 * r['attacked_share_of_clean']:.1f}% | {r['reference']:.0f} ({100 * r['reference_falls']:.0f}%) |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def plot(path: str, summary: dict) -> None:
+    from torchrl_abs.report import pyplot
+
+    plt = pyplot()
+    eps_values = sorted({r["eps"] for r in summary["rows"]})
+    fig, axes = plt.subplots(1, len(eps_values), figsize=(5.5 * len(eps_values), 4), squeeze=False)
+    for ax, eps in zip(axes[0], eps_values, strict=True):
+        rows = [r for r in summary["rows"] if r["eps"] == eps]
+        x = np.arange(len(rows))
+        width = 0.8 / len(KINDS)
+        for k, kind in enumerate(KINDS):
+            ax.bar(x + (k - 1.5) * width, [r[kind] for r in rows], width, label=LABELS[kind])
+        ax.set_xticks(x, [r["policy"] for r in rows])
+        ax.set_title(f"{summary['robot']}, {summary['attack']}, ε = {eps:g}")
+        ax.set_ylabel("episode return")
+        ax.grid(axis="y", alpha=0.3)
+    axes[0][0].legend(fontsize=8, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def make_parser() -> argparse.ArgumentParser:
+    class Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+        pass
+
+    p = argparse.ArgumentParser(prog="robustness.py", description=__doc__, formatter_class=Formatter)
+    p.add_argument(
+        "--policy",
+        action="append",
+        required=True,
+        default=argparse.SUPPRESS,
+        metavar="NAME=POLICY",
+        help="a policy to compare (a shipped name or a file), repeated; the first is the reference",
+    )
+    p.add_argument(
+        "--out", required=True, default=argparse.SUPPRESS, help="folder of the attacks, evaluations, table and chart"
+    )
+    p.add_argument("--attack", default="length", choices=["length", "thickness", "both"], help="what delta scales")
+    p.add_argument("--eps", type=float, nargs="+", default=[0.05, 0.1], help="the eps boxes of the attacks")
+    p.add_argument("--pop-size", type=int, default=14, help="NP of the attacks")
+    p.add_argument("--generations", type=int, default=15, help="generations of the attacks")
+    p.add_argument("--episodes", type=int, default=20, help="M of the attacks")
+    p.add_argument("--repeats", type=int, default=20, help="R of the attacks' final evaluation")
+    p.add_argument("--clean-episodes", type=int, default=500, help="episodes on the nominal body")
+    p.add_argument("--body-episodes", type=int, default=200, help="episodes on the reference's body")
+    p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length")
+    p.add_argument("--seed", type=int, default=0, help="seed of the attacks")
+    p.add_argument("--render", action="store_true", help="pictures and animations of every attack")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = make_parser().parse_args(argv)
+    except SystemExit as e:  # argparse printed the problem (or --help)
+        return int(e.code or 0)
+    try:
+        summary = run_protocol(args)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except (OSError, RuntimeError) as e:
+        print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
+        return 1
+    print(markdown_table(summary))
+    return 0
