@@ -172,14 +172,16 @@ def render_comparison(out, robot, results, attacks, strengths, steps) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from torchrl_abs.cli import guarded, parse
     from torchrl_abs.cli.attack import config_from_args
     from torchrl_abs.cli.attack import make_parser as attack_parser
 
-    try:
-        args, passthrough = make_parser().parse_known_args(argv)
-    except SystemExit as e:  # argparse printed the problem (or --help)
-        return int(e.code or 0)
-    try:
+    parsed = parse(make_parser(), argv, known=True)
+    if isinstance(parsed, int):
+        return parsed
+    args, passthrough = parsed
+
+    def work() -> int:
         attack_args = attack_parser().parse_args(passthrough)
         if any(k in vars(attack_args) for k in ("out", "resume", "attack", "eps", "robot")):
             raise ValueError("--out, --resume, --attack, --eps and --robot are the sweep's own options")
@@ -194,14 +196,7 @@ def main(argv: list[str] | None = None) -> int:
             render_steps=args.render_steps,
             progress=True,
         )
-    except ValueError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except (OSError, RuntimeError) as e:
-        print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("\ninterrupted: rerun the same command to resume the sweep", file=sys.stderr)
-        return 130
-    print(f"sweep of {args.robot}: {len(rows)} rows -> {out}/sweep.csv, sweep.png")
-    return 0
+        print(f"sweep of {args.robot}: {len(rows)} rows -> {out}/sweep.csv, sweep.png")
+        return 0
+
+    return guarded(work, interrupted="rerun the same command to resume the sweep")

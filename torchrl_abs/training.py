@@ -125,13 +125,15 @@ def write_history(out: str, history: list[dict]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """The command line: parse, check, train (exit 2 on a bad setting, 130 on Ctrl-C)."""
-    try:
-        args = make_parser().parse_args(argv)
-    except SystemExit as e:  # argparse printed the problem (or --help)
-        return int(e.code or 0)
-    try:
-        from torchrl_abs.robots import load_robot_modules
+    from torchrl_abs.cli import guarded, parse
+    from torchrl_abs.robots import load_robot_modules
 
+    args = parse(make_parser(), argv)
+    if isinstance(args, int):
+        return args
+    where = {"out": args.out}
+
+    def work() -> int:
         load_robot_modules(args.register or ())
         if args.resume:
             others = sorted(
@@ -144,30 +146,26 @@ def main(argv: list[str] | None = None) -> int:
                     f"{', '.join('--' + k.replace('_', '-') for k in RESUMABLE)}, not {flags}"
                 )
         cfg = config_from_args(args)
-    except ValueError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    out = args.out or os.path.join("runs", f"ppo-{cfg.robot}-{cfg.seed}")
-    overrides = {name: getattr(args, name) for name in RESUMABLE if getattr(args, name, None) is not None}
-    try:
+        out = where["out"] = args.out or os.path.join("runs", f"ppo-{cfg.robot}-{cfg.seed}")
+        overrides = {name: getattr(args, name) for name in RESUMABLE if getattr(args, name, None) is not None}
         r = train_ppo(cfg, out, resume=args.resume, overrides=overrides, progress=True)
-    except ValueError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except (OSError, RuntimeError) as e:  # the disk, a worker: said in one line, the run folder kept
-        print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
+        print(
+            f"{r['robot']}: return {r['return_mean']:.0f} ± {r['return_std']:.0f} "
+            f"over {r['episodes']} episodes, velocity {r['velocity_mean']:.2f} m/s, "
+            f"fall rate {r['fall_rate']:.0%}, {r['frames']} frames in {r['wall_time_s'] / 60:.1f} min -> "
+            f"{r['policy_path']}"
+        )
+        return 0
+
+    def interrupted() -> str:
+        out = where["out"]
+        if out is None:
+            return ""
         saved = os.path.isfile(os.path.join(out, "checkpoint.pt"))
         what = "checkpoint saved; continue" if saved else "nothing to keep yet; start again"
-        print(f"\ninterrupted: {what} with  python recipes/ppo_train.py --out {out} --resume", file=sys.stderr)
-        return 130
-    print(
-        f"{r['robot']}: return {r['return_mean']:.0f} ± {r['return_std']:.0f} "
-        f"over {r['episodes']} episodes, velocity {r['velocity_mean']:.2f} m/s, "
-        f"fall rate {r['fall_rate']:.0%}, {r['frames']} frames in {r['wall_time_s'] / 60:.1f} min -> {r['policy_path']}"
-    )
-    return 0
+        return f"{what} with  python recipes/ppo_train.py --out {out} --resume"
+
+    return guarded(work, interrupted=interrupted)
 
 
 def train_ppo(

@@ -1,1 +1,37 @@
 """Command lines of the recipes (``recipes/*.py`` are thin wrappers around these)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+
+__all__ = ["guarded", "parse"]
+
+
+def parse(parser: argparse.ArgumentParser, argv: list[str] | None, *, known: bool = False):
+    """``parser.parse_args(argv)`` (``parse_known_args`` with ``known``), or the exit code when
+    argparse has printed the problem or ``--help`` (an ``int``)."""
+    try:
+        return parser.parse_known_args(argv) if known else parser.parse_args(argv)
+    except SystemExit as e:
+        return int(e.code or 0)
+
+
+def guarded(work: Callable[[], int], *, interrupted: Callable[[], str] | str = "") -> int:
+    """Run a command's work and map its failures to exit codes, said in one line on stderr:
+    2 for a bad setting (``ValueError``), 1 for the disk, a worker or the cluster (``OSError``,
+    ``RuntimeError``; the run folder is kept), 130 for Ctrl-C (``interrupted``: what to do next,
+    e.g. the resume command)."""
+    try:
+        return work()
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except (OSError, RuntimeError) as e:
+        print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        hint = interrupted() if callable(interrupted) else interrupted
+        print(f"\ninterrupted{': ' + hint if hint else ''}", file=sys.stderr)
+        return 130

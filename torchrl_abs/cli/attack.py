@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from dataclasses import MISSING, fields
 
 from torchrl_abs.attack.config import BACKENDS, BOUNDS, ENVS, PRESETS, TARGETS, AttackConfig
@@ -106,14 +105,15 @@ def default_out(cfg: AttackConfig) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     from torchrl_abs.attack.run import load_config, run_attack
+    from torchrl_abs.cli import guarded, parse
 
-    try:
-        args = make_parser().parse_args(argv)
-    except SystemExit as e:  # argparse printed the problem (or --help)
-        return int(e.code or 0)
+    args = parse(make_parser(), argv)
+    if isinstance(args, int):
+        return args
     given = sorted(k for k in vars(args) if k != "resume")
-    out = getattr(args, "resume", None) or getattr(args, "out", None)
-    try:
+    where = {"out": getattr(args, "resume", None) or getattr(args, "out", None)}
+
+    def work() -> int:
         if getattr(args, "resume", None):
             if given:
                 flags = ", ".join("--" + k.replace("_", "-") for k in given)
@@ -121,28 +121,21 @@ def main(argv: list[str] | None = None) -> int:
                     f"--resume continues the run with its recorded settings and takes no other option (got {flags}); "
                     "start a new run with another --out to change them"
                 )
-            out = args.resume
-            cfg = load_config(out)
-            resume = True
+            cfg, resume = load_config(args.resume), True
         else:
-            cfg = config_from_args(args).resolved()
-            out = getattr(args, "out", None) or default_out(cfg)
-            resume = False
+            cfg, resume = config_from_args(args).resolved(), False
+            where["out"] = getattr(args, "out", None) or default_out(cfg)
+        out = where["out"]
         result = run_attack(cfg, out, resume=resume, progress=True)
-    except ValueError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except (OSError, RuntimeError) as e:  # the disk, the cluster: said in one line, the run folder kept
-        print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        hint = f": continue with  python recipes/de_attack.py --resume {out}" if out else ""
-        print(f"\ninterrupted{hint}", file=sys.stderr)
-        return 130
-    title = f"{result.robot} {result.attack} attack, eps = {result.eps} ({result.optimizer})"
-    print(
-        f"{title}: clean {result.clean_reward['mean']:.0f} -> attacked {result.attacked_reward['mean']:.0f} "
-        f"({result.reduction_percent:.1f}% reduction; random delta {result.random_reward['mean']:.0f}), "
-        f"search {result.budget['seconds'] / 60:.1f} min, {result.budget['episodes']} episodes -> {out}"
-    )
-    return 0
+        title = f"{result.robot} {result.attack} attack, eps = {result.eps} ({result.optimizer})"
+        print(
+            f"{title}: clean {result.clean_reward['mean']:.0f} -> attacked {result.attacked_reward['mean']:.0f} "
+            f"({result.reduction_percent:.1f}% reduction; random delta {result.random_reward['mean']:.0f}), "
+            f"search {result.budget['seconds'] / 60:.1f} min, {result.budget['episodes']} episodes -> {out}"
+        )
+        return 0
+
+    def interrupted() -> str:
+        return f"continue with  python recipes/de_attack.py --resume {where['out']}" if where["out"] else ""
+
+    return guarded(work, interrupted=interrupted)

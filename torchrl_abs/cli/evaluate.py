@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 
 import torch
@@ -167,29 +166,27 @@ def read_body(path: str, robot: str) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    try:
-        args = make_parser().parse_args(argv)
-    except SystemExit as e:  # argparse printed the problem (or --help)
-        return int(e.code or 0)
-    try:
+    from torchrl_abs.cli import guarded, parse
+
+    args = parse(make_parser(), argv)
+    if isinstance(args, int):
+        return args
+
+    def work() -> int:
         s = evaluate(args, progress=True)
-    except ValueError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except (OSError, RuntimeError) as e:
-        print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
-        return 1
-    mode = "deterministic" if s["deterministic"] else "stochastic"
-    if s["body"]:
-        mode += f", body of {s['body']['source']}"
-    print(
-        f"{s['policy']} ({s['robot']}, {mode}, {s['episodes']} episodes, seed {s['seed']}): "
-        f"return {s['return_mean']:.0f} ± {s['return_std']:.0f} (mean 95% CI [{s['return_ci95'][0]:.0f}, "
-        f"{s['return_ci95'][1]:.0f}]), velocity {s['velocity_mean']:.2f} m/s, "
-        f"falls {s['falls']}/{s['episodes']} = {100 * s['fall_rate']:.1f}% "
-        f"(95% CI [{100 * s['fall_rate_ci95'][0]:.1f}, {100 * s['fall_rate_ci95'][1]:.1f}]%), {s['seconds']:.0f} s"
-    )
-    if args.json:
-        os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
-        write_json(args.json, s)
-    return 0
+        mode = "deterministic" if s["deterministic"] else "stochastic"
+        if s["body"]:
+            mode += f", body of {s['body']['source']}"
+        print(
+            f"{s['policy']} ({s['robot']}, {mode}, {s['episodes']} episodes, seed {s['seed']}): "
+            f"return {s['return_mean']:.0f} ± {s['return_std']:.0f} (mean 95% CI [{s['return_ci95'][0]:.0f}, "
+            f"{s['return_ci95'][1]:.0f}]), velocity {s['velocity_mean']:.2f} m/s, "
+            f"falls {s['falls']}/{s['episodes']} = {100 * s['fall_rate']:.1f}% "
+            f"(95% CI [{100 * s['fall_rate_ci95'][0]:.1f}, {100 * s['fall_rate_ci95'][1]:.1f}]%), {s['seconds']:.0f} s"
+        )
+        if args.json:
+            os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
+            write_json(args.json, s)
+        return 0
+
+    return guarded(work, interrupted="nothing was written; run the command again")

@@ -268,17 +268,14 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    try:
-        args = make_parser().parse_args(argv)
-    except SystemExit as e:  # argparse printed the problem (or --help)
-        return int(e.code or 0)
-    try:
-        summary = run_protocol(args)
-    except ValueError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except (OSError, RuntimeError) as e:
-        print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
-        return 1
-    print(markdown_table(summary))
-    return 0
+    from torchrl_abs.cli import guarded, parse
+
+    args = parse(make_parser(), argv)
+    if isinstance(args, int):
+        return args
+
+    def work() -> int:
+        print(markdown_table(run_protocol(args)))
+        return 0
+
+    return guarded(work, interrupted="run the same command again: finished attacks are reused, a killed one resumed")
