@@ -77,3 +77,8 @@ def test_docs_index_is_the_readme_with_site_links():
     expected = expected.replace("[license](LICENSE)", "license (`LICENSE`)")
     with open(os.path.join(ROOT, "docs", "index.md")) as f:
         assert f.read() == expected, "docs/index.md is made from README.md: run python .ci/sync_docs_index.py"
+
+
+def test_results_index_lists_every_run_folder():
+    done = subprocess.run([sys.executable, os.path.join(ROOT, ".ci", "results_index.py"), "--check"])
+    assert done.returncode == 0, "results/README.md's index is out of date: run python .ci/results_index.py"

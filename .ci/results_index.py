@@ -1,0 +1,97 @@
+"""Write the index of results/README.md: one table row per measured run folder (from its files).
+
+python .ci/results_index.py          # rewrite the index between the markers
+python .ci/results_index.py --check  # exit 1 if it is out of date (the test suite checks it)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RESULTS = os.path.join(ROOT, "results")
+BEGIN, END = "<!-- index: begin (python .ci/results_index.py) -->", "<!-- index: end -->"
+
+
+def _load(path: str):
+    with open(path) as f:
+        return json.load(f)
+
+
+def run_folders() -> list[str]:
+    """Folders (relative to results/) holding an attack's result.json, an evaluation or a comparison."""
+    found = []
+    for dirpath, dirnames, filenames in os.walk(RESULTS):
+        dirnames.sort()
+        rel = os.path.relpath(dirpath, RESULTS)
+        if "result.json" in filenames or "protocol.json" in filenames or "sweep.csv" in filenames:
+            found.append(rel)
+        for name in sorted(filenames):
+            if name == "evaluate.json":
+                found.append(os.path.join(rel, name))
+    return sorted(found)
+
+
+def _policy(label: str) -> str:
+    return label.replace("/work/main/", "")  # files named by absolute path on the machine that measured
+
+
+def _change(reduction: float) -> str:
+    return f"−{reduction:.1f}%" if reduction >= 0 else f"+{-reduction:.1f}%"
+
+
+def row(rel: str) -> str:
+    path = os.path.join(RESULTS, rel)
+    link = f"[`{rel}`]({rel})"
+    if rel.endswith("evaluate.json"):
+        s = _load(path)
+        return (
+            f"| {link} | {_policy(s['policy'])} | evaluation | {s['episodes']} episodes "
+            f"| return {s['return_mean']:.0f}, falls {100 * s['fall_rate']:.1f}% | - |"
+        )
+    if os.path.isfile(os.path.join(path, "sweep.csv")):
+        return f"| {link} | (see its runs) | eps sweep | | `sweep.png` | - |"
+    if os.path.isfile(os.path.join(path, "protocol.json")):
+        s = _load(os.path.join(path, "protocol.json"))
+        names = ", ".join(dict.fromkeys(r["policy"] for r in s["rows"]))
+        return f"| {link} | {names} | robustness comparison | | `table.md`, `protocol.png` | yes |"
+    r = _load(os.path.join(path, "result.json"))
+    b = r["budget"]
+    budget = f"NP {b['pop_size']}, G {b['generations']}, {b['episodes']} episodes"
+    provenance = "yes" if os.path.isfile(os.path.join(path, "run.json")) else "no"
+    what = f"{r['attack']} ε {r['eps']:g} ({r['optimizer']})"
+    clean, attacked = r["clean_reward"]["mean"], r["attacked_reward"]["mean"]
+    numbers = f"{clean:.0f} → {attacked:.0f} ({_change(r['reduction_percent'])})"
+    return f"| {link} | {_policy(r['policy'])} | {what} | {budget} | {numbers} | {provenance} |"
+
+
+def index() -> str:
+    lines = [
+        BEGIN,
+        "| folder | policy | what | budget | clean → attacked | `run.json` |",
+        "|---|---|---|---|---|---|",
+    ]
+    lines += [row(rel) for rel in run_folders()]
+    lines.append(END)
+    return "\n".join(lines)
+
+
+def updated(text: str) -> str:
+    if BEGIN not in text or END not in text:
+        raise SystemExit(f"results/README.md has no index markers ({BEGIN} ... {END})")
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    return head + index() + tail
+
+
+if __name__ == "__main__":
+    readme = os.path.join(RESULTS, "README.md")
+    with open(readme) as f:
+        text = f.read()
+    new = updated(text)
+    if "--check" in sys.argv:
+        sys.exit(0 if new == text else 1)
+    with open(readme, "w") as f:
+        f.write(new)
