@@ -337,7 +337,12 @@ def test_short_training_improves_walker2d(tmp_path):
     assert final > early + 200, (early, final)
 
 
-SHIPPED = [("walker2d", "Walker2d-v5", 6), ("ant", "Ant-v5", 8), ("humanoid", "Humanoid-v5", 17)]
+SHIPPED = [
+    ("walker2d", "Walker2d-v5", 6),
+    ("ant", "Ant-v5", 8),
+    ("humanoid", "Humanoid-v5", 17),
+    ("hopper", "Hopper-v5", 3),
+]
 
 
 @pytest.mark.parametrize(("robot", "gym_id", "act_dim"), SHIPPED)
