@@ -283,26 +283,31 @@ def test_training_refuses_a_folder_that_is_not_its_own(tmp_path, capsys):
     assert sorted(os.listdir(attack)) == ["config.json", "state.pt"]
 
 
-def test_ctrl_c_saves_a_checkpoint_and_prints_the_resume_command(tmp_path):
+@pytest.mark.parametrize("env", ["batched", "parallel"])
+def test_ctrl_c_saves_a_checkpoint_and_prints_the_resume_command(tmp_path, env):
+    """Ctrl-C as a terminal sends it: SIGINT to the whole process group (ParallelEnv workers included)."""
     import signal
     import subprocess
     import sys
     import time
 
     out = tmp_path / "run"
-    argv = [*TINY, "--total-frames", "200000", "--checkpoint-every", "1000", "--out", str(out)]
+    argv = [*TINY, "--total-frames", "200000", "--checkpoint-every", "1000", "--out", str(out), "--env", env]
+    if env == "parallel":
+        argv += ["--num-worlds", "2", "--rollout-steps", "128"]
     proc = subprocess.Popen(
         [sys.executable, os.path.join(ROOT, "recipes", "ppo_train.py"), *argv],
         env={**os.environ, "PYTHONPATH": ROOT},
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        start_new_session=True,  # its own process group, as a terminal's foreground job
     )
     deadline = time.time() + 120
     while time.time() < deadline and not (out / "logs").exists():
         time.sleep(0.2)
-    time.sleep(3.0)  # some iterations in
-    proc.send_signal(signal.SIGINT)
+    time.sleep(3.0 if env == "batched" else 8.0)  # some iterations in
+    os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-2000:]
     assert "--resume" in err and "Traceback" not in err

@@ -71,10 +71,21 @@ def make_train_env(cfg: PPOConfig, episode: dict, sampler: BodySampler | None = 
             cfg.robot, num_worlds=cfg.num_worlds, seed=cfg.seed, attack=cfg.morph_attack, eps=cfg.morph_eps, **episode
         )
         return TransformedEnv(base, BodyRandomization(sampler))
-    make = functools.partial(GymEnv, get_robot(cfg.robot).gym_id, max_episode_steps=cfg.max_episode_steps)
+    make = functools.partial(_make_gym_env, get_robot(cfg.robot).gym_id, cfg.max_episode_steps)
     env = make() if cfg.env == "gym" else ParallelEnv(cfg.num_worlds, EnvCreator(make))
     env.set_seed(cfg.seed)
     return env
+
+
+def _make_gym_env(gym_id: str, max_episode_steps: int) -> GymEnv:
+    """A GymEnv; in a ParallelEnv worker, first make the worker deaf to Ctrl-C: a terminal's
+    SIGINT reaches the whole process group, and the main process stops the workers itself
+    after its checkpoint (a worker killed by it would take the iteration down with it)."""
+    import multiprocessing
+
+    if multiprocessing.current_process().name != "MainProcess":
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return GymEnv(gym_id, max_episode_steps=max_episode_steps)
 
 
 def make_logger(cfg: PPOConfig, out: str):
