@@ -8,6 +8,7 @@ import os
 import numpy as np
 import pytest
 import torch
+from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.envs import TransformedEnv
 
@@ -206,3 +207,55 @@ def test_robustness_refuses_a_folder_that_is_not_its_own(tmp_path, capsys):
     assert robustness.main(["--policy", "a=walker2d", "--out", str(tmp_path / "other"), *TINY_PROTOCOL]) == 2
     assert "is not a run folder" in capsys.readouterr().err
     assert os.listdir(tmp_path / "other") == ["notes.txt"]
+
+
+# ---------------------------------------------------------------- --observe-body
+def test_env_appends_the_scaled_body_to_the_observation():
+    plain = MultiBodyEnv("walker2d", num_worlds=2, attack="length", eps=0.1, seed=0)
+    seen = MultiBodyEnv("walker2d", num_worlds=2, attack="length", eps=0.1, seed=0, body_obs_scale=0.05)
+    assert seen.obs_dim == plain.obs_dim + 7 and seen.observation_spec["observation"].shape[-1] == 24
+    delta = torch.tensor([[0.05] * 7, [-0.1, 0.0, 0.02, 0.0, 0.0, 0.0, 0.1]], dtype=torch.float64)
+    a, b = plain.reset(plain.reset_with_delta(delta)), seen.reset(seen.reset_with_delta(delta))
+    torch.testing.assert_close(b["observation"][:, :17], a["observation"])
+    torch.testing.assert_close(b["observation"][:, 17:], (delta / 0.05).float())  # the scale, not the env's eps
+    action = torch.zeros(2, 6)
+    a, b = plain.step(a.set("action", action)), seen.step(b.set("action", action))
+    torch.testing.assert_close(b["next", "observation"][:, :17], a["next", "observation"])
+    torch.testing.assert_close(b["next", "observation"][:, 17:], (delta / 0.05).float())
+
+
+def test_observe_body_training_and_the_checks_that_follow(tmp_path, capsys):
+    from torchrl_abs.cli import attack, evaluate
+    from torchrl_abs.evaluation import Evaluator
+
+    out = str(tmp_path / "run")
+    argv = [*TINY, "--total-frames", "1024", "--morph", "uniform", "--observe-body", "true", "--out", out]
+    assert training.main(argv) == 0
+    path = os.path.join(out, "policy.pt")
+    policy = load_policy(path)
+    assert policy.policy_spec.body_observation == ("length", 0.05) and policy.policy_spec.obs_dim == 24
+    # the body is an input: the same task observation with another body gives another action
+    obs = torch.zeros(2, 24)
+    obs[1, 17:] = 1.0
+    det = load_policy(path, deterministic=True)
+    actions = det(TensorDict({"observation": obs}, [2]))["action"]
+    assert not torch.allclose(actions[0], actions[1])
+    # evaluated and attacked in its own body-shape space, recorded in the summary
+    js = tmp_path / "e.json"
+    assert evaluate.main(["--policy", path, "--episodes", "2", "--max-episode-steps", "20", "--json", str(js)]) == 0
+    assert json.loads(js.read_text())["policy_info"]["observes_body"] == ["length", 0.05]
+    with pytest.raises(ValueError, match="observes its body's length deltas"):
+        Evaluator("walker2d", policy, attack="thickness", num_worlds=2)
+    capsys.readouterr()
+    bad = tmp_path / "attack"
+    assert attack.main(["--policy", path, "--attack", "thickness", "--no-render", "--out", str(bad)]) == 2
+    assert "observes its body's length deltas" in capsys.readouterr().err and not bad.exists()
+    assert attack.main(["--policy", path, "--env", "serial", "--worlds", "2", "--no-render", "--out", str(bad)]) == 2
+    assert "observes its own body" in capsys.readouterr().err and not bad.exists()
+    assert evaluate.main(["--policy", path, "--episodes", "2", "--env", "serial"]) == 2
+    assert "observes its own body" in capsys.readouterr().err
+
+
+def test_observe_body_needs_randomised_bodies(tmp_path, capsys):
+    assert training.main(["--observe-body", "true", "--out", str(tmp_path / "x")]) == 2
+    assert "observe_body: with morph 'none'" in capsys.readouterr().err

@@ -73,6 +73,8 @@ class PolicyAdapter:
         noise: ``"episode"``, ``"own"`` or ``"none"`` (see the module docstring).
         batch_invariant: an episode's actions do not depend on the other rows of the batch.
         path, sha256: the file the policy was loaded from and its digest (``None`` for objects).
+        body_observation: ``(attack, eps)`` if the policy observes its own body (its observation
+            ends with the body's ``delta / eps``), else ``None``.
     """
 
     robot: str | None = None
@@ -83,6 +85,7 @@ class PolicyAdapter:
     path: str | None = None
     sha256: str | None = None
     kind: str = "policy"
+    body_observation: tuple[str, float] | None = None
 
     def actions(self, observation: torch.Tensor, base_noise: torch.Tensor) -> torch.Tensor:
         raise NotImplementedError
@@ -94,6 +97,7 @@ class PolicyAdapter:
             "batch_invariant": self.batch_invariant,
             "path": self.path,
             "sha256": self.sha256,
+            "observes_body": None if self.body_observation is None else list(self.body_observation),
         }
 
     def check_sizes(self, obs_dim: int, act_dim: int, robot: str) -> None:
@@ -133,6 +137,7 @@ class ActorAdapter(PolicyAdapter):
         spec = getattr(actor, "policy_spec", None)
         self.robot = getattr(actor, "robot", None)
         self.obs_dim, self.act_dim = (spec.obs_dim, spec.act_dim) if spec is not None else (None, None)
+        self.body_observation = getattr(spec, "body_observation", None)
         self.deterministic = bool(deterministic)
         self.noise = "none" if deterministic else "episode"
         self.path, self.sha256 = getattr(actor, "path", None), getattr(actor, "sha256", None)

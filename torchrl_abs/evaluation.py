@@ -102,9 +102,19 @@ class Evaluator:
         follow_body_height: bool = False,
         **task_kwargs,
     ):
+        from torchrl_abs.adapters import as_policy
         from torchrl_abs.morphology import body_model
 
         check_memory(num_worlds, max_episode_steps, body_model(robot).model.nu)
+        self.policy = as_policy(policy, deterministic=deterministic)
+        if self.policy.robot is not None and self.policy.robot != robot:
+            raise ValueError(f"policy is for robot {self.policy.robot!r}, the evaluator for {robot!r}")
+        body = self.policy.body_observation
+        if body is not None and body[0] != attack:
+            raise ValueError(
+                f"attack: the policy observes its body's {body[0]} deltas, so it is evaluated in that space "
+                f"(attack {body[0]!r}), not {attack!r}"
+            )
         self.env = MultiBodyEnv(
             robot,
             num_worlds=num_worlds,
@@ -115,13 +125,9 @@ class Evaluator:
             backend=backend,
             follow_body_height=follow_body_height,
             max_episode_steps=max_episode_steps,
+            body_obs_scale=None if body is None else body[1],
             **task_kwargs,
         )
-        from torchrl_abs.adapters import as_policy
-
-        self.policy = as_policy(policy, deterministic=deterministic)
-        if self.policy.robot is not None and self.policy.robot != robot:
-            raise ValueError(f"policy is for robot {self.policy.robot!r}, the evaluator for {robot!r}")
         self.policy.check_sizes(self.env.obs_dim, self.env.nu, robot)
         self.deterministic = bool(deterministic)
         self.noise = EpisodeNoise(max_episode_steps, self.env.nu)

@@ -89,6 +89,10 @@ class GymEvaluator:
         make = functools.partial(_make_worker, gym_id, robot, attack, eps, self.max_steps)
         self.env = (ParallelEnv if parallel else SerialEnv)(workers, EnvCreator(make) if parallel else make)
         self.policy = as_policy(policy, deterministic=deterministic)
+        if self.policy.body_observation is not None:
+            raise ValueError(
+                "env: the policy observes its own body, which the Gymnasium workers do not show it: use env 'batched'"
+            )
         nu = self.env.action_spec.shape[-1]
         self.policy.check_sizes(self.env.observation_spec["observation"].shape[-1], nu, robot)
         self.noise = EpisodeNoise(self.max_steps, nu)

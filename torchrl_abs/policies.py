@@ -126,6 +126,9 @@ class PolicySpec:
     #: the normaliser outputs 0 for features constant in training (see ObservationNormalizer);
     #: False in policy files written before it existed.
     mute_constant_obs: bool = False
+    #: ``(attack, eps)`` if the policy observes its own body: its observation ends with the body's
+    #: ``delta / eps`` in that body-shape space (``ppo_train --observe-body``); ``None``: it does not.
+    body_observation: tuple[str, float] | None = None
 
     def __post_init__(self):
         if self.activation not in _ACTIVATIONS:
@@ -210,6 +213,7 @@ def save_policy(
             "activation": spec.activation,
             "init_log_std": spec.init_log_std,
             "mute_constant_obs": spec.mute_constant_obs,
+            "body_observation": None if spec.body_observation is None else list(spec.body_observation),
         },
         "actor_state": {k: v.detach().cpu().clone() for k, v in actor.state_dict().items()},
         "config": dict(config or {}),
@@ -349,12 +353,15 @@ def _checked_spec(path: str, payload: dict) -> PolicySpec:
     if [tuple(w.shape) for w in weights] != [(b, a) for a, b in itertools.pairwise(widths)]:
         raise ValueError(f"policy file {path} does not match its architecture (spec {widths}, weights differ)")
     robot = payload["robot"]
+    body = _checked_body_observation(path, s.get("body_observation"))
     try:
         from torchrl_abs.envs import get_task
-        from torchrl_abs.morphology import body_model
+        from torchrl_abs.morphology import BodyShapeSpace, body_model
 
         model = body_model(robot).model
         want_obs, want_act = get_task(robot).obs_dim(model.nq, model.nv, model.nbody), model.nu
+        if body is not None:  # the body's delta follows the task's observation
+            want_obs += BodyShapeSpace(robot, body[0], body[1]).dim
     except ValueError:
         want_obs = want_act = None  # a robot this installation does not know: checked when it runs
     if want_obs is not None and (obs_dim, act_dim) != (want_obs, want_act):
@@ -371,7 +378,23 @@ def _checked_spec(path: str, payload: dict) -> PolicySpec:
         activation=s["activation"],
         init_log_std=float(s.get("init_log_std", -0.5)),
         mute_constant_obs=bool(s.get("mute_constant_obs", False)),
+        body_observation=body,
     )
+
+
+def _checked_body_observation(path: str, value) -> tuple[str, float] | None:
+    if value is None:
+        return None
+    from torchrl_abs.morphology import ATTACKS
+
+    try:
+        attack, eps = value
+        eps = float(eps)
+    except (TypeError, ValueError):
+        raise ValueError(f"policy file {path}: body_observation must be [attack, eps], got {value!r}") from None
+    if attack not in ATTACKS or not 0 < eps < 1:
+        raise ValueError(f"policy file {path}: body_observation must be [one of {list(ATTACKS)}, eps in (0, 1)]")
+    return (attack, eps)
 
 
 def load_policy(

@@ -96,6 +96,13 @@ class PPOConfig:
     morph_pop_size: int = field(default=8, metadata={"help": "adversarial: the attack's population (NP)"})
     morph_generations: int = field(default=4, metadata={"help": "adversarial: the attack's generations"})
     morph_episodes: int = field(default=4, metadata={"help": "adversarial: the attack's episodes per fitness (M)"})
+    observe_body: bool = field(
+        default=False,
+        metadata={
+            "help": "the policy observes its body: delta / morph_eps appended to the observation (with morph "
+            "uniform or adversarial; a deployed robot does not know its manufacturing error, hence off)"
+        },
+    )
 
     @property
     def env_rows(self) -> int:
@@ -181,6 +188,12 @@ class PPOConfig:
                 raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
         if isinstance(self.morph_episodes, bool) or not isinstance(self.morph_episodes, int) or self.morph_episodes < 1:
             raise ValueError(f"morph_episodes must be an integer >= 1, got {self.morph_episodes!r}")
+        if not isinstance(self.observe_body, bool):
+            raise ValueError(f"observe_body must be true or false, got {self.observe_body!r}")
+        if self.observe_body and self.morph == "none":
+            raise ValueError(
+                "observe_body: with morph 'none' every body is the nominal one: use morph uniform or adversarial"
+            )
         if self.morph != "none" and self.env != "batched":
             raise ValueError(f"morph {self.morph!r} gives every training world its own body: it needs env 'batched'")
 

@@ -67,14 +67,23 @@ def make_train_env(cfg: PPOConfig, episode: dict, sampler: BodySampler | None = 
     if cfg.env == "batched":
         if sampler is None:
             return MultiBodyEnv(cfg.robot, num_worlds=cfg.num_worlds, seed=cfg.seed, **episode)
-        base = MultiBodyEnv(
-            cfg.robot, num_worlds=cfg.num_worlds, seed=cfg.seed, attack=cfg.morph_attack, eps=cfg.morph_eps, **episode
-        )
+        base = MultiBodyEnv(cfg.robot, num_worlds=cfg.num_worlds, seed=cfg.seed, **body_settings(cfg), **episode)
         return TransformedEnv(base, BodyRandomization(sampler))
     make = functools.partial(_make_gym_env, get_robot(cfg.robot).gym_id, cfg.max_episode_steps)
     env = make() if cfg.env == "gym" else ParallelEnv(cfg.num_worlds, EnvCreator(make))
     env.set_seed(cfg.seed)
     return env
+
+
+def body_settings(cfg: PPOConfig) -> dict:
+    """The batched env's body-shape settings of a run: its morph space, and the body observation."""
+    if cfg.morph == "none":
+        return {}
+    return {
+        "attack": cfg.morph_attack,
+        "eps": cfg.morph_eps,
+        "body_obs_scale": cfg.morph_eps if cfg.observe_body else None,
+    }
 
 
 def _make_gym_env(gym_id: str, max_episode_steps: int) -> GymEnv:
@@ -238,7 +247,7 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
         env = base_env
     else:
         env = TransformedEnv(base_env, RewardSum())
-    probe = MultiBodyEnv(cfg.robot, num_worlds=1, **episode)  # the robot's observation and action sizes
+    probe = MultiBodyEnv(cfg.robot, num_worlds=1, **body_settings(cfg), **episode)  # observation, action sizes
 
     # ---- models
     low, high = probe.action_spec.low[0], probe.action_spec.high[0]
@@ -251,12 +260,16 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
         activation=cfg.activation,
         init_log_std=cfg.init_log_std,
         mute_constant_obs=True,  # features constant in training (body masses) carry no information
+        body_observation=(cfg.morph_attack, cfg.morph_eps) if cfg.observe_body else None,
     )
     normalizer = ObservationNormalizer(spec.obs_dim, mute_constant=spec.mute_constant_obs)
     actor = make_actor(spec, normalizer)
+    actor.policy_spec = spec  # what the evaluators read (e.g. that it observes its body)
     critic = make_critic(spec, normalizer)
     log_std = actor_log_std(actor)
     probe.close()
+    # a policy that observes its body is evaluated in its own body-shape space (on the clean body)
+    eval_body = {"attack": cfg.morph_attack, "eps": cfg.morph_eps} if cfg.observe_body else {}
     # evaluation on the project's one episode loop (the attack's Evaluator): same seeds every time
     evaluator = Evaluator(
         cfg.robot,
@@ -264,6 +277,7 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
         num_worlds=min(cfg.eval_episodes, 64),
         num_threads=threads,
         max_episode_steps=cfg.max_episode_steps,
+        **eval_body,
     )
 
     # ---- loss, advantage, optimiser
@@ -430,6 +444,7 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
         num_worlds=min(cfg.final_eval_episodes, 64),
         num_threads=threads,
         max_episode_steps=cfg.max_episode_steps,
+        **eval_body,
     )
     final = evaluate_policy(final_evaluator, cfg.final_eval_episodes, seed=cfg.seed + FINAL_SEED_OFFSET)
     final_evaluator.close()

@@ -239,7 +239,15 @@ class AttackConfig:
             except ImportError as e:
                 raise ValueError(str(e)) from None
         if check_policy:
-            cfg = cfg.replace(**_resolve_policy(cfg.policy, cfg.robot))
+            resolved, body = _resolve_policy(cfg.policy, cfg.robot)
+            cfg = cfg.replace(**resolved)
+            if body is not None and body[0] != cfg.attack:
+                raise ValueError(
+                    f"attack: the policy observes its body's {body[0]} deltas, so it is attacked in that space "
+                    f"(attack {body[0]!r}), not {cfg.attack!r}"
+                )
+            if body is not None and cfg.env != "batched":
+                raise ValueError("env: the policy observes its own body, which Gymnasium workers do not show it")
         if check_rendering and cfg.render:
             from torchrl_abs.viz import check_rendering as _check
 
@@ -302,4 +310,7 @@ def _resolve_policy(policy: str | None, robot: str) -> dict:
         policy = canonical_policy_name(policy)
     # missing, corrupt or mismatched: ValueError now. The digest names the exact file: a shipped
     # name moves to a newer policy when one is shipped, and a resumed run must not switch.
-    return {"policy": policy, "policy_sha256": load_policy(policy, robot=robot).sha256}
+    loaded = load_policy(policy, robot=robot)
+    return {"policy": policy, "policy_sha256": loaded.sha256}, getattr(
+        getattr(loaded, "policy_spec", None), "body_observation", None
+    )

@@ -55,6 +55,9 @@ class MultiBodyEnv(EnvBase):
         num_threads: physics threads (default: all CPUs).
         backend: ``"auto"``, ``"batch"`` (``mujoco.batch``) or ``"threads"``; see :mod:`.worlds`.
         dtype: dtype of observations and rewards (physics is float64 throughout).
+        body_obs_scale: if given, the observation ends with each world's ``delta / body_obs_scale``
+            (policies that observe their body, ``ppo_train --observe-body``: the scale is the
+            policy's training eps, whatever this env's ``eps``).
         seed: seed of the reset noise.
         device: TorchRL device of the outputs.
         **task_kwargs: overrides of the task's constants (e.g. ``max_episode_steps=200``).
@@ -72,6 +75,7 @@ class MultiBodyEnv(EnvBase):
         num_threads: int | None = None,
         backend: str = "auto",
         dtype: torch.dtype = torch.float32,
+        body_obs_scale: float | None = None,
         seed: int | None = None,
         device: str | torch.device = "cpu",
         **task_kwargs,
@@ -97,7 +101,10 @@ class MultiBodyEnv(EnvBase):
         )
         m = nominal.model
         self.nq, self.nv, self.nu = m.nq, m.nv, m.nu
-        self.obs_dim = self.task.obs_dim(m.nq, m.nv, m.nbody)
+        if body_obs_scale is not None and not 0 < float(body_obs_scale) < 1:
+            raise ValueError(f"body_obs_scale must be in (0, 1) (a training eps), got {body_obs_scale!r}")
+        self.body_obs_scale = None if body_obs_scale is None else float(body_obs_scale)
+        self.obs_dim = self.task.obs_dim(m.nq, m.nv, m.nbody) + (self.space.dim if self.body_obs_scale else 0)
         self._delta = np.zeros((num_worlds, self.space.dim))
         self._z_range = np.tile(np.asarray(nominal.healthy_z_range(self.task.healthy_z_range), float), (num_worlds, 1))
         self._init_qpos = np.tile(m.qpos0, (num_worlds, 1))
@@ -192,6 +199,12 @@ class MultiBodyEnv(EnvBase):
             self._init_qpos[w] = model.qpos0
             self._body_mass[w] = model.body_mass
 
+    def _observe(self, observation: np.ndarray) -> np.ndarray:
+        """The task's observation, and the body's ``delta / body_obs_scale`` after it if observed."""
+        if self.body_obs_scale is None:
+            return observation
+        return np.concatenate([observation, self._delta / self.body_obs_scale], axis=-1)
+
     def _obs_td(self, observation: np.ndarray, terms: dict[str, np.ndarray] | None) -> dict:
         B = self.batch_size[0]
         info = {k: torch.as_tensor(terms[k] if terms else np.zeros(B)) for k in self.task.info_keys}
@@ -226,7 +239,7 @@ class MultiBodyEnv(EnvBase):
         self._steps[worlds] = 0
         self._done[worlds] = False
         s = self.worlds.state
-        obs = self.task.observation(s)
+        obs = self._observe(self.task.observation(s))
         out = self._obs_td(obs, None)
         zeros = torch.zeros(B, 1, dtype=torch.bool)
         out.update(done=zeros, terminated=zeros.clone(), truncated=zeros.clone())
@@ -263,7 +276,7 @@ class MultiBodyEnv(EnvBase):
         reward = np.where(unstable, 0.0, reward)
         self._steps += 1
         truncated = self._steps >= self.task.max_episode_steps  # as Gymnasium's TimeLimit
-        obs = self.task.observation(s)
+        obs = self._observe(self.task.observation(s))
         if unstable.any():
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
         if active is not None:  # frozen worlds: nothing happened
