@@ -259,3 +259,28 @@ def test_observe_body_training_and_the_checks_that_follow(tmp_path, capsys):
 def test_observe_body_needs_randomised_bodies(tmp_path, capsys):
     assert training.main(["--observe-body", "true", "--out", str(tmp_path / "x")]) == 2
     assert "observe_body: with morph 'none'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        (["mass", 0.05], "body_observation must be"),
+        (["length", 2.0], "body_observation must be"),
+        ("x", "[attack, eps]"),
+    ],
+)
+def test_policy_files_with_a_bad_body_observation_are_refused(tmp_path, value, message):
+    from torchrl_abs.policies import PolicySpec, make_actor, save_policy
+
+    spec = PolicySpec(24, 6, (-1.0,) * 6, (1.0,) * 6, body_observation=("length", 0.05))
+    path = save_policy(tmp_path / "p.pt", make_actor(spec), spec, robot="walker2d")
+    assert load_policy(path).policy_spec.body_observation == ("length", 0.05)
+    payload = torch.load(path, weights_only=True)
+    payload["spec"]["body_observation"] = value
+    torch.save(payload, path)
+    with pytest.raises(ValueError, match=message.replace("[", r"\[")):
+        load_policy(path)
+    payload["spec"]["body_observation"] = None  # 24 entries are then not Walker2d's 17
+    torch.save(payload, path)
+    with pytest.raises(ValueError, match="whose observation has 17"):
+        load_policy(path)
