@@ -231,8 +231,9 @@ def plot(path: str, summary: dict) -> None:
         ax.set_title(f"{summary['robot']}, {summary['attack']}, ε = {eps:g}")
         ax.set_ylabel("episode return")
         ax.grid(axis="y", alpha=0.3)
-    axes[0][0].legend(fontsize=8, loc="lower left")
-    fig.tight_layout()
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(KINDS), fontsize=9, frameon=False)
+    fig.tight_layout(rect=(0, 0.08, 1, 1))  # room for the legend below the axes
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
