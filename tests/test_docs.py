@@ -82,3 +82,61 @@ def test_docs_index_is_the_readme_with_site_links():
 def test_results_index_lists_every_run_folder():
     done = subprocess.run([sys.executable, os.path.join(ROOT, ".ci", "results_index.py"), "--check"])
     assert done.returncode == 0, "results/README.md's index is out of date: run python .ci/results_index.py"
+
+
+def _doc_commands() -> list[tuple[str, str]]:
+    """(where, command) of every ``python recipes/...`` command of the README and the docs, in code
+    blocks (continued lines joined) and in inline code."""
+    files = [os.path.join(ROOT, "README.md")]
+    docs = os.path.join(ROOT, "docs")
+    files += sorted(os.path.join(docs, f) for f in os.listdir(docs) if f.endswith(".md"))
+    out = []
+    for path in files:
+        with open(path) as f:
+            text = f.read()
+        where = os.path.relpath(path, ROOT)
+        for m in re.finditer(r"^```(?:bash|sh)?\n(.*?)^```", text, flags=re.S | re.M):
+            for line in m.group(1).replace("\\\n", " ").split("\n"):
+                if line.strip().startswith("python recipes/"):
+                    out.append((where, line.strip()))
+        for m in re.finditer(r"`(python recipes/[^`\n]+)`", text):
+            out.append((where, m.group(1)))
+    return out
+
+
+def test_every_documented_command_parses():
+    """The flags and values of every recipe command in the docs exist (the commands are not run)."""
+    import contextlib
+    import io
+    import shlex
+
+    from torchrl_abs import ppo, sweep
+    from torchrl_abs.cli import attack, evaluate, robustness
+
+    parsers = {
+        "de_attack.py": attack.make_parser,
+        "evaluate.py": evaluate.make_parser,
+        "ppo_train.py": ppo.make_parser,
+        "robustness.py": robustness.make_parser,
+        "sweep.py": sweep.make_parser,
+    }
+    commands = _doc_commands()
+    assert len(commands) >= 20
+    bad = []
+    for where, line in commands:
+        argv = shlex.split(line, comments=True)
+        script = os.path.basename(argv[1])
+        if script not in parsers:
+            bad.append(f"{where}: {line} (no such recipe)")
+            continue
+        err = io.StringIO()
+        try:
+            with contextlib.redirect_stderr(err):
+                if script == "sweep.py":  # the sweep passes the attack's options on
+                    _, rest = parsers[script]().parse_known_args(argv[2:])
+                    attack.make_parser().parse_args(rest)
+                else:
+                    parsers[script]().parse_args(argv[2:])
+        except SystemExit:
+            bad.append(f"{where}: {line} ({err.getvalue().strip().splitlines()[-1]})")
+    assert not bad, "\n".join(bad)
