@@ -284,3 +284,13 @@ def test_policy_files_with_a_bad_body_observation_are_refused(tmp_path, value, m
     torch.save(payload, path)
     with pytest.raises(ValueError, match="whose observation has 17"):
         load_policy(path)
+
+
+def test_adversarial_training_attacks_a_body_observing_policy(tmp_path):
+    """The in-training attack shows the policy its bodies, as the training env does."""
+    out = str(tmp_path / "run")
+    argv = [*TINY, *ADVERSARIAL, "--observe-body", "true", "--total-frames", "1024", "--out", out]
+    assert training.main(argv) == 0
+    ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
+    assert [e["iteration"] for e in ckpt["morph"]["archive"]["entries"]] == [1, 2]
+    assert load_policy(os.path.join(out, "policy.pt")).policy_spec.body_observation == ("length", 0.05)
