@@ -90,7 +90,9 @@ class PPOConfig:
     morph_share: float = field(
         default=0.5, metadata={"help": "adversarial: share of resets that draw their body from the archive"}
     )
-    morph_every: int = field(default=100, metadata={"help": "adversarial: attack the current policy every N iterations"})
+    morph_every: int = field(
+        default=100, metadata={"help": "adversarial: attack the current policy every N iterations"}
+    )
     morph_archive: int = field(default=16, metadata={"help": "adversarial: bodies kept (the most recent attacks')"})
     morph_optimizer: str = field(default="de", metadata={"help": "adversarial: the attack's optimiser, de or cmaes"})
     morph_pop_size: int = field(default=8, metadata={"help": "adversarial: the attack's population (NP)"})

@@ -50,7 +50,7 @@ def parse_policies(items: list[str]) -> dict[str, str]:
     return policies
 
 
-def _evaluate(policy: str, out: str, episodes: int, body: str | None, max_steps: int) -> dict:
+def _evaluate(policy: str, out: str, episodes: int, body: str | None, max_steps: int, robot: str) -> dict:
     """evaluate.py's summary, cached in ``out``."""
     from torchrl_abs.cli import evaluate
 
@@ -64,7 +64,8 @@ def _evaluate(policy: str, out: str, episodes: int, body: str | None, max_steps:
             == (os.path.abspath(os.path.join(body, "result.json")) if body else None)
         ):
             return s
-    argv = ["--policy", policy, "--episodes", str(episodes), "--max-episode-steps", str(max_steps), "--json", out]
+    argv = ["--policy", policy, "--robot", robot, "--episodes", str(episodes), "--max-episode-steps", str(max_steps)]
+    argv += ["--json", out]
     if body:
         argv += ["--body", body]
     if evaluate.main(argv) != 0:
@@ -108,7 +109,9 @@ def run_protocol(args) -> dict:
     for name in ("clean_episodes", "body_episodes", "max_episode_steps"):
         if getattr(args, name) < 1:
             raise ValueError(f"{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
-    robots = {name: load_policy(p).robot for name, p in policies.items()}
+    robots = {name: load_policy(p, robot=args.robot).robot or args.robot for name, p in policies.items()}
+    if None in robots.values():
+        raise ValueError(f"robot: a policy does not say which robot it is for ({robots}): pass --robot")
     if len(set(robots.values())) != 1:
         raise ValueError(f"policy: all policies must be for one robot, got {robots}")
     robot = next(iter(robots.values()))
@@ -155,6 +158,7 @@ def run_protocol(args) -> dict:
                     args.clean_episodes,
                     None,
                     args.max_episode_steps,
+                    robot,
                 )
                 on_ref = _evaluate(
                     policy,
@@ -162,6 +166,7 @@ def run_protocol(args) -> dict:
                     args.body_episodes,
                     _attack_folder(args.out, reference, args.attack, eps),
                     args.max_episode_steps,
+                    robot,
                 )
                 a = attacks[name]
                 rows.append(
@@ -250,6 +255,9 @@ def make_parser() -> argparse.ArgumentParser:
         default=argparse.SUPPRESS,
         metavar="NAME=POLICY",
         help="a policy to compare (a shipped name or a file), repeated; the first is the reference",
+    )
+    p.add_argument(
+        "--robot", default=None, help="the robot (default: the policy files' own; needed for torchscript: and sb3:)"
     )
     p.add_argument(
         "--out", required=True, default=argparse.SUPPRESS, help="folder of the attacks, evaluations, table and chart"
