@@ -109,7 +109,8 @@ def run_protocol(args) -> dict:
     for name in ("clean_episodes", "body_episodes", "max_episode_steps"):
         if getattr(args, name) < 1:
             raise ValueError(f"{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
-    robots = {name: load_policy(p, robot=args.robot).robot or args.robot for name, p in policies.items()}
+    given = getattr(args, "robot", None)
+    robots = {name: load_policy(p, robot=given).robot or given for name, p in policies.items()}
     if None in robots.values():
         raise ValueError(f"robot: a policy does not say which robot it is for ({robots}): pass --robot")
     if len(set(robots.values())) != 1:
@@ -257,7 +258,9 @@ def make_parser() -> argparse.ArgumentParser:
         help="a policy to compare (a shipped name or a file), repeated; the first is the reference",
     )
     p.add_argument(
-        "--robot", default=None, help="the robot (default: the policy files' own; needed for torchscript: and sb3:)"
+        "--robot",
+        default=argparse.SUPPRESS,
+        help="the robot (default: the policy files' own; needed for torchscript: and sb3:)",
     )
     p.add_argument(
         "--out", required=True, default=argparse.SUPPRESS, help="folder of the attacks, evaluations, table and chart"
