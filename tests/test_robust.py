@@ -123,6 +123,47 @@ def test_adversarial_training_fills_the_archive_and_resumes_it(tmp_path):
     assert load_policy(os.path.join(out, "policy.pt")).config["morph"] == "adversarial"
 
 
+def test_init_from_starts_from_another_runs_weights(tmp_path, capsys):
+    src, out = str(tmp_path / "src"), str(tmp_path / "fine")
+    assert training.main([*TINY, "--total-frames", "512", "--out", src]) == 0
+    # a near-zero learning rate: the fine-tuned weights are the source's (a fresh init is not)
+    argv = [*TINY, "--total-frames", "512", "--morph", "uniform", "--lr", "1e-12", "--seed", "7"]
+    assert training.main([*argv, "--init-from", src, "--out", out]) == 0
+    a = torch.load(os.path.join(src, "checkpoint.pt"), weights_only=True)
+    b = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
+    # the network and the log std (the normaliser's loc/var/count go on updating)
+    weights = [k for k in a["actor"] if not k.endswith((".loc", ".var", ".count"))]
+    assert sum(k.endswith("weight") for k in weights) == 3 and any(k.endswith("log_std") for k in weights)
+    for k in weights:
+        torch.testing.assert_close(b["actor"][k], a["actor"][k], atol=1e-6, rtol=0)
+    for k in (k for k in a["critic"] if k.endswith("weight")):
+        torch.testing.assert_close(b["critic"][k], a["critic"][k], atol=1e-6, rtol=0)
+    count = next(k for k in a["actor"] if k.endswith(".count"))
+    assert b["actor"][count] > a["actor"][count]  # the observation statistics continue
+    assert b["frames"] == 512 and b["iteration"] == 1  # this run's own counters
+    assert b["scaler"]["count"] > a["scaler"]["count"]  # the return statistics continue
+    results = json.loads(open(os.path.join(out, "results.json")).read())
+    assert results["init_from"] == {"path": src, "iteration": 1, "frames": 512, "morph": "none"}
+    assert load_policy(os.path.join(out, "policy.pt")).config["init_from"] == src
+    # a fresh run with another seed starts elsewhere
+    fresh = str(tmp_path / "fresh")
+    assert training.main([*argv, "--out", fresh]) == 0
+    c = torch.load(os.path.join(fresh, "checkpoint.pt"), weights_only=True)
+    assert not torch.allclose(c["actor"][weights[0]], a["actor"][weights[0]])
+    # a network or robot that does not match is refused before anything is written
+    for bad, message in (
+        (["--hidden", "32", "32"], "was trained with hidden [64, 64]; this run has [32, 32]"),
+        (["--robot", "hopper"], "was trained with robot 'walker2d'; this run has 'hopper'"),
+    ):
+        assert training.main([*TINY, *bad, "--init-from", src, "--out", str(tmp_path / "x")]) == 2
+        assert message in capsys.readouterr().err
+        assert not os.path.exists(tmp_path / "x")
+    assert training.main([*TINY, "--init-from", str(tmp_path / "none"), "--out", str(tmp_path / "x")]) == 2
+    assert "is not a training run folder (no such folder)" in capsys.readouterr().err
+    assert training.main([*TINY, "--init-from", out, "--out", out]) == 2
+    assert "this run's own folder" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [

@@ -74,6 +74,14 @@ class PPOConfig:
         default=0, metadata={"help": "physics threads, and torch threads during the update (0: all CPUs)"}
     )
     logger: str = field(default="csv", metadata={"help": "csv | tensorboard | wandb"})
+    init_from: str | None = field(
+        default=None,
+        metadata={
+            "help": "start from the weights of another training run of the same robot and network: its run folder "
+            "(actor, critic, observation normaliser and return scale are loaded; optimiser, schedules and "
+            "frame count start fresh), e.g. to fine-tune a policy with --morph adversarial"
+        },
+    )
     # ---- robust training over body shapes (torchrl_abs.robust)
     morph: str = field(
         default="none",
@@ -163,6 +171,8 @@ class PPOConfig:
             raise ValueError(f"threads must be >= 0 (0: all CPUs), got {self.threads}")
         if self.activation not in ("tanh", "relu", "elu"):
             raise ValueError(f"activation must be one of ['tanh', 'relu', 'elu'], got {self.activation!r}")
+        if self.init_from is not None and (not isinstance(self.init_from, str) or not self.init_from.strip()):
+            raise ValueError(f"init_from must be a training run folder, got {self.init_from!r}")
         self._validate_morph()
         return self
 
@@ -278,6 +288,8 @@ def make_parser() -> argparse.ArgumentParser:
             parser.add_argument(flag, type=int, nargs="+", default=None, help=text)
         elif f.name == "final_log_std":
             parser.add_argument(flag, type=float, default=None, help=text)
+        elif f.name == "init_from":
+            parser.add_argument(flag, type=str, default=None, metavar="RUN", help=text)
         else:
             kind = {"int": int, "float": float, "str": str}[f.type if isinstance(f.type, str) else f.type.__name__]
             extra = {"choices": _CHOICES[f.name]} if f.name in _CHOICES else {}

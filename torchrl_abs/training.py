@@ -205,6 +205,7 @@ def train_ppo(
     ckpt_path = os.path.join(out, "checkpoint.pt")
     cfg = cfg.validate()
     if not resume:
+        init = load_init_state(cfg, out)  # before anything is written
         folder.create(config_to_dict(cfg))
     with folder.lock():  # before anything of a resumed run is read or written
         state, changes = None, []
@@ -226,10 +227,57 @@ def train_ppo(
                     setattr(cfg, name, new)
             cfg.validate()
             write_json(os.path.join(out, "config.json"), config_to_dict(cfg))
-        return _train(cfg, out, ckpt_path, state, changes, progress)
+            init = load_init_state(cfg, out) if state is None else None
+        return _train(cfg, out, ckpt_path, state, changes, progress, init)
 
 
-def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progress: bool) -> dict:
+#: the settings a run started with --init-from must share with the run it starts from (the
+#: network and what it observes)
+INIT_MATCH = ("robot", "hidden", "activation", "observe_body")
+
+
+def load_init_state(cfg: PPOConfig, out: str) -> dict | None:
+    """The checkpoint of ``cfg.init_from`` (``None`` without one), checked against ``cfg``: the same
+    robot, network and observation, else ValueError naming the setting."""
+    if cfg.init_from is None:
+        return None
+    src = cfg.init_from
+    if os.path.basename(src) == "checkpoint.pt":
+        src = os.path.dirname(src) or "."
+    if os.path.abspath(src) == os.path.abspath(out):
+        raise ValueError(f"init_from {cfg.init_from} is this run's own folder: continue a run with --resume")
+    if not os.path.isdir(src):
+        raise ValueError(f"init_from {cfg.init_from} is not a training run folder (no such folder)")
+    folder = RunFolder(src, RUN_KIND)
+    if folder.recorded_kind() != RUN_KIND:
+        raise ValueError(f"init_from {cfg.init_from} is not a training run folder (no ppo run.json)")
+    try:
+        state = folder.load_state("checkpoint.pt")
+    except ValueError as e:
+        raise ValueError(f"init_from: {e}") from None
+    theirs = state["config"]
+    mine = config_to_dict(cfg)
+    names = list(INIT_MATCH)
+    if cfg.observe_body:  # the body observation's layout and scale
+        names += ["morph_attack", "morph_eps"]
+    for name in names:
+        if theirs.get(name) != mine[name]:
+            raise ValueError(
+                f"init_from {cfg.init_from} was trained with {name} {theirs.get(name)!r}; this run has "
+                f"{mine[name]!r}: a run starts only from one with the same {', '.join(names)}"
+            )
+    return {
+        "state": state,
+        "info": {
+            "path": cfg.init_from,
+            "iteration": state["iteration"],
+            "frames": state["frames"],
+            "morph": theirs.get("morph", "none"),
+        },
+    }
+
+
+def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progress: bool, init=None) -> dict:
     torch.manual_seed(cfg.seed)
     # Collection: the physics threads use the cores and the policy sees one small batch per step,
     # so torch gets one thread. The update runs while the physics is idle: it gets all of them
@@ -310,6 +358,15 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
         if bound is not None:  # a lowered cap holds from the resumed iteration on (also for a finished run)
             with torch.no_grad():
                 log_std.clamp_(max=bound)
+        init_info = state.get("init_from")
+    elif init is not None:  # --init-from: the weights and statistics of another run, all else fresh
+        actor.load_state_dict(init["state"]["actor"])
+        critic.load_state_dict(init["state"]["critic"])
+        theirs = init["state"]["scaler"]
+        scaler.load_state_dict({**theirs, "ret": torch.zeros_like(scaler.ret)})  # running returns restart
+        init_info = init["info"]
+    else:
+        init_info = None
 
     def checkpoint() -> None:
         payload = {
@@ -325,6 +382,7 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
             "changes": changes,
             "torch_rng": torch.get_rng_state(),
             "morph": None if sampler is None else sampler.state_dict(),
+            "init_from": init_info,
         }
         RunFolder(out, RUN_KIND).save_state("checkpoint.pt", payload)
         write_history(out, history)
@@ -451,6 +509,8 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
     # settings changed by --resume (iteration: where the change took effect): with them the
     # config above reproduces the run
     results = {**final, "frames": frames, "wall_time_s": wall, "iterations": iteration, "resumes": changes}
+    if init_info is not None:  # frames and wall time above are this run's own
+        results["init_from"] = init_info
     policy_path = os.path.join(out, "policy.pt")
     save_policy(policy_path, actor, spec, robot=cfg.robot, config=config_to_dict(cfg), results=results)
     write_json(os.path.join(out, "results.json"), results)
