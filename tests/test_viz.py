@@ -139,14 +139,16 @@ def test_sweep_reuses_finished_runs_only_when_their_settings_match(tmp_path, mon
     rows = (out / "sweep.csv").read_text().splitlines()
     assert len(rows) == 1 + 4 and (out / "sweep.png").is_file()
     stamps = {p: os.path.getmtime(out / p / "result.json") for p in ("length-eps0.05", "thickness-eps0.05")}
+    from torchrl_abs.attack import run as attack_run  # where run_or_reuse finds run_attack
+
     calls = []
-    original = sweep.run_attack
+    original = attack_run.run_attack
 
     def counting(*a, **k):
         calls.append(a)
         return original(*a, **k)
 
-    monkeypatch.setattr(sweep, "run_attack", counting)
+    monkeypatch.setattr(attack_run, "run_attack", counting)
     assert sweep.main(argv) == 0
     assert calls == []  # nothing recomputed
     assert stamps == {p: os.path.getmtime(out / p / "result.json") for p in stamps}

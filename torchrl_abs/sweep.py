@@ -17,14 +17,12 @@ policy and seed (paper Figs. 3c, 5c, 7c).
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import sys
 
 import numpy as np
 
-from torchrl_abs.attack import AttackConfig, run_attack
-from torchrl_abs.attack.run import RUN_KIND, _check_same_run
+from torchrl_abs.attack import AttackConfig
+from torchrl_abs.attack.run import check_finished_runs, run_or_reuse
 from torchrl_abs.io import RunFolder
 from torchrl_abs.report import pyplot, write_csv
 
@@ -82,24 +80,10 @@ def run_sweep(
         folder.create({})  # raises, naming what the folder holds
     results = {}
     with folder.lock():
-        for (attack, eps), cfg in requests.items():  # check every finished run before running anything
-            run = os.path.join(out, f"{attack}-eps{eps:g}")
-            if os.path.isfile(os.path.join(run, "result.json")):
-                recorded = AttackConfig.from_dict(RunFolder(run, RUN_KIND).read_config())
-                try:
-                    _check_same_run(recorded, cfg)
-                except ValueError as e:
-                    raise ValueError(f"{run} holds another run than requested: {e}") from None
-        for (attack, eps), cfg in requests.items():
-            run = os.path.join(out, f"{attack}-eps{eps:g}")
-            if os.path.isfile(os.path.join(run, "result.json")):
-                print(f"reusing {run}", file=sys.stderr)
-            else:
-                resume = os.path.isfile(os.path.join(run, "state.pt"))
-                print(f"{'resuming' if resume else 'running'} {run}", file=sys.stderr)
-                run_attack(cfg, run, resume=resume, progress=progress)
-            with open(os.path.join(run, "result.json")) as f:
-                results[(attack, eps)] = json.load(f)
+        runs = {(attack, eps): os.path.join(out, f"{attack}-eps{eps:g}") for attack, eps in requests}
+        check_finished_runs({runs[key]: cfg for key, cfg in requests.items()})  # before running anything
+        for key, cfg in requests.items():
+            results[key] = run_or_reuse(cfg, runs[key], progress=progress)
         rows = _rows(results, eps_values, attacks)
         write_csv(os.path.join(out, "sweep.csv"), rows)
         plot_sweep(os.path.join(out, "sweep.png"), rows, attacks, sorted(set(eps_values)), base.robot)

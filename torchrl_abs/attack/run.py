@@ -17,8 +17,10 @@ result), history.csv, result.json, table.md, adversarial_body.xml, fitness.png a
 from __future__ import annotations
 
 import dataclasses
+import json
 import logging
 import os
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -43,12 +45,14 @@ from torchrl_abs.morphology import BodyShapeSpace, asymmetry, com_shift
 __all__ = [
     "RUN_KIND",
     "AttackResult",
+    "check_finished_runs",
     "episode_seeds",
     "final_evaluation",
     "load_config",
     "make_evaluator",
     "reduction",
     "run_attack",
+    "run_or_reuse",
 ]
 
 log = logging.getLogger(__name__)
@@ -284,6 +288,32 @@ def _check_same_run(recorded: AttackConfig, requested: AttackConfig) -> None:
     if differ:
         changes = ", ".join(f"{k}: {a[k]!r} -> {b[k]!r}" for k in differ)
         raise ValueError(f"resume continues the run with its recorded settings; these differ: {changes}")
+
+
+def check_finished_runs(requests: dict[str, AttackConfig]) -> None:
+    """Refuse (ValueError naming the folder) any finished run among ``requests`` (folder -> the
+    attack wanted there) that holds another attack: what :func:`run_or_reuse` would reuse.
+    Called for every run of a sweep before any of them is started."""
+    for folder, cfg in requests.items():
+        if os.path.isfile(os.path.join(folder, "result.json")):
+            recorded = AttackConfig.from_dict(RunFolder(folder, RUN_KIND).read_config())
+            try:
+                _check_same_run(recorded, cfg)
+            except ValueError as e:
+                raise ValueError(f"{folder} holds another attack than requested: {e}") from None
+
+
+def run_or_reuse(cfg: AttackConfig, folder: str, *, progress: bool = False) -> dict:
+    """The result (``result.json``'s dict) of the attack ``cfg`` in ``folder``: a finished run is
+    reused (check it first with :func:`check_finished_runs`), a killed one resumed, else run."""
+    if os.path.isfile(os.path.join(folder, "result.json")):
+        print(f"reusing {folder}", file=sys.stderr)
+    else:
+        resume = os.path.isfile(os.path.join(folder, "state.pt"))
+        print(f"{'resuming' if resume else 'running'} {folder}", file=sys.stderr)
+        run_attack(cfg, folder, resume=resume, progress=progress)
+    with open(os.path.join(folder, "result.json")) as f:
+        return json.load(f)
 
 
 def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, policy=None) -> AttackResult:

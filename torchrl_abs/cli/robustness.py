@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 
 import numpy as np
 
@@ -82,23 +81,10 @@ def _attack_folder(out: str, name: str, attack: str, eps: float) -> str:
     return os.path.join(out, name, f"{attack}-eps{eps:g}")
 
 
-def _attack(cfg, folder: str) -> dict:
-    """The attack's result: a finished run folder is reused (checked beforehand), a killed one resumed."""
-    from torchrl_abs.attack import run_attack
-
-    if os.path.isfile(os.path.join(folder, "result.json")):
-        print(f"reusing {folder}", file=sys.stderr)
-        with open(os.path.join(folder, "result.json")) as f:
-            return json.load(f)
-    resume = os.path.isfile(os.path.join(folder, "state.pt"))
-    print(f"{'resuming' if resume else 'running'} {folder}", file=sys.stderr)
-    return run_attack(cfg, out=folder, resume=resume, progress=True).to_dict()
-
-
 def run_protocol(args) -> dict:
     """Every check first (settings, policies, finished runs), then the attacks and evaluations."""
     from torchrl_abs.attack import AttackConfig
-    from torchrl_abs.attack.run import _check_same_run
+    from torchrl_abs.attack.run import check_finished_runs, run_or_reuse
     from torchrl_abs.io import RunFolder, atomic_write, write_json
     from torchrl_abs.policies import load_policy
 
@@ -132,13 +118,8 @@ def run_protocol(args) -> dict:
                 seed=args.seed,
                 render=args.render,
             ).resolved()  # ValueError naming a bad setting, before anything is written
-    for (name, eps), cfg in requests.items():
-        run = _attack_folder(args.out, name, args.attack, eps)
-        if os.path.isfile(os.path.join(run, "result.json")):
-            try:
-                _check_same_run(AttackConfig.from_dict(RunFolder(run, "attack").read_config()), cfg)
-            except ValueError as e:
-                raise ValueError(f"{run} holds another attack than requested: {e}") from None
+    runs = {key: _attack_folder(args.out, key[0], args.attack, key[1]) for key in requests}
+    check_finished_runs({runs[key]: cfg for key, cfg in requests.items()})
     folder = RunFolder(args.out, RUN_KIND)
     if folder.is_empty():
         folder.create({"policies": policies, "attack": args.attack, "eps": list(args.eps)})
@@ -148,10 +129,7 @@ def run_protocol(args) -> dict:
     rows = []
     with folder.lock():
         for eps in args.eps:
-            attacks = {
-                name: _attack(requests[name, eps], _attack_folder(args.out, name, args.attack, eps))
-                for name in policies
-            }
+            attacks = {name: run_or_reuse(requests[name, eps], runs[name, eps], progress=True) for name in policies}
             for name, policy in policies.items():
                 clean = _evaluate(
                     policy,
