@@ -101,6 +101,7 @@ def test_registration_errors_name_the_robot_and_the_file(tmp_path):
             "part_names names geoms the MJCF does not have",
         ),
         (Robot(name="x4", xml_path=str(good), task=task), "task z_index = 9 is outside qpos (nq = 4)"),
+        (Robot(name="x5", xml_path=str(good), arena_bytes=100), "arena_bytes must be an integer in [16 KiB, 64 GiB]"),
     ]
     for robot, message in cases:
         with pytest.raises(ValueError, match=pytest.importorskip("re").escape(message)):
@@ -108,6 +109,11 @@ def test_registration_errors_name_the_robot_and_the_file(tmp_path):
         assert robot.name not in robots.robot_names()
     with pytest.raises(ValueError, match="already registered"):
         register_robot(robots.get_robot("walker2d"))
+    # a robot's own arena size reaches every world's model
+    from torchrl_abs.morphology.body import BodyModel
+
+    sized = Robot(name="x6", xml_path=str(good), arena_bytes=1 << 16)
+    assert BodyModel(sized).build().model.narena == 1 << 16
 
 
 def test_register_names_a_module_that_is_missing(capsys):

@@ -108,3 +108,111 @@ def test_c_step_loop_is_built_into_the_cache_and_falls_back_without_a_compiler(t
         assert _native.load() is None
     finally:
         _native.load.cache_clear()
+
+
+# ---------------------------------------------------------------- the MjData arena
+def _box_pile(memory: str, boxes: int = 8) -> mujoco.MjModel:
+    """Boxes on a floor and a motor: each contact and constraint takes arena memory."""
+    bodies = "".join(
+        f'<body pos="{0.3 * i} 0 0.1"><freejoint/><geom type="box" size=".1 .1 .1"/></body>' for i in range(boxes)
+    )
+    return mujoco.MjModel.from_xml_string(
+        f'<mujoco><size memory="{memory}"/><worldbody><geom type="plane" size="5 5 .1"/>{bodies}'
+        '<body><joint name="s" type="slide"/><geom size=".01" pos="9 9 9"/></body></worldbody>'
+        '<actuator><motor joint="s"/></actuator></mujoco>'
+    )
+
+
+BACKENDS = [{"backend": "batch"}, {"backend": "threads", "native": True}, {"backend": "threads", "native": False}]
+
+
+@pytest.mark.parametrize("backend", BACKENDS, ids=["batch", "native", "python"])
+@pytest.mark.parametrize("boxes", [4, 8], ids=["constraints-full", "contacts-full"])
+def test_a_world_out_of_arena_memory_stops_the_run(backend, boxes):
+    from torchrl_abs.envs.worlds import ArenaOverflowError, make_worlds
+
+    if backend.get("native"):
+        _native_or_skip()
+    ample, tight = _box_pile("1M", boxes), _box_pile("12K", boxes)
+    for model, overflows in ((ample, False), (tight, True)):
+        worlds = make_worlds(model, 4, num_threads=2, **backend)
+        qpos, qvel = np.tile(model.qpos0, (4, 1)), np.zeros((4, model.nv))
+
+        def run(worlds=worlds, qpos=qpos, qvel=qvel, model=model):
+            worlds.reset(np.arange(4), qpos, qvel)
+            for _ in range(20):
+                worlds.step(np.zeros((4, model.nu)), 5)
+
+        if not overflows:  # the same scene with room: no error, the boxes rest on the floor
+            run()
+            assert np.all(np.abs(worlds.state["qpos"][:, 2] - 0.1) < 0.01)
+            continue
+        with pytest.raises(ArenaOverflowError, match=r"ran out of MuJoCo arena memory \(12288 bytes per world\)"):
+            run()
+        worlds.close()
+
+
+def test_a_full_stack_in_the_batch_is_an_arena_overflow():
+    """A solver stack overflow stops the batch's simulation (mujoco.batch.SimulationError)."""
+    from torchrl_abs.envs.worlds import ArenaOverflowError, BatchWorlds
+
+    bodies = "".join(
+        f'<body pos="{0.05 * i} 0 {1 + 0.3 * i}"><freejoint/><geom type="box" size=".1 .1 .1"/></body>'
+        for i in range(30)
+    )
+    model = mujoco.MjModel.from_xml_string(
+        f'<mujoco><size memory="20K"/><worldbody><geom type="plane" size="5 5 .1"/>{bodies}'
+        '<body><joint name="s" type="slide"/><geom size=".01" pos="9 9 9"/></body></worldbody>'
+        '<actuator><motor joint="s"/></actuator></mujoco>'
+    )
+    worlds = BatchWorlds(model, 4, num_threads=2)
+    worlds.reset(np.arange(4), np.tile(model.qpos0, (4, 1)), np.zeros((4, model.nv)))
+    with pytest.raises(ArenaOverflowError, match="arena memory"):
+        for _ in range(300):
+            worlds.step(np.zeros((4, model.nu)), 5)
+
+
+@pytest.mark.parametrize("robot", ["walker2d", "hopper", "halfcheetah", "dmc-walker", "ant", "humanoid"])
+def test_builtin_robots_use_a_small_fraction_of_their_arena(robot):
+    """The built-in robots' worlds get 1 MiB of arena instead of MuJoCo's 6-15 MB default: a body
+    at the edge of a 10% attack flailing with random full-scale controls until it lies on the floor
+    (the most contacts these tasks see) uses a small part of it."""
+    from torchrl_abs.morphology.body import body_model
+    from torchrl_abs.robots import BUILTIN_ARENA_BYTES
+
+    space = BodyShapeSpace(robot, "both", eps=0.1)
+    model = space.apply(np.full(space.dim, 0.1))
+    default = mujoco.MjSpec.from_file(body_model(robot).xml_path).compile().narena
+    assert model.narena == BUILTIN_ARENA_BYTES < default / 5  # MuJoCo: 6 MB (HalfCheetah) to 15 MB
+    data, rng, contacts = mujoco.MjData(model), np.random.default_rng(0), 0
+    for _ in range(400):
+        data.ctrl[:] = rng.uniform(model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1])
+        mujoco.mj_step(model, data, 5)
+        contacts = max(contacts, data.ncon)
+    assert contacts > 0  # it touched the floor
+    assert data.maxuse_arena < BUILTIN_ARENA_BYTES / 8, data.maxuse_arena
+    assert data.warning[mujoco.mjtWarning.mjWARN_CONTACTFULL].number == 0
+
+
+@pytest.mark.parametrize("kind", ["python", "ctypes"])
+def test_other_warnings_reach_the_hook_installed_before(kind):
+    """The overflow watch hands MuJoCo's other warnings to the user's own hook (dm_control installs
+    a ctypes one) and puts it back after each call."""
+    import ctypes
+
+    from torchrl_abs.envs.worlds import BatchWorlds
+
+    seen = []
+    hook = (
+        seen.append if kind == "python" else ctypes.CFUNCTYPE(None, ctypes.c_char_p)(lambda m: seen.append(m.decode()))
+    )
+    before = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(hook)
+    try:
+        model = _box_pile("1M", 1)
+        worlds = BatchWorlds(model, 2, num_threads=2)
+        worlds.reset(np.arange(2), np.tile(model.qpos0, (2, 1)), np.full((2, model.nv), 1e12))  # unstable
+        assert any("QVEL" in m for m in seen)
+        assert mujoco.get_mju_user_warning() is hook
+    finally:
+        mujoco.set_mju_user_warning(before)

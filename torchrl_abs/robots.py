@@ -82,6 +82,11 @@ class Robot:
             can be drawn and exported, not simulated, trained or attacked).
         paper_pop_size: the DE population size of the paper's experiments (2 x its thickness
             dimensions); ``None``: the attack uses 2 x the dimensions of the searched space.
+        arena_bytes: the MuJoCo arena of each world's ``MjData`` (contacts, constraints and the
+            solver's stack), in bytes; it overrides the MJCF's ``<size memory>``. ``None``: the
+            MJCF's own, else MuJoCo's default (6-15 MB for the built-in robots, of which their tasks
+            touch under 50 KB). A world that runs out of it stops the run with
+            :class:`~torchrl_abs.envs.worlds.ArenaOverflowError`, never silently.
     """
 
     name: str
@@ -91,6 +96,7 @@ class Robot:
     exclude_geoms: tuple[str, ...] = ()
     task: Callable[..., object] | None = None
     paper_pop_size: int | None = None
+    arena_bytes: int | None = None
 
     def make_task(self, **overrides):
         """The robot's task with keyword overrides of its constants (ValueError without one)."""
@@ -107,6 +113,10 @@ class Robot:
     def display_name(self, geom_name: str) -> str:
         return self.part_names.get(geom_name, geom_name.replace("_", " "))
 
+
+#: the arena of the built-in robots' worlds: their tasks use 5-45 KB of it (measured by tests/test_worlds.py
+#: on falling bodies at the edge of a 10% attack); MuJoCo's default would reserve 6-15 MB per world
+BUILTIN_ARENA_BYTES = 1 << 20
 
 # Gymnasium's Walker2d names its first leg "thigh/leg/foot" and the second "*_left"; the
 # paper (Table I) calls the first one the right leg.
@@ -125,6 +135,7 @@ WALKER2D = Robot(
         "leg_left_geom": "left leg",
         "foot_left_geom": "left foot",
     },
+    arena_bytes=BUILTIN_ARENA_BYTES,
 )
 
 # The paper's Table II follows Gymnasium's body names front_left_leg, front_right_leg,
@@ -151,6 +162,7 @@ ANT = Robot(
         "rightback_leg_geom": "right back leg",
         "fourth_ankle_geom": "right back foot",
     },
+    arena_bytes=BUILTIN_ARENA_BYTES,
 )
 
 HUMANOID = Robot(
@@ -178,6 +190,7 @@ HUMANOID = Robot(
         "left_larm": "left lower arm",
         "left_hand": "left hand",
     },
+    arena_bytes=BUILTIN_ARENA_BYTES,
 )
 
 DMC_WALKER = Robot(
@@ -195,6 +208,7 @@ DMC_WALKER = Robot(
         "left_leg": "left leg",
         "left_foot": "left foot",
     },
+    arena_bytes=BUILTIN_ARENA_BYTES,
 )
 
 # Gymnasium's Hopper-v5 and HalfCheetah-v5: the same LocomotionTask as the others, registered the
@@ -205,6 +219,7 @@ HOPPER = Robot(
     gym_id="Hopper-v5",
     task=_task("Hopper-v5"),
     part_names={"torso_geom": "torso", "thigh_geom": "thigh", "leg_geom": "leg", "foot_geom": "foot"},
+    arena_bytes=BUILTIN_ARENA_BYTES,
 )
 
 HALF_CHEETAH = Robot(
@@ -222,6 +237,7 @@ HALF_CHEETAH = Robot(
         "fshin": "front shin",
         "ffoot": "front foot",
     },
+    arena_bytes=BUILTIN_ARENA_BYTES,
 )
 
 _REGISTRY: dict[str, Robot] = {r.name: r for r in (WALKER2D, ANT, HUMANOID, DMC_WALKER, HOPPER, HALF_CHEETAH)}
@@ -276,6 +292,9 @@ def validate_robot(robot: Robot) -> None:
     except FileNotFoundError as e:
         raise ValueError(str(e)) from None
     where = f"robot {robot.name!r} ({path})"
+    arena = robot.arena_bytes
+    if arena is not None and (isinstance(arena, bool) or not isinstance(arena, int) or not 1 << 14 <= arena <= 1 << 36):
+        raise ValueError(f"{where}: arena_bytes must be an integer in [16 KiB, 64 GiB] (or None), got {arena!r}")
     try:
         model = mujoco.MjSpec.from_file(path).compile()
     except Exception as e:  # mujoco raises ValueError for parse and compile errors

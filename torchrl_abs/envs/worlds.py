@@ -20,6 +20,7 @@ Humanoid). Two back ends give the same physics bit for bit:
 from __future__ import annotations
 
 import ctypes
+import logging
 import os
 from concurrent.futures import ThreadPoolExecutor
 
@@ -29,7 +30,9 @@ import numpy as np
 
 from torchrl_abs.envs import _native
 
-__all__ = ["BatchWorlds", "ThreadWorlds", "WorldPool", "make_worlds"]
+__all__ = ["ArenaOverflowError", "BatchWorlds", "ThreadWorlds", "WorldPool", "make_worlds"]
+
+_log = logging.getLogger(__name__)
 
 _STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 #: Every world's clock starts here at reset. MuJoCo resets a diverging simulation, clock
@@ -37,6 +40,61 @@ _STAGE_VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
 #: steps taken since this start marks the world unstable. Nothing in a locomotion model
 #: depends on time, so the offset does not change the physics (the oracle tests check it).
 CLOCK_START = 1000.0
+
+
+class ArenaOverflowError(RuntimeError):
+    """A world ran out of its MuJoCo arena (``<size memory>``, ``Robot.arena_bytes``).
+
+    MuJoCo would go on with contacts or constraints dropped (a warning, and wrong physics) or
+    stop the world (stack overflow): either way the episode's numbers are not the task's.
+    """
+
+
+#: in MuJoCo's warnings for a full arena (mjWARN_CONTACTFULL, mjWARN_CNSTRFULL)
+_ARENA_TEXT = "arena memory"
+
+
+class _ArenaWatch:
+    """For one step call, a MuJoCo warning hook that records arena overflows (from any thread:
+    the C loops' threads call it too); other warnings go to the hook installed before, else to
+    this module's logger (not into a MUJOCO_LOG.TXT in the working directory)."""
+
+    __slots__ = ("_prev", "hits")
+
+    def __enter__(self) -> _ArenaWatch:
+        self.hits: list[str] = []
+        self._prev = mujoco.get_mju_user_warning()
+        mujoco.set_mju_user_warning(self._hook)
+        return self
+
+    def _hook(self, message: str) -> None:
+        # MuJoCo calls this from its threads: it must never raise
+        if _ARENA_TEXT in message:
+            self.hits.append(message)
+            return
+        if self._prev is not None:
+            try:  # a Python hook takes str; a ctypes one (dm_control installs one) takes bytes
+                self._prev(message.encode() if isinstance(self._prev, ctypes._CFuncPtr) else message)
+                return
+            except Exception:
+                pass
+        _log.debug("MuJoCo warning: %s", message)
+
+    def __exit__(self, *exc) -> None:
+        mujoco.set_mju_user_warning(self._prev)
+
+    def check(self, models) -> None:
+        if self.hits:
+            raise _overflow(models, self.hits[0])
+
+
+def _overflow(models, message: str) -> ArenaOverflowError:
+    sizes = sorted({int(m.narena) for m in models})
+    return ArenaOverflowError(
+        f"a world ran out of MuJoCo arena memory ({' / '.join(map(str, sizes))} bytes per world): "
+        f"{message.strip()} Its physics would no longer be the task's. Give the robot a larger arena: "
+        'Robot(arena_bytes=...) when registering it, or <size memory="..."/> in its MJCF.'
+    )
 
 
 class ThreadWorlds:
@@ -162,15 +220,17 @@ class ThreadWorlds:
             worlds: (n,) world indices.
             qpos: (n, nq) and qvel: (n, nv) initial state.
         """
-        for k, w in enumerate(worlds):
-            m, d = self.models[w], self.datas[w]
-            mujoco.mj_resetData(m, d)
-            d.qpos[:] = qpos[k]
-            d.qvel[:] = qvel[k]
-            d.time = self._clock[w] = CLOCK_START
-            mujoco.mj_forward(m, d)
-            self.unstable[w] = False
-            self._copy_out(w)
+        with _ArenaWatch() as watch:
+            for k, w in enumerate(worlds):
+                m, d = self.models[w], self.datas[w]
+                mujoco.mj_resetData(m, d)
+                d.qpos[:] = qpos[k]
+                d.qvel[:] = qvel[k]
+                d.time = self._clock[w] = CLOCK_START
+                mujoco.mj_forward(m, d)
+                self.unstable[w] = False
+                self._copy_out(w)
+        watch.check(self.models)
 
     def _step_chunk(self, worlds: np.ndarray, ctrl: np.ndarray, nstep: int, stage: int) -> None:
         post, step1 = self.post_constraint, stage >= _STAGE_VEL
@@ -199,17 +259,16 @@ class ThreadWorlds:
         worlds = np.arange(self.num_worlds) if worlds is None else np.asarray(worlds)
         if len(worlds) == 0:
             return
-        if self.native:
-            self._step_native(worlds, ctrl, nstep, stage)
-            _flag_non_finite(self.state, self.unstable, worlds)
-            return
-        if self._pool is None or len(worlds) < 2 * self.num_threads:
-            self._step_chunk(worlds, ctrl, nstep, stage)
-            _flag_non_finite(self.state, self.unstable, worlds)
-            return
-        chunks = np.array_split(worlds, self.num_threads)
-        for f in [self._pool.submit(self._step_chunk, c, ctrl, nstep, stage) for c in chunks]:
-            f.result()
+        with _ArenaWatch() as watch:
+            if self.native:
+                self._step_native(worlds, ctrl, nstep, stage)
+            elif self._pool is None or len(worlds) < 2 * self.num_threads:
+                self._step_chunk(worlds, ctrl, nstep, stage)
+            else:
+                chunks = np.array_split(worlds, self.num_threads)
+                for f in [self._pool.submit(self._step_chunk, c, ctrl, nstep, stage) for c in chunks]:
+                    f.result()
+        watch.check(self.models)
         _flag_non_finite(self.state, self.unstable, worlds)
 
     def _step_native(self, worlds: np.ndarray, ctrl: np.ndarray, nstep: int, stage: int) -> None:
@@ -285,24 +344,42 @@ class BatchWorlds:
         self.state["qvel"][worlds] = qvel
         self._time[worlds] = CLOCK_START
         self._clock[worlds] = CLOCK_START
-        self._batch.forward(worlds)
+        self._run_batch(lambda: self._batch.forward(worlds))
         self.unstable[worlds] = False
 
     def step(self, ctrl: np.ndarray, nstep: int, worlds: np.ndarray | None = None, stage: int = 0) -> None:
         self._sync_models()
         if worlds is None:
             self._ctrl[:] = ctrl
-            self._batch.step(nstep=nstep, stage=stage)
+            self._step_batch(None, nstep, stage)
             self._clock += nstep * self._timestep
             self.unstable[:] = ~np.isclose(self._time, self._clock, rtol=0, atol=1e-6)
             _flag_non_finite(self.state, self.unstable, np.arange(self.num_worlds))
             return
         worlds = np.asarray(worlds, dtype=np.int64)
         self._ctrl[worlds] = ctrl[worlds]
-        self._batch.step(worlds, nstep=nstep, stage=stage)
+        self._step_batch(worlds, nstep, stage)
         self._clock[worlds] += nstep * self._timestep[worlds]
         self.unstable[worlds] = ~np.isclose(self._time[worlds], self._clock[worlds], rtol=0, atol=1e-6)
         _flag_non_finite(self.state, self.unstable, worlds)
+
+    def _step_batch(self, worlds: np.ndarray | None, nstep: int, stage: int) -> None:
+        if worlds is None:
+            self._run_batch(lambda: self._batch.step(nstep=nstep, stage=stage))
+        else:
+            self._run_batch(lambda: self._batch.step(worlds, nstep=nstep, stage=stage))
+
+    def _run_batch(self, call) -> None:
+        """A batch call, watched for arena overflows (a warning, or the stack error that stops
+        a simulation)."""
+        try:
+            with _ArenaWatch() as watch:
+                call()
+        except mujoco.batch.SimulationError as e:
+            if "mj_stackAlloc" in str(e):
+                raise _overflow(self.models, str(e).replace("\n", " ")) from None
+            raise
+        watch.check(self.models)
 
 
 WorldPool = ThreadWorlds | BatchWorlds

@@ -136,6 +136,9 @@ class BodyModel:
         self.robot = get_robot(robot)
         self.xml_path = self.robot.resolve_xml_path()
         self._spec = mujoco.MjSpec.from_file(self.xml_path)  # never edited
+        if self.robot.arena_bytes is not None:  # every world's MjData arena (see Robot.arena_bytes)
+            self._spec.memory = int(self.robot.arena_bytes)
+            self._spec.nstack = -1  # the older way to size it (HalfCheetah's MJCF): one of the two
         self.model = self._spec.copy().compile()
         self._check_supported()
         self.parts = self._find_parts()
