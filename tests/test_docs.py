@@ -66,6 +66,15 @@ def test_every_recipe_help_shows_real_defaults():
     for main in (attack.main, evaluate.main, training.main, sweep.main, robustness.main):
         text = _help(main)
         assert "default: None" not in text and "(default: None" not in text, main.__module__
+    import argparse
+
+    from torchrl_abs import ppo
+    from torchrl_abs.cli import attack as attack_cli
+
+    for module in (attack_cli, evaluate, ppo, sweep, robustness):  # every optional option says its default
+        for action in module.make_parser()._actions:
+            if action.option_strings and not action.required and not isinstance(action, argparse._HelpAction):
+                assert "default" in (action.help or ""), (module.__name__, action.option_strings)
     assert "default: 20000000; tuned preset: ant: 15000000" in " ".join(_help(training.main).split())
     assert "default from --preset: quick: 8" in " ".join(_help(attack.main).split())
 

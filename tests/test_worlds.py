@@ -216,3 +216,30 @@ def test_other_warnings_reach_the_hook_installed_before(kind):
         assert mujoco.get_mju_user_warning() is hook
     finally:
         mujoco.set_mju_user_warning(before)
+
+
+def test_recipes_route_mujoco_warnings_to_logging_not_into_the_working_folder(tmp_path):
+    """MuJoCo's default warning handler prints and appends to MUJOCO_LOG.TXT in the working
+    folder; the recipes (and Gymnasium workers) route it to logging instead."""
+    import subprocess
+    import sys
+
+    code = (
+        "import mujoco, numpy as np\n"
+        "from torchrl_abs.envs.worlds import route_mujoco_warnings\n"
+        "import sys\n"
+        "if sys.argv[1] == 'routed': route_mujoco_warnings()\n"
+        "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><body><freejoint/><geom size=\".1\"/></body>"
+        "</worldbody></mujoco>')\n"
+        "d = mujoco.MjData(m); d.qvel[:] = 1e12; mujoco.mj_step(m, d)\n"
+    )
+    for mode in ("default", "routed"):
+        cwd = tmp_path / mode
+        cwd.mkdir()
+        out = subprocess.run([sys.executable, "-c", code, mode], cwd=cwd, capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stderr
+        logged = (cwd / "MUJOCO_LOG.TXT").exists()
+        if mode == "default":  # what the hook replaces (if MuJoCo stops writing it, this test says so)
+            assert logged
+        else:
+            assert not logged and "MuJoCo: Nan, Inf or huge value in QVEL" in out.stderr

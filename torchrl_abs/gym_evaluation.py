@@ -38,7 +38,9 @@ def _make_worker(gym_id: str, robot: str, attack: str, eps: float, max_episode_s
     from torchrl.envs.gym_like import default_info_dict_reader
 
     from torchrl_abs.envs import MorphologyTransform
+    from torchrl_abs.envs.worlds import route_mujoco_warnings
 
+    route_mujoco_warnings()  # in a worker process too: not into a MUJOCO_LOG.TXT in its working directory
     base = GymEnv(gym_id, max_episode_steps=max_episode_steps)
     base.set_info_dict_reader(default_info_dict_reader(["x_velocity"]))
     return TransformedEnv(base, MorphologyTransform(robot, attack=attack, eps=eps))

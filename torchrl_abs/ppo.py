@@ -53,14 +53,14 @@ class PPOConfig:
     critic_coef: float = field(default=0.5, metadata={"help": "value loss coefficient"})
     max_grad_norm: float = field(default=0.5, metadata={"help": "gradient clipping norm"})
     hidden: tuple[int, ...] = field(default=(64, 64), metadata={"help": "hidden layer sizes"})
-    activation: str = field(default="tanh", metadata={"help": "tanh | relu | elu"})
+    activation: str = field(default="tanh", metadata={"help": "activation of the hidden layers"})
     init_log_std: float = field(default=-0.5, metadata={"help": "initial log std of the Gaussian"})
     final_log_std: float | None = field(
         default=None,
         metadata={
             "help": "cap the policy's log std by a bound annealed linearly from init_log_std to this value "
-            "over training (a projection after each gradient step); fewer falls of the stochastic policy "
-            "(default: no cap, the log std is learned freely)"
+            "over training (a projection after each gradient step); fewer falls of the stochastic policy; "
+            "none: no cap, the log std is learned freely"
         },
     )
     scale_rewards: bool = field(default=True, metadata={"help": "divide rewards by the running std of returns"})
@@ -232,7 +232,6 @@ PRESETS: dict[str, dict[str, dict]] = {
             "total_frames": 15_000_000,
             "hidden": (256, 256),
             "lr": 1e-4,
-            "gamma": 0.99,
             "final_log_std": -2.0,
         },
         "hopper": {"total_frames": 10_000_000, "final_log_std": -2.0},
@@ -251,15 +250,21 @@ def preset_values(preset: str, robot: str) -> dict:
 def _default_text(f) -> str:
     """The effective default of a field: the dataclass value and every preset that overrides it."""
     value = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-    shown = " ".join(map(str, value)) if isinstance(value, tuple) else value
-    if value is None:
-        shown = "none (off)"
-    overrides = [f"{robot}: {v[f.name]}" for robot, v in PRESETS["tuned"].items() if f.name in v]
+
+    def show(v) -> str:
+        if isinstance(v, tuple):
+            return " ".join(map(str, v))
+        if isinstance(v, bool):
+            return str(v).lower()
+        return "none (off)" if v is None else str(v)
+
+    shown = show(value)
+    overrides = [f"{robot}: {show(v[f.name])}" for robot, v in PRESETS["tuned"].items() if f.name in v]
     text = f"default: {shown}"
     if overrides:
         text += f"; tuned preset: {', '.join(str(o) for o in overrides)}"
     if f.name in PAPER_HYPERPARAMETERS:
-        text += f"; paper preset: {PAPER_HYPERPARAMETERS[f.name]}"
+        text += f"; paper preset: {show(PAPER_HYPERPARAMETERS[f.name])}"
     return f"({text})"
 
 
@@ -270,6 +275,7 @@ _CHOICES = {
     "morph": ("none", "uniform", "adversarial"),
     "morph_attack": ("length", "thickness", "both"),
     "morph_optimizer": MORPH_OPTIMIZERS,
+    "activation": ("tanh", "relu", "elu"),
 }
 
 
@@ -298,7 +304,9 @@ def make_parser() -> argparse.ArgumentParser:
         "--register", nargs="+", default=None, metavar="MODULE", help="modules that register robots (default: none)"
     )
     parser.add_argument("--out", type=str, default=None, help="run folder (default: runs/ppo-<robot>-<seed>)")
-    parser.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    parser.add_argument(
+        "--resume", action="store_true", help="continue the run in --out from its last checkpoint (default: a new run)"
+    )
     return parser
 
 

@@ -54,7 +54,9 @@ def make_parser() -> argparse.ArgumentParser:
         help="attack kinds (default: length thickness)",
     )
     p.add_argument("--out", default=None, help="sweep folder (default: runs/sweep-<robot>)")
-    p.add_argument("--no-render", action="store_true", help="skip the comparison animation and filmstrip")
+    p.add_argument(
+        "--no-render", action="store_true", help="skip the comparison animation and filmstrip (default: drawn)"
+    )
     p.add_argument("--render-steps", type=int, default=300, help="env steps of the animation (default: 300)")
     return p
 

@@ -92,8 +92,11 @@ def _make_gym_env(gym_id: str, max_episode_steps: int) -> GymEnv:
     after its checkpoint (a worker killed by it would take the iteration down with it)."""
     import multiprocessing
 
+    from torchrl_abs.envs.worlds import route_mujoco_warnings
+
     if multiprocessing.current_process().name != "MainProcess":
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+    route_mujoco_warnings()  # not into a MUJOCO_LOG.TXT in the working directory
     return GymEnv(gym_id, max_episode_steps=max_episode_steps)
 
 
@@ -460,7 +463,9 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
                 row["morph/bodies_drawn"] = sampler.drawn
                 row["morph/from_archive"] = sampler.from_archive
             if cfg.morph == "adversarial" and iteration % cfg.morph_every == 0:
+                bar.set_description(f"ppo {cfg.robot}: attacking the policy")  # 30-100 s without a tick
                 row.update(_attack_current_policy(cfg, actor, sampler.archive, iteration))
+                bar.set_description(f"ppo {cfg.robot}")
             if iteration % cfg.eval_every == 0 or iteration == cfg.iterations:
                 actor.eval()
                 ev = evaluate_policy(evaluator, cfg.eval_episodes, seed=cfg.seed + EVAL_SEED_OFFSET)
@@ -504,7 +509,14 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
         max_episode_steps=cfg.max_episode_steps,
         **eval_body,
     )
-    final = evaluate_policy(final_evaluator, cfg.final_eval_episodes, seed=cfg.seed + FINAL_SEED_OFFSET)
+    with tqdm(total=cfg.final_eval_episodes, desc="final evaluation", unit="ep", disable=not progress) as ebar:
+
+        def tick(done: int) -> None:
+            ebar.update(done - ebar.n)
+
+        final = evaluate_policy(
+            final_evaluator, cfg.final_eval_episodes, seed=cfg.seed + FINAL_SEED_OFFSET, progress=tick
+        )
     final_evaluator.close()
     # settings changed by --resume (iteration: where the change took effect): with them the
     # config above reproduces the run

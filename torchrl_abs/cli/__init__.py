@@ -23,6 +23,9 @@ def guarded(work: Callable[[], int], *, interrupted: Callable[[], str] | str = "
     2 for a bad setting (``ValueError``), 1 for the disk, a worker or the cluster (``OSError``,
     ``RuntimeError``; the run folder is kept), 130 for Ctrl-C (``interrupted``: what to do next,
     e.g. the resume command)."""
+    from torchrl_abs.envs.worlds import route_mujoco_warnings
+
+    route_mujoco_warnings()  # not into a MUJOCO_LOG.TXT in the working directory
     try:
         return work()
     except ValueError as e:

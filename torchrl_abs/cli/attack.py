@@ -58,11 +58,11 @@ def make_parser() -> argparse.ArgumentParser:
         text = f.metadata["help"]
         default = f.default if f.default is not MISSING else None
         if f.name in _NEGATED:
-            p.add_argument(_NEGATED[f.name], dest=f.name, action="store_false", help=f"{text} (on unless given)")
+            p.add_argument(_NEGATED[f.name], dest=f.name, action="store_false", help=f"turn off: {text} (default: on)")
             continue
         flag = "--" + f.name.replace("_", "-")
         if f.name == "deterministic":
-            p.add_argument(flag, action="store_true", help=text)
+            p.add_argument(flag, action="store_true", help=f"{text} (default: sample)")
         elif f.name == "register":
             p.add_argument(flag, type=str, nargs="+", metavar="MODULE", help=f"{text} (default: none)")
         elif f.name == "mutation":
@@ -85,7 +85,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out", type=str, help="run folder (default: runs/attack-<robot>-<attack>-<eps>-<optimizer>-<seed>)"
     )
-    p.add_argument("--resume", type=str, metavar="DIR", help="continue the run in DIR with its recorded settings")
+    p.add_argument(
+        "--resume",
+        type=str,
+        metavar="DIR",
+        help="continue the run in DIR with its recorded settings (default: a new run)",
+    )
     return p
 
 

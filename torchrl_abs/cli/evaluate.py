@@ -41,11 +41,20 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--robot", default=None, help="the robot (default: the policy file's own; needed for torchscript: and sb3:)"
     )
-    p.add_argument("--register", nargs="+", default=(), metavar="MODULE", help="modules that register robots")
-    p.add_argument("--episodes", type=int, default=500, help="episodes to run (>= 1)")
-    p.add_argument("--deterministic", action="store_true", help="act with the Gaussian's mean instead of sampling")
     p.add_argument(
-        "--seed", type=int, default=20_000, help="seed of the episodes (ppo_train's final evaluation: its seed + 20000)"
+        "--register", nargs="+", default=(), metavar="MODULE", help="modules that register robots (default: none)"
+    )
+    p.add_argument("--episodes", type=int, default=500, help="episodes to run, >= 1 (default: 500)")
+    p.add_argument(
+        "--deterministic",
+        action="store_true",
+        help="act with the Gaussian's mean instead of sampling (default: sample, as in training)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=20_000,
+        help="seed of the episodes; episode i uses seed + i (default: 20000, as ppo_train's final evaluation)",
     )
     p.add_argument(
         "--env",
@@ -53,17 +62,25 @@ def make_parser() -> argparse.ArgumentParser:
         choices=["batched", "serial", "parallel"],
         help="batched (MultiBodyEnv) or TorchRL SerialEnv / ParallelEnv of Gymnasium workers (default: batched)",
     )
-    p.add_argument("--worlds", type=int, default=256, help="worlds simulated at once, workers of serial/parallel")
-    p.add_argument("--threads", type=int, default=0, help="physics threads (0: all CPUs)")
-    p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length (>= 1)")
+    p.add_argument(
+        "--worlds", type=int, default=256, help="worlds simulated at once, workers of serial/parallel (default: 256)"
+    )
+    p.add_argument("--threads", type=int, default=0, help="physics threads (default: 0, all CPUs)")
+    p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length, >= 1 (default: 1000)")
     p.add_argument(
         "--body",
         default=None,
         metavar="RESULT",
         help="evaluate on an attack's body instead of the nominal one: an attack's result.json or its run "
-        "folder (its attack, eps and delta_best; e.g. does another policy survive the body that felled this one?)",
+        "folder (its attack, eps and delta_best; e.g. does another policy survive the body that felled this one?) "
+        "(default: the nominal body)",
     )
-    p.add_argument("--json", default=None, metavar="FILE", help="also write the summary (and per-episode values) here")
+    p.add_argument(
+        "--json",
+        default=None,
+        metavar="FILE",
+        help="also write the summary (and per-episode values) here (default: print only)",
+    )
     return p
 
 

@@ -223,10 +223,9 @@ def plot(path: str, summary: dict) -> None:
 
 
 def make_parser() -> argparse.ArgumentParser:
-    class Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
-        pass
-
-    p = argparse.ArgumentParser(prog="robustness.py", description=__doc__, formatter_class=Formatter)
+    p = argparse.ArgumentParser(
+        prog="robustness.py", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument(
         "--policy",
         action="append",
@@ -243,17 +242,26 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out", required=True, default=argparse.SUPPRESS, help="folder of the attacks, evaluations, table and chart"
     )
-    p.add_argument("--attack", default="length", choices=["length", "thickness", "both"], help="what delta scales")
-    p.add_argument("--eps", type=float, nargs="+", default=[0.05, 0.1], help="the eps boxes of the attacks")
-    p.add_argument("--pop-size", type=int, default=14, help="NP of the attacks")
-    p.add_argument("--generations", type=int, default=15, help="generations of the attacks")
-    p.add_argument("--episodes", type=int, default=20, help="M of the attacks")
-    p.add_argument("--repeats", type=int, default=20, help="R of the attacks' final evaluation")
-    p.add_argument("--clean-episodes", type=int, default=500, help="episodes on the nominal body")
-    p.add_argument("--body-episodes", type=int, default=200, help="episodes on the reference's body")
-    p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length")
-    p.add_argument("--seed", type=int, default=0, help="seed of the attacks")
-    p.add_argument("--render", action="store_true", help="pictures and animations of every attack")
+    p.add_argument(
+        "--attack",
+        default="length",
+        choices=["length", "thickness", "both"],
+        help="what delta scales (default: length)",
+    )
+    p.add_argument(
+        "--eps", type=float, nargs="+", default=[0.05, 0.1], help="the eps boxes of the attacks (default: 0.05 0.1)"
+    )
+    p.add_argument("--pop-size", type=int, default=14, help="NP of the attacks (default: 14)")
+    p.add_argument("--generations", type=int, default=15, help="generations of the attacks (default: 15)")
+    p.add_argument("--episodes", type=int, default=20, help="M, episodes per fitness of the attacks (default: 20)")
+    p.add_argument("--repeats", type=int, default=20, help="R of the attacks' final evaluation (default: 20)")
+    p.add_argument("--clean-episodes", type=int, default=500, help="episodes on the nominal body (default: 500)")
+    p.add_argument(
+        "--body-episodes", type=int, default=200, help="episodes on the reference's adversarial body (default: 200)"
+    )
+    p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length (default: 1000)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the attacks (default: 0)")
+    p.add_argument("--render", action="store_true", help="pictures and animations of every attack (default: off)")
     return p
 
 
