@@ -185,13 +185,18 @@ def markdown_table(summary: dict) -> str:
     lines = [
         f"{summary['robot']}, {summary['attack']} attack; reference body: {summary['reference']}'s adversarial body",
         "",
-        "| policy | eps | clean return (falls) | random δ (falls) | fresh attack (falls) | attacked / clean "
+        "| policy | eps | clean return (falls [95% CI]) | random δ (falls) | fresh attack (falls) | attacked / clean "
         "| reference's body (falls) |",
         "|---|---:|---:|---:|---:|---:|---:|",
     ]
+    from torchrl_abs.evaluation import proportion_interval
+
+    n = summary["clean_episodes"]
     for r in summary["rows"]:
+        _, lo, hi = proportion_interval(round(r["clean_falls"] * n), n)
         lines.append(
-            f"| {r['policy']} | {r['eps']:g} | {r['clean']:.0f} ({100 * r['clean_falls']:.1f}%) "
+            f"| {r['policy']} | {r['eps']:g} | {r['clean']:.0f} ({100 * r['clean_falls']:.1f}% "
+            f"[{100 * lo:.1f}, {100 * hi:.1f}]) "
             f"| {r['random']:.0f} ({100 * r['random_falls']:.0f}%) "
             f"| {r['attacked']:.0f} ({100 * r['attacked_falls']:.0f}%) "
             f"| {100 * r['attacked_share_of_clean']:.1f}% | {r['reference']:.0f} ({100 * r['reference_falls']:.0f}%) |"
