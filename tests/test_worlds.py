@@ -229,7 +229,7 @@ def test_recipes_route_mujoco_warnings_to_logging_not_into_the_working_folder(tm
         "from torchrl_abs.envs.worlds import route_mujoco_warnings\n"
         "import sys\n"
         "if sys.argv[1] == 'routed': route_mujoco_warnings()\n"
-        "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><body><freejoint/><geom size=\".1\"/></body>"
+        'm = mujoco.MjModel.from_xml_string(\'<mujoco><worldbody><body><freejoint/><geom size=".1"/></body>'
         "</worldbody></mujoco>')\n"
         "d = mujoco.MjData(m); d.qvel[:] = 1e12; mujoco.mj_step(m, d)\n"
     )
