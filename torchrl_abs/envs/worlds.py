@@ -373,23 +373,17 @@ class BatchWorlds:
         self._sync_models()
         if worlds is None:
             self._ctrl[:] = ctrl
-            self._step_batch(None, nstep, stage)
+            self._run_batch(lambda: self._batch.step(nstep=nstep, stage=stage))
             self._clock += nstep * self._timestep
             self.unstable[:] = ~np.isclose(self._time, self._clock, rtol=0, atol=1e-6)
             _flag_non_finite(self.state, self.unstable, np.arange(self.num_worlds))
             return
         worlds = np.asarray(worlds, dtype=np.int64)
         self._ctrl[worlds] = ctrl[worlds]
-        self._step_batch(worlds, nstep, stage)
+        self._run_batch(lambda: self._batch.step(worlds, nstep=nstep, stage=stage))
         self._clock[worlds] += nstep * self._timestep[worlds]
         self.unstable[worlds] = ~np.isclose(self._time[worlds], self._clock[worlds], rtol=0, atol=1e-6)
         _flag_non_finite(self.state, self.unstable, worlds)
-
-    def _step_batch(self, worlds: np.ndarray | None, nstep: int, stage: int) -> None:
-        if worlds is None:
-            self._run_batch(lambda: self._batch.step(nstep=nstep, stage=stage))
-        else:
-            self._run_batch(lambda: self._batch.step(worlds, nstep=nstep, stage=stage))
 
     def _run_batch(self, call) -> None:
         """A batch call, watched for arena overflows (a warning, or the stack error that stops
