@@ -144,6 +144,29 @@ def test_resume_refuses_other_settings(policy_file, tmp_path):
         run_attack(cfg.replace(generations=3), out=out, resume=True)
 
 
+def test_a_moved_policy_file_is_the_same_policy(policy_file, tmp_path):
+    """A worktree or a second clone holds the same file at another path: its digest, not its path,
+    says it is the run's policy. A finished run is reused, a killed one resumes from the new path."""
+    import shutil
+
+    from torchrl_abs.attack.run import check_finished_runs
+    from torchrl_abs.policies import policy_digest
+
+    first, moved = tmp_path / "a" / "p.pt", tmp_path / "b" / "p.pt"
+    for p in (first, moved):
+        p.parent.mkdir()
+        shutil.copy(policy_file, p)
+    out = tmp_path / "run"
+    cfg = AttackConfig(policy=str(first), **TINY)
+    RunFolder(out, "attack").create(cfg.resolved().to_dict())  # killed before its first checkpoint
+    first.unlink()
+    result = run_attack(cfg.replace(policy=str(moved)), out=out, resume=True)
+    assert result.policy_sha256 == policy_digest(moved) and (out / "result.json").is_file()
+    check_finished_runs({str(out): cfg.replace(policy=str(moved)).resolved()})  # reused, no error
+    with pytest.raises(ValueError, match="generations: 2 -> 3"):
+        check_finished_runs({str(out): cfg.replace(policy=str(moved), generations=3).resolved()})
+
+
 def test_atomic_write_keeps_the_old_file_when_writing_fails(tmp_path, monkeypatch):
     from torchrl_abs import io
 

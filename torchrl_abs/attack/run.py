@@ -256,7 +256,8 @@ def run_attack(
         recorded = AttackConfig.from_dict(folder.read_config())
         cfg = config.resolved(check_rendering=recorded.render, check_policy=policy is None)
         _check_same_run(recorded, cfg)
-        cfg = recorded
+        # the same file (by digest) found at another path, e.g. a moved clone: load it from there
+        cfg = recorded.replace(policy=cfg.policy) if recorded.policy_sha256 is not None else recorded
         # a run stopped before its first checkpoint starts again from its recorded config
         state = None if folder.restartable() else folder.load_state("state.pt")
     else:
@@ -284,7 +285,10 @@ def _check_same_run(recorded: AttackConfig, requested: AttackConfig) -> None:
             "replaced by newer ones stay available as <robot>-v<N>"
         )
     a, b = recorded.to_dict(), requested.to_dict()
-    differ = sorted(k for k in a if k != "policy_sha256" and a[k] != b[k])
+    # a policy file identified by its digest may have moved (another clone, a worktree): the
+    # path alone is no difference then
+    same_file = recorded.policy_sha256 is not None
+    differ = sorted(k for k in a if k != "policy_sha256" and a[k] != b[k] and not (k == "policy" and same_file))
     if differ:
         changes = ", ".join(f"{k}: {a[k]!r} -> {b[k]!r}" for k in differ)
         raise ValueError(f"resume continues the run with its recorded settings; these differ: {changes}")
