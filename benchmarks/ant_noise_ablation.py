@@ -34,12 +34,16 @@ def variant(noise: str, mute: bool, deterministic: bool = False):
     return policy
 
 
-def main(argv: list[str] | None = None) -> int:
+def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--body", required=True, help="result.json of an Ant length attack (its delta_best)")
     p.add_argument("--episodes", type=int, default=200)
     p.add_argument("--json", default=None)
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
     with open(args.body) as f:
         result = json.load(f)
     delta = torch.tensor(result["delta_best"], dtype=torch.float64)

@@ -135,7 +135,7 @@ def first_time(records: list[dict], reductions: np.ndarray, threshold: float, ca
     return None
 
 
-def main(argv: list[str] | None = None) -> int:
+def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="walker2d", help="shipped policy name or file (default: walker2d)")
     p.add_argument("--eps", type=float, default=0.05)
@@ -146,7 +146,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--authors-episodes", type=int, default=50, help="M of the authors' side (default: 50)")
     p.add_argument("--heldout-episodes", type=int, default=100, help="episodes per body afterwards (default: 100)")
     p.add_argument("--json", default=None, help="write the measurements here")
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
     cap = args.cap_minutes * 60
     runs = []
     ours_repeats = args.repeats if args.ours_repeats is None else args.ours_repeats

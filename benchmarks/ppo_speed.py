@@ -87,11 +87,15 @@ def torchrl_example(frames: int) -> float:
     return done / t_total
 
 
-def main() -> None:
+def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--frames", type=int, default=65536, help="frames per side")
     p.add_argument("--json", default=None)
-    args = p.parse_args()
+    return p
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = make_parser().parse_args(argv)
     torch.set_num_threads(1)
     a = ours(args.frames)
     b = torchrl_example(args.frames)

@@ -44,13 +44,17 @@ def per_generation_times(run: str) -> np.ndarray:
     return np.diff(np.concatenate([[0.0], wall]))
 
 
-def main() -> None:
+def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default=None, help="policy file (default: shipped walker2d)")
     p.add_argument("--robot", default="walker2d")
     p.add_argument("--json", default=None)
     p.add_argument("extra", nargs="*", help="more de_attack arguments (after --)")
-    args = p.parse_args()
+    return p
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = make_parser().parse_args(argv)
     recipe = _recipe()
     base = ["--robot", args.robot, "--no-render", "--seed", "0", *args.extra]
     if args.policy:

@@ -19,13 +19,17 @@ import sys
 import time
 
 
-def main(argv: list[str] | None = None) -> int:
+def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", required=True)
     p.add_argument("--minutes", type=float, default=35.0, help="wall-time cap of the training (default: 35)")
     p.add_argument("--steps", type=int, default=1_000_000, help="the zoo's budget (default: 1M)")
     p.add_argument("--seed", type=int, default=0)
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
 
     import gymnasium
     import torch

@@ -234,7 +234,7 @@ def envpool(task_id: str, seconds: float, n: int = 64, python: str | None = None
     return _timed(step, seconds, n)
 
 
-def main() -> None:
+def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--robots", nargs="+", default=["walker2d", "ant", "humanoid"], help="robots with a gym_id")
     parser.add_argument("--seconds", type=float, default=5.0, help="measuring time per path (s)")
@@ -244,7 +244,11 @@ def main() -> None:
     parser.add_argument("--json", type=str, default=None, help="write the results to this JSON file")
     parser.add_argument("--envpool-python", default=None, help="python of a venv with EnvPool (it pins old deps)")
     parser.add_argument("--only-envpool", default=None, metavar="TASK_ID", help=argparse.SUPPRESS)
-    args = parser.parse_args()
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = make_parser().parse_args(argv)
     torch.set_num_threads(1)
     if args.only_envpool:  # child process in the EnvPool venv: print steps/s only
         print(envpool(args.only_envpool, args.seconds))

@@ -56,11 +56,15 @@ def measure(robot: str, worlds: int, arena: str) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def main(argv: list[str] | None = None) -> int:
+def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--robot", default="humanoid", help="a built-in robot (default: humanoid)")
     p.add_argument("--worlds", type=int, default=1000, help="worlds of the env (default: 1000)")
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
     from torchrl_abs.robots import get_robot
 
     sized = get_robot(args.robot).arena_bytes

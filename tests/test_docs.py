@@ -94,7 +94,7 @@ def test_results_index_lists_every_run_folder():
 
 
 def _doc_commands() -> list[tuple[str, str]]:
-    """(where, command) of every ``python recipes/...`` command of the README and the docs, in code
+    """(where, command) of every ``python recipes/...`` and ``python benchmarks/...`` command of the README and the docs, in code
     blocks (continued lines joined) and in inline code."""
     files = [os.path.join(ROOT, "README.md")]
     docs = os.path.join(ROOT, "docs")
@@ -106,9 +106,9 @@ def _doc_commands() -> list[tuple[str, str]]:
         where = os.path.relpath(path, ROOT)
         for m in re.finditer(r"^```(?:bash|sh)?\n(.*?)^```", text, flags=re.S | re.M):
             for line in m.group(1).replace("\\\n", " ").split("\n"):
-                if line.strip().startswith("python recipes/"):
+                if line.strip().startswith(("python recipes/", "python benchmarks/")):
                     out.append((where, line.strip()))
-        for m in re.finditer(r"`(python recipes/[^`\n]+)`", text):
+        for m in re.finditer(r"`(python (?:recipes|benchmarks)/[^`\n]+)`", text):
             out.append((where, m.group(1)))
     return out
 
@@ -135,6 +135,14 @@ def test_every_documented_command_parses():
     for where, line in commands:
         argv = shlex.split(line, comments=True)
         script = os.path.basename(argv[1])
+        if argv[1].startswith("benchmarks/"):
+            path = os.path.join(ROOT, argv[1])
+            if not os.path.isfile(path):
+                bad.append(f"{where}: {line} (no such benchmark)")
+                continue
+            import runpy
+
+            parsers[script] = runpy.run_path(path, run_name="docs_check")["make_parser"]  # main() is not run
         if script not in parsers:
             bad.append(f"{where}: {line} (no such recipe)")
             continue
@@ -149,3 +157,29 @@ def test_every_documented_command_parses():
         except SystemExit:
             bad.append(f"{where}: {line} ({err.getvalue().strip().splitlines()[-1]})")
     assert not bad, "\n".join(bad)
+
+
+def _modules_with_examples() -> list[str]:
+    pkg = os.path.join(ROOT, "torchrl_abs")
+    out = []
+    for folder, _, names in os.walk(pkg):
+        for name in sorted(names):
+            path = os.path.join(folder, name)
+            if name.endswith(".py") and ">>>" in open(path).read():
+                mod = os.path.relpath(path, ROOT)[: -len(".py")].replace(os.sep, ".")
+                out.append(mod[: -len(".__init__")] if mod.endswith(".__init__") else mod)
+    return sorted(out)
+
+
+@pytest.mark.parametrize("module", _modules_with_examples())
+def test_docstring_examples_run(module, tmp_path, monkeypatch):
+    """The ``>>>`` examples of the API reference run and print what they show (doctest; an example
+    marked ``+SKIP`` is one that takes minutes or needs a cluster)."""
+    import doctest
+    import importlib
+
+    monkeypatch.chdir(tmp_path)
+    mod = importlib.import_module(module)
+    flags = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
+    failed, tried = doctest.testmod(mod, optionflags=flags, verbose=False, report=True)
+    assert tried > 0 and failed == 0, f"{module}: {failed} of {tried} examples failed (see the output above)"

@@ -1,10 +1,13 @@
 """Evaluate bodies under a fixed policy: N perturbations x M episodes -> TensorDict [N, M].
 
+    >>> import torch
     >>> from torchrl_abs import load_policy
     >>> from torchrl_abs.evaluation import Evaluator
-    >>> ev = Evaluator("walker2d", load_policy("walker2d"), attack="length", eps=0.05)  # doctest: +SKIP
-    >>> out = ev.evaluate(deltas, episodes=50)             # deltas: (N, D)       # doctest: +SKIP
-    >>> out["return"].shape, out["return"].mean(-1)        # [N, M], fitness G-bar  # doctest: +SKIP
+    >>> ev = Evaluator("walker2d", load_policy("walker2d"), attack="length", eps=0.05, max_episode_steps=100)
+    >>> deltas = torch.tensor([[0.0] * 7, [0.05] * 7])   # (N, D): the clean body, every part 5% longer
+    >>> out = ev.evaluate(deltas, episodes=3)            # M = 3 episodes of each body
+    >>> out["return"].shape                              # [N, M]; out["return"].mean(-1) is the fitness
+    torch.Size([2, 3])
 
 All N x M episodes run on one :class:`~torchrl_abs.envs.MultiBodyEnv` of B worlds: each
 world plays an episode of its own body; when it ends, the world is reset with the next

@@ -1,8 +1,11 @@
 """Evaluate bodies on TorchRL's own env stack: ``SerialEnv`` / ``ParallelEnv`` of Gymnasium workers.
 
+    >>> import torch
+    >>> from torchrl_abs import load_policy
     >>> from torchrl_abs.gym_evaluation import GymEvaluator
-    >>> ev = GymEvaluator("walker2d", load_policy("walker2d"), workers=4, parallel=True)  # doctest: +SKIP
-    >>> ev.evaluate(deltas, episodes=8)["return"]                  # TensorDict [N, M], as Evaluator's
+    >>> ev = GymEvaluator("walker2d", load_policy("walker2d"), workers=2, parallel=False, max_episode_steps=50)
+    >>> ev.evaluate(torch.zeros(1, 7), episodes=2)["return"].shape   # [N, M], as Evaluator's
+    torch.Size([1, 2])
 
 Every worker is ``TransformedEnv(GymEnv(<the robot's Gymnasium id>), MorphologyTransform(robot))``:
 each candidate body arrives with the reset as ``("morph", "delta")`` and is compiled into the

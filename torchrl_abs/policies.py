@@ -4,10 +4,14 @@ A policy file holds the actor's weights, the observation statistics it was train
 its architecture, the robot id, the training config and results, in plain tensors and
 Python values, so it loads with ``torch.load(weights_only=True)``::
 
+    >>> import torch
+    >>> from tensordict import TensorDict
     >>> from torchrl_abs import load_policy
-    >>> policy = load_policy("walker2d")          # a shipped policy, by robot name  # doctest: +SKIP
-    >>> td = policy(TensorDict({"observation": obs}, []))   # raw Gymnasium v5 observation
-    >>> td["action"]                               # in the action bounds
+    >>> policy = load_policy("walker2d")                 # a shipped policy, by robot name
+    >>> obs = torch.zeros(17)                            # a raw Gymnasium Walker2d-v5 observation
+    >>> td = policy(TensorDict({"observation": obs}, []))
+    >>> td["action"].shape, bool(td["action"].abs().max() <= 1.0)   # in the action bounds
+    (torch.Size([6]), True)
 
 The observation normaliser is the first layer of the actor (and of the critic): an
 evaluated or attacked policy always sees the statistics it was trained with, because they

@@ -1,8 +1,8 @@
 """The attack's settings: one typed config, its presets, and every check in one place.
 
     >>> from torchrl_abs.attack import AttackConfig
-    >>> cfg = AttackConfig(robot="walker2d", attack="length", eps=0.05).resolved()  # doctest: +SKIP
-    >>> cfg.pop_size, cfg.generations, cfg.episodes, cfg.repeats                  # doctest: +SKIP
+    >>> cfg = AttackConfig(robot="walker2d", attack="length", eps=0.05).resolved()
+    >>> cfg.pop_size, cfg.generations, cfg.episodes, cfg.repeats
     (8, 10, 8, 10)
 
 ``resolved()`` fills what the preset decides (population, generations, episodes, repeats,
