@@ -94,8 +94,8 @@ def test_results_index_lists_every_run_folder():
 
 
 def _doc_commands() -> list[tuple[str, str]]:
-    """(where, command) of every ``python recipes/...`` and ``python benchmarks/...`` command of the README and the docs, in code
-    blocks (continued lines joined) and in inline code."""
+    """(where, command) of every ``python recipes/...`` and ``python benchmarks/...`` command of the
+    README and the docs, in code blocks (continued lines joined) and in inline code."""
     files = [os.path.join(ROOT, "README.md")]
     docs = os.path.join(ROOT, "docs")
     files += sorted(os.path.join(docs, f) for f in os.listdir(docs) if f.endswith(".md"))
