@@ -67,6 +67,12 @@ class _EvalWorker:
 
         return os.getpid()
 
+    def node_id(self) -> str:
+        """The Ray node this actor runs on (hex id)."""
+        import ray
+
+        return ray.get_runtime_context().get_node_id()
+
 
 class RayEvaluator:
     """Split candidate evaluation over Ray actors; same ``evaluate`` as the local Evaluator.
