@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import torch
 
-from torchrl_abs.policies import PolicySpec, make_actor, policy_digest, save_policy, shipped_policies
+from torchrl_abs.policies import PolicySpec, load_policy_file, make_actor, policy_digest, save_policy, shipped_policies
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RECIPE = os.path.join(ROOT, "recipes", "de_attack.py")
@@ -194,10 +194,12 @@ def test_resume_refuses_a_policy_file_that_changed(policy_file, tmp_path, capsys
 
 
 def test_shipped_policies_are_addressed_by_name(tmp_path):
-    """``--policy NAME`` names a shipped policy (current or archived ``<robot>-v<N>``), not a path."""
+    """``--policy NAME`` names a shipped policy (current, archived ``<robot>-v<N>`` or another variant
+    such as ``walker2d-robust``), not a path."""
     recipe = _recipe()
     for name, path in shipped_policies().items():
-        args = recipe.make_parser().parse_args(["--robot", name.split("-v")[0], "--policy", name, "--no-render"])
+        robot = load_policy_file(path)["robot"]
+        args = recipe.make_parser().parse_args(["--robot", robot, "--policy", name, "--no-render"])
         cfg = recipe.config_from_args(args).resolved()
         assert cfg.policy == name and cfg.policy_sha256 == policy_digest(path)
 

@@ -259,7 +259,8 @@ def shipped_policies() -> dict[str, str]:
     """Name -> path of the policies shipped inside the package.
 
     ``<robot>`` is the current policy of a robot; ``<robot>-v<N>`` an earlier one, kept so that
-    results measured on it stay reproducible (``load_policy("walker2d-v1")``).
+    results measured on it stay reproducible (``load_policy("walker2d-v1")``); ``<robot>-robust``
+    one trained against the body-shape attack (``load_policy("walker2d-robust")``).
     """
     try:
         folder = resources.files(_SHIPPED)
