@@ -12,6 +12,9 @@ For every policy (the first one is the reference, e.g. the vanilla policy), at e
               --repeats 20``, held-out selection): the attacked return and its fall rate
   reference   the reference policy's adversarial body (from its attack above) applied to this
               policy (``--body-episodes``): does it survive the body that felled the reference?
+  worst       the lower of attacked and reference, as a share of clean: the strongest body
+              measured against this policy (a small search on a robust policy can miss a body
+              that the reference's attack found)
 
 Each attack is a run folder under ``--out/<name>/<attack>-eps<eps>`` and is resumed, not rerun,
 when the script runs again with the same settings; each evaluation is a JSON file next to it.
@@ -164,6 +167,12 @@ def run_protocol(args) -> dict:
                         "attacked_share_of_clean": a["attacked_reward"]["mean"] / clean["return_mean"],
                         "reference": on_ref["return_mean"],
                         "reference_falls": on_ref["fall_rate"],
+                        # the strongest body measured against this policy: its own attack's or
+                        # the reference's (a small search can miss a body that another found)
+                        "worst": min(a["attacked_reward"]["mean"], on_ref["return_mean"]),
+                        "worst_body": "own" if a["attacked_reward"]["mean"] <= on_ref["return_mean"] else "reference",
+                        "worst_share_of_clean": min(a["attacked_reward"]["mean"], on_ref["return_mean"])
+                        / clean["return_mean"],
                     }
                 )
         summary = {
@@ -186,8 +195,8 @@ def markdown_table(summary: dict) -> str:
         f"{summary['robot']}, {summary['attack']} attack; reference body: {summary['reference']}'s adversarial body",
         "",
         "| policy | eps | clean return (falls [95% CI]) | random δ (falls) | fresh attack (falls) | attacked / clean "
-        "| reference's body (falls) |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "| reference's body (falls) | worst body / clean |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     from torchrl_abs.evaluation import proportion_interval
 
@@ -199,7 +208,8 @@ def markdown_table(summary: dict) -> str:
             f"[{100 * lo:.1f}, {100 * hi:.1f}]) "
             f"| {r['random']:.0f} ({100 * r['random_falls']:.0f}%) "
             f"| {r['attacked']:.0f} ({100 * r['attacked_falls']:.0f}%) "
-            f"| {100 * r['attacked_share_of_clean']:.1f}% | {r['reference']:.0f} ({100 * r['reference_falls']:.0f}%) |"
+            f"| {100 * r['attacked_share_of_clean']:.1f}% | {r['reference']:.0f} ({100 * r['reference_falls']:.0f}%) "
+            f"| {100 * r['worst_share_of_clean']:.1f}% ({r['worst_body']}) |"
         )
     return "\n".join(lines) + "\n"
 
