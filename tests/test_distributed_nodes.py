@@ -1,4 +1,5 @@
-"""A lost node: a simulated multi-node Ray cluster on this machine loses a node mid-generation."""
+"""A lost node: a simulated multi-node Ray cluster on this machine (``ray.cluster_utils.Cluster``)
+loses a node mid-generation; the generation completes, and an attack gives the local result."""
 
 from __future__ import annotations
 
@@ -11,6 +12,8 @@ import torch
 
 ray = pytest.importorskip("ray")
 
+from torchrl_abs.attack import AttackConfig, run_attack  # noqa: E402
+from torchrl_abs.distributed import RayEvaluator  # noqa: E402
 from torchrl_abs.evaluation import Evaluator  # noqa: E402
 from torchrl_abs.policies import load_policy  # noqa: E402
 
@@ -58,3 +61,51 @@ def test_generation_completes_after_a_node_is_lost_with_the_local_result(cluster
     for key in expected.keys():
         torch.testing.assert_close(out["td"][key], expected[key], rtol=0, atol=0)
     ev.close()
+
+
+class _RemoveNodeOnWait:
+    """Stands in for the ``ray`` module inside a RayEvaluator: at the first ``ray.wait`` of the
+    ``at``-th ``evaluate`` call (every share of that generation submitted, none collected), the
+    node ``victim`` is removed from the cluster."""
+
+    def __init__(self, cluster, victim, at: int):
+        self.cluster, self.victim, self.at, self.calls, self.removed = cluster, victim, at, 0, False
+
+    def __getattr__(self, name):
+        return getattr(ray, name)
+
+    def wait(self, *args, **kwargs):
+        if self.calls == self.at and not self.removed:
+            self.cluster.remove_node(self.victim)
+            self.removed = True
+        return ray.wait(*args, **kwargs)
+
+
+def test_a_node_lost_mid_generation_leaves_the_attack_result_unchanged(cluster, policy_file):
+    c, nodes = cluster
+    cfg = AttackConfig(
+        robot="walker2d", policy=str(policy_file), eps=0.1, pop_size=6, generations=3, episodes=4,
+        repeats=2, max_episode_steps=200, worlds=8, render=False,
+    )  # fmt: skip
+    ev = RayEvaluator(
+        "walker2d", str(policy_file), num_actors=3, attack="length", eps=0.1, num_worlds=8, max_episode_steps=200
+    )
+    on_node = {ray.get(a.node_id.remote()): a for a in ev.actors}
+    assert len(on_node) == 3, "expected one actor per worker node"
+    victim = next(n for n in nodes if n.node_id in on_node)
+    proxy = _RemoveNodeOnWait(c, victim, at=2)
+    ev._ray = proxy
+    evaluate = ev.evaluate
+
+    def counted(*args, **kwargs):
+        proxy.calls += 1
+        return evaluate(*args, **kwargs)
+
+    ev.evaluate = counted
+    remote = run_attack(cfg.replace(backend="ray"), evaluator=ev)
+    assert proxy.removed and ev.replaced >= 1 and len(ev.actors) == 2
+    local = run_attack(cfg)
+    a, b = local.to_dict(), remote.to_dict()
+    for key in ("delta_best", "clean_reward", "attacked_reward", "random_reward", "search_best_fitness"):
+        assert a[key] == b[key], key
+    assert a["selection"]["candidates"] == b["selection"]["candidates"]
