@@ -60,6 +60,10 @@ def test_config_is_validated_in_one_place(policy_file):
         (dict(crossover=2.0), "crossover must be in [0, 1]"),
         (dict(select_top=-1), "select-top must be an integer"),
         (dict(generations=10**6, episodes=10**3, crn=False), "more than its stream holds"),
+        (dict(init_bodies=((0.0,) * 6,)), "body 0 must be 7 finite length deltas"),
+        (dict(init_bodies=((0.06,) * 7,)), "outside the eps box"),
+        (dict(init_bodies=((0.0,) * 7,) * 9), "do not fit a population of 8"),
+        (dict(init_bodies=((0.0,) * 7,), optimizer="cmaes"), "use optimizer 'de'"),
     ]:
         with pytest.raises(ValueError, match=_re(message)):
             AttackConfig(policy=str(policy_file), render=False, **bad).resolved()
@@ -165,6 +169,42 @@ def test_a_moved_policy_file_is_the_same_policy(policy_file, tmp_path):
     check_finished_runs({str(out): cfg.replace(policy=str(moved)).resolved()})  # reused, no error
     with pytest.raises(ValueError, match="generations: 2 -> 3"):
         check_finished_runs({str(out): cfg.replace(policy=str(moved), generations=3).resolved()})
+
+
+def test_an_attack_can_start_from_known_bodies(policy_file, tmp_path, capsys, monkeypatch):
+    """--init-body puts an earlier run's adversarial body into DE's initial population: the
+    search's first round evaluates it, config.json records it, and a mismatched file is refused."""
+    from torchrl_abs.cli import attack
+
+    first = tmp_path / "first"
+    tiny = ["--policy", str(policy_file), "--no-render", "--pop-size", "5", "--generations", "1", "--episodes", "2"]
+    tiny += ["--repeats", "2", "--max-episode-steps", "40", "--worlds", "16", "--eps", "0.1"]
+    assert attack.main([*tiny, "--out", str(first)]) == 0
+    known = json.loads((first / "result.json").read_text())["delta_best"]
+    seen = []
+    cfg = attack.config_from_args(attack.make_parser().parse_args([*tiny, "--init-body", str(first), "--seed", "1"]))
+    assert cfg.init_bodies == (tuple(known),)
+    import torchrl_abs.evolution as evo
+
+    class Spy(DifferentialEvolution):
+        def ask(self):
+            cand = super().ask()
+            seen.append(cand["delta"].clone())
+            return cand
+
+    monkeypatch.setattr(evo, "DifferentialEvolution", Spy)  # what make_optimizer builds
+    run_attack(cfg.resolved(), out=tmp_path / "second")
+    assert seen[0][0].tolist() == known  # the first candidate of the initial population
+    recorded = json.loads((tmp_path / "second" / "config.json").read_text())
+    assert recorded["init_bodies"] == [known]
+    assert AttackConfig.from_dict(recorded).init_bodies == (tuple(known),)
+    # a body of another attack space or robot, or a file that is not a result
+    assert attack.main([*tiny, "--attack", "thickness", "--init-body", str(first), "--out", str(tmp_path / "x")]) == 2
+    assert "is a length attack on 'walker2d', not a thickness attack" in capsys.readouterr().err
+    (tmp_path / "junk.json").write_text("{}")
+    assert attack.main([*tiny, "--init-body", str(tmp_path / "junk.json"), "--out", str(tmp_path / "x")]) == 2
+    assert "is not an attack's result.json" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
 
 
 def test_atomic_write_keeps_the_old_file_when_writing_fails(tmp_path, monkeypatch):

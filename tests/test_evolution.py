@@ -33,6 +33,24 @@ def test_initial_population_is_uniform_in_the_box_and_seeded():
     assert not torch.equal(d, DifferentialEvolution(4, 0.05, 50, seed=4).ask()["delta"])
 
 
+def test_init_population_seeds_the_first_individuals_and_keeps_the_rest():
+    known = torch.tensor([[0.05, -0.05, 0.0, 0.02], [0.01, 0.0, -0.03, 0.05]], dtype=torch.float64)
+    plain = DifferentialEvolution(4, 0.05, 8, seed=3).ask()["delta"]
+    seeded = DifferentialEvolution(4, 0.05, 8, seed=3, init_population=known).ask()["delta"]
+    torch.testing.assert_close(seeded[:2], known, rtol=0, atol=0)
+    torch.testing.assert_close(seeded[2:], plain[2:], rtol=0, atol=0)  # the same random stream otherwise
+    opt = _run(DifferentialEvolution(4, 0.05, 8, seed=3, init_population=known[:1]), lambda d: -(d @ known[0]), 0)
+    torch.testing.assert_close(opt.best_delta, known[0], rtol=0, atol=0)  # the known optimum found at round 0
+    for bad, match in [
+        (torch.zeros(9, 4), "K <= pop_size 8"),
+        (torch.zeros(2, 3), r"must be \(K, 4\)"),
+        (torch.full((1, 4), 0.06), "must lie in the box"),
+        (torch.full((1, 4), float("nan")), "must lie in the box"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            DifferentialEvolution(4, 0.05, 8, init_population=bad)
+
+
 def test_mutation_indices_are_distinct():
     de = DifferentialEvolution(3, 1.0, 5, seed=0)
     i = torch.arange(5)

@@ -85,6 +85,13 @@ class AttackConfig:
     crossover: float = field(default=0.7, metadata=_help("DE's CR, in [0, 1]"))
     bounds: str = field(default="resample", metadata=_help("DE box handling: resample or clip"))
     target: str = field(default="reevaluate", metadata=_help("DE targets: reevaluate (Algorithm 1) or cached"))
+    init_bodies: tuple[tuple[float, ...], ...] = field(
+        default=(),
+        metadata=_help(
+            "deltas placed in DE's initial population, e.g. adversarial bodies found before "
+            "(CLI: result.json files of attacks)"
+        ),
+    )
     crn: bool = field(default=True, metadata=_help("common random numbers: one seed row per generation"))
     select_top: int | None = field(
         default=None,
@@ -117,6 +124,7 @@ class AttackConfig:
         d = dataclasses.asdict(self)
         d["mutation"] = list(self.mutation)
         d["register"] = list(self.register)
+        d["init_bodies"] = [list(b) for b in self.init_bodies]
         return d
 
     @classmethod
@@ -130,6 +138,7 @@ class AttackConfig:
         values.setdefault("select_top", 0)
         values.setdefault("select_episodes", 0)
         values["register"] = tuple(values.get("register", ()))
+        values["init_bodies"] = tuple(tuple(float(x) for x in b) for b in values.get("init_bodies", ()))
         m = values.get("mutation", (0.5, 1.0))
         values["mutation"] = tuple(m) if isinstance(m, list | tuple) else (float(m),)
         return cls(**values)
@@ -152,6 +161,7 @@ class AttackConfig:
             "crossover": self.crossover,
             "bounds": self.bounds,
             "reevaluate_target": self.target == "reevaluate",
+            "init_population": [list(b) for b in self.init_bodies] or None,
         }
 
     def candidates_per_round(self) -> int:
@@ -229,6 +239,7 @@ class AttackConfig:
         m_val = 2 * cfg.episodes if cfg.select_episodes is None else cfg.select_episodes
         _check_int("select_episodes", m_val, lo=1 if k else 0, hi=10**7)
         cfg = cfg.replace(select_top=k, select_episodes=m_val if k else 0)
+        cfg._check_init_bodies()
         cfg._check_seed_streams()
         cfg._check_memory()
         if cfg.backend == "ray":
@@ -256,6 +267,26 @@ class AttackConfig:
             except RuntimeError as e:
                 raise ValueError(f"{e}; or pass render=False (--no-render)") from None
         return cfg
+
+    def _check_init_bodies(self) -> None:
+        if not self.init_bodies:
+            return
+        from torchrl_abs.morphology import BodyShapeSpace
+
+        if self.optimizer != "de":
+            raise ValueError(f"init-bodies seed DE's initial population: use optimizer 'de', not {self.optimizer!r}")
+        if len(self.init_bodies) > self.pop_size:
+            raise ValueError(f"init-bodies: {len(self.init_bodies)} bodies do not fit a population of {self.pop_size}")
+        dim = BodyShapeSpace(self.robot, self.attack, self.eps).dim
+        for i, body in enumerate(self.init_bodies):
+            values = [float(x) for x in body] if isinstance(body, list | tuple) else []
+            if len(values) != dim or not all(math.isfinite(x) for x in values):
+                raise ValueError(f"init-bodies: body {i} must be {dim} finite {self.attack} deltas, got {body!r}")
+            if max(abs(x) for x in values) > self.eps * (1 + 1e-9):
+                raise ValueError(
+                    f"init-bodies: body {i} lies outside the eps box (max |delta| "
+                    f"{max(abs(x) for x in values):g} > eps {self.eps:g})"
+                )
 
     def _check_seed_streams(self) -> None:
         per_round = self.episodes * (1 if self.crn else self.candidates_per_round())

@@ -63,6 +63,16 @@ def make_parser() -> argparse.ArgumentParser:
         flag = "--" + f.name.replace("_", "-")
         if f.name == "deterministic":
             p.add_argument(flag, action="store_true", help=f"{text} (default: sample)")
+        elif f.name == "init_bodies":
+            p.add_argument(
+                "--init-body",
+                dest="init_bodies",
+                type=str,
+                nargs="+",
+                metavar="RESULT",
+                help="start DE from these bodies too: result.json files (or run folders) of attacks of the same "
+                "robot and attack, whose delta_best joins the initial population (default: none)",
+            )
         elif f.name == "register":
             p.add_argument(flag, type=str, nargs="+", metavar="MODULE", help=f"{text} (default: none)")
         elif f.name == "mutation":
@@ -101,7 +111,30 @@ def config_from_args(args: argparse.Namespace) -> AttackConfig:
         values["mutation"] = tuple(values["mutation"])
     if "register" in values:
         values["register"] = tuple(values["register"])
+    if "init_bodies" in values:
+        defaults = AttackConfig()
+        robot, attack = values.get("robot", defaults.robot), values.get("attack", defaults.attack)
+        values["init_bodies"] = tuple(read_body(path, robot, attack) for path in values["init_bodies"])
     return AttackConfig(**values)
+
+
+def read_body(path: str, robot: str, attack: str) -> tuple[float, ...]:
+    """The adversarial body (``delta_best``) of an attack's ``result.json`` (or its run folder),
+    checked to be of ``robot`` and ``attack``; ValueError naming the file otherwise."""
+    import json
+
+    file = os.path.join(path, "result.json") if os.path.isdir(path) else path
+    try:
+        with open(file) as f:
+            result = json.load(f)
+        delta, got_robot, got_attack = result["delta_best"], result["robot"], result["attack"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise ValueError(f"init-body: {file} is not an attack's result.json ({type(e).__name__}: {e})") from None
+    if (got_robot, got_attack) != (robot, attack):
+        raise ValueError(
+            f"init-body: {file} is a {got_attack} attack on {got_robot!r}, not a {attack} attack on {robot!r}"
+        )
+    return tuple(float(x) for x in delta)
 
 
 def default_out(cfg: AttackConfig) -> str:

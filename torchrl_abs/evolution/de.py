@@ -64,6 +64,10 @@ class DifferentialEvolution:
         bounds: ``"resample"`` (redraw out-of-box components uniformly) or ``"clip"``.
         reevaluate_target: evaluate the targets again every generation (Algorithm 1).
         seed: seed of the optimiser's own generator.
+        init_population: (K, D) individuals, K <= NP, in the box, that replace the first K of
+            the uniformly drawn initial population (e.g. adversarial bodies found before, so that
+            the search starts from the strongest known body); the rest stays uniform, with the
+            same random stream as without them.
 
     Each :meth:`ask` returns a TensorDict of candidates with ``"delta"`` (N, D), ``"index"``
     (N,) (the individual it belongs to) and ``"is_trial"`` (N,); :meth:`tell` takes the same
@@ -82,6 +86,7 @@ class DifferentialEvolution:
         bounds: str = "resample",
         reevaluate_target: bool = True,
         seed: int = 0,
+        init_population=None,
     ):
         if dim < 1:
             raise ValueError(f"dim must be >= 1, got {dim}")
@@ -106,6 +111,16 @@ class DifferentialEvolution:
         self.crossover, self.bounds, self.reevaluate_target = float(crossover), bounds, bool(reevaluate_target)
         self._gen = torch.Generator().manual_seed(int(seed))
         self.population = self._uniform((self.pop_size, self.dim))
+        if init_population is not None and len(init_population):
+            init = torch.as_tensor(init_population, dtype=torch.float64)
+            if init.ndim != 2 or init.shape[1] != self.dim or init.shape[0] > self.pop_size:
+                raise ValueError(
+                    f"init_population must be (K, {self.dim}) with K <= pop_size {self.pop_size}, "
+                    f"got shape {tuple(init.shape)}"
+                )
+            if not torch.isfinite(init).all() or init.abs().max() > self.eps * (1 + 1e-9):
+                raise ValueError(f"init_population must lie in the box [-{self.eps:g}, {self.eps:g}]^{self.dim}")
+            self.population[: init.shape[0]] = init.clamp(-self.eps, self.eps)
         self.fitness = torch.full((self.pop_size,), float("inf"), dtype=torch.float64)
         self.best_delta = self.population[0].clone()
         self.best_fitness = float("inf")
