@@ -210,8 +210,12 @@ def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, caps
         on_ref = json.loads((out / r["policy"] / f"reference-body-length-eps{r['eps']:g}.json").read_text())
         reference = json.loads((out / "vanilla" / f"length-eps{r['eps']:g}" / "result.json").read_text())
         assert on_ref["body"]["delta"] == reference["delta_best"] and r["reference"] == on_ref["return_mean"]
-        assert r["worst"] == min(r["attacked"], r["reference"]) and r["worst_share_of_clean"] == r["worst"] / r["clean"]
-        assert r["worst_body"] == ("own" if r["attacked"] <= r["reference"] else "reference")
+        own = r["policy"] == "vanilla" or r["attacked"] <= r["reference"]  # vanilla's reference body is its own
+        assert r["worst_body"] == ("own" if own else "reference")
+        assert (
+            r["worst"] == (r["attacked"] if own else r["reference"])
+            and r["worst_share_of_clean"] == r["worst"] / r["clean"]
+        )
     for name in ("table.md", "protocol.png"):
         assert (out / name).is_file()
     assert "| v1 | 0.1 |" in capsys.readouterr().out

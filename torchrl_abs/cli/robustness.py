@@ -151,6 +151,7 @@ def run_protocol(args) -> dict:
                     robot,
                 )
                 a = attacks[name]
+                own_first = name == reference or a["attacked_reward"]["mean"] <= on_ref["return_mean"]
                 rows.append(
                     {
                         "policy": name,
@@ -169,9 +170,9 @@ def run_protocol(args) -> dict:
                         "reference_falls": on_ref["fall_rate"],
                         # the strongest body measured against this policy: its own attack's or
                         # the reference's (a small search can miss a body that another found)
-                        "worst": min(a["attacked_reward"]["mean"], on_ref["return_mean"]),
-                        "worst_body": "own" if a["attacked_reward"]["mean"] <= on_ref["return_mean"] else "reference",
-                        "worst_share_of_clean": min(a["attacked_reward"]["mean"], on_ref["return_mean"])
+                        "worst": a["attacked_reward"]["mean"] if own_first else on_ref["return_mean"],
+                        "worst_body": "own" if own_first else "reference",  # the reference's body is its own
+                        "worst_share_of_clean": (a["attacked_reward"]["mean"] if own_first else on_ref["return_mean"])
                         / clean["return_mean"],
                     }
                 )
