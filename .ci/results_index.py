@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -35,7 +36,9 @@ def run_folders() -> list[str]:
 
 
 def _policy(label: str) -> str:
-    return label.replace("/work/main/", "")  # files named by absolute path on the machine that measured
+    """Policy files named by an absolute path on the machine that measured (a clone or a worktree
+    of this repository) are shown by their path in the repository (training/..., examples/...)."""
+    return re.sub(r"(?<![\w.])/[^\s:?=]*?/(?=(?:training|results|examples)/)", "", label)
 
 
 def _change(reduction: float) -> str:
