@@ -123,6 +123,28 @@ def test_adversarial_training_fills_the_archive_and_resumes_it(tmp_path):
     assert load_policy(os.path.join(out, "policy.pt")).config["morph"] == "adversarial"
 
 
+def test_adversarial_attacks_can_start_from_the_archive(tmp_path, monkeypatch):
+    """--morph-seed K: every attack after the first has the K archived bodies with the lowest
+    attacked return in DE's initial population."""
+    import torchrl_abs.attack as attack
+
+    seen, original = [], attack.run_attack
+
+    def spy(cfg, *args, **kwargs):
+        seen.append(cfg.init_bodies)
+        return original(cfg, *args, **kwargs)
+
+    monkeypatch.setattr(attack, "run_attack", spy)
+    out = str(tmp_path / "run")
+    argv = [*TINY, *ADVERSARIAL, "--morph-seed", "2", "--total-frames", "1536", "--out", out]  # 3 attacks
+    assert training.main(argv) == 0
+    entries = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)["morph"]["archive"]["entries"]
+    assert len(seen) == 3 and seen[0] == () and seen[1] == (tuple(entries[0]["delta"]),)
+    first, second = sorted(entries[:2], key=lambda e: e["fitness"])
+    assert seen[2] == (tuple(first["delta"]), tuple(second["delta"]))
+    assert load_policy(os.path.join(out, "policy.pt")).config["morph_seed"] == 2
+
+
 def test_init_from_starts_from_another_runs_weights(tmp_path, capsys):
     src, out = str(tmp_path / "src"), str(tmp_path / "fine")
     assert training.main([*TINY, "--total-frames", "512", "--out", src]) == 0
@@ -173,6 +195,8 @@ def test_init_from_starts_from_another_runs_weights(tmp_path, capsys):
         (["--morph-share", "1.2"], "morph_share must be in [0, 1]"),
         (["--morph-every", "0"], "morph_every must be an integer >= 1"),
         (["--morph-pop-size", "2"], "morph_pop_size must be an integer >= 4"),
+        (["--morph-seed", "9"], "morph_seed must be an integer in [0, morph_pop_size 8]"),
+        (["--morph-seed", "2", "--morph-optimizer", "cmaes"], "use morph_optimizer 'de'"),
         (["--morph-optimizer", "random"], "argument --morph-optimizer: invalid choice: 'random'"),
         (["--morph-attack", "mass"], "argument --morph-attack: invalid choice: 'mass'"),
         (["--morph", "uniform", "--env", "parallel", "--num-worlds", "32"], "needs env 'batched'"),

@@ -106,6 +106,13 @@ class PPOConfig:
     morph_pop_size: int = field(default=8, metadata={"help": "adversarial: the attack's population (NP)"})
     morph_generations: int = field(default=3, metadata={"help": "adversarial: the attack's generations"})
     morph_episodes: int = field(default=8, metadata={"help": "adversarial: the attack's episodes per fitness (M)"})
+    morph_seed: int = field(
+        default=0,
+        metadata={
+            "help": "adversarial: each attack starts from the k archived bodies that cost the most when found "
+            "(DE's initial population; 0: a random one)"
+        },
+    )
     observe_body: bool = field(
         default=False,
         metadata={
@@ -200,6 +207,13 @@ class PPOConfig:
                 raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
         if isinstance(self.morph_episodes, bool) or not isinstance(self.morph_episodes, int) or self.morph_episodes < 1:
             raise ValueError(f"morph_episodes must be an integer >= 1, got {self.morph_episodes!r}")
+        k = self.morph_seed
+        if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k <= self.morph_pop_size:
+            raise ValueError(f"morph_seed must be an integer in [0, morph_pop_size {self.morph_pop_size}], got {k!r}")
+        if k and self.morph_optimizer != "de":
+            raise ValueError(
+                f"morph_seed seeds DE's initial population: use morph_optimizer 'de', not {self.morph_optimizer!r}"
+            )
         if not isinstance(self.observe_body, bool):
             raise ValueError(f"observe_body must be true or false, got {self.observe_body!r}")
         if self.observe_body and self.morph == "none":

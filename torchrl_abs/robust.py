@@ -62,6 +62,12 @@ class BodyArchive:
     def deltas(self) -> np.ndarray:
         return np.array([e["delta"] for e in self.entries], dtype=float)
 
+    def strongest(self, k: int) -> list[list[float]]:
+        """The ``k`` bodies with the lowest attacked return when they were found (the most recent
+        first among equals)."""
+        order = sorted(range(len(self.entries)), key=lambda i: (self.entries[i]["fitness"], -i))
+        return [list(self.entries[i]["delta"]) for i in order[: max(0, int(k))]]
+
     def state_dict(self) -> dict:
         return {"capacity": self.capacity, "entries": [dict(e) for e in self.entries]}
 
@@ -157,10 +163,11 @@ class BodyRandomization(Transform):
         return next_tensordict
 
 
-def attack_config(cfg, index: int):
+def attack_config(cfg, index: int, init_bodies=()):
     """The :class:`~torchrl_abs.attack.AttackConfig` of the ``index``-th attack of an adversarial
     training run (``cfg``: its :class:`~torchrl_abs.ppo.PPOConfig`): the ``morph_*`` budget, one
-    final repeat, no held-out selection, no pictures; its own seed per attack."""
+    final repeat, no held-out selection, no pictures; its own seed per attack; ``init_bodies``
+    (archived bodies, ``morph_seed``) in DE's initial population."""
     from torchrl_abs.attack import AttackConfig
     from torchrl_abs.attack.config import MAX_SEED
 
@@ -178,5 +185,6 @@ def attack_config(cfg, index: int):
         threads=cfg.threads,
         max_episode_steps=cfg.max_episode_steps,
         seed=(cfg.seed * 1009 + index) % (MAX_SEED + 1),
+        init_bodies=tuple(tuple(float(x) for x in b) for b in init_bodies),
         render=False,
     )

@@ -552,7 +552,8 @@ def _attack_current_policy(cfg: PPOConfig, actor, archive: BodyArchive, iteratio
     t0 = time.perf_counter()
     actor.eval()
     try:
-        result = run_attack(attack_config(cfg, index), policy=actor)
+        seeded = archive.strongest(cfg.morph_seed)
+        result = run_attack(attack_config(cfg, index, seeded), policy=actor)
     finally:
         actor.train()
         torch.set_rng_state(rng)
