@@ -478,9 +478,9 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
                 if k not in ("iteration", "frames"):
                     logger.log_scalar(k, v, step=frames)
             bar.update(1)
-            bar.set_postfix(
-                ret=f"{row.get('train/episode_return', float('nan')):.0f}",
-                eval=f"{row.get('eval/return_mean', float('nan')):.0f}",
+            bar.set_postfix(  # the latest values: episodes end and evaluations run only on some iterations
+                ret=f"{_latest(history, 'train/episode_return'):.0f}",
+                eval=f"{_latest(history, 'eval/return_mean'):.0f}",
                 fps=f"{data.numel() / (t_collect + t_update):.0f}",
             )
             if iteration % cfg.checkpoint_every == 0:
@@ -567,6 +567,11 @@ def _attack_current_policy(cfg: PPOConfig, actor, archive: BodyArchive, iteratio
         "morph/archive_size": len(archive),
         "time/attack": time.perf_counter() - t0,
     }
+
+
+def _latest(history: list[dict], key: str) -> float:
+    """The last value of ``key`` in the history (NaN before the first)."""
+    return next((row[key] for row in reversed(history) if key in row), float("nan"))
 
 
 class _StopRequest:
