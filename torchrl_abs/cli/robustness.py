@@ -151,7 +151,11 @@ def run_protocol(args) -> dict:
                     robot,
                 )
                 a = attacks[name]
+                # the strongest body measured against this policy: its own attack's or the
+                # reference's (a small search can miss a body that another found); the
+                # reference's body is its own
                 own_first = name == reference or a["attacked_reward"]["mean"] <= on_ref["return_mean"]
+                worst = a["attacked_reward"]["mean"] if own_first else on_ref["return_mean"]
                 rows.append(
                     {
                         "policy": name,
@@ -168,12 +172,9 @@ def run_protocol(args) -> dict:
                         "attacked_share_of_clean": a["attacked_reward"]["mean"] / clean["return_mean"],
                         "reference": on_ref["return_mean"],
                         "reference_falls": on_ref["fall_rate"],
-                        # the strongest body measured against this policy: its own attack's or
-                        # the reference's (a small search can miss a body that another found)
-                        "worst": a["attacked_reward"]["mean"] if own_first else on_ref["return_mean"],
-                        "worst_body": "own" if own_first else "reference",  # the reference's body is its own
-                        "worst_share_of_clean": (a["attacked_reward"]["mean"] if own_first else on_ref["return_mean"])
-                        / clean["return_mean"],
+                        "worst": worst,
+                        "worst_body": "own" if own_first else "reference",
+                        "worst_share_of_clean": worst / clean["return_mean"],
                     }
                 )
         summary = {
