@@ -44,6 +44,7 @@ __all__ = [
     "CallableAdapter",
     "ModuleAdapter",
     "PolicyAdapter",
+    "RecurrentModuleAdapter",
     "SB3Adapter",
     "TensorDictAdapter",
     "as_policy",
@@ -89,6 +90,10 @@ class PolicyAdapter:
 
     def actions(self, observation: torch.Tensor, base_noise: torch.Tensor) -> torch.Tensor:
         raise NotImplementedError
+
+    def reset(self, worlds: torch.Tensor, num_worlds: int) -> None:
+        """Episodes start in ``worlds`` (indices into a batch of ``num_worlds``): a policy with a
+        memory forgets those worlds' state here. Stateless policies ignore it."""
 
     def describe(self) -> dict:
         return {
@@ -221,6 +226,67 @@ class ModuleAdapter(PolicyAdapter):
         return torch.as_tensor(out).to(torch.float32)
 
 
+class RecurrentModuleAdapter(PolicyAdapter):
+    """A recurrent TorchScript policy that keeps its memory in buffers, as rsl_rl's exported LSTM / GRU
+    policies do (legged_gym, ``unitree_rl_gym``'s ``motion.pt``): ``hidden_state`` (and, for an
+    LSTM, ``cell_state``) of shape ``(layers, 1, hidden)``, updated by every call, and
+    ``reset_memory()``.
+
+    Each world keeps its own memory, zero at the start of its episodes. The policy runs one world at
+    a time with that world's memory in its buffers, exactly as its authors run it (batch 1, and with
+    autograd on, as upstream's deploy script calls it: TorchScript optimises a graph differently
+    under ``no_grad``, which changes its float rounding), so an episode does not depend on the
+    batch it ran in (``batch_invariant``) and matches upstream's loop bit for bit; deterministic.
+    """
+
+    kind = "torchscript-recurrent"
+    batch_invariant = True
+
+    def __init__(self, module: torch.nn.Module):
+        self.module = module.eval()
+        names = dict(module.named_buffers())
+        self._keys = [k for k in ("hidden_state", "cell_state") if k in names]
+        if "hidden_state" not in self._keys:
+            raise ValueError("a recurrent policy keeps its memory in a 'hidden_state' buffer; this module has none")
+        self._shapes = {k: tuple(names[k].shape) for k in self._keys}
+        for k, shape in self._shapes.items():
+            if len(shape) != 3 or shape[1] != 1:
+                raise ValueError(f"the policy's {k} has shape {shape}, expected (layers, 1, hidden)")
+        self._memory: dict[str, torch.Tensor] = {}
+
+    def _ensure(self, num_worlds: int) -> None:
+        if not self._memory or next(iter(self._memory.values())).shape[0] != num_worlds:
+            self._memory = {k: torch.zeros(num_worlds, *s) for k, s in self._shapes.items()}
+
+    def reset(self, worlds, num_worlds):
+        self._ensure(int(num_worlds))
+        for mem in self._memory.values():
+            mem[torch.as_tensor(worlds, dtype=torch.long)] = 0.0
+
+    def actions(self, observation, base_noise):
+        B = observation.shape[0]
+        self._ensure(B)
+        x = observation.detach().to(torch.float32)
+        buffers = {k: getattr(self.module, k) for k in self._keys}
+        saved = {k: b.clone() for k, b in buffers.items()}
+        rows = []
+        try:
+            for w in range(B):
+                with torch.no_grad():
+                    for k, b in buffers.items():
+                        b.copy_(self._memory[k][w])
+                with torch.enable_grad():
+                    rows.append(self.module(x[w : w + 1]).detach())
+                with torch.no_grad():
+                    for k, b in buffers.items():
+                        self._memory[k][w] = b
+        finally:
+            with torch.no_grad():
+                for k, b in buffers.items():
+                    b.copy_(saved[k])
+        return torch.cat(rows).to(torch.float32)
+
+
 class CallableAdapter(PolicyAdapter):
     """A plain Python callable on numpy arrays: ``fn(observation (B, obs)) -> action (B, act)``."""
 
@@ -330,8 +396,10 @@ def load_torchscript(path: str) -> ModuleAdapter:
             module = torch.jit.load(path, map_location="cpu")
     except Exception as e:
         raise ValueError(f"{path} is not a TorchScript file: {type(e).__name__}: {str(e)[:200]}") from None
-    adapter = ModuleAdapter(module)
-    adapter.kind, adapter.path, adapter.sha256 = "torchscript", path, file_digest(path)
+    recurrent = "hidden_state" in dict(module.named_buffers())
+    adapter = RecurrentModuleAdapter(module) if recurrent else ModuleAdapter(module)
+    adapter.kind = "torchscript-recurrent" if recurrent else "torchscript"
+    adapter.path, adapter.sha256 = path, file_digest(path)
     return adapter
 
 
@@ -414,6 +482,8 @@ def as_policy(policy, *, deterministic: bool = False) -> PolicyAdapter:
     if isinstance(policy, TensorDictModuleBase):
         return TensorDictAdapter(policy, deterministic=deterministic)
     if isinstance(policy, torch.nn.Module | torch.jit.ScriptModule):
+        if "hidden_state" in dict(policy.named_buffers()):
+            return RecurrentModuleAdapter(policy)
         return ModuleAdapter(policy)
     if hasattr(policy, "policy") and hasattr(policy, "predict") and hasattr(policy, "action_space"):
         return SB3Adapter(policy, deterministic=deterministic)

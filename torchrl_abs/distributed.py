@@ -45,14 +45,17 @@ PLACE_TIMEOUT_S = 60.0
 class _EvalWorker:
     """The body of a Ray actor: a local Evaluator built from the policy file."""
 
-    def __init__(self, robot: str, policy: str, kwargs: dict, register: tuple[str, ...] = ()):
+    def __init__(
+        self, robot: str, policy: str, kwargs: dict, register: tuple[str, ...] = (), asset_root: str | None = None
+    ):
         import torch as _torch
 
         from torchrl_abs.evaluation import Evaluator
         from torchrl_abs.policies import load_policy
-        from torchrl_abs.robots import load_robot_modules
+        from torchrl_abs.robots import load_robot_modules, provide_robot
 
         load_robot_modules(register)  # robots registered by the user's modules exist here too
+        provide_robot(robot, asset_root)  # and robots read from the user's asset folder (h1)
         _torch.set_num_threads(1)
         deterministic = kwargs.get("deterministic", False)
         self.evaluator = Evaluator(robot, load_policy(policy, robot=robot, deterministic=deterministic), **kwargs)
@@ -86,6 +89,8 @@ class RayEvaluator:
         cpus_per_actor: CPUs reserved per actor (its physics threads).
         max_retries: re-runs of a share whose actor died, before giving up.
         register: modules every actor imports first (robots registered with ``--register``).
+        asset_root: the asset folder of a robot read from its upstream repository (``h1``), as seen
+            from every node.
         **evaluator_kwargs: passed to each actor's Evaluator (attack, eps, num_worlds, ...).
     """
 
@@ -99,6 +104,7 @@ class RayEvaluator:
         cpus_per_actor: float = 1,
         max_retries: int = 3,
         register: tuple[str, ...] = (),
+        asset_root: str | None = None,
         **evaluator_kwargs,
     ):
         ray = require_ray()
@@ -113,7 +119,7 @@ class RayEvaluator:
         if num_actors < 1:
             raise ValueError(f"num_actors must be >= 1, got {num_actors}")
         threads = evaluator_kwargs.pop("num_threads", None) or max(1, int(cpus_per_actor))
-        self._args = (robot, str(policy), {**evaluator_kwargs, "num_threads": threads}, tuple(register))
+        self._args = (robot, str(policy), {**evaluator_kwargs, "num_threads": threads}, tuple(register), asset_root)
         self._remote = ray.remote(num_cpus=cpus_per_actor, max_restarts=0)(_EvalWorker)
         self._cpus_per_actor = float(cpus_per_actor)
         self.actors = [self._new_actor() for _ in range(int(num_actors))]

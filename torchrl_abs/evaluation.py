@@ -213,6 +213,7 @@ class Evaluator:
             seed[worlds] = flat_seed[ids]
             mask = torch.zeros(B, 1, dtype=torch.bool)
             mask[worlds] = True
+            self.policy.reset(worlds, B)  # a recurrent policy forgets these worlds' memory
             reset = TensorDict({DELTA_KEY: delta, "episode_seed": seed, "_reset": mask}, batch_size=[B])
             if td is not None:
                 reset.update(td.exclude("_reset", DELTA_KEY, "episode_seed"))

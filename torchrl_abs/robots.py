@@ -21,9 +21,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 __all__ = [
+    "Link",
     "Robot",
     "get_robot",
     "load_robot_modules",
+    "provide_robot",
     "register_robot",
     "robot_names",
     "simulated_robots",
@@ -66,6 +68,30 @@ def _dm_control_suite_asset(filename: str) -> Callable[[], str]:
 
 
 @dataclass(frozen=True)
+class Link:
+    """A link of a mesh robot that the body-shape attack rescales (:mod:`torchrl_abs.morphology.links`).
+
+    Args:
+        body: MJCF name of the link's body.
+        name: display name (``"left thigh"``).
+        child: the child body whose joint ends the link (its length is the offset from the link's
+            joint to that joint); ``None``: the link's only child body.
+        length: the link has a length (needs a child); ``False``: thickness only.
+        axis: the link's axis in its frame when it has no length (``"x"``, ``"y"`` or ``"z"``).
+    """
+
+    body: str
+    name: str
+    child: str | None = None
+    length: bool = True
+    axis: str | None = None
+
+    def __post_init__(self):
+        if self.axis is not None and self.axis not in ("x", "y", "z"):
+            raise ValueError(f"Link {self.body!r}: axis must be one of ['x', 'y', 'z'] or None, got {self.axis!r}")
+
+
+@dataclass(frozen=True)
 class Robot:
     """One robot: its MJCF and the display names of its parts.
 
@@ -87,6 +113,10 @@ class Robot:
             MJCF's own, else MuJoCo's default (6-15 MB for the built-in robots, of which their tasks
             touch under 50 KB). A world that runs out of it stops the run with
             :class:`~torchrl_abs.envs.worlds.ArenaOverflowError`, never silently.
+        links: for a robot made of mesh links (explicit inertials, no capsules): the links the
+            attack rescales, in any order (parts follow the MJCF's order); their lengths and
+            thicknesses are read from the MJCF. Empty (default): the parts are the MJCF's
+            capsules, cylinders and spheres.
     """
 
     name: str
@@ -97,6 +127,7 @@ class Robot:
     task: Callable[..., object] | None = None
     paper_pop_size: int | None = None
     arena_bytes: int | None = None
+    links: tuple[Link, ...] = ()
 
     def make_task(self, **overrides):
         """The robot's task with keyword overrides of its constants (ValueError without one)."""
@@ -303,10 +334,10 @@ def validate_robot(robot: Robot) -> None:
     missing = sorted(set(robot.part_names) - geoms)
     if missing:
         raise ValueError(f"{where}: part_names names geoms the MJCF does not have: {missing}")
-    from torchrl_abs.morphology.body import BodyModel
+    from torchrl_abs.morphology.body import make_body_model
 
     try:
-        BodyModel(robot)
+        make_body_model(robot)
     except ValueError as e:
         raise ValueError(f"{where}: {e}") from None
     if robot.task is None:
@@ -327,6 +358,41 @@ def validate_robot(robot: Robot) -> None:
         raise ValueError(f"{where}: the task does not fit the model: {type(e).__name__}: {e}") from None
     if dim < 1:
         raise ValueError(f"{where}: the task observes nothing (observation size {dim})")
+
+
+#: robots whose files the user supplies (a clone of their upstream repository, ``asset_root``):
+#: name -> (``module:function`` registering it from that folder, the environment variable naming the
+#: folder when ``asset_root`` is not given, where to get the files)
+PROVIDED_ROBOTS: dict[str, tuple[str, str, str]] = {
+    "h1": (
+        "torchrl_abs.unitree:register_h1",
+        "UNITREE_RL_GYM",
+        "git clone https://github.com/unitreerobotics/unitree_rl_gym",
+    ),
+}
+
+
+def provide_robot(name: str, asset_root: str | None = None) -> str | None:
+    """Register a robot of :data:`PROVIDED_ROBOTS` from its asset folder (``asset_root``, else the
+    folder its environment variable names); other names are left alone. Returns the folder used
+    (absolute), or ``None``. ValueError naming where to get the files when there is none."""
+    if name not in PROVIDED_ROBOTS:
+        if asset_root is not None:
+            raise ValueError(f"asset_root is for the robots {sorted(PROVIDED_ROBOTS)}, not {name!r}")
+        return None
+    target, env, get = PROVIDED_ROBOTS[name]
+    root = asset_root or os.environ.get(env)
+    if not root:
+        raise ValueError(
+            f"robot {name!r} is read from a clone of its upstream repository: {get}, then pass its "
+            f"folder as asset_root (--asset-root) or set {env}"
+        )
+    import importlib
+
+    module, function = target.split(":")
+    root = os.path.abspath(os.path.expanduser(root))
+    getattr(importlib.import_module(module), function)(root, name=name)
+    return root
 
 
 def load_robot_modules(modules) -> list[str]:

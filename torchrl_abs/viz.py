@@ -203,7 +203,7 @@ def side_parts(space) -> dict[str, list[int]]:
     for part, name in zip(space.parts, space.names, strict=True):
         for side in sides:
             if name.startswith(side + " ") or f" {side} " in f" {name} ":
-                sides[side].append(part.geom_id)
+                sides[side].extend(part.all_geoms)
     return sides if sides["right"] and sides["left"] else {}
 
 
@@ -228,10 +228,11 @@ def part_colours(space, delta) -> tuple[list[int], np.ndarray]:
     its length delta when it has a length, else its thickness delta."""
     seen, ids, values = set(), [], []
     for part, d in zip(space.parts, np.asarray(delta, dtype=float), strict=True):
-        if part.geom_id not in seen:
-            seen.add(part.geom_id)
-            ids.append(part.geom_id)
-            values.append(d)
+        for g in part.all_geoms:  # a mesh link: its visual and collision meshes
+            if g not in seen:
+                seen.add(g)
+                ids.append(g)
+                values.append(d)
     return ids, np.array(values)
 
 

@@ -66,6 +66,13 @@ class AttackConfig:
     register: tuple[str, ...] = field(
         default=(), metadata=_help("modules to import first that register robots (e.g. mypkg.robots)")
     )
+    asset_root: str | None = field(
+        default=None,
+        metadata=_help(
+            "folder of a robot read from its upstream repository (h1: a clone of unitreerobotics/unitree_rl_gym; "
+            "default: $UNITREE_RL_GYM)"
+        ),
+    )
     policy: str | None = field(
         default=None,
         metadata=_help(
@@ -179,9 +186,10 @@ class AttackConfig:
         """
         from torchrl_abs.evolution import OPTIMIZERS
         from torchrl_abs.morphology import ATTACKS
-        from torchrl_abs.robots import get_robot, load_robot_modules, simulated_robots
+        from torchrl_abs.robots import get_robot, load_robot_modules, provide_robot, simulated_robots
 
         load_robot_modules(tuple(self.register))
+        asset_root = provide_robot(self.robot, self.asset_root)  # h1: registered from the user's clone
         if self.robot not in simulated_robots():
             raise ValueError(f"robot must be one of {simulated_robots()}, got {self.robot!r}")
         if self.attack not in ATTACKS:
@@ -221,6 +229,7 @@ class AttackConfig:
 
             pop = max(8, 2 * BodyShapeSpace(self.robot, self.attack, self.eps).dim)
         cfg = self.replace(
+            asset_root=asset_root,
             mutation=mutation,
             pop_size=pop,
             generations=_first(self.generations, preset["generations"]),

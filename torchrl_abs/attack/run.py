@@ -150,6 +150,7 @@ def make_evaluator(cfg: AttackConfig, policy):
             num_actors=cfg.ray_actors,
             address=cfg.ray_address,
             register=tuple(cfg.register),
+            asset_root=cfg.asset_root,
             **common,
         )
     return Evaluator(cfg.robot, policy, **common)

@@ -83,7 +83,7 @@ def make_parser() -> argparse.ArgumentParser:
             p.add_argument(flag, type=int, help=text)
         elif f.name == "select_episodes":
             p.add_argument(flag, type=int, help=text)
-        elif f.name in ("policy", "ray_address"):
+        elif f.name in ("policy", "ray_address", "asset_root"):
             p.add_argument(flag, type=str, help=text)
         elif f.name == "ray_actors":
             p.add_argument(flag, type=int, help=text)

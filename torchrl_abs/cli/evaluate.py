@@ -44,6 +44,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--register", nargs="+", default=(), metavar="MODULE", help="modules that register robots (default: none)"
     )
+    p.add_argument(
+        "--asset-root",
+        default=None,
+        help="folder of a robot read from its upstream repository (h1: a clone of unitreerobotics/unitree_rl_gym; "
+        "default: $UNITREE_RL_GYM)",
+    )
     p.add_argument("--episodes", type=int, default=500, help="episodes to run, >= 1 (default: 500)")
     p.add_argument(
         "--deterministic",
@@ -91,9 +97,11 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
             raise ValueError(f"{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     if not 0 <= args.seed <= 2**62:
         raise ValueError(f"seed must be an integer in [0, 2**62], got {args.seed}")
-    from torchrl_abs.robots import load_robot_modules
+    from torchrl_abs.robots import load_robot_modules, provide_robot
 
     load_robot_modules(args.register)
+    if args.robot is not None:
+        provide_robot(args.robot, args.asset_root)
     policy = load_policy(args.policy, deterministic=args.deterministic, robot=args.robot)
     robot = args.robot or getattr(policy, "robot", None)
     if robot is None:

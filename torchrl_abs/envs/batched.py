@@ -100,6 +100,7 @@ class MultiBodyEnv(EnvBase):
             backend=backend,
         )
         m = nominal.model
+        self.task.check_model(m)
         self.nq, self.nv, self.nu = m.nq, m.nv, m.nu
         if body_obs_scale is not None and not 0 < float(body_obs_scale) < 1:
             raise ValueError(f"body_obs_scale must be in (0, 1) (a training eps), got {body_obs_scale!r}")
@@ -110,6 +111,7 @@ class MultiBodyEnv(EnvBase):
         self._init_qpos = np.tile(m.qpos0, (num_worlds, 1))
         self._body_mass = np.tile(m.body_mass, (num_worlds, 1))
         self._steps = np.zeros(num_worlds, dtype=np.int64)
+        self._last_action = np.zeros((num_worlds, m.nu), dtype=np.float32)  # observed by PD tasks
         self._done = np.zeros(num_worlds, dtype=bool)
         self._term_prev = np.zeros(num_worlds, dtype=bool)
         self._trunc_prev = np.zeros(num_worlds, dtype=bool)
@@ -122,13 +124,16 @@ class MultiBodyEnv(EnvBase):
     def _make_specs(self, m) -> None:
         B = self.batch_size
         ctrl = m.actuator_ctrlrange
-        self.action_spec = Bounded(
-            low=torch.as_tensor(ctrl[:, 0], dtype=self._dtype).expand(*B, m.nu),
-            high=torch.as_tensor(ctrl[:, 1], dtype=self._dtype).expand(*B, m.nu),
-            shape=(*B, m.nu),
-            dtype=self._dtype,
-            device=self.device,
-        )
+        if self.task.action_bounded:
+            self.action_spec = Bounded(
+                low=torch.as_tensor(ctrl[:, 0], dtype=self._dtype).expand(*B, m.nu),
+                high=torch.as_tensor(ctrl[:, 1], dtype=self._dtype).expand(*B, m.nu),
+                shape=(*B, m.nu),
+                dtype=self._dtype,
+                device=self.device,
+            )
+        else:  # e.g. PD targets: any real number
+            self.action_spec = Unbounded(shape=(*B, m.nu), dtype=self._dtype, device=self.device)
         info = {k: Unbounded(shape=(*B,), dtype=torch.float64, device=self.device) for k in self.task.info_keys}
         info["unstable"] = Unbounded(shape=(*B,), dtype=torch.bool, device=self.device)
         self.observation_spec = Composite(
@@ -199,6 +204,14 @@ class MultiBodyEnv(EnvBase):
             self._init_qpos[w] = model.qpos0
             self._body_mass[w] = model.body_mass
 
+    def _state(self) -> dict[str, np.ndarray]:
+        """The worlds' state fields and what a task may observe besides: each world's last action
+        and its env steps since reset."""
+        s = self.worlds.state
+        s["last_action"] = self._last_action
+        s["step_count"] = self._steps
+        return s
+
     def _observe(self, observation: np.ndarray) -> np.ndarray:
         """The task's observation, and the body's ``delta / body_obs_scale`` after it if observed."""
         if self.body_obs_scale is None:
@@ -207,7 +220,8 @@ class MultiBodyEnv(EnvBase):
 
     def _obs_td(self, observation: np.ndarray, terms: dict[str, np.ndarray] | None) -> dict:
         B = self.batch_size[0]
-        info = {k: torch.as_tensor(terms[k] if terms else np.zeros(B)) for k in self.task.info_keys}
+        # copies: a term may be a read-only view (dm_control's tolerance of a broadcast array)
+        info = {k: torch.tensor(terms[k] if terms else np.zeros(B)) for k in self.task.info_keys}
         info["unstable"] = torch.as_tensor(self.worlds.unstable.copy())
         return {
             "observation": torch.as_tensor(observation, dtype=self._dtype),
@@ -236,9 +250,11 @@ class MultiBodyEnv(EnvBase):
                 q, v = self.task.reset_state(rng, self._init_qpos[w : w + 1], self._nominal_model)
                 qpos[k], qvel[k] = q[0], v[0]
         self.worlds.reset(worlds, qpos, qvel)
+        self.task.settle(self.worlds, worlds)
         self._steps[worlds] = 0
+        self._last_action[worlds] = 0.0
         self._done[worlds] = False
-        s = self.worlds.state
+        s = self._state()
         obs = self._observe(self.task.observation(s))
         out = self._obs_td(obs, None)
         zeros = torch.zeros(B, 1, dtype=torch.bool)
@@ -260,7 +276,12 @@ class MultiBodyEnv(EnvBase):
         frozen = self._done.copy() if self.freeze_done else None
         active = None if frozen is None or not frozen.any() else np.flatnonzero(~frozen)
         before = self.task.position(s, self._body_mass)
-        self.worlds.step(action, self.task.frame_skip, worlds=active, stage=self.task.step_stage)
+        self.task.advance(self.worlds, action, active)
+        if active is None:
+            self._last_action[:] = action
+        else:
+            self._last_action[active] = action[active]
+        s = self._state()
         s["ctrl"] = action
         after = self.task.position(s, self._body_mass)
         dt = self._nominal_model.opt.timestep * self.task.frame_skip
@@ -274,7 +295,7 @@ class MultiBodyEnv(EnvBase):
         unstable = unstable | ~np.isfinite(s["qpos"]).all(axis=1) | ~np.isfinite(s["qvel"]).all(axis=1)
         terminated = (~healthy & self.task.terminate_when_unhealthy) | unstable
         reward = np.where(unstable, 0.0, reward)
-        self._steps += 1
+        self._steps += 1  # in place: s["step_count"] sees it
         truncated = self._steps >= self.task.max_episode_steps  # as Gymnasium's TimeLimit
         obs = self._observe(self.task.observation(s))
         if unstable.any():

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-__all__ = ["GYMNASIUM_TASKS", "DMCWalkerTask", "LocomotionTask", "Task", "get_task", "gymnasium_task"]
+__all__ = ["GYMNASIUM_TASKS", "DMCWalkerTask", "LocomotionTask", "PDTask", "Task", "get_task", "gymnasium_task"]
 
 
 @dataclass
@@ -40,6 +40,19 @@ class Task:
     step_stage: int = int(mujoco.mjtStage.mjSTAGE_NONE)
     fields: tuple[str, ...] = ()
     info_keys: tuple[str, ...] = field(default=())
+    #: actions are bounded by the actuators' ``ctrlrange`` (False: any real action, e.g. PD targets)
+    action_bounded: bool = True
+
+    def advance(self, worlds, action: np.ndarray, active: np.ndarray | None) -> None:
+        """One env step of physics: Gymnasium's ``ctrl <- action; mj_step(nstep=frame_skip)``
+        (``active``: the worlds to step, ``None`` for all)."""
+        worlds.step(action, self.frame_skip, worlds=active, stage=self.step_stage)
+
+    def settle(self, worlds, reset: np.ndarray) -> None:
+        """Physics run at reset after the initial state is set (default: none)."""
+
+    def check_model(self, model: mujoco.MjModel) -> None:
+        """ValueError if the task cannot run on ``model`` (default: any model)."""
 
     def obs_dim(self, nq: int, nv: int, nbody: int) -> int:
         raise NotImplementedError
@@ -359,6 +372,160 @@ class DMCWalkerTask(Task):
             elif not model.jnt_limited[j] and jtype == int(mujoco.mjtJoint.mjJNT_HINGE):
                 qpos[:, adr] = rng.uniform(-np.pi, np.pi, size=n)
         return qpos, np.zeros((n, model.nv))
+
+
+@dataclass
+class PDTask(Task):
+    """A policy trained with legged_gym conventions (Isaac Gym, Unitree's ``unitree_rl_gym``), run as
+    its authors deploy it in MuJoCo (``deploy/deploy_mujoco/deploy_mujoco.py``).
+
+    The policy acts at ``1 / (physics_dt * decimation)`` Hz; its action sets PD targets
+    ``target = action * action_scale + default_angles`` and every physics step applies
+    ``tau = (target - q) * kp + (0 - dq) * kd`` to the actuated joints (``qpos[7:]``, ``qvel[6:]``
+    of a free-floating base). The observation is upstream's, term by term and in float32:
+    base angular velocity x ``ang_vel_scale``, projected gravity, ``command * cmd_scale``,
+    ``(q - default_angles) * dof_pos_scale``, ``dq * dof_vel_scale``, the last action and
+    ``sin, cos`` of a gait phase of period ``gait_period`` s on a clock counting physics steps
+    from the start of the episode. An episode starts as upstream's loop does: ``decimation``
+    physics steps towards the default angles, then the first observation.
+
+    Reward: the base's forward displacement (m) in the step, so that an episode's return is the
+    distance walked. A fall ends the episode: the base below ``min_base_height`` m, or the base's
+    z axis tilted more than ``max_tilt`` rad from the vertical. Reset noise: uniform in
+    ``[-reset_noise_scale, reset_noise_scale]`` on the joint angles and on every velocity (the
+    base's position and orientation start as in the MJCF).
+    """
+
+    kp: tuple[float, ...] = ()
+    kd: tuple[float, ...] = ()
+    default_angles: tuple[float, ...] = ()
+    action_scale: float = 0.25
+    ang_vel_scale: float = 0.25
+    dof_pos_scale: float = 1.0
+    dof_vel_scale: float = 0.05
+    cmd_scale: tuple[float, float, float] = (2.0, 2.0, 0.25)
+    command: tuple[float, float, float] = (0.5, 0.0, 0.0)
+    gait_period: float = 0.8
+    physics_dt: float = 0.002
+    decimation: int = 10
+    min_base_height: float = 0.6
+    max_tilt: float = 1.0
+    frame_skip: int = 10
+    healthy_z_range: tuple[float, float] = (0.6, np.inf)
+    reset_noise_scale: float = 0.02
+    action_bounded: bool = False
+    info_keys: tuple[str, ...] = ("x_velocity", "tilt")
+
+    def __post_init__(self):
+        n = len(self.default_angles)
+        if n < 1 or len(self.kp) != n or len(self.kd) != n:
+            raise ValueError(
+                f"kp, kd and default_angles must have one entry per actuated joint, got {len(self.kp)}, "
+                f"{len(self.kd)} and {n}"
+            )
+        if isinstance(self.decimation, bool) or not isinstance(self.decimation, int) or self.decimation < 1:
+            raise ValueError(f"decimation must be an int >= 1, got {self.decimation!r}")
+        if not self.physics_dt > 0 or not self.gait_period > 0:
+            raise ValueError(f"physics_dt and gait_period must be > 0, got {self.physics_dt}, {self.gait_period}")
+        self.frame_skip = self.decimation
+        self.healthy_z_range = (float(self.min_base_height), np.inf)
+        # upstream's dtypes: the yaml's arrays as float32, the scales as Python floats
+        self._kp = np.asarray(self.kp, dtype=np.float32)
+        self._kd = np.asarray(self.kd, dtype=np.float32)
+        self._zero = np.zeros_like(self._kd)
+        self._default = np.asarray(self.default_angles, dtype=np.float32)
+        self._cmd = np.asarray(self.command, dtype=np.float32) * np.asarray(self.cmd_scale, dtype=np.float32)
+        self._phase: np.ndarray = np.zeros((0, 2), dtype=np.float32)
+
+    @property
+    def num_joints(self) -> int:
+        return len(self.default_angles)
+
+    def check_model(self, model):
+        """ValueError unless ``model`` is a free-floating robot with one motor per PD joint at ``physics_dt``."""
+        n = self.num_joints
+        if model.nq != 7 + n or model.nv != 6 + n or model.nu != n:
+            raise ValueError(
+                f"a PD task of {n} joints needs a free base and {n} actuated joints (nq {7 + n}, nv {6 + n}, "
+                f"nu {n}); the model has nq {model.nq}, nv {model.nv}, nu {model.nu}"
+            )
+        if model.opt.timestep != self.physics_dt:
+            raise ValueError(
+                f"the model's timestep {model.opt.timestep} is not the task's physics_dt {self.physics_dt}"
+            )
+
+    def _pd(self, worlds, target: np.ndarray, active: np.ndarray | None) -> None:
+        s = worlds.state
+        for _ in range(self.decimation):
+            tau = (target - s["qpos"][:, 7:]) * self._kp + (self._zero - s["qvel"][:, 6:]) * self._kd
+            worlds.step(tau, 1, worlds=active)
+
+    def advance(self, worlds, action, active):
+        target = action.astype(np.float32) * self.action_scale + self._default
+        self._pd(worlds, target, active)
+
+    def settle(self, worlds, reset):
+        target = np.broadcast_to(self._default, (worlds.num_worlds, self.num_joints))
+        self._pd(worlds, target, np.asarray(reset))
+
+    def obs_dim(self, nq, nv, nbody):
+        return 9 + 3 * self.num_joints + 2
+
+    def _phase_table(self, steps: int) -> np.ndarray:
+        """(steps + 1, 2) float32 sin, cos of the gait phase after env step k, computed as upstream
+        does, one Python float at a time."""
+        if len(self._phase) <= steps:
+            rows = []
+            for k in range(max(2 * steps, 1024) + 1):
+                count = (k + 1) * self.decimation * self.physics_dt
+                phase = count % self.gait_period / self.gait_period
+                rows.append((np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)))
+            self._phase = np.asarray(rows, dtype=np.float32)
+        return self._phase
+
+    @staticmethod
+    def gravity(quat: np.ndarray) -> np.ndarray:
+        """(B, 3) gravity in the base frame from (B, 4) quaternions (w, x, y, z), as upstream."""
+        qw, qx, qy, qz = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
+        g = np.empty((len(quat), 3))
+        g[:, 0] = 2 * (-qz * qx + qw * qy)
+        g[:, 1] = -2 * (qz * qy + qw * qx)
+        g[:, 2] = 1 - 2 * (qw * qw + qz * qz)
+        return g
+
+    def observation(self, s):
+        qpos, qvel = s["qpos"], s["qvel"]
+        n, j = len(qpos), self.num_joints
+        steps = s["step_count"]
+        obs = np.empty((n, self.obs_dim(0, 0, 0)), dtype=np.float32)
+        obs[:, :3] = qvel[:, 3:6] * self.ang_vel_scale
+        obs[:, 3:6] = self.gravity(qpos[:, 3:7])
+        obs[:, 6:9] = self._cmd
+        obs[:, 9 : 9 + j] = (qpos[:, 7:] - self._default) * self.dof_pos_scale
+        obs[:, 9 + j : 9 + 2 * j] = qvel[:, 6:] * self.dof_vel_scale
+        obs[:, 9 + 2 * j : 9 + 3 * j] = s["last_action"]
+        obs[:, 9 + 3 * j :] = self._phase_table(int(steps.max(initial=0)))[steps]
+        return obs
+
+    def position(self, s, body_mass):
+        return s["qpos"][:, :2].copy()
+
+    def tilt(self, s) -> np.ndarray:
+        """(B,) angle (rad) between the base's z axis and the vertical."""
+        return np.arccos(np.clip(-self.gravity(s["qpos"][:, 3:7])[:, 2], -1.0, 1.0))
+
+    def healthy(self, s, z_range):
+        return (s["qpos"][:, 2] > z_range[:, 0]) & (self.tilt(s) <= self.max_tilt)
+
+    def reward(self, s, action, velocity, healthy):
+        dt = self.physics_dt * self.decimation
+        return velocity[:, 0] * dt, {"x_velocity": velocity[:, 0], "tilt": self.tilt(s)}
+
+    def reset_state(self, rng, init_qpos, model):
+        n, sc = len(init_qpos), self.reset_noise_scale
+        qpos = init_qpos.copy()
+        qpos[:, 7:] += rng.uniform(-sc, sc, size=(n, model.nq - 7))
+        return qpos, rng.uniform(-sc, sc, size=(n, model.nv))
 
 
 def get_task(robot, **overrides) -> Task:

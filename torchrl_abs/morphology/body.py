@@ -40,7 +40,7 @@ from torchrl_abs.morphology.geometry import (
 )
 from torchrl_abs.robots import Robot, get_robot
 
-__all__ = ["BodyModel", "Part", "body_model"]
+__all__ = ["BodyModel", "Part", "body_model", "make_body_model"]
 
 _GEOM_TYPE_NAMES = {
     int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule",
@@ -62,6 +62,8 @@ class Part:
         geom_type: ``"capsule"``, ``"cylinder"`` or ``"sphere"``.
         length: nominal segment length in m (capsules and cylinders, caps excluded), else None.
         thickness: nominal radius in m.
+        geom_ids: every geom of the part when it has several (a mesh link's visual and collision
+            meshes, :mod:`~torchrl_abs.morphology.links`); empty: just ``geom_id``.
     """
 
     name: str
@@ -72,10 +74,16 @@ class Part:
     geom_type: str
     length: float | None
     thickness: float
+    geom_ids: tuple[int, ...] = ()
 
     @property
     def has_length(self) -> bool:
         return self.length is not None
+
+    @property
+    def all_geoms(self) -> tuple[int, ...]:
+        """The geom ids that make up the part (what a picture colours)."""
+        return self.geom_ids or (self.geom_id,)
 
 
 @dataclass(frozen=True)
@@ -344,10 +352,22 @@ class BodyModel:
 _CACHE: dict[str, BodyModel] = {}
 
 
+def make_body_model(robot: str | Robot):
+    """A new body-shape model of a robot: :class:`~torchrl_abs.morphology.links.LinkBodyModel` for
+    a robot made of mesh links (``Robot.links``), else :class:`BodyModel` (capsule parts)."""
+    robot = get_robot(robot)
+    if robot.links:
+        from torchrl_abs.morphology.links import LinkBodyModel
+
+        return LinkBodyModel(robot)
+    return BodyModel(robot)
+
+
 def body_model(robot: str | Robot) -> BodyModel:
-    """The :class:`BodyModel` of a robot, cached per robot (read-only: share it freely)."""
+    """The body-shape model of a robot (:func:`make_body_model`), cached per robot (read-only:
+    share it freely)."""
     robot = get_robot(robot)
     cached = _CACHE.get(robot.name)
     if cached is None or cached.robot is not robot:
-        cached = _CACHE[robot.name] = BodyModel(robot)
+        cached = _CACHE[robot.name] = make_body_model(robot)
     return cached

@@ -91,7 +91,11 @@ def lowest_point(model: mujoco.MjModel, data: mujoco.MjData) -> float:
             bottom = z - float(np.abs(zrow) @ size)
         elif gtype == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
             bottom = z - float(np.sqrt(np.sum((zrow * size) ** 2)))
-        else:  # meshes and the rest: bounding sphere, a conservative bound
+        elif gtype == mujoco.mjtGeom.mjGEOM_MESH and model.geom_dataid[g] >= 0:  # its lowest vertex
+            mesh = model.geom_dataid[g]
+            adr, num = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+            bottom = z + float(np.min(model.mesh_vert[adr : adr + num].astype(np.float64) @ zrow))
+        else:  # height fields and the rest: bounding sphere, a conservative bound
             bottom = z - model.geom_rbound[g]
         low = min(low, float(bottom))
     if not np.isfinite(low):

@@ -1,0 +1,218 @@
+"""The Unitree H1 and its pretrained policy (unitreerobotics/unitree_rl_gym), run by the batched env
+exactly as upstream's deploy script runs them in plain MuJoCo. Skipped without the assets."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from torchrl_abs.adapters import RecurrentModuleAdapter, load_torchscript
+from torchrl_abs.envs import MultiBodyEnv
+from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.morphology.links import scale_inertial
+from torchrl_abs.unitree import h1_paths, h1_task_settings, register_h1
+
+
+@pytest.fixture(scope="module")
+def h1(unitree_root):
+    register_h1(unitree_root)
+    return h1_paths(unitree_root)
+
+
+def upstream_loop(paths, control_steps, qpos=None, qvel=None):
+    """upstream's deploy/deploy_mujoco/deploy_mujoco.py, viewer and sleeps left out: (obs, qpos) at
+    every control step. ``qpos``/``qvel``: a start other than the MJCF's (reset noise)."""
+    import yaml
+
+    with open(paths["config"]) as f:
+        config = yaml.load(f, Loader=yaml.FullLoader)
+    kps = np.array(config["kps"], dtype=np.float32)
+    kds = np.array(config["kds"], dtype=np.float32)
+    default_angles = np.array(config["default_angles"], dtype=np.float32)
+    cmd_scale = np.array(config["cmd_scale"], dtype=np.float32)
+    cmd = np.array(config["cmd_init"], dtype=np.float32)
+    num_actions, num_obs = config["num_actions"], config["num_obs"]
+    action = np.zeros(num_actions, dtype=np.float32)
+    target_dof_pos = default_angles.copy()
+    obs = np.zeros(num_obs, dtype=np.float32)
+    counter = 0
+    m = mujoco.MjModel.from_xml_path(paths["xml"])
+    d = mujoco.MjData(m)
+    m.opt.timestep = config["simulation_dt"]
+    if qpos is not None:
+        d.qpos[:], d.qvel[:] = qpos, qvel
+    policy = torch.jit.load(paths["policy"])
+    out = []
+    while len(out) < control_steps:
+        tau = (target_dof_pos - d.qpos[7:]) * kps + (np.zeros_like(kds) - d.qvel[6:]) * kds
+        d.ctrl[:] = tau
+        mujoco.mj_step(m, d)
+        counter += 1
+        if counter % config["control_decimation"] == 0:
+            qj = (d.qpos[7:] - default_angles) * config["dof_pos_scale"]
+            dqj = d.qvel[6:] * config["dof_vel_scale"]
+            qw, qx, qy, qz = d.qpos[3:7]
+            gravity = np.zeros(3)
+            gravity[0] = 2 * (-qz * qx + qw * qy)
+            gravity[1] = -2 * (qz * qy + qw * qx)
+            gravity[2] = 1 - 2 * (qw * qw + qz * qz)
+            omega = d.qvel[3:6] * config["ang_vel_scale"]
+            period = 0.8
+            count = counter * config["simulation_dt"]
+            phase = count % period / period
+            obs[:3] = omega
+            obs[3:6] = gravity
+            obs[6:9] = cmd * cmd_scale
+            obs[9 : 9 + num_actions] = qj
+            obs[9 + num_actions : 9 + 2 * num_actions] = dqj
+            obs[9 + 2 * num_actions : 9 + 3 * num_actions] = action
+            obs[9 + 3 * num_actions : 9 + 3 * num_actions + 2] = np.array(
+                [np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)]
+            )
+            out.append((obs.copy(), d.qpos.copy()))
+            action = policy(torch.from_numpy(obs).unsqueeze(0)).detach().numpy().squeeze()
+            target_dof_pos = action * config["action_scale"] + default_angles
+    return out
+
+
+def test_batched_env_is_upstreams_deploy_loop_bit_for_bit(h1):
+    steps = 120
+    reference = upstream_loop(h1, steps)
+    env = MultiBodyEnv("h1", num_worlds=3, reset_noise_scale=0.0, backend="batch")
+    policy = load_torchscript(h1["policy"])
+    assert isinstance(policy, RecurrentModuleAdapter) and policy.batch_invariant
+    policy.reset(torch.arange(3), 3)
+    td = env.reset()
+    for k in range(steps):
+        obs, qpos = td["observation"].numpy(), env.worlds.state["qpos"]
+        for w in range(3):  # every world is upstream's run, whatever else is in the batch
+            np.testing.assert_array_equal(obs[w], reference[k][0], err_msg=f"observation, step {k}")
+            np.testing.assert_array_equal(qpos[w], reference[k][1], err_msg=f"qpos, step {k}")
+        td["action"] = policy.actions(td["observation"], None)
+        td = env.step(td)["next"]
+    assert reference[-1][1][0] > 0.5  # it walks forward
+
+
+def test_episodes_with_reset_noise_are_upstreams_from_the_same_start(h1):
+    """The Evaluator's episodes (seeded reset noise, the policy's memory reset per episode) walk
+    the distance upstream's loop walks from the same initial state."""
+    from torchrl_abs.evaluation import Evaluator
+
+    steps = 60
+    ev = Evaluator(
+        "h1",
+        load_torchscript(h1["policy"]),
+        attack="length",
+        eps=0.05,
+        num_worlds=2,
+        max_episode_steps=steps,
+        deterministic=True,
+    )
+    seeds = torch.tensor([[7, 8, 9]])
+    out = ev.evaluate(torch.zeros(1, 4), 3, seeds=seeds)
+    task, model = ev.env.task, ev.env._nominal_model
+    for m, seed in enumerate(seeds[0].tolist()):
+        qpos, qvel = task.reset_state(np.random.default_rng(seed), model.qpos0[None], model)
+        ref = upstream_loop(h1, steps + 1, qpos[0], qvel[0])
+        distance = ref[steps][1][0] - ref[0][1][0]
+        # the return sums each step's displacement: the distance up to float rounding
+        assert float(out["return"][0, m]) == pytest.approx(distance, rel=1e-7)
+        assert not bool(out["fell"][0, m])
+
+
+def test_h1_task_reads_upstreams_config(h1):
+    s = h1_task_settings(h1["config"])
+    assert s["decimation"] == 10 and s["physics_dt"] == 0.002 and s["command"] == (0.5, 0.0, 0.0)
+    env = MultiBodyEnv("h1", num_worlds=1)
+    assert env.obs_dim == 41 and env.nu == 10 and env.task.max_episode_steps == 1000  # 20 s at 50 Hz
+
+
+def test_h1_links_and_mass_rule(h1):
+    space = BodyShapeSpace("h1", "length", eps=0.1)
+    assert space.names == ["left thigh", "left shin", "right thigh", "right shin"]
+    assert space.nominal == pytest.approx([0.4, 0.4, 0.4, 0.4])
+    built = space.build(np.array([0.1, -0.1, 0.05, 0.0]))
+    m = built.model
+    assert space.measure(m) == pytest.approx([0.44, 0.36, 0.42, 0.4])
+    ref = space.body.model
+    b = m.body("left_hip_pitch_link").id
+    assert m.body_mass[b] == pytest.approx(ref.body_mass[b] * 1.1)
+    assert m.body_mass[m.body("left_ankle_link").id] == ref.body_mass[m.body("left_ankle_link").id]
+    assert built.root_shift == pytest.approx(0.02, abs=1e-6)  # the right leg grew by 2 cm
+    # zero delta: the MJCF as upstream compiles it
+    nominal = space.apply(np.zeros(4))
+    plain = mujoco.MjModel.from_xml_path(h1["xml"])
+    for f in ("body_pos", "body_mass", "body_inertia", "geom_pos", "mesh_vert"):
+        np.testing.assert_array_equal(getattr(nominal, f), getattr(plain, f), err_msg=f)
+
+
+@pytest.mark.parametrize("mode", ["exact", "convex"])
+def test_mass_rule_on_the_h1_thigh_mesh(h1, mode):
+    """MuJoCo's inertia of the H1 thigh mesh, compiled from its geometry, scaled by the link's
+    length and thickness factors, against the rule applied to the unscaled mesh's inertia (MuJoCo's
+    exact volume integral and its convex hull's; the ``legacy`` approximation is 0.02% off)."""
+    import os
+
+    mesh = os.path.join(os.path.dirname(h1["xml"]), "meshes", "left_hip_pitch_link.STL")
+
+    def compile_(scale):
+        factors = " ".join(map(str, scale))
+        xml = f"""<mujoco><asset><mesh name="m" file="{mesh}" inertia="{mode}" scale="{factors}"/></asset>
+        <worldbody><body><joint axis="0 1 0"/><geom type="mesh" mesh="m"/></body></worldbody></mujoco>"""
+        return mujoco.MjModel.from_xml_string(xml)
+
+    S = np.array([0.93, 0.93, 1.08])  # thinner, longer along z (the thigh's axis)
+    a, b = compile_(np.ones(3)), compile_(S)
+    mass, ipos, iquat, inertia = scale_inertial(
+        a.body_mass[1], a.body_ipos[1], a.body_iquat[1], a.body_inertia[1], np.zeros(3), S
+    )
+    assert mass == pytest.approx(b.body_mass[1], rel=1e-9)
+    np.testing.assert_allclose(ipos, b.body_ipos[1], atol=1e-9)
+    full = np.zeros(9)
+    mujoco.mju_quat2Mat(full, iquat)
+    R = full.reshape(3, 3)
+    Rb = np.zeros(9)
+    mujoco.mju_quat2Mat(Rb, b.body_iquat[1])
+    Rb = Rb.reshape(3, 3)
+    np.testing.assert_allclose(
+        R @ np.diag(inertia) @ R.T, Rb @ np.diag(b.body_inertia[1]) @ Rb.T, atol=1e-6 * b.body_inertia[1].max()
+    )  # MuJoCo's eigen solver's precision
+
+
+def test_a_tiny_attack_on_h1_end_to_end(h1, unitree_root, tmp_path):
+    """The recipe's attack on the H1 with its TorchScript policy, by asset folder: a result with the
+    links' table, the adversarial MJCF and the pictures."""
+    import json
+
+    from torchrl_abs.cli.attack import main
+
+    out = tmp_path / "h1-attack"
+    rc = main([
+        "--robot", "h1", "--asset-root", unitree_root, "--policy", f"torchscript:{h1['policy']}",
+        "--attack", "length", "--eps", "0.05", "--pop-size", "4", "--generations", "1", "--episodes", "1",
+        "--repeats", "1", "--max-episode-steps", "15", "--worlds", "4", "--select-top", "1", "--select-episodes", "1",
+        "--render-steps", "6", "--out", str(out),
+    ])  # fmt: skip
+    assert rc == 0
+    result = json.loads((out / "result.json").read_text())
+    assert result["parts"] == ["left thigh", "left shin", "right thigh", "right shin"]
+    assert max(abs(d) for d in result["delta_best"]) <= 0.05
+    config = json.loads((out / "config.json").read_text())
+    assert config["asset_root"] == unitree_root and config["policy"].startswith("torchscript:")
+    for name in ("adversarial_body.xml", "body.png", "table.md"):
+        assert (out / name).is_file(), name
+
+
+def test_h1_needs_its_asset_folder(monkeypatch):
+    from torchrl_abs.attack import AttackConfig
+    from torchrl_abs.robots import provide_robot
+
+    monkeypatch.delenv("UNITREE_RL_GYM", raising=False)
+    with pytest.raises(ValueError, match=r"git clone https://github\.com/unitreerobotics/unitree_rl_gym"):
+        provide_robot("h1")
+    with pytest.raises(ValueError, match=r"asset_root .* has no resources/robots/h1/scene.xml"):
+        AttackConfig(robot="h1", asset_root=".").resolved(check_policy=False)
+    with pytest.raises(ValueError, match="asset_root is for the robots \\['h1'\\], not 'walker2d'"):
+        provide_robot("walker2d", "/somewhere")

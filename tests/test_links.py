@@ -1,0 +1,236 @@
+"""The mesh-link body model (torchrl_abs.morphology.links): chains stay connected, meshes scale only
+where asked, and the mass/inertia rule matches MuJoCo's own inertia of the scaled mesh."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.morphology.links import LinkBodyModel, scale_inertial
+from torchrl_abs.robots import Link, Robot
+
+# an irregular convex solid (its inertia is not diagonal in the mesh frame)
+_VERTS = (
+    "0 0 0  0.06 0.01 0  0.01 0.05 0.005  0.05 0.04 -0.01  0 0.01 -0.3  0.07 0 -0.32  0.02 0.06 -0.28  0.05 0.05 -0.31"
+)
+
+# a two-legged toy robot of mesh links: each thigh uses the same mesh (visual and collision)
+_TOY = f"""
+<mujoco model="toy">
+  <asset><mesh name="leg" vertex="{_VERTS}"/></asset>
+  <worldbody>
+    <geom name="floor" type="plane" size="5 5 .1"/>
+    <body name="pelvis" pos="0 0 1">
+      <freejoint/>
+      <inertial pos="0 0 0" mass="5" diaginertia="0.1 0.1 0.1"/>
+      <geom type="box" size=".1 .15 .05" contype="0" conaffinity="0"/>
+      <body name="l_thigh" pos="0 .1 -.05">
+        <joint name="l_hip" axis="0 1 0"/>
+        <inertial pos="0.03 0.02 -0.15" quat="0.98 0.1 0.05 0.1" mass="2" diaginertia="0.02 0.018 0.004"/>
+        <geom type="mesh" mesh="leg" contype="0" conaffinity="0" group="1"/>
+        <geom type="mesh" mesh="leg"/>
+        <site name="l_mid" pos="0 0 -0.15"/>
+        <body name="l_shin" pos="0 0 -0.3">
+          <joint name="l_knee" axis="0 1 0"/>
+          <inertial pos="0 0 -0.15" mass="1" diaginertia="0.01 0.01 0.001"/>
+          <geom type="box" size=".03 .03 .15" pos="0 0 -.15"/>
+        </body>
+      </body>
+      <body name="r_thigh" pos="0 -.1 -.05">
+        <joint name="r_hip" axis="0 1 0"/>
+        <inertial pos="0.03 0.02 -0.15" mass="2" diaginertia="0.02 0.018 0.004"/>
+        <geom type="mesh" mesh="leg"/>
+        <body name="r_shin" pos="0 0 -0.3">
+          <joint name="r_knee" axis="0 1 0"/>
+          <inertial pos="0 0 -0.15" mass="1" diaginertia="0.01 0.01 0.001"/>
+          <geom type="box" size=".03 .03 .15" pos="0 0 -.15"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator><motor joint="l_hip"/><motor joint="l_knee"/><motor joint="r_hip"/><motor joint="r_knee"/></actuator>
+</mujoco>
+"""
+
+LINKS = (
+    Link("l_thigh", "left thigh"),
+    Link("l_shin", "left shin", length=False, axis="z"),
+    Link("r_thigh", "right thigh"),
+    Link("r_shin", "right shin", length=False, axis="z"),
+)
+
+
+@pytest.fixture
+def toy(tmp_path):
+    path = tmp_path / "toy.xml"
+    path.write_text(_TOY)
+    return Robot(name="toy-links", xml_path=str(path), links=LINKS)
+
+
+def _full(model, b):
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, model.body_iquat[b])
+    R = R.reshape(3, 3)
+    return R @ np.diag(model.body_inertia[b]) @ R.T
+
+
+def _joint_world(model, joint):
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    return data.xanchor[model.joint(joint).id].copy()
+
+
+def test_parts_lengths_and_thickness(toy):
+    body = LinkBodyModel(toy)
+    assert [p.name for p in body.parts] == ["left thigh", "left shin", "right thigh", "right shin"]
+    assert [p.name for p in body.length_parts] == ["left thigh", "right thigh"]
+    assert [p.length for p in body.length_parts] == pytest.approx([0.3, 0.3])
+    verts = np.array(_VERTS.split(), float).reshape(-1, 3)
+    assert body.parts[0].thickness == pytest.approx(np.max(np.linalg.norm(verts[:, :2], axis=1)))
+    assert body.parts[0].geom_ids == (2, 3)  # visual and collision mesh (0 is the floor, 1 the pelvis)
+
+
+def test_zero_delta_is_the_nominal_model(toy):
+    body = LinkBodyModel(toy)
+    built = body.build(np.zeros(2), np.zeros(4))
+    ref = mujoco.MjModel.from_xml_path(toy.xml_path)
+    assert built.root_shift == 0.0
+    for f in ("body_pos", "body_mass", "body_inertia", "body_ipos", "geom_pos", "geom_size"):
+        np.testing.assert_array_equal(getattr(built.model, f), getattr(ref, f), err_msg=f)
+    # the shared mesh: a copy for the left thigh, the original for the right, with the same vertices
+    m = built.model
+    assert m.nmesh == 2 and len({m.geom_dataid[g] for g in (2, 3, 5)}) == 2
+    for g in (2, 5):
+        k = m.geom_dataid[g]
+        np.testing.assert_array_equal(
+            m.mesh_vert[m.mesh_vertadr[k] : m.mesh_vertadr[k] + m.mesh_vertnum[k]], ref.mesh_vert[: ref.mesh_vertnum[0]]
+        )
+
+
+def test_every_body_has_the_same_data_layout(toy):
+    """mujoco.batch takes one model per world only if all give mjData the same layout."""
+    import mujoco.batch
+
+    body = LinkBodyModel(toy)
+    rng = np.random.default_rng(0)
+    models = [body.build(rng.uniform(-0.1, 0.1, 2), rng.uniform(-0.1, 0.1, 4)).model for _ in range(3)]
+    batch = mujoco.batch.Batch(body.model, 3, nthread=1)
+    batch.set_models(models)
+    batch.step(nstep=2)
+
+
+def test_length_moves_the_chain_and_scales_only_that_link(toy):
+    body = LinkBodyModel(toy)
+    ref = body.model
+    built = body.build(np.array([0.1, 0.0]), None, keep_clearance=False)
+    m = built.model
+    hip, knee = _joint_world(m, "l_hip"), _joint_world(m, "l_knee")
+    assert np.linalg.norm(knee - hip) == pytest.approx(0.33)  # the chain stays connected at the new length
+    assert body.measure(m)[0] == pytest.approx([0.33, 0.3])
+    np.testing.assert_allclose(m.site_pos[0], [0, 0, -0.165])  # a site halfway moves with the link
+    # the left thigh's meshes (visual and collision) share its scaled mesh; the right thigh's is untouched
+    left, right = m.geom_dataid[2], m.geom_dataid[5]
+    assert m.geom_dataid[3] == left and left != right
+    np.testing.assert_array_equal(
+        m.mesh_vert[m.mesh_vertadr[right] : m.mesh_vertadr[right] + m.mesh_vertnum[right]],
+        ref.mesh_vert[ref.mesh_vertadr[0] : ref.mesh_vertadr[0] + ref.mesh_vertnum[0]],
+    )
+    for name in ("r_thigh", "r_shin", "pelvis", "l_shin"):
+        b = m.body(name).id
+        assert m.body_mass[b] == ref.body_mass[b] and np.array_equal(m.body_ipos[b], ref.body_ipos[b]), name
+    b = m.body("l_thigh").id
+    assert m.body_mass[b] == pytest.approx(2 * 1.1)
+    np.testing.assert_allclose(m.body_ipos[b], [0.03, 0.02, -0.165])
+
+
+def test_thickness_scales_across_the_axis_only(toy):
+    body = LinkBodyModel(toy)
+    built = body.build(None, np.array([0.0, 0.1, 0.0, 0.0]), keep_clearance=False)
+    m, ref = built.model, body.model
+    b = m.body("l_shin").id
+    np.testing.assert_allclose(m.geom_size[m.body_geomadr[b]], [0.033, 0.033, 0.15])
+    assert m.body_mass[b] == pytest.approx(1.21)
+    assert body.measure(m)[1] == pytest.approx(np.array([p.thickness for p in body.parts]) * [1, 1.1, 1, 1])
+    np.testing.assert_array_equal(m.body_pos, ref.body_pos)  # nothing moves along the axis
+
+
+def test_feet_keep_their_clearance(toy):
+    body = LinkBodyModel(toy)
+    for d in ([0.1, 0.1], [-0.1, 0.05]):
+        built = body.build(np.array(d), None)
+        assert built.root_shift == pytest.approx(0.3 * max(d), abs=1e-9)  # the longer leg's foot, raised
+        assert LinkBodyModel._clearance(built.model) == pytest.approx(body.nominal_clearance, abs=1e-12)
+
+
+def test_inertia_rule_matches_mujoco_mesh_inertia():
+    """A mesh compiled with inertia from its geometry, then with the mesh scaled: MuJoCo's mass,
+    centre of mass and inertia of the scaled mesh are the rule applied to the nominal ones."""
+    S = np.array([1.07, 0.95, 0.91])
+    anchor = np.array([0.01, -0.02, 0.03])
+
+    def compile_(scale, pos):
+        xml = f"""<mujoco><asset><mesh name="m" vertex="{_VERTS}" scale="{" ".join(map(str, scale))}"/></asset>
+        <worldbody><body name="b"><joint axis="0 1 0"/><geom type="mesh" mesh="m" pos="{" ".join(map(str, pos))}"/>
+        </body></worldbody></mujoco>"""
+        return mujoco.MjModel.from_xml_string(xml)
+
+    nominal, scaled = compile_(np.ones(3), np.zeros(3)), compile_(S, anchor + S * (0 - anchor))
+    mass, ipos, iquat, inertia = scale_inertial(
+        nominal.body_mass[1], nominal.body_ipos[1], nominal.body_iquat[1], nominal.body_inertia[1], anchor, S
+    )
+    assert mass == pytest.approx(scaled.body_mass[1], rel=1e-10)
+    np.testing.assert_allclose(ipos, scaled.body_ipos[1], rtol=0, atol=1e-12)
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, iquat)
+    R = R.reshape(3, 3)
+    np.testing.assert_allclose(R @ np.diag(inertia) @ R.T, _full(scaled, 1), rtol=0, atol=1e-9 * np.max(inertia))
+    assert not np.allclose(_full(nominal, 1), _full(scaled, 1), rtol=1e-3)  # the scale changed it
+
+
+def test_explicit_inertial_follows_the_rule(toy):
+    body = LinkBodyModel(toy)
+    built = body.build(np.array([0.05, 0]), np.array([-0.04, 0, 0, 0]), keep_clearance=False)
+    b = body.model.body("l_thigh").id
+    ref = body.model
+    mass, ipos, iquat, inertia = scale_inertial(
+        ref.body_mass[b], ref.body_ipos[b], ref.body_iquat[b], ref.body_inertia[b], np.zeros(3), [0.96, 0.96, 1.05]
+    )
+    m = built.model
+    assert m.body_mass[b] == pytest.approx(mass) and mass == pytest.approx(2 * 0.96**2 * 1.05)
+    np.testing.assert_allclose(m.body_ipos[b], ipos, atol=1e-15)
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, iquat)
+    np.testing.assert_allclose(_full(m, b), R.reshape(3, 3) @ np.diag(inertia) @ R.reshape(3, 3).T, atol=1e-12)
+
+
+def test_body_shape_space_over_links(toy):
+    space = BodyShapeSpace(toy, "both", eps=0.05)
+    parts = ("left thigh", "left shin", "right thigh", "right shin")
+    assert space.names == ["left thigh length", "right thigh length"] + [f"{p} thickness" for p in parts]
+    model = space.apply(np.full(space.dim, 0.05))
+    assert space.measure(model) == pytest.approx(space.nominal * 1.05)
+
+
+@pytest.mark.parametrize(
+    "links, message",
+    [
+        ((Link("nope", "x"),), "links name bodies the MJCF does not have: \\['nope'\\]"),
+        ((Link("pelvis", "pelvis"),), "the link has 2 children"),
+        ((Link("l_shin", "shin"),), "a length needs the child body"),
+        ((Link("l_shin", "shin", length=False),), "the thickness needs an axis"),
+    ],
+)
+def test_link_errors_name_the_link(toy, links, message):
+    with pytest.raises(ValueError, match=message):
+        LinkBodyModel(Robot(name="toy-links", xml_path=toy.xml_path, links=links))
+
+
+def test_a_rotated_link_axis_is_refused(tmp_path):
+    xml = _TOY.replace('<body name="l_shin" pos="0 0 -0.3">', '<body name="l_shin" pos="0.1 0 -0.3">')
+    path = tmp_path / "tilted.xml"
+    path.write_text(xml)
+    with pytest.raises(ValueError, match=r"link 'l_thigh': its axis .* is not along an axis"):
+        LinkBodyModel(Robot(name="toy-links", xml_path=str(path), links=LINKS))

@@ -1,0 +1,410 @@
+"""Body-shape model of robots built from mesh links (the Unitree H1 and most real robots).
+
+A real robot's MJCF describes each link by meshes (visual and collision), an explicit
+``<inertial>`` (mass, centre of mass, principal inertia) and the offset of each child body:
+there is no capsule whose length could be read. Here a link's *length* is the offset from its
+joint to the joint of its child body (the H1's thigh: hip pitch to knee, 0.4 m), and its
+*thickness* the largest distance of its collision mesh from that axis.
+
+Rescaling a link by ``s_a = 1 + delta_length`` along its axis and ``s_t = 1 + delta_thickness``
+across it is the affine map ``x -> a + S (x - a)`` of the link's frame, with ``a`` its joint
+and ``S = diag(...)`` holding ``s_a`` on the axis and ``s_t`` on the two others. It moves the
+child bodies and sites with it (the chain stays connected), scales the link's meshes (a mesh
+that the link shares with other links or geoms is copied once, in the nominal model, so that the
+others keep theirs and every body compiles to the same ``mjData`` layout) and maps the inertial
+as the same map maps a uniform solid:
+
+* mass: ``m' = m det S = m s_a s_t^2`` (mass proportional to volume, density unchanged);
+* centre of mass: ``c' = a + S (c - a)``;
+* inertia: with ``Sigma = tr(I)/2 - I`` the second moment of the mass about the centre of
+  mass, ``Sigma' = (m'/m) S Sigma S`` and ``I' = tr(Sigma') - Sigma'``. A component along the
+  axis scales as ``s_t^2 (m'/m)``, one across it as ``(s_a^2 + s_t^2)/2``-weighted mixtures of
+  the other two second moments; the rule is exact for a uniform solid, which the tests check
+  against MuJoCo's own inertia of a mesh compiled with inertia from its geometry.
+
+Axes must be along a coordinate axis of the link's frame (meshes scale per axis of their own
+frame); a link whose axis is not is refused with a message naming it. After the edit the root
+is raised or lowered so that the lowest point of any collision mesh keeps its nominal clearance
+above the floor, as for the capsule robots.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from torchrl_abs.morphology.body import BuiltBody, Part
+from torchrl_abs.morphology.geometry import body_reference_point, lowest_point, rotate
+from torchrl_abs.robots import Link, Robot, get_robot
+
+__all__ = ["LinkBodyModel", "scale_inertial"]
+
+_MESH = int(mujoco.mjtGeom.mjGEOM_MESH)
+#: mesh attributes copied into a link's own copy of a mesh (those this MuJoCo has)
+_MESH_ATTRS = (
+    "file",
+    "content_type",
+    "inertia",
+    "maxhullvert",
+    "smoothnormal",
+    "material",
+    "needsdf",
+    "octree_maxdepth",
+    "uservert",
+    "userface",
+    "usernormal",
+    "usertexcoord",
+    "userfacenormal",
+    "userfacetexcoord",
+)
+
+
+def _quat_mat(quat) -> np.ndarray:
+    q = np.asarray(quat, dtype=np.float64)
+    q = q / np.linalg.norm(q)
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, q)
+    return mat.reshape(3, 3)
+
+
+def scale_inertial(
+    mass: float, ipos, iquat, inertia, anchor, scale
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """The inertial of a uniform solid after ``x -> anchor + diag(scale) (x - anchor)``.
+
+    Args:
+        mass, ipos, iquat, inertia: the body's mass, centre of mass, principal-axes quaternion
+            (w, x, y, z) and principal moments, in the body's frame.
+        anchor: (3,) fixed point of the map; scale: (3,) factors along the frame's axes.
+
+    Returns:
+        ``(mass, ipos, iquat, inertia)`` of the scaled solid, in the same frame.
+    """
+    S = np.asarray(scale, dtype=np.float64)
+    a = np.asarray(anchor, dtype=np.float64)
+    R = _quat_mat(iquat)
+    full = R @ np.diag(np.asarray(inertia, dtype=np.float64)) @ R.T
+    sigma = np.trace(full) / 2.0 * np.eye(3) - full  # second moment about the centre of mass
+    ratio = float(np.prod(S))
+    sigma = ratio * (S[:, None] * sigma * S[None, :])
+    full = np.trace(sigma) * np.eye(3) - sigma
+    moments, axes = np.linalg.eigh((full + full.T) / 2.0)
+    if np.linalg.det(axes) < 0:
+        axes[:, 0] = -axes[:, 0]
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, axes.flatten())
+    return mass * ratio, a + S * (np.asarray(ipos, dtype=np.float64) - a), quat, moments
+
+
+@dataclass(frozen=True)
+class _LinkInfo:
+    part: Part
+    body_id: int
+    anchor: np.ndarray  # (3,) the link's joint, in its frame
+    axis_index: int  # the coordinate axis of the link's frame its length runs along
+    children: tuple[int, ...]  # child body ids
+    child: int | None  # the child whose joint ends the link (None: thickness only)
+
+    def scale(self, s_length: float, s_thickness: float) -> np.ndarray:
+        S = np.full(3, float(s_thickness))
+        S[self.axis_index] = float(s_length)
+        return S
+
+
+class LinkBodyModel:
+    """The links of a mesh robot (``Robot.links``) and the edit that rescales them.
+
+    Same interface as :class:`~torchrl_abs.morphology.BodyModel`: ``parts``, ``length_parts``,
+    ``thickness_parts``, :meth:`build`, :meth:`measure`, :meth:`nominal_spec`. Use
+    :func:`~torchrl_abs.morphology.body_model`, which picks this model for robots with links.
+    """
+
+    def __init__(self, robot: str | Robot):
+        self.robot = get_robot(robot)
+        if not self.robot.links:
+            raise ValueError(f"robot {self.robot.name!r} has no links (Robot.links) for a mesh-link body model")
+        self.xml_path = self.robot.resolve_xml_path()
+        self._spec = mujoco.MjSpec.from_file(self.xml_path)  # never edited after __init__
+        if self.robot.arena_bytes is not None:
+            self._spec.memory = int(self.robot.arena_bytes)
+            self._spec.nstack = -1
+        self.model = self._spec.copy().compile()
+        self._links = self._find_links()
+        self.parts = [info.part for info in self._links]
+        self.length_parts = [info.part for info in self._links if info.part.has_length]
+        self.thickness_parts = list(self.parts)
+        self._check_meshes()
+        if self._own_meshes():  # meshes shared with other links or geoms got their own copies
+            self.model = self._spec.copy().compile()
+        m = self.model
+        self._roots = [b for b in range(1, m.nbody) if m.body_parentid[b] == 0 and m.body_jntnum[b] > 0]
+        self.nominal_clearance = self._clearance(m)
+
+    # ------------------------------------------------------------------ analysis
+    def _where(self, link: Link) -> str:
+        return f"robot {self.robot.name!r} link {link.body!r}"
+
+    def _find_links(self) -> list[_LinkInfo]:
+        m = self.model
+        by_name = {m.body(b).name: b for b in range(m.nbody)}
+        wanted = {link.body for link in self.robot.links}
+        if len(wanted) != len(self.robot.links):
+            raise ValueError(f"robot {self.robot.name!r}: links name a body twice")
+        infos = []
+        for b in range(1, m.nbody):  # MJCF order, as the capsule robots' parts
+            name = m.body(b).name
+            if name not in wanted:
+                continue
+            link = next(lk for lk in self.robot.links if lk.body == name)
+            infos.append(self._link_info(link, b, by_name))
+        missing = sorted(wanted - {m.body(info.body_id).name for info in infos})
+        if missing:
+            raise ValueError(f"robot {self.robot.name!r}: links name bodies the MJCF does not have: {missing}")
+        names = [info.part.name for info in infos]
+        if len(set(names)) != len(names):
+            raise ValueError(f"robot {self.robot.name!r}: link display names are not unique: {names}")
+        return infos
+
+    def _link_info(self, link: Link, b: int, by_name: dict[str, int]) -> _LinkInfo:
+        m = self.model
+        where = self._where(link)
+        anchor = body_reference_point(m, b)
+        children = tuple(c for c in range(m.nbody) if c != b and m.body_parentid[c] == b)
+        child = None
+        if link.length:
+            if link.child is not None:
+                if link.child not in by_name or by_name[link.child] not in children:
+                    raise ValueError(f"{where}: child {link.child!r} is not a child body of the link")
+                child = by_name[link.child]
+            elif len(children) == 1:
+                child = children[0]
+            else:
+                raise ValueError(
+                    f"{where}: a length needs the child body whose joint ends the link; the link has "
+                    f"{len(children)} children: name one with Link(child=...) or set Link(length=False)"
+                )
+        if child is not None:
+            end = m.body_pos[child] + rotate(m.body_quat[child], body_reference_point(m, child))
+            offset = end - anchor
+            length = float(np.linalg.norm(offset))
+            if length == 0.0:
+                raise ValueError(f"{where}: the child's joint coincides with the link's joint (zero length)")
+            axis = offset / length
+        elif link.axis is not None:
+            length, axis = None, np.eye(3)["xyz".index(link.axis)]
+        else:
+            raise ValueError(f"{where}: without a length, the thickness needs an axis: Link(axis='x'|'y'|'z')")
+        k = int(np.argmax(np.abs(axis)))
+        if abs(abs(axis[k]) - 1.0) > 1e-9:
+            raise ValueError(
+                f"{where}: its axis {np.round(axis, 6).tolist()} (joint to child joint) is not along an axis "
+                "of the link's frame; meshes scale along the axes of their frames only"
+            )
+        geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == b]
+        collide = [g for g in geoms if m.geom_contype[g] or m.geom_conaffinity[g]]
+        if not geoms:
+            raise ValueError(f"{where}: the link has no geom")
+        part = Part(
+            name=link.name,
+            geom=link.body,
+            geom_id=(collide or geoms)[0],
+            body=link.body,
+            body_id=b,
+            geom_type="mesh",
+            length=length,
+            thickness=self._radius(m, b, anchor, k, collide or geoms),
+            geom_ids=tuple(geoms),
+        )
+        return _LinkInfo(part, b, anchor, k, children, child)
+
+    @staticmethod
+    def _radius(model: mujoco.MjModel, body: int, anchor: np.ndarray, k: int, geoms) -> float:
+        """Largest distance of the geoms' mesh vertices from the axis ``k`` through ``anchor``."""
+        across = [i for i in range(3) if i != k]
+        best = 0.0
+        for g in geoms:
+            if int(model.geom_type[g]) == _MESH and model.geom_dataid[g] >= 0:
+                pts = _mesh_points(model, g)
+            else:  # a box: its corners
+                corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T * model.geom_size[g]
+                pts = model.geom_pos[g] + corners @ _quat_mat(model.geom_quat[g]).T
+            best = max(best, float(np.max(np.linalg.norm((pts - anchor)[:, across], axis=1))))
+        return best
+
+    def _check_meshes(self) -> None:
+        """Each geom of a link must scale per axis: a mesh (or box) whose frame axes are the link's,
+        up to a signed permutation, and meshes without refpos/refquat."""
+        spec = self._spec
+        for info in self._links:
+            where = f"robot {self.robot.name!r} link {info.part.body!r}"
+            for g in info.part.geom_ids:
+                geom = spec.geoms[g]
+                if geom.type not in (mujoco.mjtGeom.mjGEOM_MESH, mujoco.mjtGeom.mjGEOM_BOX):
+                    kind = geom.type.name
+                    raise ValueError(f"{where}: geom {g} is a {kind}: a mesh link scales meshes and boxes only")
+                self._axes(geom, where)
+                if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
+                    mesh = spec.mesh(geom.meshname)
+                    if mesh is None:
+                        raise ValueError(f"{where}: geom {g} uses mesh {geom.meshname!r}, not in the MJCF")
+                    if np.any(np.asarray(mesh.refpos) != 0) or np.any(np.asarray(mesh.refquat) != [1, 0, 0, 0]):
+                        raise ValueError(f"{where}: mesh {mesh.name!r} has refpos/refquat, not supported")
+
+    def _own_meshes(self) -> bool:
+        """Give every (link, orientation) its own copy of a mesh that other geoms use as well, in the
+        nominal spec: a body is then edited by scaling meshes in place, and every body of the robot
+        compiles to the same ``mjData`` layout (a new mesh would add bounding-volume nodes, which
+        ``mujoco.batch`` refuses within one batch). Returns whether a copy was made."""
+        spec = self._spec
+        users: dict[str, set] = {}
+        for g, geom in enumerate(spec.geoms):
+            if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
+                users.setdefault(geom.meshname, set()).add(("geom", g))
+        groups: dict[tuple, list[int]] = {}
+        for info in self._links:
+            for g in info.part.geom_ids:
+                geom = spec.geoms[g]
+                if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
+                    key = (geom.meshname, info.part.body, tuple(self._axes(geom, "")))
+                    groups.setdefault(key, []).append(g)
+        copied = False
+        for (mesh_name, owner, _perm), geoms in groups.items():
+            if users[mesh_name] == {("geom", g) for g in geoms}:
+                continue  # the group is the mesh's only user: scaled in place
+            new = self._copy_mesh(spec, spec.mesh(mesh_name), owner, np.ones(3))
+            for g in geoms:
+                spec.geoms[g].meshname = new
+            users[mesh_name] -= {("geom", g) for g in geoms}
+            users[new] = {("geom", g) for g in geoms}
+            copied = True
+        return copied
+
+    @staticmethod
+    def _axes(geom, where: str) -> np.ndarray:
+        """``perm`` with geom axis ``j`` along link axis ``perm[j]`` (ValueError if not a permutation)."""
+        R = _quat_mat(geom.quat)  # columns: the geom's axes in the link's frame
+        perm = np.argmax(np.abs(R), axis=0)
+        if sorted(perm) != [0, 1, 2] or not np.allclose(np.abs(R[perm, [0, 1, 2]]), 1.0, atol=1e-9):
+            raise ValueError(f"{where}: a geom is rotated off the link's axes; it cannot be scaled per axis")
+        return perm
+
+    @staticmethod
+    def _clearance(model: mujoco.MjModel) -> float:
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        return lowest_point(model, data)
+
+    # ------------------------------------------------------------------ editing
+    def nominal_spec(self) -> mujoco.MjSpec:
+        """A fresh copy of the unmodified spec."""
+        return self._spec.copy()
+
+    def build(
+        self,
+        length_delta: np.ndarray | None = None,
+        thickness_delta: np.ndarray | None = None,
+        *,
+        keep_clearance: bool = True,
+    ) -> BuiltBody:
+        """Compile the robot with link lengths ``(1 + length_delta) * length`` and thicknesses likewise.
+
+        Args:
+            length_delta: (len(length_parts),) relative length change per link with a length.
+            thickness_delta: (len(thickness_parts),) relative thickness change per link.
+            keep_clearance: shift the root so the lowest collision point keeps its nominal height.
+        """
+        s_len = {p.body_id: 1.0 for p in self.parts}
+        s_thick = dict(s_len)
+        if length_delta is not None:
+            for p, d in zip(self.length_parts, np.asarray(length_delta, dtype=np.float64), strict=True):
+                s_len[p.body_id] = 1.0 + float(d)
+        if thickness_delta is not None:
+            for p, d in zip(self.thickness_parts, np.asarray(thickness_delta, dtype=np.float64), strict=True):
+                s_thick[p.body_id] = 1.0 + float(d)
+        spec = self._spec.copy()
+        for info in self._links:
+            S = info.scale(s_len[info.body_id], s_thick[info.body_id])
+            if np.all(S == 1.0):
+                continue
+            self._scale_link(spec, info, S)
+        model = spec.compile()
+        shift = 0.0
+        if keep_clearance and self._roots:
+            shift = self.nominal_clearance - self._clearance(model)
+            if shift != 0.0:
+                for b in self._roots:
+                    pos = np.array(spec.bodies[b].pos)
+                    pos[2] += shift
+                    spec.bodies[b].pos = pos
+                model = spec.compile()
+        return BuiltBody(spec=spec, model=model, root_shift=float(shift))
+
+    def _scale_link(self, spec: mujoco.MjSpec, info: _LinkInfo, S: np.ndarray) -> None:
+        a = info.anchor
+        body = spec.bodies[info.body_id]
+        for c in info.children:
+            spec.bodies[c].pos = a + S * (np.asarray(spec.bodies[c].pos) - a)
+        for site in body.sites:
+            site.pos = a + S * (np.asarray(site.pos) - a)
+        scaled: set[str] = set()
+        for g in info.part.geom_ids:
+            geom = spec.geoms[g]
+            geom.pos = a + S * (np.asarray(geom.pos) - a)
+            Sg = S[self._axes(geom, "")]  # the factors along the geom's own axes
+            if geom.type == mujoco.mjtGeom.mjGEOM_BOX:
+                geom.size = np.asarray(geom.size) * Sg
+            elif geom.meshname not in scaled:  # the link's own mesh (see _own_meshes)
+                mesh = spec.mesh(geom.meshname)
+                mesh.scale = np.asarray(mesh.scale, dtype=np.float64) * Sg
+                scaled.add(geom.meshname)
+        if body.explicitinertial:  # else the compiler derives it from the scaled meshes
+            if np.isfinite(body.fullinertia[0]):
+                raise ValueError(f"robot {self.robot.name!r} link {info.part.body!r}: fullinertia is not supported")
+            body.mass, body.ipos, body.iquat, body.inertia = scale_inertial(
+                body.mass, body.ipos, body.iquat, body.inertia, a, S
+            )
+
+    @staticmethod
+    def _copy_mesh(spec: mujoco.MjSpec, mesh, owner: str, scale: np.ndarray) -> str:
+        name = f"{mesh.name}@{owner}"
+        k = 1
+        while spec.mesh(name) is not None:
+            k += 1
+            name = f"{mesh.name}@{owner}.{k}"
+        new = spec.add_mesh()
+        for attr in _MESH_ATTRS:
+            if hasattr(mesh, attr):
+                value = getattr(mesh, attr)
+                try:
+                    setattr(new, attr, value)
+                except (TypeError, ValueError, AttributeError):
+                    pass  # an attribute this MuJoCo exposes read-only
+        new.name = name
+        new.scale = np.asarray(mesh.scale, dtype=np.float64) * scale
+        return name
+
+    # ------------------------------------------------------------------ reading
+    def measure(self, model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+        """Lengths and thicknesses (m) of the links in a compiled model of this robot."""
+        lengths = []
+        for info in self._links:
+            if info.child is None:
+                continue
+            c = info.child
+            end = model.body_pos[c] + rotate(model.body_quat[c], body_reference_point(model, c))
+            lengths.append(float(np.linalg.norm(end - info.anchor)))
+        thick = []
+        for info in self._links:
+            geoms = [g for g in info.part.geom_ids if model.geom_contype[g] or model.geom_conaffinity[g]]
+            thick.append(self._radius(model, info.body_id, info.anchor, info.axis_index, geoms or info.part.geom_ids))
+        return np.array(lengths), np.array(thick)
+
+
+def _mesh_points(model: mujoco.MjModel, g: int) -> np.ndarray:
+    """(n, 3) vertices of geom ``g``'s mesh in its body's frame."""
+    mesh = model.geom_dataid[g]
+    adr, num = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+    verts = model.mesh_vert[adr : adr + num].astype(np.float64)
+    return model.geom_pos[g] + verts @ _quat_mat(model.geom_quat[g]).T
