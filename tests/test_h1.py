@@ -21,9 +21,10 @@ def h1(unitree_root):
     return h1_paths(unitree_root)
 
 
-def upstream_loop(paths, control_steps, qpos=None, qvel=None):
+def upstream_loop(paths, control_steps, qpos=None, qvel=None, xml=None):
     """upstream's deploy/deploy_mujoco/deploy_mujoco.py, viewer and sleeps left out: (obs, qpos) at
-    every control step. ``qpos``/``qvel``: a start other than the MJCF's (reset noise)."""
+    every control step. ``qpos``/``qvel``: a start other than the MJCF's (reset noise); ``xml``:
+    another scene than upstream's (an exported body)."""
     import yaml
 
     with open(paths["config"]) as f:
@@ -38,7 +39,7 @@ def upstream_loop(paths, control_steps, qpos=None, qvel=None):
     target_dof_pos = default_angles.copy()
     obs = np.zeros(num_obs, dtype=np.float32)
     counter = 0
-    m = mujoco.MjModel.from_xml_path(paths["xml"])
+    m = mujoco.MjModel.from_xml_path(xml or paths["xml"])
     d = mujoco.MjData(m)
     m.opt.timestep = config["simulation_dt"]
     if qpos is not None:
@@ -216,3 +217,25 @@ def test_h1_needs_its_asset_folder(monkeypatch):
         AttackConfig(robot="h1", asset_root=".").resolved(check_policy=False)
     with pytest.raises(ValueError, match="asset_root is for the robots \\['h1'\\], not 'walker2d'"):
         provide_robot("walker2d", "/somewhere")
+
+
+def test_exported_body_loads_alone_and_runs_in_upstreams_loop(h1, tmp_path):
+    """The adversarial H1 written by the attack is a complete scene (meshes copied beside it, floor
+    included) that reloads bit for bit, and upstream's deploy loop on it is the batched env's run."""
+    space = BodyShapeSpace("h1", "both", eps=0.1)
+    delta = np.linspace(-0.1, 0.1, space.dim)
+    path = space.write_xml(delta, tmp_path / "run" / "adversarial_body.xml")
+    reloaded, built = mujoco.MjModel.from_xml_path(path), space.apply(delta)
+    for f in ("body_pos", "body_quat", "body_mass", "body_inertia", "body_ipos", "geom_pos", "geom_size", "mesh_vert"):
+        np.testing.assert_array_equal(getattr(reloaded, f), getattr(built, f), err_msg=f)
+    assert "floor" in {reloaded.geom(g).name for g in range(reloaded.ngeom)}
+    steps = 40
+    reference = upstream_loop(h1, steps, xml=path)
+    env = MultiBodyEnv("h1", num_worlds=2, attack="both", eps=0.1, reset_noise_scale=0.0)
+    policy = load_torchscript(h1["policy"])
+    policy.reset(torch.arange(2), 2)
+    td = env.reset(env.reset_with_delta(torch.as_tensor(np.stack([delta, delta]))))
+    for k in range(steps):
+        np.testing.assert_array_equal(env.worlds.state["qpos"][1], reference[k][1], err_msg=f"step {k}")
+        td["action"] = policy.actions(td["observation"], None)
+        td = env.step(td)["next"]

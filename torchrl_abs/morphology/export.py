@@ -15,7 +15,7 @@ import xml.etree.ElementTree as ET
 import mujoco
 import numpy as np
 
-__all__ = ["spec_to_xml"]
+__all__ = ["mesh_files", "spec_to_xml", "write_model"]
 
 
 def _fmt(values) -> str:
@@ -64,10 +64,23 @@ def spec_to_xml(spec: mujoco.MjSpec, model: mujoco.MjModel) -> str:
             _rewrite(inertial, "quat", model.body_iquat[b], always=True)
             _rewrite(inertial, "mass", model.body_mass[b])
             _rewrite(inertial, "diaginertia", model.body_inertia[b])
+    mesh_type = int(mujoco.mjtGeom.mjGEOM_MESH)
     for g, el in enumerate(geoms):
+        if int(model.geom_type[g]) == mesh_type:
+            # the compiled pose of a mesh geom includes the mesh's recentring, which the compiler
+            # applies again on reload: write the spec's own pose, as the compiler first saw it
+            _rewrite(el, "pos", spec.geoms[g].pos, always=True)
+            _rewrite(el, "quat", spec.geoms[g].quat, always=True)
+            continue
         _rewrite(el, "pos", model.geom_pos[g], always=True)
         _rewrite(el, "quat", model.geom_quat[g], always=True)
         _rewrite(el, "size", model.geom_size[g])
+    asset = root.find("asset")
+    if asset is not None:  # a scaled mesh (mesh links): its scale at full precision
+        for el in asset.iter("mesh"):
+            mesh = spec.mesh(el.attrib.get("name", ""))
+            if mesh is not None and "scale" in el.attrib:
+                el.attrib["scale"] = _fmt(mesh.scale)
     for j, el in enumerate(joints):
         if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE):
             continue
@@ -81,3 +94,47 @@ def spec_to_xml(spec: mujoco.MjSpec, model: mujoco.MjModel) -> str:
         _rewrite(el, "quat", model.site_quat[s], always=True)
         _rewrite(el, "size", model.site_size[s])
     return ET.tostring(root, encoding="unicode")
+
+
+def mesh_files(spec: mujoco.MjSpec) -> dict[str, str]:
+    """The mesh files a spec reads: the name its MJCF gives each (``file``) -> the file's absolute path."""
+    import os
+
+    out = {}
+    base = os.path.join(spec.modelfiledir or "", spec.meshdir or "")
+    for mesh in spec.meshes:
+        if mesh.file:
+            out[mesh.file] = mesh.file if os.path.isabs(mesh.file) else os.path.abspath(os.path.join(base, mesh.file))
+    return out
+
+
+def write_model(spec: mujoco.MjSpec, model: mujoco.MjModel, path: str, *, assets: str = "meshes") -> str:
+    """Write :func:`spec_to_xml` to ``path`` as a scene that loads on its own with
+    ``mujoco.MjModel.from_xml_path``: the mesh files it reads are copied into the folder ``assets``
+    beside it (the MJCF's ``meshdir`` points there). Each file is written whole or not at all."""
+    import os
+    import shutil
+
+    from torchrl_abs.io import atomic_write
+
+    text = spec_to_xml(spec, model)
+    files = mesh_files(spec)
+    if files:
+        root = ET.fromstring(text)
+        compiler = root.find("compiler")
+        if compiler is None:
+            compiler = ET.Element("compiler")
+            root.insert(0, compiler)
+        compiler.attrib["meshdir"] = assets + "/"
+        text = ET.tostring(root, encoding="unicode")
+        folder = os.path.join(os.path.dirname(os.path.abspath(path)), assets)
+        os.makedirs(folder, exist_ok=True)
+        for name, src in files.items():
+            dst = os.path.join(folder, name)
+            os.makedirs(os.path.dirname(dst), exist_ok=True)
+            if os.path.isfile(dst) and os.path.getsize(dst) == os.path.getsize(src):
+                continue  # already there (a resumed run)
+            tmp = dst + ".tmp"
+            shutil.copyfile(src, tmp)
+            os.replace(tmp, dst)
+    return atomic_write(path, text)

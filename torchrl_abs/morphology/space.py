@@ -146,11 +146,13 @@ class BodyShapeSpace:
         return spec_to_xml(built.spec, built.model)
 
     def write_xml(self, delta, path: str | os.PathLike) -> str:
-        """Write :meth:`to_xml` to ``path`` (loadable by ``gymnasium.make(..., xml_file=path)``)."""
-        from torchrl_abs.io import atomic_write
+        """Write :meth:`to_xml` to ``path`` (loadable by ``gymnasium.make(..., xml_file=path)``). A
+        robot with mesh files (the H1) gets them copied into ``meshes/`` beside ``path``, so that the
+        file loads on its own with ``mujoco.MjModel.from_xml_path``."""
+        from torchrl_abs.morphology.export import write_model
 
-        text = self.to_xml(delta)  # validates delta before the file is touched
-        return atomic_write(path, text)
+        built = self.build(delta)  # validates delta before anything is written
+        return write_model(built.spec, built.model, os.fspath(path))
 
     def measure(self, model: mujoco.MjModel) -> np.ndarray:
         """The (D,) lengths / radii of this space's parts in a compiled model."""
