@@ -82,7 +82,7 @@ def test_batched_env_is_upstreams_deploy_loop_bit_for_bit(h1):
     steps = 120
     reference = upstream_loop(h1, steps)
     env = MultiBodyEnv("h1", num_worlds=3, reset_noise_scale=0.0, backend="batch")
-    policy = load_torchscript(h1["policy"])
+    policy = load_torchscript(h1["policy"], exact=True)
     assert isinstance(policy, RecurrentModuleAdapter) and policy.batch_invariant
     policy.reset(torch.arange(3), 3)
     td = env.reset()
@@ -104,7 +104,7 @@ def test_episodes_with_reset_noise_are_upstreams_from_the_same_start(h1):
     steps = 60
     ev = Evaluator(
         "h1",
-        load_torchscript(h1["policy"]),
+        load_torchscript(h1["policy"], exact=True),
         attack="length",
         eps=0.05,
         num_worlds=2,
@@ -232,10 +232,29 @@ def test_exported_body_loads_alone_and_runs_in_upstreams_loop(h1, tmp_path):
     steps = 40
     reference = upstream_loop(h1, steps, xml=path)
     env = MultiBodyEnv("h1", num_worlds=2, attack="both", eps=0.1, reset_noise_scale=0.0)
-    policy = load_torchscript(h1["policy"])
+    policy = load_torchscript(h1["policy"], exact=True)
     policy.reset(torch.arange(2), 2)
     td = env.reset(env.reset_with_delta(torch.as_tensor(np.stack([delta, delta]))))
     for k in range(steps):
         np.testing.assert_array_equal(env.worlds.state["qpos"][1], reference[k][1], err_msg=f"step {k}")
         td["action"] = policy.actions(td["observation"], None)
         td = env.step(td)["next"]
+
+
+def test_the_batched_recurrent_policy_is_upstreams_up_to_rounding(h1):
+    """The default (batched) way to run the recurrent policy: every world keeps its own memory (worlds
+    reset at different times stay apart), and it tracks the exact world-by-world calls to float
+    rounding over a second of walking."""
+    env = MultiBodyEnv("h1", num_worlds=3, reset_noise_scale=0.0)
+    fast, exact = load_torchscript(h1["policy"]), load_torchscript(h1["policy"], exact=True)
+    assert not fast.batch_invariant and fast.describe()["exact"] is False
+    for p in (fast, exact):
+        p.reset(torch.arange(3), 3)
+    td = env.reset()
+    obs = td["observation"]
+    a_fast, a_exact = fast.actions(obs, None), exact.actions(obs, None)
+    torch.testing.assert_close(a_fast, a_exact, rtol=0, atol=1e-5)
+    fast.reset(torch.tensor([1]), 3)  # world 1 forgets; the others keep their memory
+    again = fast.actions(obs, None)
+    assert torch.equal(again[1], a_fast[0]) or torch.allclose(again[1], a_fast[0], atol=1e-6)
+    assert not torch.allclose(again[0], a_fast[0], atol=1e-6)

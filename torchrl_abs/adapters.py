@@ -232,18 +232,26 @@ class RecurrentModuleAdapter(PolicyAdapter):
     LSTM, ``cell_state``) of shape ``(layers, 1, hidden)``, updated by every call, and
     ``reset_memory()``.
 
-    Each world keeps its own memory, zero at the start of its episodes. The policy runs one world at
-    a time with that world's memory in its buffers, exactly as its authors run it (batch 1, and with
-    autograd on, as upstream's deploy script calls it: TorchScript optimises a graph differently
-    under ``no_grad``, which changes its float rounding), so an episode does not depend on the
-    batch it ran in (``batch_invariant``) and matches upstream's loop bit for bit; deterministic.
+    Each world keeps its own memory, zero at the start of its episodes; deterministic. Two ways to
+    run it:
+
+    * ``exact=False`` (default): one call per step for the whole batch, the buffers resized to
+      ``(layers, B, hidden)``. About 40 times cheaper than world by world (a batch-1 call of a
+      small TorchScript LSTM costs ~0.3-0.5 ms, as much as the H1's ten physics steps); like other
+      foreign policies, an episode then depends on its batch up to float rounding.
+    * ``exact=True``: one world at a time with that world's memory in the buffers, exactly as its
+      authors run it (batch 1, and with autograd on, as upstream's deploy script calls it:
+      TorchScript optimises a graph differently under ``no_grad``, which changes its float
+      rounding by ~1e-6), so an episode does not depend on its batch (``batch_invariant``) and
+      matches upstream's loop bit for bit (tests/test_h1.py).
     """
 
     kind = "torchscript-recurrent"
-    batch_invariant = True
 
-    def __init__(self, module: torch.nn.Module):
+    def __init__(self, module: torch.nn.Module, *, exact: bool = False):
         self.module = module.eval()
+        self.exact = bool(exact)
+        self.batch_invariant = self.exact
         names = dict(module.named_buffers())
         self._keys = [k for k in ("hidden_state", "cell_state") if k in names]
         if "hidden_state" not in self._keys:
@@ -263,12 +271,27 @@ class RecurrentModuleAdapter(PolicyAdapter):
         for mem in self._memory.values():
             mem[torch.as_tensor(worlds, dtype=torch.long)] = 0.0
 
+    def describe(self) -> dict:
+        return {**super().describe(), "exact": self.exact}
+
     def actions(self, observation, base_noise):
         B = observation.shape[0]
         self._ensure(B)
         x = observation.detach().to(torch.float32)
         buffers = {k: getattr(self.module, k) for k in self._keys}
         saved = {k: b.clone() for k, b in buffers.items()}
+        if not self.exact:
+            try:
+                with torch.no_grad():
+                    for k in self._keys:  # (B, layers, 1, hidden) -> the module's (layers, B, hidden)
+                        setattr(self.module, k, self._memory[k][:, :, 0].transpose(0, 1).contiguous())
+                    out = self.module(x)
+                    for k in self._keys:
+                        self._memory[k][:, :, 0] = getattr(self.module, k).transpose(0, 1)
+            finally:
+                for k in self._keys:
+                    setattr(self.module, k, saved[k])
+            return out.to(torch.float32)
         rows = []
         try:
             for w in range(B):
@@ -386,8 +409,10 @@ def export_torchscript(actor, path: str) -> str:
     return atomic_write(path, buffer.getvalue())
 
 
-def load_torchscript(path: str) -> ModuleAdapter:
-    """A TorchScript file (``torch.jit.save``) as a deterministic policy."""
+def load_torchscript(path: str, *, exact: bool = False) -> ModuleAdapter:
+    """A TorchScript file (``torch.jit.save``) as a deterministic policy; a recurrent one (rsl_rl's
+    exported LSTM, with ``hidden_state`` buffers) as :class:`RecurrentModuleAdapter` (``exact``: run
+    it world by world, bit-identical to its authors' batch-1 calls)."""
     if not os.path.isfile(path):
         raise ValueError(f"TorchScript policy not found: {path}")
     try:
@@ -397,7 +422,7 @@ def load_torchscript(path: str) -> ModuleAdapter:
     except Exception as e:
         raise ValueError(f"{path} is not a TorchScript file: {type(e).__name__}: {str(e)[:200]}") from None
     recurrent = "hidden_state" in dict(module.named_buffers())
-    adapter = RecurrentModuleAdapter(module) if recurrent else ModuleAdapter(module)
+    adapter = RecurrentModuleAdapter(module, exact=exact) if recurrent else ModuleAdapter(module)
     adapter.kind = "torchscript-recurrent" if recurrent else "torchscript"
     adapter.path, adapter.sha256 = path, file_digest(path)
     return adapter
