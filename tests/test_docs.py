@@ -38,11 +38,13 @@ def test_the_readme_has_code_blocks():
 
 
 @pytest.mark.parametrize(("line", "code"), BLOCKS, ids=[where for where, _ in BLOCKS])
-def test_docs_block_runs_as_pasted(tmp_path, line, code):
+def test_docs_block_runs_as_pasted(tmp_path, line, code, request):
     script = tmp_path / "snippet.py"
     script.write_text(code)
     os.symlink(os.path.join(ROOT, "examples"), tmp_path / "examples")  # blocks "run from the repository root"
     env = {**os.environ, "PYTHONPATH": ROOT, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    if "UNITREE_RL_GYM" in code:  # a block on the H1 reads the user's clone: skipped without one
+        env["UNITREE_RL_GYM"] = request.getfixturevalue("unitree_root")
     done = subprocess.run(
         [sys.executable, str(script)], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900
     )
