@@ -248,8 +248,10 @@ def test_a_committed_result_is_reproduced_exactly_by_the_code():
         "the shipped policy changed: rerun results/reproducibility (see its run.json) and the results measured on it"
     )
     again = run_attack(cfg).to_dict()
-    for key in ("delta_best", "clean_reward", "attacked_reward", "random_reward", "search_best_fitness"):
+    for key in ("delta_best", "search_best_fitness"):
         assert again[key] == recorded[key], key
+    for key in ("clean_reward", "attacked_reward", "random_reward"):  # the recorded fields (later code adds some)
+        assert {k: again[key][k] for k in recorded[key]} == recorded[key], key
     assert again["selection"]["candidates"] == recorded["selection"]["candidates"]
 
 

@@ -164,7 +164,9 @@ def final_evaluation(
     Every repeat ``r`` plays the same M seeds (from 10^9) on the three bodies; the random bodies
     are uniform in the eps-box, one per repeat (drawn from ``seed``). Returns ``{"clean",
     "attacked", "random"}``, each ``{"mean", "ci95": [lo, hi], "fall_rate"}`` (95% normal
-    interval of the mean of the R repeat means).
+    interval of the mean of the R repeat means), with ``length_mean`` (mean episode length, env
+    steps), ``fall_length_mean`` (of the episodes that fell: when they fell; ``None`` if none did)
+    and ``velocity_mean`` (mean forward velocity, m/s).
     """
     R, M = int(repeats), int(episodes)
     rng = np.random.default_rng(seed + 777)
@@ -175,10 +177,19 @@ def final_evaluation(
     out = evaluator.evaluate(bodies, M, seeds=seeds.repeat(3, 1), progress=progress)
     means = out["return"].mean(-1).numpy()
     falls = out["fell"].double().mean(-1).numpy()
+    fell, length, velocity = out["fell"].numpy(), out["length"].double().numpy(), out["x_velocity"].numpy()
     summary = {}
     for k, name in enumerate(("clean", "attacked", "random")):
-        m, lo, hi = confidence_interval(means[k * R : (k + 1) * R])
-        summary[name] = {"mean": m, "ci95": [lo, hi], "fall_rate": float(falls[k * R : (k + 1) * R].mean())}
+        rows = slice(k * R, (k + 1) * R)
+        m, lo, hi = confidence_interval(means[rows])
+        summary[name] = {
+            "mean": m,
+            "ci95": [lo, hi],
+            "fall_rate": float(falls[rows].mean()),
+            "length_mean": float(length[rows].mean()),
+            "fall_length_mean": float(length[rows][fell[rows]].mean()) if fell[rows].any() else None,
+            "velocity_mean": float(velocity[rows].mean()),
+        }
     return summary
 
 
