@@ -199,13 +199,17 @@ def main(argv: list[str] | None = None) -> int:
 
     def work() -> int:
         s = evaluate(args, progress=True)
-        mode = "deterministic" if s["deterministic"] else "stochastic"
+        deterministic = s["deterministic"] or s["policy_info"].get("noise") == "none"
+        mode = "deterministic" if deterministic else "stochastic"
         if s["body"]:
             mode += f", body of {s['body']['source']}"
+        # returns of hundreds or more to the unit; small ones (the H1's metres walked) to 4 digits
+        num = (lambda x: f"{x:.0f}") if abs(s["return_mean"]) >= 100 else (lambda x: f"{x:.4g}")
+        lo, hi = s["return_ci95"]
         print(
             f"{s['policy']} ({s['robot']}, {mode}, {s['episodes']} episodes, seed {s['seed']}): "
-            f"return {s['return_mean']:.0f} ± {s['return_std']:.0f} (mean 95% CI [{s['return_ci95'][0]:.0f}, "
-            f"{s['return_ci95'][1]:.0f}]), velocity {s['velocity_mean']:.2f} m/s, "
+            f"return {num(s['return_mean'])} ± {num(s['return_std'])} (mean 95% CI [{num(lo)}, "
+            f"{num(hi)}]), velocity {s['velocity_mean']:.2f} m/s, "
             f"falls {s['falls']}/{s['episodes']} = {100 * s['fall_rate']:.1f}% "
             f"(95% CI [{100 * s['fall_rate_ci95'][0]:.1f}, {100 * s['fall_rate_ci95'][1]:.1f}]%), {s['seconds']:.0f} s"
         )
