@@ -5,8 +5,9 @@
 One unit is a control step of one world (20 ms of simulated time: 10 physics steps of 2 ms and one
 call of the pretrained recurrent policy). Per batch size B, run interleaved ``--repeats`` times:
 
-  batched        MultiBodyEnv("h1"), B worlds each with its own body (random length perturbations
-                 at eps = 0.05), upstream's policy run world by world with each world's memory
+  batched        MultiBodyEnv("h1"), B worlds on B / 8 distinct bodies (8 episodes per body, as an
+                 attack's M = 8; random length perturbations at eps = 0.05; an H1 model is 57 MB, its
+                 meshes), upstream's policy run world by world with each world's memory
                  (RecurrentModuleAdapter, bit-identical to upstream), finished episodes restarted
   physics_limit  mujoco.batch.Batch (its thread pool, all cores) of the same B bodies, the PD law
                  inside MuJoCo (each motor as a position servo with the task's kp/kd), replaying the
@@ -77,8 +78,7 @@ def physics_limit(task, models, trace: dict, seconds: float) -> float:
     import mujoco.batch
 
     servos = []
-    for m in models:
-        m = m.__copy__()
+    for m in models:  # in place: the env that compiled them is closed
         m.actuator_gaintype[:] = mujoco.mjtGain.mjGAIN_FIXED
         m.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
         m.actuator_gainprm[:, 0] = task.kp
@@ -155,7 +155,7 @@ def main(argv=None) -> int:
     task = get_task("h1")
     rows = {}
     for B in args.worlds:
-        deltas = rng.uniform(-0.05, 0.05, size=(B, 4))
+        deltas = np.repeat(rng.uniform(-0.05, 0.05, size=(max(1, B // 8), 4)), 8, axis=0)[:B]
         runs = {"batched": [], "physics_limit": [], "plain": []}
         for r in range(args.repeats):
             rate, models, trace = batched(paths, deltas, args.seconds, record=True)

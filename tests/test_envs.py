@@ -411,5 +411,17 @@ def test_compiled_bodies_are_cached_and_bounded(monkeypatch):
     assert env._body(deltas[0])[0] is first  # the same delta: the same compiled model
     for d in deltas[1:]:
         env._body(d)
-    assert len(env._cache) == 3
+    assert len(env._bodies) == 3
     assert env._body(deltas[0])[0] is not first  # evicted, compiled again
+
+
+def test_compiled_bodies_are_bounded_in_bytes(monkeypatch):
+    """A mesh robot's model is tens of MB (the H1's 57 MB): the cache is bounded in bytes too."""
+    import torchrl_abs.envs.batched as batched
+
+    env = MultiBodyEnv("walker2d", num_worlds=2, eps=0.1)
+    size = int(env._body(np.zeros(env.space.dim))[0].nbuffer)
+    monkeypatch.setattr(batched, "_BODY_CACHE_BYTES", int(2.5 * size))
+    for d in env.space.sample(5, 0):
+        env._body(d)
+    assert len(env._bodies) == 2

@@ -91,7 +91,9 @@ def h1_robot(asset_root: str | os.PathLike, *, name: str = "h1", episode_seconds
         return PDTask(**{**settings, "max_episode_steps": steps, **overrides})
 
     task.__qualname__ = "PDTask"
-    return Robot(name=name, xml_path=paths["xml"], task=task, links=H1_LINKS)
+    # 1 MiB of arena per world: the H1 flailing on the floor under random torques used 66 KB at most
+    # (MuJoCo's default would reserve 14.7 MB per world)
+    return Robot(name=name, xml_path=paths["xml"], task=task, links=H1_LINKS, arena_bytes=1 << 20)
 
 
 def register_h1(asset_root: str | os.PathLike, *, name: str = "h1", overwrite: bool = True) -> Robot:

@@ -35,6 +35,9 @@ __all__ = ["MultiBodyEnv"]
 
 DELTA_KEY = ("morph", "delta")
 _BODY_CACHE_SIZE = 256  # compiled bodies kept (an attack generation has 2 NP <= 76 distinct bodies)
+#: and at most this many bytes of them: a mesh robot's model is large (the H1's: 57 MB, its meshes),
+#: where a capsule walker's is 0.1-0.5 MB
+_BODY_CACHE_BYTES = 1 << 30
 
 
 class MultiBodyEnv(EnvBase):
@@ -116,7 +119,8 @@ class MultiBodyEnv(EnvBase):
         self._term_prev = np.zeros(num_worlds, dtype=bool)
         self._trunc_prev = np.zeros(num_worlds, dtype=bool)
         self._last_obs: np.ndarray | None = None
-        self._cache: dict[bytes, tuple] = {}
+        # not "_cache": TorchRL's EnvBase keeps its cached values there (and clears it when specs change)
+        self._bodies: dict[bytes, tuple] = {}
         self._rng = np.random.default_rng(seed)
         self._make_specs(m)
 
@@ -180,16 +184,21 @@ class MultiBodyEnv(EnvBase):
 
     def _body(self, delta: np.ndarray):
         """The compiled body of ``delta`` and its healthy window, from a small LRU cache (the M
-        episodes of one candidate share one compiled model; a model is 0.1-0.5 MB)."""
+        episodes of one candidate share one compiled model; at most ``_BODY_CACHE_SIZE`` models and
+        ``_BODY_CACHE_BYTES`` bytes)."""
         key = delta.tobytes()
-        hit = self._cache.pop(key, None)
+        hit = self._bodies.pop(key, None)
         if hit is None:
             built = self.space.build(delta)
             z = np.asarray(built.healthy_z_range(self.task.healthy_z_range, follow_body=self.follow_body_height))
             hit = (built.model, z)
-            while len(self._cache) >= _BODY_CACHE_SIZE:
-                self._cache.pop(next(iter(self._cache)))  # least recently used first
-        self._cache[key] = hit
+            size = int(built.model.nbuffer)
+            while self._bodies and (
+                len(self._bodies) >= _BODY_CACHE_SIZE
+                or sum(int(m.nbuffer) for m, _ in self._bodies.values()) + size > _BODY_CACHE_BYTES
+            ):
+                self._bodies.pop(next(iter(self._bodies)))  # least recently used first
+        self._bodies[key] = hit
         return hit
 
     def _set_bodies(self, worlds: np.ndarray, deltas: np.ndarray) -> None:
