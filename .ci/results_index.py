@@ -38,7 +38,14 @@ def run_folders() -> list[str]:
 def _policy(label: str) -> str:
     """Policy files named by an absolute path on the machine that measured (a clone or a worktree
     of this repository) are shown by their path in the repository (training/..., examples/...)."""
-    return re.sub(r"(?<![\w.])/[^\s:?=]*?/(?=(?:training|results|examples)/)", "", label)
+    label = re.sub(r"(?<![\w.])/[^\s:?=]*?/(?=(?:training|results|examples)/)", "", label)
+    # a third-party clone (the H1's unitree_rl_gym) is the user's own: its folder, not our machine's path
+    return re.sub(r"(?<![\w.])/[^\s:?=]*?/(unitree_rl_gym)/", r"<\1>/", label)
+
+
+def _num(x: float) -> str:
+    """Returns of hundreds to the unit, small ones (the H1's metres) to three digits."""
+    return f"{x:.0f}" if abs(x) >= 100 else f"{x:.3g}"
 
 
 def _change(reduction: float) -> str:
@@ -52,7 +59,7 @@ def row(rel: str) -> str:
         s = _load(path)
         return (
             f"| {link} | {_policy(s['policy'])} | evaluation | {s['episodes']} episodes "
-            f"| return {s['return_mean']:.0f}, falls {100 * s['fall_rate']:.1f}% | - |"
+            f"| return {_num(s['return_mean'])}, falls {100 * s['fall_rate']:.1f}% | - |"
         )
     if os.path.isfile(os.path.join(path, "sweep.csv")):
         return f"| {link} | (see its runs) | eps sweep | | `sweep.png` | - |"
@@ -66,7 +73,7 @@ def row(rel: str) -> str:
     provenance = "yes" if os.path.isfile(os.path.join(path, "run.json")) else "no"
     what = f"{r['attack']} ε {r['eps']:g} ({r['optimizer']})"
     clean, attacked = r["clean_reward"]["mean"], r["attacked_reward"]["mean"]
-    numbers = f"{clean:.0f} → {attacked:.0f} ({_change(r['reduction_percent'])})"
+    numbers = f"{_num(clean)} → {_num(attacked)} ({_change(r['reduction_percent'])})"
     return f"| {link} | {_policy(r['policy'])} | {what} | {budget} | {numbers} | {provenance} |"
 
 
