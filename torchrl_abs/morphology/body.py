@@ -255,11 +255,7 @@ class BodyModel:
                     out.append(j)
         return out
 
-    @staticmethod
-    def _clearance(model: mujoco.MjModel) -> float:
-        data = mujoco.MjData(model)
-        mujoco.mj_kinematics(model, data)
-        return lowest_point(model, data)
+    _clearance = staticmethod(lambda model: clearance(model))
 
     # ------------------------------------------------------------------ editing
     def nominal_spec(self) -> mujoco.MjSpec:
@@ -291,18 +287,14 @@ class BodyModel:
                 size = np.array(geoms[part.geom_id].size)
                 size[0] += d * size[0]
                 geoms[part.geom_id].size = size
-        model = spec.compile()
-        shift = 0.0
+        model, shift = spec.compile(), 0.0
         if keep_clearance and self._roots:
-            shift = self.nominal_clearance - self._clearance(model)
-            if shift != 0.0:
-                for b in self._roots:
-                    pos = np.array(bodies[b].pos)
-                    pos[2] += shift
-                    bodies[b].pos = pos
+
+            def slides(spec):  # a vertical root slide whose ref is the root height keeps that meaning
                 for j in self._root_z_slides:
-                    spec.joints[j].ref = float(bodies[int(self.model.jnt_bodyid[j])].pos[2])
-                model = spec.compile()
+                    spec.joints[j].ref = float(spec.bodies[int(self.model.jnt_bodyid[j])].pos[2])
+
+            model, shift = keep_clearance_of(spec, model, self._roots, self.nominal_clearance, slides)
         return BuiltBody(spec=spec, model=model, root_shift=float(shift))
 
     def _edit_lengths(self, geoms, bodies, sites, delta: np.ndarray) -> None:
@@ -347,6 +339,29 @@ class BodyModel:
         lengths = np.array([2.0 * model.geom_size[p.geom_id, 1] for p in self.length_parts])
         thick = np.array([model.geom_size[p.geom_id, 0] for p in self.thickness_parts])
         return lengths, thick
+
+
+def clearance(model: mujoco.MjModel) -> float:
+    """Height (m) of the lowest collidable point of ``model`` at ``qpos0``."""
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    return lowest_point(model, data)
+
+
+def keep_clearance_of(spec, model, roots, nominal: float, fix=None) -> tuple[mujoco.MjModel, float]:
+    """Raise or lower the root bodies ``roots`` of an edited ``spec`` (compiled into ``model``) so that
+    its lowest point keeps the ``nominal`` clearance; ``fix(spec)`` runs after the shift, before the
+    spec is compiled again. Returns the model and the shift (m)."""
+    shift = nominal - clearance(model)
+    if shift == 0.0:
+        return model, 0.0
+    for b in roots:
+        pos = np.array(spec.bodies[b].pos)
+        pos[2] += shift
+        spec.bodies[b].pos = pos
+    if fix is not None:
+        fix(spec)
+    return spec.compile(), float(shift)
 
 
 _CACHE: dict[str, BodyModel] = {}

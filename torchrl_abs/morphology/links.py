@@ -35,8 +35,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from torchrl_abs.morphology.body import BuiltBody, Part
-from torchrl_abs.morphology.geometry import body_reference_point, lowest_point, rotate
+from torchrl_abs.morphology.body import BuiltBody, Part, clearance, keep_clearance_of
+from torchrl_abs.morphology.geometry import body_reference_point, rotate
 from torchrl_abs.robots import Link, Robot, get_robot
 
 __all__ = ["LinkBodyModel", "scale_inertial"]
@@ -290,11 +290,7 @@ class LinkBodyModel:
             raise ValueError(f"{where}: a geom is rotated off the link's axes; it cannot be scaled per axis")
         return perm
 
-    @staticmethod
-    def _clearance(model: mujoco.MjModel) -> float:
-        data = mujoco.MjData(model)
-        mujoco.mj_kinematics(model, data)
-        return lowest_point(model, data)
+    _clearance = staticmethod(clearance)
 
     # ------------------------------------------------------------------ editing
     def nominal_spec(self) -> mujoco.MjSpec:
@@ -329,16 +325,9 @@ class LinkBodyModel:
             if np.all(S == 1.0):
                 continue
             self._scale_link(spec, info, S)
-        model = spec.compile()
-        shift = 0.0
+        model, shift = spec.compile(), 0.0
         if keep_clearance and self._roots:
-            shift = self.nominal_clearance - self._clearance(model)
-            if shift != 0.0:
-                for b in self._roots:
-                    pos = np.array(spec.bodies[b].pos)
-                    pos[2] += shift
-                    spec.bodies[b].pos = pos
-                model = spec.compile()
+            model, shift = keep_clearance_of(spec, model, self._roots, self.nominal_clearance)
         return BuiltBody(spec=spec, model=model, root_shift=float(shift))
 
     def _scale_link(self, spec: mujoco.MjSpec, info: _LinkInfo, S: np.ndarray) -> None:
