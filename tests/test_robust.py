@@ -145,6 +145,54 @@ def test_adversarial_attacks_can_start_from_the_archive(tmp_path, monkeypatch):
     assert load_policy(os.path.join(out, "policy.pt")).config["morph_seed"] == 2
 
 
+def _attack_result(path, delta, attacked, robot="walker2d", attack="length"):
+    """A minimal attack result.json (the fields --morph-init-body reads)."""
+    os.makedirs(path, exist_ok=True)
+    result = {"robot": robot, "attack": attack, "delta_best": delta, "attacked_reward": {"mean": attacked}}
+    with open(os.path.join(path, "result.json"), "w") as f:
+        json.dump(result, f)
+    return str(path)
+
+
+def test_archive_can_start_from_known_bodies(tmp_path, monkeypatch, capsys):
+    """--morph-init-body: bodies of earlier attacks start the archive (iteration -1), the first
+    attack starts from them with --morph-seed, and the config records them (delta, fitness, file)."""
+    import torchrl_abs.attack as attack
+
+    seen, original = [], attack.run_attack
+
+    def spy(cfg, *args, **kwargs):
+        seen.append(cfg.init_bodies)
+        return original(cfg, *args, **kwargs)
+
+    monkeypatch.setattr(attack, "run_attack", spy)
+    weak = _attack_result(tmp_path / "weak", [0.01] * 7, 3000.0)
+    strong = _attack_result(tmp_path / "strong", [-0.05, 0.05, 0.0, 0.02, -0.03, 0.04, 0.05], 400.0)
+    out = str(tmp_path / "run")
+    argv = [*TINY, *ADVERSARIAL, "--morph-seed", "2", "--total-frames", "512", "--out", out]
+    assert training.main([*argv, "--morph-init-body", weak, os.path.join(strong, "result.json")]) == 0
+    entries = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)["morph"]["archive"]["entries"]
+    assert [e["iteration"] for e in entries] == [-1, -1, 1]
+    assert entries[0]["delta"] == [0.01] * 7 and entries[1]["fitness"] == 400.0
+    assert seen == [(tuple(entries[1]["delta"]), tuple(entries[0]["delta"]))]  # the strongest first
+    recorded = load_policy(os.path.join(out, "policy.pt")).config["morph_init_bodies"]
+    assert [b["source"] for b in recorded] == [os.path.join(weak, "result.json"), os.path.join(strong, "result.json")]
+    # bodies that do not fit the run are refused before anything is written
+    wide = _attack_result(tmp_path / "wide", [0.08] * 7, 100.0)
+    thick = _attack_result(tmp_path / "thick", [0.01] * 7, 100.0, attack="thickness")
+    short = _attack_result(tmp_path / "short", [0.01] * 3, 100.0)
+    for bad, message in (
+        ([*ADVERSARIAL, "--morph-init-body", wide], "lies outside the morph_eps box (max |delta| 0.08 > 0.05)"),
+        ([*ADVERSARIAL, "--morph-init-body", thick], "is a thickness attack on 'walker2d', not a length attack"),
+        ([*ADVERSARIAL, "--morph-init-body", short], "body 0 must have 7 finite length deltas"),
+        ([*ADVERSARIAL, "--morph-init-body", str(tmp_path)], "is not an attack's result.json"),
+        (["--morph", "uniform", "--morph-init-body", weak], "start the archive of morph 'adversarial', not 'uniform'"),
+    ):
+        assert training.main([*TINY, *bad, "--out", str(tmp_path / "x")]) == 2
+        assert message in capsys.readouterr().err
+        assert not os.path.exists(tmp_path / "x")
+
+
 def test_init_from_starts_from_another_runs_weights(tmp_path, capsys):
     src, out = str(tmp_path / "src"), str(tmp_path / "fine")
     assert training.main([*TINY, "--total-frames", "512", "--out", src]) == 0

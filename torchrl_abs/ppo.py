@@ -113,6 +113,14 @@ class PPOConfig:
             "(DE's initial population; 0: a random one)"
         },
     )
+    morph_init_bodies: tuple = field(
+        default=(),
+        metadata={
+            "help": "adversarial: bodies the archive starts with, e.g. ones found by earlier attacks on this or "
+            "another policy; each {'delta': [...], 'fitness': attacked return, 'source': file}; on the command "
+            "line attack result.json files or run folders of the same robot and attack (--morph-init-body)"
+        },
+    )
     observe_body: bool = field(
         default=False,
         metadata={
@@ -214,6 +222,7 @@ class PPOConfig:
             raise ValueError(
                 f"morph_seed seeds DE's initial population: use morph_optimizer 'de', not {self.morph_optimizer!r}"
             )
+        self._validate_init_bodies()
         if not isinstance(self.observe_body, bool):
             raise ValueError(f"observe_body must be true or false, got {self.observe_body!r}")
         if self.observe_body and self.morph == "none":
@@ -222,6 +231,61 @@ class PPOConfig:
             )
         if self.morph != "none" and self.env != "batched":
             raise ValueError(f"morph {self.morph!r} gives every training world its own body: it needs env 'batched'")
+
+    def _validate_init_bodies(self) -> None:
+        import math
+
+        bodies = self.morph_init_bodies
+        if not isinstance(bodies, list | tuple):
+            raise ValueError(f"morph_init_bodies must be a list of bodies, got {bodies!r}")
+        if not bodies:
+            return
+        if self.morph != "adversarial":
+            raise ValueError(f"morph_init_bodies start the archive of morph 'adversarial', not {self.morph!r}")
+        if len(bodies) > self.morph_archive:
+            raise ValueError(f"morph_init_bodies: {len(bodies)} bodies do not fit morph_archive {self.morph_archive}")
+        from torchrl_abs.morphology import BodyShapeSpace
+
+        dim = BodyShapeSpace(self.robot, self.morph_attack, self.morph_eps).dim
+        for i, body in enumerate(bodies):
+            ok = isinstance(body, dict) and isinstance(body.get("delta"), list | tuple)
+            delta = [float(x) for x in body["delta"]] if ok else []
+            fitness = body.get("fitness") if ok else None
+            if len(delta) != dim or not all(math.isfinite(x) for x in delta):
+                raise ValueError(
+                    f"morph_init_bodies: body {i} must have {dim} finite {self.morph_attack} deltas, got {body!r}"
+                )
+            if isinstance(fitness, bool) or not isinstance(fitness, int | float) or not math.isfinite(fitness):
+                raise ValueError(f"morph_init_bodies: body {i} needs a finite fitness (attacked return), got {body!r}")
+            if max(abs(x) for x in delta) > self.morph_eps * (1 + 1e-9):
+                raise ValueError(
+                    f"morph_init_bodies: body {i} ({body.get('source', '?')}) lies outside the morph_eps box "
+                    f"(max |delta| {max(abs(x) for x in delta):g} > {self.morph_eps:g})"
+                )
+
+
+def read_archive_body(path: str, robot: str, attack: str) -> dict:
+    """An archive entry from an attack's ``result.json`` (or its run folder): its ``delta_best`` and
+    attacked return, checked to be a ``attack`` attack on ``robot``; ValueError naming the file
+    otherwise. (The return is the one measured on the attacked policy, which may be another one:
+    it only orders the archive's bodies for ``morph_seed``.)"""
+    import json
+    import os
+
+    file = os.path.join(path, "result.json") if os.path.isdir(path) else path
+    try:
+        with open(file) as f:
+            result = json.load(f)
+        delta, got_robot, got_attack = result["delta_best"], result["robot"], result["attack"]
+        fitness = float(result["attacked_reward"]["mean"])
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise ValueError(f"morph-init-body: {file} is not an attack's result.json ({type(e).__name__}: {e})") from None
+    if (got_robot, got_attack) != (robot, attack):
+        raise ValueError(
+            f"morph-init-body: {file} is a {got_attack} attack on {got_robot!r}, not a {attack} attack on {robot!r} "
+            "(--robot, --morph-attack)"
+        )
+    return {"delta": [float(x) for x in delta], "fitness": fitness, "source": file}
 
 
 #: per-preset overrides of the defaults: "paper", the SMC 2022 hyperparameters (lr 3e-5,
@@ -267,7 +331,7 @@ def _default_text(f) -> str:
 
     def show(v) -> str:
         if isinstance(v, tuple):
-            return " ".join(map(str, v))
+            return " ".join(map(str, v)) or "none"
         if isinstance(v, bool):
             return str(v).lower()
         return "none (off)" if v is None else str(v)
@@ -310,6 +374,10 @@ def make_parser() -> argparse.ArgumentParser:
             parser.add_argument(flag, type=float, default=None, help=text)
         elif f.name == "init_from":
             parser.add_argument(flag, type=str, default=None, metavar="RUN", help=text)
+        elif f.name == "morph_init_bodies":
+            parser.add_argument(
+                "--morph-init-body", dest=f.name, type=str, nargs="+", default=None, metavar="RESULT", help=text
+            )
         else:
             kind = {"int": int, "float": float, "str": str}[f.type if isinstance(f.type, str) else f.type.__name__]
             extra = {"choices": _CHOICES[f.name]} if f.name in _CHOICES else {}
@@ -345,6 +413,9 @@ def config_from_args(args: argparse.Namespace) -> PPOConfig:
         v = getattr(args, f.name, None)
         if v is not None:
             values[f.name] = tuple(v) if f.name == "hidden" else v
+    if values.get("morph_init_bodies"):
+        attack = values.get("morph_attack", PPOConfig.morph_attack)
+        values["morph_init_bodies"] = tuple(read_archive_body(p, robot, attack) for p in values["morph_init_bodies"])
     values.update(robot=robot, preset=preset)
     return PPOConfig(**values).validate()
 
@@ -352,6 +423,7 @@ def config_from_args(args: argparse.Namespace) -> PPOConfig:
 def config_to_dict(cfg: PPOConfig) -> dict:
     d = dataclasses.asdict(cfg)
     d["hidden"] = list(cfg.hidden)
+    d["morph_init_bodies"] = [dict(b, delta=list(b["delta"])) for b in cfg.morph_init_bodies]
     return d
 
 

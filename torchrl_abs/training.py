@@ -539,6 +539,8 @@ def make_sampler(cfg: PPOConfig) -> BodySampler | None:
     if cfg.morph == "uniform":
         return BodySampler(dim, cfg.morph_eps, seed=cfg.seed + MORPH_SEED_OFFSET)
     archive = BodyArchive(cfg.morph_archive)
+    for body in cfg.morph_init_bodies:  # iteration -1: known before training (a resumed run reloads its archive)
+        archive.add(body["delta"], body["fitness"], -1)
     return BodySampler(dim, cfg.morph_eps, share=cfg.morph_share, archive=archive, seed=cfg.seed + MORPH_SEED_OFFSET)
 
 
