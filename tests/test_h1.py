@@ -182,7 +182,7 @@ def test_mass_rule_on_the_h1_thigh_mesh(h1, mode):
     )  # MuJoCo's eigen solver's precision
 
 
-def test_a_tiny_attack_on_h1_end_to_end(h1, unitree_root, tmp_path):
+def test_a_tiny_attack_on_h1_end_to_end(h1, unitree_root, tmp_path, capsys):
     """The recipe's attack on the H1 with its TorchScript policy, by asset folder: a result with the
     links' table, the adversarial MJCF and the pictures."""
     import json
@@ -198,6 +198,8 @@ def test_a_tiny_attack_on_h1_end_to_end(h1, unitree_root, tmp_path):
     ])  # fmt: skip
     assert rc == 0
     result = json.loads((out / "result.json").read_text())
+    # metres walked print to 4 significant digits, not rounded to whole metres
+    assert f"clean {result['clean_reward']['mean']:.4g} -> attacked" in capsys.readouterr().out
     assert result["parts"] == ["left thigh", "left shin", "right thigh", "right shin"]
     assert max(abs(d) for d in result["delta_best"]) <= 0.05
     config = json.loads((out / "config.json").read_text())

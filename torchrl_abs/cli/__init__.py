@@ -9,6 +9,12 @@ from collections.abc import Callable
 __all__ = ["guarded", "parse"]
 
 
+def return_format(reference: float) -> Callable[[float], str]:
+    """How a command prints returns of the size of ``reference``: hundreds or more to the unit,
+    small ones (the H1's metres walked) to 4 significant digits."""
+    return (lambda x: f"{x:.0f}") if abs(reference) >= 100 else (lambda x: f"{x:.4g}")
+
+
 def parse(parser: argparse.ArgumentParser, argv: list[str] | None, *, known: bool = False):
     """``parser.parse_args(argv)`` (``parse_known_args`` with ``known``), or the exit code when
     argparse has printed the problem or ``--help`` (an ``int``)."""

@@ -143,7 +143,7 @@ def default_out(cfg: AttackConfig) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     from torchrl_abs.attack.run import load_config, run_attack
-    from torchrl_abs.cli import guarded, parse
+    from torchrl_abs.cli import guarded, parse, return_format
 
     args = parse(make_parser(), argv)
     if isinstance(args, int):
@@ -166,9 +166,10 @@ def main(argv: list[str] | None = None) -> int:
         out = where["out"]
         result = run_attack(cfg, out, resume=resume, progress=True)
         title = f"{result.robot} {result.attack} attack, eps = {result.eps} ({result.optimizer})"
+        num = return_format(result.clean_reward["mean"])
         print(
-            f"{title}: clean {result.clean_reward['mean']:.0f} -> attacked {result.attacked_reward['mean']:.0f} "
-            f"({result.reduction_percent:.1f}% reduction; random delta {result.random_reward['mean']:.0f}), "
+            f"{title}: clean {num(result.clean_reward['mean'])} -> attacked {num(result.attacked_reward['mean'])} "
+            f"({result.reduction_percent:.1f}% reduction; random delta {num(result.random_reward['mean'])}), "
             f"search {result.budget['seconds'] / 60:.1f} min, {result.budget['episodes']} episodes -> {out}"
         )
         return 0

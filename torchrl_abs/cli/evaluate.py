@@ -191,7 +191,7 @@ def read_body(path: str, robot: str) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from torchrl_abs.cli import guarded, parse
+    from torchrl_abs.cli import guarded, parse, return_format
 
     args = parse(make_parser(), argv)
     if isinstance(args, int):
@@ -203,8 +203,7 @@ def main(argv: list[str] | None = None) -> int:
         mode = "deterministic" if deterministic else "stochastic"
         if s["body"]:
             mode += f", body of {s['body']['source']}"
-        # returns of hundreds or more to the unit; small ones (the H1's metres walked) to 4 digits
-        num = (lambda x: f"{x:.0f}") if abs(s["return_mean"]) >= 100 else (lambda x: f"{x:.4g}")
+        num = return_format(s["return_mean"])
         lo, hi = s["return_ci95"]
         print(
             f"{s['policy']} ({s['robot']}, {mode}, {s['episodes']} episodes, seed {s['seed']}): "
