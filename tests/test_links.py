@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.morphology.body import clearance
 from torchrl_abs.morphology.links import LinkBodyModel, scale_inertial
 from torchrl_abs.robots import Link, Robot
 
@@ -162,7 +163,7 @@ def test_feet_keep_their_clearance(toy):
     for d in ([0.1, 0.1], [-0.1, 0.05]):
         built = body.build(np.array(d), None)
         assert built.root_shift == pytest.approx(0.3 * max(d), abs=1e-9)  # the longer leg's foot, raised
-        assert LinkBodyModel._clearance(built.model) == pytest.approx(body.nominal_clearance, abs=1e-12)
+        assert clearance(built.model) == pytest.approx(body.nominal_clearance, abs=1e-12)
 
 
 def test_inertia_rule_matches_mujoco_mesh_inertia():

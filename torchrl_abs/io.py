@@ -57,6 +57,26 @@ def write_json(path: str | os.PathLike, payload: Any) -> str:
     return atomic_write(path, json.dumps(payload, indent=2) + "\n")
 
 
+def read_attack_result(path: str, robot: str, attack: str, flag: str, take, hint: str = "") -> tuple[str, Any]:
+    """``take(result)`` of an attack's ``result.json`` (or its run folder ``path``), checked to be an
+    ``attack`` attack on ``robot``: ``(file, value)``. ValueError naming ``flag`` and the file when it
+    is not a result (``take`` failing included) or is another robot's or attack's; ``hint`` ends that
+    message."""
+    file = os.path.join(path, "result.json") if os.path.isdir(path) else path
+    try:
+        with open(file) as f:
+            result = json.load(f)
+        got_robot, got_attack = result["robot"], result["attack"]
+        value = take(result)
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise ValueError(f"{flag}: {file} is not an attack's result.json ({type(e).__name__}: {e})") from None
+    if (got_robot, got_attack) != (robot, attack):
+        raise ValueError(
+            f"{flag}: {file} is a {got_attack} attack on {got_robot!r}, not a {attack} attack on {robot!r}{hint}"
+        )
+    return file, value
+
+
 def provenance() -> dict:
     """The project version and, from a git checkout, its commit and whether the tree was dirty."""
     from torchrl_abs import __version__

@@ -269,23 +269,13 @@ def read_archive_body(path: str, robot: str, attack: str) -> dict:
     attacked return, checked to be a ``attack`` attack on ``robot``; ValueError naming the file
     otherwise. (The return is the one measured on the attacked policy, which may be another one:
     it only orders the archive's bodies for ``morph_seed``.)"""
-    import json
-    import os
+    from torchrl_abs.io import read_attack_result
 
-    file = os.path.join(path, "result.json") if os.path.isdir(path) else path
-    try:
-        with open(file) as f:
-            result = json.load(f)
-        delta, got_robot, got_attack = result["delta_best"], result["robot"], result["attack"]
-        fitness = float(result["attacked_reward"]["mean"])
-    except (OSError, ValueError, KeyError, TypeError) as e:
-        raise ValueError(f"morph-init-body: {file} is not an attack's result.json ({type(e).__name__}: {e})") from None
-    if (got_robot, got_attack) != (robot, attack):
-        raise ValueError(
-            f"morph-init-body: {file} is a {got_attack} attack on {got_robot!r}, not a {attack} attack on {robot!r} "
-            "(--robot, --morph-attack)"
-        )
-    return {"delta": [float(x) for x in delta], "fitness": fitness, "source": file}
+    def take(result: dict) -> dict:
+        return {"delta": [float(x) for x in result["delta_best"]], "fitness": float(result["attacked_reward"]["mean"])}
+
+    file, body = read_attack_result(path, robot, attack, "morph-init-body", take, hint=" (--robot, --morph-attack)")
+    return {**body, "source": file}
 
 
 #: per-preset overrides of the defaults: "paper", the SMC 2022 hyperparameters (lr 3e-5,

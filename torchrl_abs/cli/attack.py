@@ -121,20 +121,10 @@ def config_from_args(args: argparse.Namespace) -> AttackConfig:
 def read_body(path: str, robot: str, attack: str) -> tuple[float, ...]:
     """The adversarial body (``delta_best``) of an attack's ``result.json`` (or its run folder),
     checked to be of ``robot`` and ``attack``; ValueError naming the file otherwise."""
-    import json
+    from torchrl_abs.io import read_attack_result
 
-    file = os.path.join(path, "result.json") if os.path.isdir(path) else path
-    try:
-        with open(file) as f:
-            result = json.load(f)
-        delta, got_robot, got_attack = result["delta_best"], result["robot"], result["attack"]
-    except (OSError, ValueError, KeyError, TypeError) as e:
-        raise ValueError(f"init-body: {file} is not an attack's result.json ({type(e).__name__}: {e})") from None
-    if (got_robot, got_attack) != (robot, attack):
-        raise ValueError(
-            f"init-body: {file} is a {got_attack} attack on {got_robot!r}, not a {attack} attack on {robot!r}"
-        )
-    return tuple(float(x) for x in delta)
+    _, delta = read_attack_result(path, robot, attack, "init-body", lambda r: [float(x) for x in r["delta_best"]])
+    return tuple(delta)
 
 
 def default_out(cfg: AttackConfig) -> str:

@@ -160,7 +160,7 @@ class BodyModel:
             b for b in range(1, self.model.nbody) if self.model.body_parentid[b] == 0 and self.model.body_jntnum[b] > 0
         ]
         self._root_z_slides = self._find_root_z_slides()
-        self.nominal_clearance = self._clearance(self.model)
+        self.nominal_clearance = clearance(self.model)
 
     # ------------------------------------------------------------------ analysis
     def _check_supported(self) -> None:
@@ -254,8 +254,6 @@ class BodyModel:
                 ):
                     out.append(j)
         return out
-
-    _clearance = staticmethod(lambda model: clearance(model))
 
     # ------------------------------------------------------------------ editing
     def nominal_spec(self) -> mujoco.MjSpec:

@@ -140,7 +140,7 @@ class LinkBodyModel:
             self.model = self._spec.copy().compile()
         m = self.model
         self._roots = [b for b in range(1, m.nbody) if m.body_parentid[b] == 0 and m.body_jntnum[b] > 0]
-        self.nominal_clearance = self._clearance(m)
+        self.nominal_clearance = clearance(m)
 
     # ------------------------------------------------------------------ analysis
     def _where(self, link: Link) -> str:
@@ -289,8 +289,6 @@ class LinkBodyModel:
         if sorted(perm) != [0, 1, 2] or not np.allclose(np.abs(R[perm, [0, 1, 2]]), 1.0, atol=1e-9):
             raise ValueError(f"{where}: a geom is rotated off the link's axes; it cannot be scaled per axis")
         return perm
-
-    _clearance = staticmethod(clearance)
 
     # ------------------------------------------------------------------ editing
     def nominal_spec(self) -> mujoco.MjSpec:
