@@ -40,6 +40,23 @@ def test_a_torchrl_probabilistic_actor_draws_its_noise_from_the_episode():
     torch.testing.assert_close(generic.actions(OBS, noise), own.actions(OBS, noise), rtol=0, atol=1e-5)
 
 
+def test_project_actors_act_row_by_row_whatever_the_batch():
+    """The Humanoid's actor: each row's actions are the same bits alone, in any batch, chunked or not."""
+    from torchrl_abs.adapters import _rowwise_linear
+
+    actor = ActorAdapter(load_policy("humanoid"))
+    gen = torch.Generator().manual_seed(3)
+    obs, noise = torch.randn(70, 348, generator=gen), torch.randn(70, 17, generator=gen)
+    batch = actor.actions(obs, noise)  # its first layer goes two rows at a time
+    alone = torch.cat([actor.actions(obs[i : i + 1], noise[i : i + 1]) for i in range(0, 70, 7)])
+    assert torch.equal(batch[::7], alone)
+    assert torch.equal(actor.actions(obs.flip(0), noise.flip(0)), batch.flip(0))
+    layer = torch.nn.Linear(348, 256)
+    at_once = (obs.unsqueeze(-2) * layer.weight).sum(-1) + layer.bias  # the products of all rows at once
+    with torch.no_grad():
+        assert torch.equal(_rowwise_linear(layer, obs), at_once)
+
+
 def test_module_and_callable_adapters_and_size_checks():
     net = torch.nn.Sequential(torch.nn.Linear(17, 6), torch.nn.Tanh())
     module = as_policy(net)

@@ -530,11 +530,14 @@ def _is_project_actor(policy) -> bool:
         return False
 
 
+#: floats of the (rows, out, in) products a linear layer forms at once (1 MiB: stays in cache)
+_ROWWISE_FLOATS = 2**18
+
+
 def _rowwise(module: torch.nn.Module, x: torch.Tensor):
     """Forward ``module`` with every ``nn.Linear`` as a per-row product-and-sum (batch-invariant)."""
     if isinstance(module, torch.nn.Linear):
-        y = (x.unsqueeze(-2) * module.weight).sum(-1)
-        return y + module.bias if module.bias is not None else y
+        return _rowwise_linear(module, x)
     if isinstance(module, torch.nn.Sequential):
         for m in module:
             x = _rowwise(m, x)
@@ -546,3 +549,26 @@ def _rowwise(module: torch.nn.Module, x: torch.Tensor):
     if not children:  # elementwise layers: activations, the observation normaliser
         return module(x)
     raise TypeError(f"cannot evaluate {type(module).__name__} row by row")
+
+
+def _rowwise_linear(layer: torch.nn.Linear, x: torch.Tensor) -> torch.Tensor:
+    """``layer(x)`` as each row's products with the weights, summed over the inputs.
+
+    A row's sum runs over its own products in the same order whatever the other rows are, so an
+    episode's actions do not depend on the batch it runs in (a matrix product's blocking does).
+    The rows go a few at a time: the (rows, out, in) products then stay in cache instead of being
+    a fresh allocation of tens of MB per step (the Humanoid's first layer: 356 KB per row); the
+    values are the same bits as all rows at once.
+    """
+    W = layer.weight
+    rows = max(1, _ROWWISE_FLOATS // W.numel())
+    lead, n = x.shape[:-1], x[..., 0].numel()
+    flat = x.reshape(n, x.shape[-1])
+    if n <= rows:
+        y = (flat.unsqueeze(-2) * W).sum(-1)
+    else:
+        y = torch.empty((n, W.shape[0]), dtype=torch.result_type(flat, W))
+        for start in range(0, n, rows):
+            y[start : start + rows] = (flat[start : start + rows].unsqueeze(-2) * W).sum(-1)
+    y = y.reshape(*lead, W.shape[0])
+    return y + layer.bias if layer.bias is not None else y
