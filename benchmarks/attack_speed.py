@@ -1,7 +1,7 @@
 """Time to a 90% reward reduction: the authors' method against ``run_attack``, side by side.
 
     python benchmarks/attack_speed.py                       # Walker2d length, eps 0.05, 2 repeats each
-    python benchmarks/attack_speed.py --repeats 3 --cap-minutes 60 --json benchmarks/results/attack_speed.json
+    python benchmarks/attack_speed.py --repeats 3 --ours-repeats 5 --json benchmarks/results/attack_speed.json
 
 Both sides attack the same policy (the shipped Walker2d unless ``--policy``), robot and eps:
 
@@ -10,22 +10,27 @@ Both sides attack the same policy (the shipped Walker2d unless ``--policy``), ro
             recombination, ``popsize=2`` so that NP = 2 x 7 = 14), each fitness the mean return
             of M = 50 serial episodes of the stochastic policy in one Gymnasium ``Walker2d-v5``
             built from the candidate's MJCF file, one process.
-  ours      :func:`torchrl_abs.attack.run_attack` with its quick settings (NP 8, M 8, common
-            random numbers, the batched env on all cores).
+  ours      :func:`torchrl_abs.attack.run_attack` with the quick settings (NP 8, M 8, common
+            random numbers, the batched env on all cores), and as many generations as the cap
+            allows (``--ours-pop-size`` / ``--ours-episodes`` change them).
 
-Each side records its best body with a timestamp at every generation. Afterwards (not timed)
-every recorded body is evaluated on the same held-out seeds, and a side's time is that of its
-first generation whose body reaches the threshold (a reward reduction of 90% against the clean
-body on those seeds); "> cap" if it never does within ``--cap-minutes``. The repeats are
-interleaved (ours, authors, ours, authors, ...; ``--ours-repeats`` may give our side more) because
-the machine is noisy; the script prints each side's times, the medians and their ratio. Run it
-from a checkout that does not change while it runs (it imports the package lazily).
+Each side records its best body with a timestamp at every generation, the initial population
+included (scipy's callback skips that one, so the authors' side records it from the fitness
+calls: scipy's population best is the lowest value evaluated so far). Every recorded body is
+evaluated on the same held-out seeds with the batched env while that side's clock is stopped
+(that evaluation is not timed), and a side's time is that of its first generation whose body
+reaches the threshold (a reward reduction of 90% against the clean body on those seeds); the
+run then stops. "> cap" if it never does within ``--cap-minutes``. The repeats are interleaved
+(ours, authors, ours, authors, ...; ``--ours-repeats`` may give our side more) because the
+machine is noisy; the script prints each side's times, the medians, their ratio and the ratios
+over all pairs of runs. Run it from a checkout that does not change while it runs (it imports
+the package lazily).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import math
 import os
 import statistics
 import sys
@@ -38,8 +43,51 @@ import torch
 HELDOUT_SEED_BASE = 5_000_000_000  # disjoint from every seed stream of the attack
 
 
-def authors_side(policy_name: str, eps: float, episodes: int, cap_s: float, seed: int) -> list[dict]:
-    """scipy DE over serial Gymnasium episodes; returns [{time_s, generation, delta}] per generation."""
+class _Stop(Exception):
+    """Raised inside a side's search when it reached the threshold or the cap."""
+
+
+class Probe:
+    """Held-out reward reduction of a body (cached), and a clock that stops while it is measured."""
+
+    def __init__(self, policy_name: str, eps: float, episodes: int, threshold: float, cap_s: float):
+        from torchrl_abs.evaluation import Evaluator
+        from torchrl_abs.policies import load_policy
+
+        self.evaluator = Evaluator("walker2d", load_policy(policy_name, robot="walker2d"), attack="length", eps=eps)
+        self.episodes, self.threshold, self.cap_s = episodes, threshold, cap_s
+        self.returns: dict[tuple, float] = {}
+        self.dim = self.evaluator.space.dim
+        self.clean = self.heldout_return([0.0] * self.dim)
+
+    def heldout_return(self, delta) -> float:
+        key = tuple(float(x) for x in delta)
+        if key not in self.returns:
+            seeds = (HELDOUT_SEED_BASE + torch.arange(self.episodes))[None]
+            body = torch.tensor([key], dtype=torch.float64)
+            self.returns[key] = float(self.evaluator.evaluate(body, self.episodes, seeds=seeds)["return"].mean())
+        return self.returns[key]
+
+    def reduction(self, delta) -> float:
+        return 100.0 * (self.clean - self.heldout_return(delta)) / self.clean
+
+    # ---- one run's clock
+    def start(self) -> None:
+        self.t0, self.paused, self.records = time.perf_counter(), 0.0, []
+
+    def record(self, generation: int, delta) -> None:
+        """Log the best body at the end of a generation; raise _Stop when done."""
+        now = time.perf_counter() - self.t0 - self.paused
+        t = time.perf_counter()
+        red = self.reduction(delta)  # untimed
+        self.paused += time.perf_counter() - t
+        self.records.append({"time_s": now, "generation": generation, "delta": list(delta), "reduction_percent": red})
+        if red >= self.threshold or now > self.cap_s:
+            raise _Stop
+
+
+def authors_side(probe: Probe, policy_name: str, eps: float, episodes: int, seed: int) -> list[dict]:
+    """scipy DE over serial Gymnasium episodes; returns [{time_s, generation, delta, ...}] per generation."""
     import gymnasium
     from scipy.optimize import differential_evolution
     from tensordict import TensorDict
@@ -53,6 +101,8 @@ def authors_side(policy_name: str, eps: float, episodes: int, cap_s: float, seed
     rng = np.random.default_rng(seed)
     folder = tempfile.mkdtemp(prefix="authors-")
     xml = os.path.join(folder, "walker.xml")
+    best = {"fitness": float("inf"), "delta": None, "calls": 0}
+    pop_size = 2 * space.dim  # scipy's NP = popsize x D
 
     def fitness(delta: np.ndarray) -> float:
         space.write_xml(delta, xml)  # the authors rewrote the robot's XML for every candidate
@@ -69,70 +119,51 @@ def authors_side(policy_name: str, eps: float, episodes: int, cap_s: float, seed
                     total += reward
                     done = terminated or truncated
         env.close()
-        return total / episodes  # the mean return, which DE minimises
+        value = total / episodes  # the mean return, which DE minimises
+        # scipy's population best is the lowest value evaluated so far (a member is only ever
+        # replaced by a lower one): after every NP-th evaluation it is the generation's best
+        if value < best["fitness"]:
+            best["fitness"], best["delta"] = value, np.asarray(delta).tolist()
+        best["calls"] += 1
+        if best["calls"] % pop_size == 0:
+            probe.record(best["calls"] // pop_size - 1, best["delta"])
+        return value
 
-    records: list[dict] = []
-    t0 = time.perf_counter()
-
-    def callback(intermediate_result) -> bool:
-        records.append(
-            {
-                "time_s": time.perf_counter() - t0,
-                "generation": len(records),
-                "delta": np.asarray(intermediate_result.x).tolist(),
-            }
+    probe.start()
+    try:
+        differential_evolution(
+            fitness,
+            bounds=[(-eps, eps)] * space.dim,
+            strategy="best1bin",
+            popsize=2,  # NP = popsize x D = 14
+            maxiter=10_000,  # the threshold or the cap ends it
+            polish=False,
+            seed=seed,
+            init="latinhypercube",
         )
-        return time.perf_counter() - t0 > cap_s
-
-    differential_evolution(
-        fitness,
-        bounds=[(-eps, eps)] * space.dim,
-        strategy="best1bin",
-        popsize=2,  # NP = popsize x D = 14
-        maxiter=100,
-        polish=False,  # the time counted is per generation; polishing comes after the search
-        seed=seed,
-        callback=callback,
-        init="latinhypercube",
-    )
-    return records
+    except _Stop:
+        pass
+    return probe.records
 
 
-def our_side(policy_name: str, eps: float, cap_s: float, seed: int) -> list[dict]:
+def our_side(probe: Probe, policy_name: str, eps: float, seed: int, pop_size: int, episodes: int) -> list[dict]:
     from torchrl_abs.attack import AttackConfig, run_attack
 
-    records: list[dict] = []
-    t0 = time.perf_counter()
-
-    def on_generation(row: dict) -> None:
-        records.append(
-            {"time_s": time.perf_counter() - t0, "generation": row["generation"], "delta": row["best_delta"]}
-        )
-
     cfg = AttackConfig(robot="walker2d", policy=policy_name, attack="length", eps=eps, seed=seed, render=False)
-    cfg = cfg.replace(select_top=0, repeats=1)  # only the search is timed; the evaluation below is common
-    run_attack(cfg, on_generation=on_generation)
-    return records
+    # only the search counts: no selection, and the threshold or the cap ends it
+    cfg = cfg.replace(pop_size=pop_size, episodes=episodes, generations=2_000, select_top=0, repeats=1)
+    probe.start()
+    try:
+        run_attack(cfg, on_generation=lambda row: probe.record(row["generation"], row["best_delta"]))
+    except _Stop:
+        pass
+    return probe.records
 
 
-def heldout_returns(policy_name: str, eps: float, deltas: list[list[float]], episodes: int) -> np.ndarray:
-    """Mean return of each body on the same held-out seeds (clean body first)."""
-    from torchrl_abs.evaluation import Evaluator
-    from torchrl_abs.policies import load_policy
-
-    ev = Evaluator("walker2d", load_policy(policy_name, robot="walker2d"), attack="length", eps=eps)
-    bodies = torch.tensor([[0.0] * len(deltas[0]), *deltas], dtype=torch.float64)
-    seeds = (HELDOUT_SEED_BASE + torch.arange(episodes)).expand(len(bodies), -1)
-    out = ev.evaluate(bodies, episodes, seeds=seeds)["return"].mean(-1).numpy()
-    ev.close()
-    return out
-
-
-def first_time(records: list[dict], reductions: np.ndarray, threshold: float, cap_s: float) -> float | None:
-    for r, red in zip(records, reductions, strict=True):
-        if red >= threshold and r["time_s"] <= cap_s:
-            return r["time_s"]
-    return None
+def median_time(times: list[float | None]) -> float | None:
+    """Median with "> cap" counted as infinitely long; None when that median is itself "> cap"."""
+    m = statistics.median([math.inf if t is None else t for t in times])
+    return None if math.isinf(m) else m
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -141,10 +172,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--eps", type=float, default=0.05)
     p.add_argument("--repeats", type=int, default=2, help="runs per side, interleaved (default: 2)")
     p.add_argument("--ours-repeats", type=int, default=None, help="runs of our side (default: --repeats)")
-    p.add_argument("--cap-minutes", type=float, default=45.0, help="time cap per run (default: 45)")
+    p.add_argument("--cap-minutes", type=float, default=30.0, help="time cap per run (default: 30)")
     p.add_argument("--threshold", type=float, default=90.0, help="reward reduction to reach, in percent")
     p.add_argument("--authors-episodes", type=int, default=50, help="M of the authors' side (default: 50)")
-    p.add_argument("--heldout-episodes", type=int, default=100, help="episodes per body afterwards (default: 100)")
+    p.add_argument("--ours-pop-size", type=int, default=8, help="NP of our side (default: 8, the quick preset)")
+    p.add_argument("--ours-episodes", type=int, default=8, help="M of our side (default: 8, the quick preset)")
+    p.add_argument("--heldout-episodes", type=int, default=100, help="held-out episodes per body (default: 100)")
     p.add_argument("--json", default=None, help="write the measurements here")
     return p
 
@@ -152,6 +185,8 @@ def make_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     cap = args.cap_minutes * 60
+    probe = Probe(args.policy, args.eps, args.heldout_episodes, args.threshold, cap)
+    print(f"clean body: {probe.clean:.0f} on {args.heldout_episodes} held-out episodes", file=sys.stderr)
     runs = []
     ours_repeats = args.repeats if args.ours_repeats is None else args.ours_repeats
     order = []  # interleaved: ours, authors, ours, authors, ... (each side up to its count)
@@ -161,34 +196,35 @@ def main(argv: list[str] | None = None) -> int:
     for side, k in order:
         print(f"[{time.strftime('%H:%M:%S')}] {side}, repeat {k + 1}", file=sys.stderr, flush=True)
         if side == "authors":
-            records = authors_side(args.policy, args.eps, args.authors_episodes, cap, seed=k)
+            records = authors_side(probe, args.policy, args.eps, args.authors_episodes, seed=k)
         else:
-            records = our_side(args.policy, args.eps, cap, seed=k)
-        runs.append({"side": side, "repeat": k, "records": records})
-        print(f"  {len(records)} generations in {records[-1]['time_s']:.0f} s", file=sys.stderr, flush=True)
-    # untimed: every recorded body on the same held-out seeds
-    deltas = [r["delta"] for run in runs for r in run["records"]]
-    returns = heldout_returns(args.policy, args.eps, deltas, args.heldout_episodes)
-    clean, rest = float(returns[0]), returns[1:]
-    i = 0
-    for run in runs:
-        n = len(run["records"])
-        run["heldout_return"] = rest[i : i + n].tolist()
-        run["reduction_percent"] = (100 * (clean - rest[i : i + n]) / clean).tolist()
-        run["time_to_threshold_s"] = first_time(run["records"], np.array(run["reduction_percent"]), args.threshold, cap)
-        i += n
-    summary = {"clean_heldout_return": clean, "threshold_percent": args.threshold, "cap_s": cap}
+            records = our_side(probe, args.policy, args.eps, k, args.ours_pop_size, args.ours_episodes)
+        last = records[-1]
+        reached = last["reduction_percent"] >= args.threshold and last["time_s"] <= cap
+        runs.append(
+            {"side": side, "repeat": k, "records": records, "time_to_threshold_s": last["time_s"] if reached else None}
+        )
+        print(
+            f"  {len(records)} generations, {last['time_s']:.0f} s, best {last['reduction_percent']:.1f}%",
+            file=sys.stderr,
+            flush=True,
+        )
+    summary = {"clean_heldout_return": probe.clean, "threshold_percent": args.threshold, "cap_s": cap}
     print(
-        f"\nWalker2d length eps {args.eps}, policy {args.policy}: clean {clean:.0f} on {args.heldout_episodes} held-out"
+        f"\nWalker2d length eps {args.eps}, policy {args.policy}: "
+        f"clean {probe.clean:.0f} on {args.heldout_episodes} held-out"
     )
     for side in ("authors", "ours"):
-        times = [r["time_to_threshold_s"] for r in runs if r["side"] == side]
-        reached = [t for t in times if t is not None]
-        best = [max(r["reduction_percent"]) for r in runs if r["side"] == side]
-        summary[side] = {"times_s": times, "best_reduction_percent": best}
+        mine = [r for r in runs if r["side"] == side]
+        times = [r["time_to_threshold_s"] for r in mine]
+        summary[side] = {
+            "times_s": times,
+            "generations": [r["records"][-1]["generation"] for r in mine],
+            "best_reduction_percent": [max(x["reduction_percent"] for x in r["records"]) for r in mine],
+            "median_s": median_time(times),
+        }
         shown = ", ".join(f"{t:.0f} s" if t is not None else f"> {cap:.0f} s" for t in times)
-        print(f"  {side:8s} time to {args.threshold:.0f}%: {shown}; best reductions {[round(b, 1) for b in best]}")
-        summary[side]["median_s"] = statistics.median(reached) if len(reached) == len(times) else None
+        print(f"  {side:8s} time to {args.threshold:.0f}%: {shown}; at generation {summary[side]['generations']}")
     a, o = summary["authors"]["median_s"], summary["ours"]["median_s"]
     if a is not None and o is not None:
         summary["ratio"] = a / o
@@ -196,9 +232,17 @@ def main(argv: list[str] | None = None) -> int:
     elif o is not None:
         summary["ratio_lower_bound"] = cap / o
         print(f"  ratio: > {cap / o:.1f}x (the authors' side did not reach the threshold within the cap)")
+    # the spread: every authors/ours pair of runs that both reached the threshold
+    pairs = [a / o for a in summary["authors"]["times_s"] for o in summary["ours"]["times_s"] if a and o]
+    if pairs:
+        summary["pair_ratios"] = {"min": min(pairs), "median": statistics.median(pairs), "max": max(pairs)}
+        r = summary["pair_ratios"]
+        print(f"  ratios over all pairs of runs: {r['min']:.1f}x to {r['max']:.1f}x (median {r['median']:.1f}x)")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump({"summary": summary, "runs": runs, "args": vars(args)}, f, indent=2)
+        from torchrl_abs.io import write_json
+
+        write_json(args.json, {"summary": summary, "runs": runs, "args": vars(args)})
+    probe.evaluator.close()
     return 0
 
 

@@ -27,6 +27,7 @@ from torchrl_abs.attack.run import (
     final_evaluation,
     load_config,
     make_evaluator,
+    race,
     reduction,
     run_attack,
 )
@@ -45,6 +46,7 @@ __all__ = [
     "final_evaluation",
     "load_config",
     "make_evaluator",
+    "race",
     "reduction",
     "run_attack",
     "select_heldout",
