@@ -64,17 +64,10 @@ def test_config_is_validated_in_one_place(policy_file):
         (dict(init_bodies=((0.06,) * 7,)), "outside the eps box"),
         (dict(init_bodies=((0.0,) * 7,) * 9), "do not fit a population of 8"),
         (dict(init_bodies=((0.0,) * 7,), optimizer="cmaes"), "use optimizer 'de'"),
-        (dict(max_episodes=4), "max-episodes must be an integer in [8, "),
-        (dict(max_episodes=16, target="cached"), "needs optimizer 'de', target 'reevaluate' and crn on"),
-        (dict(max_episodes=16, crn=False), "needs optimizer 'de', target 'reevaluate' and crn on"),
-        (dict(max_episodes=16, optimizer="cmaes"), "needs optimizer 'de'"),
     ]:
         with pytest.raises(ValueError, match=_re(message)):
             AttackConfig(policy=str(policy_file), render=False, **bad).resolved()
     assert AttackConfig.from_dict(cfg.to_dict()) == cfg
-    assert cfg.max_episodes == 8 and not cfg.adaptive  # adaptive M is off unless asked for
-    old = {k: v for k, v in cfg.to_dict().items() if k != "max_episodes"}  # a run made before adaptive M
-    assert AttackConfig.from_dict(old) == cfg
 
 
 def _re(text: str) -> str:
@@ -107,80 +100,6 @@ def test_heldout_selection_beats_the_winners_curse_on_a_known_problem():
         assert chosen["candidates"][0]["delta"] == de.best_delta.tolist()
         wins += int(true_fitness(chosen["delta"]) <= true_fitness(de.best_delta))
     assert wins >= 8  # held-out choice no worse than the search winner in (nearly) every trial
-
-
-def test_adaptive_m_races_only_the_pairs_it_cannot_tell_apart():
-    """race(): a clear pair stops at M, a tie runs to max_episodes; extra episodes are common to a pair."""
-    from tensordict import TensorDict
-
-    from torchrl_abs.attack import episode_seeds, race
-
-    cfg = AttackConfig(pop_size=3, episodes=4, max_episodes=12, seed=7)
-    f64 = torch.float64
-    trials = torch.tensor([[0.0], [1.0], [2.0]], dtype=f64)
-    targets = torch.tensor([[10.0], [1.0], [2.0]], dtype=f64)
-    cand = TensorDict(
-        {
-            "delta": torch.cat([trials, targets]),
-            "index": torch.arange(3).repeat(2),
-            "is_trial": torch.tensor([True] * 3 + [False] * 3),
-        },
-        batch_size=[6],
-    )
-    means = {0.0: 0.0, 1.0: 50.0, 2.0: 80.0, 10.0: 100.0}
-
-    def episodes(deltas, seeds):  # return = the body's mean + noise of the episode's seed
-        noise = torch.sin(seeds.to(f64))
-        base = torch.tensor([means[float(d[0])] for d in deltas], dtype=f64)
-        return base[:, None] + noise
-
-    asked = []
-
-    def evaluate(deltas, seeds):
-        asked.append((deltas.clone(), seeds.clone()))
-        return TensorDict(
-            {"return": episodes(deltas, seeds), "fell": torch.zeros(seeds.shape, dtype=torch.bool)},
-            batch_size=seeds.shape,
-        )
-
-    first = episode_seeds(cfg, 5, 6)
-    fitness, extra = race(cfg, 5, cand, episodes(cand["delta"], first), evaluate)
-    # pair 0 differs by 100 on every episode: settled at M; pairs 1 and 2 are ties (the same body
-    # on the same seeds): every one of the round's 12 common seeds
-    assert extra["per_candidate"].tolist() == [4, 12, 12, 4, 12, 12]
-    assert extra["episodes"] == 2 * 2 * 8
-    assert [len(d) for d, _ in asked] == [4, 4]
-    for deltas, seeds in asked:
-        assert deltas.tolist() == [[1.0], [2.0], [1.0], [2.0]]
-        assert (seeds == seeds[0]).all()  # both bodies of a pair on the same episodes
-    assert asked[0][1][0].tolist() == (first[0, 0] + torch.arange(4, 8)).tolist()
-    assert asked[1][1][0].tolist() == (first[0, 0] + torch.arange(8, 12)).tolist()
-    all_seeds = first[0, 0] + torch.arange(12)
-    assert torch.allclose(fitness[1], (50.0 + torch.sin(all_seeds.to(f64))).mean())
-    assert torch.allclose(fitness[0], (0.0 + torch.sin(first[0].to(f64))).mean())
-    # the next round's seeds start after this round's 12: no episode is reused
-    assert episode_seeds(cfg, 6, 1)[0, 0] == first[0, 0] + 12
-
-
-def test_adaptive_m_runs_end_to_end_and_resumes_exactly(policy_file, tmp_path):
-    cfg = AttackConfig(policy=str(policy_file), eps=0.1, **{**TINY, "generations": 3}, max_episodes=9)
-    full = run_attack(cfg, out=tmp_path / "full")
-    fixed = run_attack(cfg.replace(max_episodes=None), out=tmp_path / "fixed")
-    assert full.budget["episodes"] > fixed.budget["episodes"]  # some pairs raced
-    assert json.loads((tmp_path / "full" / "config.json").read_text())["max_episodes"] == 9
-
-    class Stop(Exception):
-        pass
-
-    def stop_after_one(row):
-        if row["generation"] == 1:
-            raise Stop
-
-    with pytest.raises(Stop):
-        run_attack(cfg, out=tmp_path / "killed", on_generation=stop_after_one)
-    resumed = run_attack(cfg, out=tmp_path / "killed", resume=True)
-    assert resumed.delta_best == full.delta_best and resumed.budget["episodes"] == full.budget["episodes"]
-    assert resumed.attacked_reward == full.attacked_reward
 
 
 def test_archive_groups_repeated_evaluations():

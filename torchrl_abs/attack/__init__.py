@@ -27,7 +27,6 @@ from torchrl_abs.attack.run import (
     final_evaluation,
     load_config,
     make_evaluator,
-    race,
     reduction,
     run_attack,
 )
@@ -46,7 +45,6 @@ __all__ = [
     "final_evaluation",
     "load_config",
     "make_evaluator",
-    "race",
     "reduction",
     "run_attack",
     "select_heldout",

@@ -87,13 +87,6 @@ class AttackConfig:
     pop_size: int | None = field(default=None, metadata=_help("NP, candidates per generation (>= 4)"))
     generations: int | None = field(default=None, metadata=_help("generations after the initial population (>= 1)"))
     episodes: int | None = field(default=None, metadata=_help("M, episodes per fitness (>= 1)"))
-    max_episodes: int | None = field(
-        default=None,
-        metadata=_help(
-            "adaptive M: a DE trial and its target whose M-episode difference is within noise run M more common "
-            "episodes each, until it is not or they have this many (default: M, off)"
-        ),
-    )
     repeats: int | None = field(default=None, metadata=_help("R, repeats of the final M-episode evaluation (Eq. 9)"))
     mutation: tuple[float, ...] = field(default=(0.5, 1.0), metadata=_help("DE's F, or F_lo F_hi to dither"))
     crossover: float = field(default=0.7, metadata=_help("DE's CR, in [0, 1]"))
@@ -151,7 +144,6 @@ class AttackConfig:
         values = dict(data)
         values.setdefault("select_top", 0)
         values.setdefault("select_episodes", 0)
-        values.setdefault("max_episodes", values.get("episodes"))  # runs older than adaptive M had a fixed M
         values["register"] = tuple(values.get("register", ()))
         values["init_bodies"] = tuple(tuple(float(x) for x in b) for b in values.get("init_bodies", ()))
         m = values.get("mutation", (0.5, 1.0))
@@ -256,15 +248,6 @@ class AttackConfig:
         m_val = 2 * cfg.episodes if cfg.select_episodes is None else cfg.select_episodes
         _check_int("select_episodes", m_val, lo=1 if k else 0, hi=10**7)
         cfg = cfg.replace(select_top=k, select_episodes=m_val if k else 0)
-        m_max = cfg.episodes if cfg.max_episodes is None else cfg.max_episodes
-        _check_int("max_episodes", m_max, lo=cfg.episodes, hi=10**7)
-        if m_max > cfg.episodes and not (cfg.optimizer == "de" and cfg.target == "reevaluate" and cfg.crn):
-            raise ValueError(
-                "max-episodes above episodes (adaptive M) compares each DE trial with its re-evaluated target on "
-                f"common episodes: it needs optimizer 'de', target 'reevaluate' and crn on (got optimizer "
-                f"{cfg.optimizer!r}, target {cfg.target!r}, crn {cfg.crn})"
-            )
-        cfg = cfg.replace(max_episodes=m_max)
         cfg._check_init_bodies()
         cfg._check_seed_streams()
         cfg._check_memory()
@@ -314,13 +297,8 @@ class AttackConfig:
                     f"{max(abs(x) for x in values):g} > eps {self.eps:g})"
                 )
 
-    @property
-    def adaptive(self) -> bool:
-        """Whether the search runs adaptive M (``max_episodes`` above ``episodes``)."""
-        return self.max_episodes is not None and self.episodes is not None and self.max_episodes > self.episodes
-
     def _check_seed_streams(self) -> None:
-        per_round = self.max_episodes if self.crn else self.episodes * self.candidates_per_round()
+        per_round = self.episodes * (1 if self.crn else self.candidates_per_round())
         search_end = SEARCH_SEED_BASE + self.seed * SEED_STRIDE + self.rounds * per_round
         if search_end > FINAL_SEED_BASE:
             raise ValueError(

@@ -50,7 +50,6 @@ __all__ = [
     "final_evaluation",
     "load_config",
     "make_evaluator",
-    "race",
     "reduction",
     "run_attack",
     "run_or_reuse",
@@ -103,66 +102,13 @@ def reduction(clean: float, attacked: float) -> float:
     return 100.0 * (clean - attacked) / abs(clean) if clean else float("nan")
 
 
-def episode_seeds(cfg: AttackConfig, round_: int, n: int, *, start: int = 0, count: int | None = None) -> torch.Tensor:
-    """(n, M) seeds of a search round's candidates: the same row for all with common random numbers.
-
-    With adaptive M a round holds ``max_episodes`` common seeds; ``start``/``count`` pick the
-    block of them that a race's extra episodes use.
-    """
+def episode_seeds(cfg: AttackConfig, round_: int, n: int) -> torch.Tensor:
+    """(n, M) seeds of a search round's candidates: the same row for all with common random numbers."""
     M = cfg.episodes
+    base = SEARCH_SEED_BASE + cfg.seed * SEED_STRIDE + round_ * M * (1 if cfg.crn else cfg.candidates_per_round())
     if cfg.crn:
-        base = SEARCH_SEED_BASE + cfg.seed * SEED_STRIDE + round_ * (cfg.max_episodes or M)
-        count = M if count is None else count
-        return (base + start + torch.arange(count)).expand(n, count).clone()
-    base = SEARCH_SEED_BASE + cfg.seed * SEED_STRIDE + round_ * M * cfg.candidates_per_round()
+        return (base + torch.arange(M)).expand(n, M).clone()
     return base + torch.arange(n * M).reshape(n, M)
-
-
-#: adaptive M: a trial/target pair runs more episodes while |mean difference| <= RACE_Z x its standard error
-RACE_Z = 2.0
-
-
-def race(cfg: AttackConfig, round_: int, cand, returns: torch.Tensor, evaluate) -> tuple[torch.Tensor, dict]:
-    """Adaptive M for one DE generation: each trial against its re-evaluated target.
-
-    ``returns`` are the (2 NP, M) returns of the round's candidates on its first M common seeds.
-    While a pair's paired difference (trial minus target, episode by episode on the same seeds)
-    is within ``RACE_Z`` standard errors of 0, the pair runs the round's next M common seeds
-    (both bodies on the same ones), up to ``cfg.max_episodes``. ``evaluate(deltas, seeds)``
-    returns the TensorDict of those episodes. Returns each candidate's mean return over all its
-    episodes and the round's totals (``episodes``, ``fell``: episodes that fell).
-    """
-    is_trial, index = cand["is_trial"], cand["index"]
-    trial_of = torch.full((cfg.pop_size,), -1, dtype=torch.long)
-    target_of = torch.full((cfg.pop_size,), -1, dtype=torch.long)
-    trial_of[index[is_trial]] = torch.nonzero(is_trial).squeeze(-1)
-    target_of[index[~is_trial]] = torch.nonzero(~is_trial).squeeze(-1)
-    r = returns.to(torch.float64)
-    total, count = r.sum(-1), torch.full((len(r),), r.shape[-1], dtype=torch.float64)
-    d = r[trial_of] - r[target_of]  # (NP, M) paired differences
-    d_sum, d_sq, n = d.sum(-1), (d * d).sum(-1), torch.full((cfg.pop_size,), float(d.shape[-1]), dtype=torch.float64)
-    episodes, fell, done = 0, 0, cfg.episodes
-    while done < cfg.max_episodes:
-        mean = d_sum / n
-        var = (d_sq - n * mean * mean).clamp_min(0) / (n - 1).clamp_min(1)
-        open_ = torch.nonzero(mean.abs() <= RACE_Z * (var / n).sqrt()).squeeze(-1)
-        if len(open_) == 0:
-            break
-        width = min(cfg.episodes, cfg.max_episodes - done)
-        rows = torch.cat([trial_of[open_], target_of[open_]])
-        seeds = episode_seeds(cfg, round_, len(rows), start=done, count=width)
-        out = evaluate(cand["delta"][rows], seeds)
-        extra = out["return"].to(torch.float64)
-        total[rows] += extra.sum(-1)
-        count[rows] += width
-        dd = extra[: len(open_)] - extra[len(open_) :]
-        d_sum[open_] += dd.sum(-1)
-        d_sq[open_] += (dd * dd).sum(-1)
-        n[open_] += width
-        episodes += out["return"].numel()
-        fell += int(out["fell"].sum())
-        done += width
-    return total / count, {"episodes": episodes, "fell": fell, "per_candidate": count}
 
 
 def validation_seeds(cfg: AttackConfig, n: int) -> torch.Tensor:
@@ -417,16 +363,11 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
             seeds = episode_seeds(cfg, step, len(cand))
             steps_before = evaluator.steps_simulated
             result = evaluator.evaluate(cand["delta"], cfg.episodes, seeds=seeds)
-            fitness, episodes, fell = result["return"].mean(-1), result.numel(), int(result["fell"].sum())
-            if cfg.adaptive and bool(cand["is_trial"].any()):
-                fitness, extra = race(
-                    cfg, step, cand, result["return"], lambda d, s: evaluator.evaluate(d, s.shape[-1], seeds=s)
-                )
-                episodes, fell = episodes + extra["episodes"], fell + extra["fell"]
+            fitness = result["return"].mean(-1)
             opt.tell(cand.set("fitness", fitness))
             archive.add(cand["delta"], fitness)
             step += 1
-            episodes_done += episodes
+            episodes_done += result.numel()
             steps_done += evaluator.steps_simulated - steps_before
             wall = time.perf_counter() - t0
             pop_fit = getattr(opt, "fitness", fitness).to(torch.float64)
@@ -436,7 +377,7 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
                 "mean": float(pop_fit.mean()),
                 "std": float(pop_fit.std()) if len(pop_fit) > 1 else 0.0,
                 "candidates_mean": float(fitness.mean()),
-                "fall_rate": fell / episodes,
+                "fall_rate": float(result["fell"].double().mean()),
                 "episodes": episodes_done,
                 "env_steps": steps_done,
                 "wall_time_s": round(wall, 3),

@@ -81,7 +81,7 @@ def make_parser() -> argparse.ArgumentParser:
             p.add_argument(flag, type=int, help=f"{text} (default from --preset: {_PRESET_DEFAULTS[f.name]})")
         elif f.name == "select_top":
             p.add_argument(flag, type=int, help=text)
-        elif f.name in ("select_episodes", "max_episodes"):
+        elif f.name == "select_episodes":
             p.add_argument(flag, type=int, help=text)
         elif f.name in ("policy", "ray_address", "asset_root"):
             p.add_argument(flag, type=str, help=text)
