@@ -233,7 +233,8 @@ def main(argv: list[str] | None = None) -> int:
         summary["ratio_lower_bound"] = cap / o
         print(f"  ratio: > {cap / o:.1f}x (the authors' side did not reach the threshold within the cap)")
     # the spread: every authors/ours pair of runs that both reached the threshold
-    pairs = [a / o for a in summary["authors"]["times_s"] for o in summary["ours"]["times_s"] if a and o]
+    reached = {side: [t for t in summary[side]["times_s"] if t is not None] for side in ("authors", "ours")}
+    pairs = [a / o for a in reached["authors"] for o in reached["ours"]]
     if pairs:
         summary["pair_ratios"] = {"min": min(pairs), "median": statistics.median(pairs), "max": max(pairs)}
         r = summary["pair_ratios"]
