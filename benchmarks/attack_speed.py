@@ -11,8 +11,10 @@ Both sides attack the same policy (the shipped Walker2d unless ``--policy``), ro
             of M = 50 serial episodes of the stochastic policy in one Gymnasium ``Walker2d-v5``
             built from the candidate's MJCF file, one process.
   ours      :func:`torchrl_abs.attack.run_attack` with the quick settings (NP 8, M 8, common
-            random numbers, the batched env on all cores), and as many generations as the cap
-            allows (``--ours-pop-size`` / ``--ours-episodes`` change them).
+            random numbers, the batched env on all cores), DE's initial population at random
+            vertices of the box (``init=vertices``, its best measured setting), and as many
+            generations as the cap allows (``--ours-pop-size`` / ``--ours-episodes`` change
+            NP and M, ``--ours-set init=uniform`` starts from Algorithm 1's uniform population).
 
 Each side records its best body with a timestamp at every generation, the initial population
 included (scipy's callback skips that one, so the authors' side records it from the fitness
@@ -146,18 +148,44 @@ def authors_side(probe: Probe, policy_name: str, eps: float, episodes: int, seed
     return probe.records
 
 
-def our_side(probe: Probe, policy_name: str, eps: float, seed: int, pop_size: int, episodes: int) -> list[dict]:
+def our_side(
+    probe: Probe, policy_name: str, eps: float, seed: int, pop_size: int, episodes: int, overrides: dict | None = None
+) -> list[dict]:
     from torchrl_abs.attack import AttackConfig, run_attack
 
     cfg = AttackConfig(robot="walker2d", policy=policy_name, attack="length", eps=eps, seed=seed, render=False)
     # only the search counts: no selection, and the threshold or the cap ends it
     cfg = cfg.replace(pop_size=pop_size, episodes=episodes, generations=2_000, select_top=0, repeats=1)
+    cfg = cfg.replace(**(overrides or {}))
     probe.start()
     try:
         run_attack(cfg, on_generation=lambda row: probe.record(row["generation"], row["best_delta"]))
     except _Stop:
         pass
     return probe.records
+
+
+def parse_overrides(items: list[str]) -> dict:
+    """``["init=vertices", "crossover=0.9"]`` -> AttackConfig fields, each value in its field's type."""
+    from dataclasses import fields
+
+    from torchrl_abs.attack import AttackConfig
+
+    types = {f.name: type(f.default) for f in fields(AttackConfig)}
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key = key.replace("-", "_")
+        if not sep or key not in types:
+            raise SystemExit(f"--ours-set: expected KEY=VALUE with KEY an AttackConfig field, got {item!r}")
+        if key in ("pop_size", "episodes", "generations", "select_top", "repeats"):
+            raise SystemExit(f"--ours-set: {key} is set by its own flag or by the benchmark")
+        kind = types[key]
+        if kind is bool:
+            out[key] = value.lower() in ("1", "true", "yes")
+        else:
+            out[key] = kind(value) if kind in (int, float) else value
+    return out
 
 
 def median_time(times: list[float | None]) -> float | None:
@@ -177,6 +205,13 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--authors-episodes", type=int, default=50, help="M of the authors' side (default: 50)")
     p.add_argument("--ours-pop-size", type=int, default=8, help="NP of our side (default: 8, the quick preset)")
     p.add_argument("--ours-episodes", type=int, default=8, help="M of our side (default: 8, the quick preset)")
+    p.add_argument(
+        "--ours-set",
+        nargs="+",
+        default=["init=vertices"],
+        metavar="KEY=VALUE",
+        help="other AttackConfig settings of our side, e.g. init=uniform target=cached (default: init=vertices)",
+    )
     p.add_argument("--heldout-episodes", type=int, default=100, help="held-out episodes per body (default: 100)")
     p.add_argument("--json", default=None, help="write the measurements here")
     return p
@@ -184,6 +219,7 @@ def make_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
+    overrides = parse_overrides(args.ours_set)
     cap = args.cap_minutes * 60
     probe = Probe(args.policy, args.eps, args.heldout_episodes, args.threshold, cap)
     print(f"clean body: {probe.clean:.0f} on {args.heldout_episodes} held-out episodes", file=sys.stderr)
@@ -198,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
         if side == "authors":
             records = authors_side(probe, args.policy, args.eps, args.authors_episodes, seed=k)
         else:
-            records = our_side(probe, args.policy, args.eps, k, args.ours_pop_size, args.ours_episodes)
+            records = our_side(probe, args.policy, args.eps, k, args.ours_pop_size, args.ours_episodes, overrides)
         last = records[-1]
         reached = last["reduction_percent"] >= args.threshold and last["time_s"] <= cap
         runs.append(

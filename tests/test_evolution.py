@@ -164,6 +164,24 @@ def test_state_round_trip_continues_identically():
     assert a.best_fitness == b.best_fitness
 
 
+def test_vertices_init_is_the_uniform_draw_pushed_to_its_nearest_vertex():
+    eps = 0.05
+    uniform = DifferentialEvolution(7, eps, 16, seed=3)
+    vertices = DifferentialEvolution(7, eps, 16, seed=3, init="vertices")
+    assert set(vertices.population.flatten().tolist()) == {-eps, eps}
+    torch.testing.assert_close(vertices.population, torch.where(uniform.population < 0, -eps, eps).double())
+    # the same random stream afterwards: the first trials are drawn alike (the populations differ)
+    assert torch.equal(uniform._gen.get_state(), vertices._gen.get_state())
+    # known bodies still replace the first individuals
+    known = torch.full((1, 7), 0.01, dtype=torch.float64)
+    seeded = DifferentialEvolution(7, eps, 16, seed=3, init="vertices", init_population=known)
+    torch.testing.assert_close(seeded.population[0], known[0])
+    torch.testing.assert_close(seeded.population[1:], vertices.population[1:])
+    # and it searches: the corner minimum of a linear function is found from vertices at once
+    de = _run(DifferentialEvolution(3, eps, 8, seed=0, init="vertices"), lambda x: x.sum(-1), 1)
+    assert de.best_fitness <= -eps  # at least one vertex with more minus than plus signs
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
@@ -172,6 +190,7 @@ def test_state_round_trip_continues_identically():
         ({"mutation": 3.0}, "mutation must be in"),
         ({"mutation": (0.9, 0.5)}, "mutation"),
         ({"bounds": "reflect"}, "bounds must be one of"),
+        ({"init": "corners"}, "init must be one of"),
         ({"eps": 0.0}, "eps must be > 0"),
     ],
 )

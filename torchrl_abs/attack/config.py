@@ -17,11 +17,14 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from torchrl_abs.evolution.de import INITS
+
 __all__ = [
     "BACKENDS",
     "BOUNDS",
     "ENVS",
     "FINAL_SEED_BASE",
+    "INITS",
     "MAX_SEED",
     "PRESETS",
     "SEARCH_SEED_BASE",
@@ -91,6 +94,10 @@ class AttackConfig:
     mutation: tuple[float, ...] = field(default=(0.5, 1.0), metadata=_help("DE's F, or F_lo F_hi to dither"))
     crossover: float = field(default=0.7, metadata=_help("DE's CR, in [0, 1]"))
     bounds: str = field(default="resample", metadata=_help("DE box handling: resample or clip"))
+    init: str = field(
+        default="uniform",
+        metadata=_help("DE's initial population: uniform in the box (Algorithm 1) or vertices (every part at +-eps)"),
+    )
     target: str = field(default="reevaluate", metadata=_help("DE targets: reevaluate (Algorithm 1) or cached"))
     init_bodies: tuple[tuple[float, ...], ...] = field(
         default=(),
@@ -167,6 +174,7 @@ class AttackConfig:
             "mutation": self.mutation[0] if len(self.mutation) == 1 else tuple(self.mutation),
             "crossover": self.crossover,
             "bounds": self.bounds,
+            "init": self.init,
             "reevaluate_target": self.target == "reevaluate",
             "init_population": [list(b) for b in self.init_bodies] or None,
         }
@@ -203,6 +211,10 @@ class AttackConfig:
             raise ValueError(f"target must be one of {list(TARGETS)}, got {self.target!r}")
         if self.bounds not in BOUNDS:
             raise ValueError(f"bounds must be one of {list(BOUNDS)}, got {self.bounds!r}")
+        if self.init not in INITS:
+            raise ValueError(f"init must be one of {list(INITS)}, got {self.init!r}")
+        if self.init != "uniform" and self.optimizer != "de":
+            raise ValueError(f"init {self.init!r} sets DE's initial population: use it with optimizer 'de'")
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {list(BACKENDS)}, got {self.backend!r}")
         if self.env not in ENVS:

@@ -19,7 +19,7 @@ import argparse
 import os
 from dataclasses import MISSING, fields
 
-from torchrl_abs.attack.config import BACKENDS, BOUNDS, ENVS, PRESETS, TARGETS, AttackConfig
+from torchrl_abs.attack.config import BACKENDS, BOUNDS, ENVS, INITS, PRESETS, TARGETS, AttackConfig
 
 __all__ = ["config_from_args", "main", "make_parser"]
 
@@ -35,6 +35,7 @@ _CHOICES = {
     "preset": tuple(PRESETS),
     "optimizer": ("de", "random", "cmaes"),
     "bounds": BOUNDS,
+    "init": INITS,
     "target": TARGETS,
     "backend": BACKENDS,
     "env": ENVS,

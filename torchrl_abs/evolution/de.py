@@ -2,7 +2,8 @@
 
 Exactly Algorithm 1 of Azakami et al. (SMC 2022), best/1/bin:
 
-* initial population ``delta ~ U[-eps, eps]^D`` (NP individuals), evaluated once;
+* initial population ``delta ~ U[-eps, eps]^D`` (NP individuals), evaluated once (or, with
+  ``init="vertices"``, random vertices of the box: every component at ``-eps`` or ``+eps``);
 * mutation ``v_i = delta_best + F (delta_r1 - delta_r2)`` with ``r1``, ``r2``, ``i`` distinct
   and ``delta_best`` the best individual found so far;
 * binomial crossover: ``u_ij = v_ij`` if ``r_ij <= CR`` or ``j == j_r(i)``, else ``delta_ij``;
@@ -31,7 +32,10 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict
 
-__all__ = ["DifferentialEvolution", "checked_fitness"]
+__all__ = ["INITS", "DifferentialEvolution", "checked_fitness"]
+
+#: initial populations of :class:`DifferentialEvolution`
+INITS = ("uniform", "vertices")
 
 
 def checked_fitness(pending: TensorDict | None, candidates: TensorDict) -> torch.Tensor:
@@ -62,6 +66,10 @@ class DifferentialEvolution:
         mutation: ``F`` as a float, or ``(lo, hi)`` to dither ``F ~ U(lo, hi)`` per generation.
         crossover: CR in [0, 1].
         bounds: ``"resample"`` (redraw out-of-box components uniformly) or ``"clip"``.
+        init: the initial population: ``"uniform"`` in the box (Algorithm 1) or ``"vertices"``,
+            every component at ``-eps`` or ``+eps`` (the sign of the same uniform draw, so
+            the random stream is the same). Not in the paper: body-shape attacks find their
+            strongest bodies mostly near the faces of the box, and vertices start there.
         reevaluate_target: evaluate the targets again every generation (Algorithm 1).
         seed: seed of the optimiser's own generator.
         init_population: (K, D) individuals, K <= NP, in the box, that replace the first K of
@@ -86,6 +94,7 @@ class DifferentialEvolution:
         bounds: str = "resample",
         reevaluate_target: bool = True,
         seed: int = 0,
+        init: str = "uniform",
         init_population=None,
     ):
         if dim < 1:
@@ -107,10 +116,15 @@ class DifferentialEvolution:
             raise ValueError(f"crossover must be in [0, 1], got {crossover}")
         if bounds not in ("resample", "clip"):
             raise ValueError(f"bounds must be one of ['resample', 'clip'], got {bounds!r}")
+        if init not in INITS:
+            raise ValueError(f"init must be one of {list(INITS)}, got {init!r}")
         self.dim, self.eps, self.pop_size = int(dim), float(eps), int(pop_size)
         self.crossover, self.bounds, self.reevaluate_target = float(crossover), bounds, bool(reevaluate_target)
         self._gen = torch.Generator().manual_seed(int(seed))
         self.population = self._uniform((self.pop_size, self.dim))
+        if init == "vertices":
+            corner = torch.full_like(self.population, self.eps)
+            self.population = torch.where(self.population < 0, -corner, corner)
         if init_population is not None and len(init_population):
             init = torch.as_tensor(init_population, dtype=torch.float64)
             if init.ndim != 2 or init.shape[1] != self.dim or init.shape[0] > self.pop_size:
