@@ -64,10 +64,18 @@ def test_config_is_validated_in_one_place(policy_file):
         (dict(init_bodies=((0.06,) * 7,)), "outside the eps box"),
         (dict(init_bodies=((0.0,) * 7,) * 9), "do not fit a population of 8"),
         (dict(init_bodies=((0.0,) * 7,), optimizer="cmaes"), "use optimizer 'de'"),
+        (dict(init="corners"), "init must be one of"),
+        (dict(init="vertices", optimizer="random"), "use it with optimizer 'de'"),
     ]:
         with pytest.raises(ValueError, match=_re(message)):
             AttackConfig(policy=str(policy_file), render=False, **bad).resolved()
     assert AttackConfig.from_dict(cfg.to_dict()) == cfg
+    assert cfg.de_kwargs["init"] == "uniform"  # Algorithm 1 unless asked; configs without it ran uniform
+    vertices = AttackConfig(policy=str(policy_file), render=False, init="vertices").resolved()
+    assert vertices.de_kwargs["init"] == "vertices"
+    old = cfg.to_dict()
+    del old["init"]
+    assert AttackConfig.from_dict(old).init == "uniform"
 
 
 def _re(text: str) -> str:
