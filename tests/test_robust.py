@@ -145,6 +145,21 @@ def test_adversarial_attacks_can_start_from_the_archive(tmp_path, monkeypatch):
     assert load_policy(os.path.join(out, "policy.pt")).config["morph_seed"] == 2
 
 
+def test_mirror_puts_each_found_body_and_its_mirror_image_in_the_archive(tmp_path):
+    """--morph-mirror true: after every attack the archive holds its body and that body with the
+    right and left parts swapped (walker2d: torso, right thigh/leg/foot, left thigh/leg/foot)."""
+    out = str(tmp_path / "run")
+    argv = [*TINY, *ADVERSARIAL, "--morph-mirror", "true", "--total-frames", "1024", "--out", out]
+    assert training.main(argv) == 0
+    entries = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)["morph"]["archive"]["entries"]
+    assert [e["iteration"] for e in entries] == [1, 1, 2, 2]
+    for found, mirror in (entries[0:2], entries[2:4]):
+        d = found["delta"]
+        assert mirror["delta"] == [d[0], d[4], d[5], d[6], d[1], d[2], d[3]]
+        assert mirror["fitness"] == found["fitness"] and mirror["delta"] != d
+    assert load_policy(os.path.join(out, "policy.pt")).config["morph_mirror"] is True
+
+
 def _attack_result(path, delta, attacked, robot="walker2d", attack="length"):
     """A minimal attack result.json (the fields --morph-init-body reads)."""
     os.makedirs(path, exist_ok=True)
@@ -248,6 +263,8 @@ def test_init_from_starts_from_another_runs_weights(tmp_path, capsys):
         (["--morph-optimizer", "random"], "argument --morph-optimizer: invalid choice: 'random'"),
         (["--morph-attack", "mass"], "argument --morph-attack: invalid choice: 'mass'"),
         (["--morph", "uniform", "--env", "parallel", "--num-worlds", "32"], "needs env 'batched'"),
+        (["--morph", "uniform", "--morph-mirror", "true"], "morph_mirror mirrors the archive of morph 'adversarial'"),
+        (["--robot", "hopper", "--morph", "adversarial", "--morph-mirror", "true"], "has no right/left pairs"),
     ],
 )
 def test_bad_morph_settings_are_rejected(argv, message, capsys, tmp_path):

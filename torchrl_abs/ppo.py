@@ -113,6 +113,13 @@ class PPOConfig:
             "(DE's initial population; 0: a random one)"
         },
     )
+    morph_mirror: bool = field(
+        default=False,
+        metadata={
+            "help": "adversarial: each attack's body joins the archive with its mirror image (right and left parts "
+            "swapped; both count against morph_archive), so that training meets both sides of an asymmetry"
+        },
+    )
     morph_init_bodies: tuple = field(
         default=(),
         metadata={
@@ -223,6 +230,17 @@ class PPOConfig:
                 f"morph_seed seeds DE's initial population: use morph_optimizer 'de', not {self.morph_optimizer!r}"
             )
         self._validate_init_bodies()
+        if not isinstance(self.morph_mirror, bool):
+            raise ValueError(f"morph_mirror must be true or false, got {self.morph_mirror!r}")
+        if self.morph_mirror:
+            if self.morph != "adversarial":
+                raise ValueError(f"morph_mirror mirrors the archive of morph 'adversarial', not {self.morph!r}")
+            from torchrl_abs.morphology import BodyShapeSpace
+            from torchrl_abs.morphology.diagnostics import paired_parts
+
+            names = BodyShapeSpace(self.robot, self.morph_attack, self.morph_eps).names
+            if not paired_parts(names):
+                raise ValueError(f"morph_mirror: robot {self.robot!r} has no right/left pairs of parts ({names})")
         if not isinstance(self.observe_body, bool):
             raise ValueError(f"observe_body must be true or false, got {self.observe_body!r}")
         if self.observe_body and self.morph == "none":

@@ -562,6 +562,12 @@ def _attack_current_policy(cfg: PPOConfig, actor, archive: BodyArchive, iteratio
         torch.set_num_threads(1)
     attacked = result.attacked_reward["mean"]
     archive.add(result.delta_best, attacked, iteration)
+    if cfg.morph_mirror:  # its fitness is the found body's: the mirror image is not evaluated
+        from torchrl_abs.morphology import BodyShapeSpace
+        from torchrl_abs.morphology.diagnostics import mirrored
+
+        names = BodyShapeSpace(cfg.robot, cfg.morph_attack, cfg.morph_eps).names
+        archive.add(mirrored(names, result.delta_best), attacked, iteration)
     return {
         "morph/attack_clean": result.clean_reward["mean"],
         "morph/attack_return": attacked,

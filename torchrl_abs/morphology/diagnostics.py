@@ -10,7 +10,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-__all__ = ["asymmetry", "com_shift", "paired_parts"]
+__all__ = ["asymmetry", "com_shift", "mirrored", "paired_parts"]
 
 
 def paired_parts(names: list[str]) -> list[tuple[int, int]]:
@@ -22,6 +22,19 @@ def paired_parts(names: list[str]) -> list[tuple[int, int]]:
             if twin in names:
                 pairs.append((i, names.index(twin)))
     return pairs
+
+
+def mirrored(names: list[str], delta) -> list[float]:
+    """``delta`` with every right part's value and its left twin's swapped (the mirror image of
+    the body; unpaired parts keep theirs). ValueError if no part has a twin."""
+    pairs = paired_parts(names)
+    if not pairs:
+        raise ValueError(f"no right/left pairs among the parts {names}: the body has no mirror image")
+    d = [float(x) for x in np.asarray(delta, dtype=np.float64)]
+    out = list(d)
+    for r, left in pairs:
+        out[r], out[left] = d[left], d[r]
+    return out
 
 
 def asymmetry(names: list[str], delta, eps: float) -> dict:
