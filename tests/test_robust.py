@@ -132,12 +132,15 @@ def test_adversarial_attacks_can_start_from_the_archive(tmp_path, monkeypatch):
 
     def spy(cfg, *args, **kwargs):
         seen.append(cfg.init_bodies)
+        inits.append(cfg.init)
         return original(cfg, *args, **kwargs)
 
+    inits = []
     monkeypatch.setattr(attack, "run_attack", spy)
     out = str(tmp_path / "run")
-    argv = [*TINY, *ADVERSARIAL, "--morph-seed", "2", "--total-frames", "1536", "--out", out]  # 3 attacks
-    assert training.main(argv) == 0
+    argv = [*TINY, *ADVERSARIAL, "--morph-seed", "2", "--morph-init", "vertices", "--total-frames", "1536"]
+    assert training.main([*argv, "--out", out]) == 0  # 3 attacks
+    assert inits == ["vertices"] * 3
     entries = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)["morph"]["archive"]["entries"]
     assert len(seen) == 3 and seen[0] == () and seen[1] == (tuple(entries[0]["delta"]),)
     first, second = sorted(entries[:2], key=lambda e: e["fitness"])
@@ -265,6 +268,8 @@ def test_init_from_starts_from_another_runs_weights(tmp_path, capsys):
         (["--morph", "uniform", "--env", "parallel", "--num-worlds", "32"], "needs env 'batched'"),
         (["--morph", "uniform", "--morph-mirror", "true"], "morph_mirror mirrors the archive of morph 'adversarial'"),
         (["--robot", "hopper", "--morph", "adversarial", "--morph-mirror", "true"], "has no right/left pairs"),
+        (["--morph-init", "corners"], "argument --morph-init: invalid choice: 'corners'"),
+        (["--morph-init", "vertices", "--morph-optimizer", "cmaes"], "use morph_optimizer 'de'"),
     ],
 )
 def test_bad_morph_settings_are_rejected(argv, message, capsys, tmp_path):

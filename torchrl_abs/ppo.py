@@ -11,6 +11,7 @@ from dataclasses import dataclass, field, fields
 
 import torch
 
+from torchrl_abs.evolution.de import INITS
 from torchrl_abs.robots import get_robot, simulated_robots
 
 __all__ = ["PRESETS", "PPOConfig", "ReturnScaler", "config_from_args", "make_parser", "preset_values"]
@@ -103,6 +104,10 @@ class PPOConfig:
     )
     morph_archive: int = field(default=16, metadata={"help": "adversarial: bodies kept (the most recent attacks')"})
     morph_optimizer: str = field(default="de", metadata={"help": "adversarial: the attack's optimiser, de or cmaes"})
+    morph_init: str = field(
+        default="uniform",
+        metadata={"help": "adversarial: DE's initial population of each attack, uniform or vertices (parts at +-eps)"},
+    )
     morph_pop_size: int = field(default=8, metadata={"help": "adversarial: the attack's population (NP)"})
     morph_generations: int = field(default=3, metadata={"help": "adversarial: the attack's generations"})
     morph_episodes: int = field(default=8, metadata={"help": "adversarial: the attack's episodes per fitness (M)"})
@@ -216,6 +221,10 @@ class PPOConfig:
             raise ValueError(f"morph_share must be in [0, 1], got {self.morph_share!r}")
         if self.morph_optimizer not in MORPH_OPTIMIZERS:
             raise ValueError(f"morph_optimizer must be one of {list(MORPH_OPTIMIZERS)}, got {self.morph_optimizer!r}")
+        if self.morph_init not in INITS:
+            raise ValueError(f"morph_init must be one of {list(INITS)}, got {self.morph_init!r}")
+        if self.morph_init != "uniform" and self.morph_optimizer != "de":
+            raise ValueError(f"morph_init {self.morph_init!r} sets DE's initial population: use morph_optimizer 'de'")
         for name, lo in (("morph_every", 1), ("morph_archive", 1), ("morph_pop_size", 4), ("morph_generations", 1)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
@@ -361,6 +370,7 @@ _CHOICES = {
     "morph": ("none", "uniform", "adversarial"),
     "morph_attack": ("length", "thickness", "both"),
     "morph_optimizer": MORPH_OPTIMIZERS,
+    "morph_init": INITS,
     "activation": ("tanh", "relu", "elu"),
 }
 

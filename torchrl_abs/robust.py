@@ -176,6 +176,7 @@ def attack_config(cfg, index: int, init_bodies=()):
         attack=cfg.morph_attack,
         eps=cfg.morph_eps,
         optimizer=cfg.morph_optimizer,
+        init=cfg.morph_init,
         pop_size=cfg.morph_pop_size,
         generations=cfg.morph_generations,
         episodes=cfg.morph_episodes,
