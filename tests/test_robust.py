@@ -195,6 +195,13 @@ def test_archive_can_start_from_known_bodies(tmp_path, monkeypatch, capsys):
     assert seen == [(tuple(entries[1]["delta"]), tuple(entries[0]["delta"]))]  # the strongest first
     recorded = load_policy(os.path.join(out, "policy.pt")).config["morph_init_bodies"]
     assert [b["source"] for b in recorded] == [os.path.join(weak, "result.json"), os.path.join(strong, "result.json")]
+    # with --morph-mirror true each known body enters the archive with its mirror image
+    mirrored_out = str(tmp_path / "mirrored")
+    argv = [*TINY, *ADVERSARIAL, "--morph-mirror", "true", "--total-frames", "512", "--out", mirrored_out]
+    assert training.main([*argv, "--morph-init-body", strong]) == 0
+    entries = torch.load(os.path.join(mirrored_out, "checkpoint.pt"), weights_only=True)["morph"]["archive"]["entries"]
+    assert [e["iteration"] for e in entries] == [-1, -1, 1, 1]
+    assert entries[1]["delta"] == [-0.05, -0.03, 0.04, 0.05, 0.05, 0.0, 0.02] and entries[1]["fitness"] == 400.0
     # bodies that do not fit the run are refused before anything is written
     wide = _attack_result(tmp_path / "wide", [0.08] * 7, 100.0)
     thick = _attack_result(tmp_path / "thick", [0.01] * 7, 100.0, attack="thickness")

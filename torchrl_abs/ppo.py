@@ -121,8 +121,9 @@ class PPOConfig:
     morph_mirror: bool = field(
         default=False,
         metadata={
-            "help": "adversarial: each attack's body joins the archive with its mirror image (right and left parts "
-            "swapped; both count against morph_archive), so that training meets both sides of an asymmetry"
+            "help": "adversarial: each attack's body (and each --morph-init-body) joins the archive with its mirror "
+            "image (right and left parts swapped; both count against morph_archive), so that training meets both "
+            "sides of an asymmetry"
         },
     )
     morph_init_bodies: tuple = field(

@@ -541,6 +541,14 @@ def make_sampler(cfg: PPOConfig) -> BodySampler | None:
     archive = BodyArchive(cfg.morph_archive)
     for body in cfg.morph_init_bodies:  # iteration -1: known before training (a resumed run reloads its archive)
         archive.add(body["delta"], body["fitness"], -1)
+        if cfg.morph_mirror:  # like every found body, with its mirror image (not evaluated)
+            from torchrl_abs.morphology.diagnostics import mirrored
+
+            archive.add(
+                mirrored(BodyShapeSpace(cfg.robot, cfg.morph_attack, cfg.morph_eps).names, body["delta"]),
+                body["fitness"],
+                -1,
+            )
     return BodySampler(dim, cfg.morph_eps, share=cfg.morph_share, archive=archive, seed=cfg.seed + MORPH_SEED_OFFSET)
 
 
