@@ -166,12 +166,19 @@ def our_side(
 
 
 def parse_overrides(items: list[str]) -> dict:
-    """``["init=vertices", "crossover=0.9"]`` -> AttackConfig fields, each value in its field's type."""
-    from dataclasses import fields
+    """``["init=vertices", "crossover=0.9"]`` -> AttackConfig fields, each value in its field's type,
+    checked by ``AttackConfig.resolved`` before anything is timed (SystemExit names the setting)."""
+    import types as pytypes
+    import typing
 
     from torchrl_abs.attack import AttackConfig
 
-    types = {f.name: type(f.default) for f in fields(AttackConfig)}
+    types = {}
+    for name, hint in typing.get_type_hints(AttackConfig).items():  # int | None -> int
+        kinds = (
+            [k for k in typing.get_args(hint) if k is not type(None)] if isinstance(hint, pytypes.UnionType) else [hint]
+        )
+        types[name] = kinds[0] if len(kinds) == 1 else object
     out = {}
     for item in items:
         key, sep, value = item.partition("=")
@@ -182,9 +189,22 @@ def parse_overrides(items: list[str]) -> dict:
             raise SystemExit(f"--ours-set: {key} is set by its own flag or by the benchmark")
         kind = types[key]
         if kind is bool:
-            out[key] = value.lower() in ("1", "true", "yes")
+            if value.lower() not in ("true", "false"):
+                raise SystemExit(f"--ours-set: {key} must be true or false, got {value!r}")
+            out[key] = value.lower() == "true"
+        elif kind in (int, float):
+            try:
+                out[key] = kind(value)
+            except ValueError:
+                raise SystemExit(f"--ours-set: {key} must be {kind.__name__}, got {value!r}") from None
+        elif kind is str:
+            out[key] = value
         else:
-            out[key] = kind(value) if kind in (int, float) else value
+            raise SystemExit(f"--ours-set: {key} ({kind.__name__}) cannot be set from the command line")
+    try:  # the values themselves (e.g. init=vertex): refused before any side runs
+        AttackConfig(robot="walker2d", attack="length", render=False, **out).resolved(check_policy=False)
+    except ValueError as e:
+        raise SystemExit(f"--ours-set: {e}") from None
     return out
 
 
