@@ -326,6 +326,16 @@ def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, caps
     assert (out / "v1" / "length-eps0.1" / "result.json").stat().st_mtime_ns == stamp
     assert robustness.main([*argv, *TINY_PROTOCOL, "--pop-size", "6"]) == 2
     assert "holds another attack than requested" in capsys.readouterr().err
+    # a moved (or cloned) results folder is reused as it is: evaluations match by body, not path
+    import shutil
+
+    moved = tmp_path / "moved"
+    shutil.copytree(out, moved)
+    files = sorted(moved.glob("*/*.json"))
+    before = {f: f.read_bytes() for f in files}
+    moved_argv = [*argv[: argv.index("--out")], "--out", str(moved), *argv[argv.index("--out") + 2 :]]
+    assert robustness.main([*moved_argv, *TINY_PROTOCOL]) == 0
+    assert len(files) == 6 and all(f.read_bytes() == before[f] for f in files)
 
 
 @pytest.mark.parametrize(

@@ -53,17 +53,25 @@ def parse_policies(items: list[str]) -> dict[str, str]:
 
 
 def _evaluate(policy: str, out: str, episodes: int, body: str | None, max_steps: int, robot: str) -> dict:
-    """evaluate.py's summary, cached in ``out``."""
+    """evaluate.py's summary, cached in ``out``: reused when it evaluated the same policy, episodes
+    and episode length on the same body (its attack, eps and delta; not the path it was read from,
+    so a moved or cloned results folder is reused)."""
     from torchrl_abs.cli import evaluate
 
     if os.path.isfile(out):
         with open(out) as f:
             s = json.load(f)
+        wanted = None
+        if body:
+            with open(os.path.join(body, "result.json")) as f:
+                r = json.load(f)
+            wanted = (r["attack"], r["eps"], [float(x) for x in r["delta_best"]])
+        got = s["body"] and (s["body"]["attack"], s["body"]["eps"], [float(x) for x in s["body"]["delta"]])
         if (
             s["episodes"] == episodes
             and s["policy"] == policy
-            and (s["body"] or {}).get("source")
-            == (os.path.abspath(os.path.join(body, "result.json")) if body else None)
+            and s.get("max_episode_steps") == max_steps
+            and (got or None) == wanted
         ):
             return s
     argv = ["--policy", policy, "--robot", robot, "--episodes", str(episodes), "--max-episode-steps", str(max_steps)]
