@@ -229,7 +229,9 @@ def plot(path: str, summary: dict) -> None:
 
     plt = pyplot()
     eps_values = sorted({r["eps"] for r in summary["rows"]})
-    fig, axes = plt.subplots(1, len(eps_values), figsize=(5.5 * len(eps_values), 4), squeeze=False)
+    policies = max(len([r for r in summary["rows"] if r["eps"] == eps]) for eps in eps_values)
+    fig_width = max(5.5, 1.1 * policies + 1.5) * len(eps_values)  # a panel widens with its policies
+    fig, axes = plt.subplots(1, len(eps_values), figsize=(fig_width, 4), squeeze=False)
     for ax, eps in zip(axes[0], eps_values, strict=True):
         rows = [r for r in summary["rows"] if r["eps"] == eps]
         x = np.arange(len(rows))
@@ -241,9 +243,10 @@ def plot(path: str, summary: dict) -> None:
         ax.set_ylabel("episode return")
         ax.grid(axis="y", alpha=0.3)
     handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=len(KINDS), fontsize=9, frameon=False)
-    fig.tight_layout(rect=(0, 0.08, 1, 1))  # room for the legend below the axes
-    fig.savefig(path, dpi=120)
+    ncol = len(KINDS) if fig_width >= 9 else 2  # the legend fits the figure's width
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=9, frameon=False)
+    fig.tight_layout(rect=(0, 0.08 if ncol == len(KINDS) else 0.14, 1, 1))  # room for the legend below
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
 
 
