@@ -26,7 +26,8 @@ def _recipe():
     return attack
 
 
-def _tiny(policy_file, out, *extra):
+def _tiny(policy_file, out, *extra, render=False):
+    """A tiny attack's argv; pictures and animation only with ``render`` (20 steps of it)."""
     return [
         "--policy",
         str(policy_file),
@@ -44,16 +45,18 @@ def _tiny(policy_file, out, *extra):
         "16",
         "--out",
         str(out),
+        *(["--render-steps", "20"] if render else ["--no-render"]),
         *extra,
     ]
 
 
 def test_attack_writes_the_run_folder(policy_file, tmp_path):
     out = tmp_path / "run"
-    assert _recipe().main(_tiny(policy_file, out, "--eps", "0.1")) == 0
+    assert _recipe().main(_tiny(policy_file, out, "--eps", "0.1", render=True)) == 0
     for name in ("config.json", "history.csv", "state.pt", "result.json", "table.md", "adversarial_body.xml"):
         assert (out / name).is_file(), name
-    assert (out / "fitness.png").stat().st_size > 1000
+    for name in ("fitness.png", "body.png", "filmstrip.png", "walk.mp4"):  # the pictures and the animation
+        assert (out / name).stat().st_size > 1000, name
     result = json.loads((out / "result.json").read_text())
     assert result["robot"] == "walker2d" and len(result["delta_best"]) == 7
     assert np.abs(result["delta_best"]).max() <= 0.1
