@@ -43,20 +43,28 @@ DELTA_KEY = ("morph", "delta")
 
 
 class BodyArchive:
-    """The most recent ``capacity`` adversarial bodies, with the attack's fitness and iteration."""
+    """The most recent ``capacity`` adversarial bodies, with the attack's fitness and iteration.
+    With ``mirror_names`` (the parts' names) every body added is followed by its mirror image
+    (right and left parts swapped, ``morphology.diagnostics.mirrored``) with the same fitness."""
 
-    def __init__(self, capacity: int):
+    def __init__(self, capacity: int, mirror_names: list[str] | None = None):
         if isinstance(capacity, bool) or not isinstance(capacity, int) or capacity < 1:
             raise ValueError(f"morph_archive must be an int >= 1, got {capacity!r}")
         self.capacity = capacity
+        self.mirror_names = mirror_names
         self.entries: list[dict] = []  # {"delta": [...], "fitness": float, "iteration": int}
 
     def __len__(self) -> int:
         return len(self.entries)
 
     def add(self, delta, fitness: float, iteration: int) -> None:
-        delta = [float(x) for x in np.asarray(delta, float)]
-        self.entries.append({"delta": delta, "fitness": float(fitness), "iteration": int(iteration)})
+        deltas = [[float(x) for x in np.asarray(delta, float)]]
+        if self.mirror_names is not None:  # the image is not evaluated: it carries the body's fitness
+            from torchrl_abs.morphology.diagnostics import mirrored
+
+            deltas.append(mirrored(self.mirror_names, deltas[0]))
+        for d in deltas:
+            self.entries.append({"delta": d, "fitness": float(fitness), "iteration": int(iteration)})
         del self.entries[: max(0, len(self.entries) - self.capacity)]
 
     def deltas(self) -> np.ndarray:

@@ -535,20 +535,14 @@ def make_sampler(cfg: PPOConfig) -> BodySampler | None:
         return None
     from torchrl_abs.morphology import BodyShapeSpace
 
-    dim = BodyShapeSpace(cfg.robot, cfg.morph_attack, cfg.morph_eps).dim
+    space = BodyShapeSpace(cfg.robot, cfg.morph_attack, cfg.morph_eps)
+    dim = space.dim
     if cfg.morph == "uniform":
         return BodySampler(dim, cfg.morph_eps, seed=cfg.seed + MORPH_SEED_OFFSET)
-    archive = BodyArchive(cfg.morph_archive)
+    # --morph-mirror: every body (known or found) enters with its mirror image
+    archive = BodyArchive(cfg.morph_archive, mirror_names=space.names if cfg.morph_mirror else None)
     for body in cfg.morph_init_bodies:  # iteration -1: known before training (a resumed run reloads its archive)
         archive.add(body["delta"], body["fitness"], -1)
-        if cfg.morph_mirror:  # like every found body, with its mirror image (not evaluated)
-            from torchrl_abs.morphology.diagnostics import mirrored
-
-            archive.add(
-                mirrored(BodyShapeSpace(cfg.robot, cfg.morph_attack, cfg.morph_eps).names, body["delta"]),
-                body["fitness"],
-                -1,
-            )
     return BodySampler(dim, cfg.morph_eps, share=cfg.morph_share, archive=archive, seed=cfg.seed + MORPH_SEED_OFFSET)
 
 
@@ -569,13 +563,7 @@ def _attack_current_policy(cfg: PPOConfig, actor, archive: BodyArchive, iteratio
         torch.set_rng_state(rng)
         torch.set_num_threads(1)
     attacked = result.attacked_reward["mean"]
-    archive.add(result.delta_best, attacked, iteration)
-    if cfg.morph_mirror:  # its fitness is the found body's: the mirror image is not evaluated
-        from torchrl_abs.morphology import BodyShapeSpace
-        from torchrl_abs.morphology.diagnostics import mirrored
-
-        names = BodyShapeSpace(cfg.robot, cfg.morph_attack, cfg.morph_eps).names
-        archive.add(mirrored(names, result.delta_best), attacked, iteration)
+    archive.add(result.delta_best, attacked, iteration)  # with its mirror image under --morph-mirror
     return {
         "morph/attack_clean": result.clean_reward["mean"],
         "morph/attack_return": attacked,

@@ -66,12 +66,13 @@ def _evaluate(policy: str, out: str, episodes: int, body: str | None, max_steps:
             with open(os.path.join(body, "result.json")) as f:
                 r = json.load(f)
             wanted = (r["attack"], r["eps"], [float(x) for x in r["delta_best"]])
-        got = s["body"] and (s["body"]["attack"], s["body"]["eps"], [float(x) for x in s["body"]["delta"]])
+        b = s["body"]
+        got = (b["attack"], b["eps"], [float(x) for x in b["delta"]]) if b else None
         if (
             s["episodes"] == episodes
             and s["policy"] == policy
             and s.get("max_episode_steps") == max_steps
-            and (got or None) == wanted
+            and got == wanted
         ):
             return s
     argv = ["--policy", policy, "--robot", robot, "--episodes", str(episodes), "--max-episode-steps", str(max_steps)]
