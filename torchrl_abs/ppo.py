@@ -96,6 +96,13 @@ class PPOConfig:
         default="length", metadata={"help": "what the training deltas scale: length, thickness or both"}
     )
     morph_eps: float = field(default=0.05, metadata={"help": "bound of the training deltas, ||delta||_inf, in (0, 1)"})
+    morph_vertices: float = field(
+        default=0.0,
+        metadata={
+            "help": "uniform or adversarial: share of the box draws put on a random vertex of the box (every part "
+            "at +-morph_eps), where attacks find their bodies; the rest are uniform in the box"
+        },
+    )
     morph_share: float = field(
         default=0.5, metadata={"help": "adversarial: share of resets that draw their body from the archive"}
     )
@@ -218,6 +225,12 @@ class PPOConfig:
 
         if not real(self.morph_eps) or not 0 < self.morph_eps < 1:
             raise ValueError(f"morph_eps must be in (0, 1), got {self.morph_eps!r}")
+        if not real(self.morph_vertices) or not 0 <= self.morph_vertices <= 1:
+            raise ValueError(f"morph_vertices must be in [0, 1], got {self.morph_vertices!r}")
+        if self.morph_vertices and self.morph == "none":
+            raise ValueError(
+                "morph_vertices: with morph 'none' every body is the nominal one: use morph uniform or adversarial"
+            )
         if not real(self.morph_share) or not 0 <= self.morph_share <= 1:
             raise ValueError(f"morph_share must be in [0, 1], got {self.morph_share!r}")
         if self.morph_optimizer not in MORPH_OPTIMIZERS:

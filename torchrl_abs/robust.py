@@ -2,7 +2,10 @@
 
 Training worlds get a body at every reset, drawn by a :class:`BodySampler`:
 
-- ``uniform``: delta uniform in the box ``[-eps, eps]^D`` (domain randomisation over shape);
+- ``uniform``: delta uniform in the box ``[-eps, eps]^D`` (domain randomisation over shape); with
+  ``morph_vertices`` a share of these draws is a random vertex of the box instead (every part at
+  ``+-eps``: the corners where the attacks find their bodies, which uniform draws in D dimensions
+  almost never reach);
 - ``adversarial``: every ``morph_every`` iterations a small attack (:func:`torchrl_abs.attack.run_attack`,
   DE or CMA-ES) against the current policy finds the body that hurts it most; the bodies found
   are kept in a :class:`BodyArchive` (the most recent ``morph_archive``), and a reset draws from
@@ -86,22 +89,40 @@ class BodyArchive:
 
 class BodySampler:
     """Draws the body deltas of reset worlds: from ``archive`` with probability ``share`` (when it
-    holds any), otherwise uniform in ``[-eps, eps]^dim``. Seeded; its state round-trips."""
+    holds any), otherwise from the box ``[-eps, eps]^dim``: a random vertex of it (each part
+    ``+-eps`` with equal odds) with probability ``vertices``, uniform in it otherwise. Seeded; its
+    state round-trips."""
 
-    def __init__(self, dim: int, eps: float, *, share: float = 0.0, archive: BodyArchive | None = None, seed: int = 0):
+    def __init__(
+        self,
+        dim: int,
+        eps: float,
+        *,
+        share: float = 0.0,
+        archive: BodyArchive | None = None,
+        seed: int = 0,
+        vertices: float = 0.0,
+    ):
         if not 0.0 < float(eps) < 1.0:
             raise ValueError(f"morph_eps must be in (0, 1), got {eps!r}")
         if not 0.0 <= float(share) <= 1.0:
             raise ValueError(f"morph_share must be in [0, 1], got {share!r}")
-        self.dim, self.eps, self.share = int(dim), float(eps), float(share)
+        if not 0.0 <= float(vertices) <= 1.0:
+            raise ValueError(f"morph_vertices must be in [0, 1], got {vertices!r}")
+        self.dim, self.eps, self.share, self.vertices = int(dim), float(eps), float(share), float(vertices)
         self.archive = archive
         self.rng = np.random.default_rng(seed)
         self.drawn = 0  # deltas drawn so far
         self.from_archive = 0  # of which from the archive
+        self.at_vertices = 0  # of which drawn at a vertex of the box (an archive draw may replace one)
 
     def sample(self, n: int) -> np.ndarray:
         """(n, dim) deltas."""
         out = self.rng.uniform(-self.eps, self.eps, size=(n, self.dim))
+        if self.vertices > 0:  # drawn only when used: a run without vertices keeps its stream of bodies
+            corner = self.rng.random(n) < self.vertices
+            out[corner] = self.eps * self.rng.choice([-1.0, 1.0], size=(int(corner.sum()), self.dim))
+            self.at_vertices += int(corner.sum())
         if self.archive is not None and len(self.archive) and self.share > 0:
             pick = self.rng.random(n) < self.share
             if pick.any():
@@ -116,12 +137,14 @@ class BodySampler:
             "rng": json.dumps(self.rng.bit_generator.state),  # PCG64's 128-bit ints, as text
             "drawn": self.drawn,
             "from_archive": self.from_archive,
+            "at_vertices": self.at_vertices,
             "archive": None if self.archive is None else self.archive.state_dict(),
         }
 
     def load_state_dict(self, state: dict) -> None:
         self.rng.bit_generator.state = json.loads(state["rng"])
         self.drawn, self.from_archive = int(state["drawn"]), int(state["from_archive"])
+        self.at_vertices = int(state.get("at_vertices", 0))  # checkpoints from before morph_vertices
         if state.get("archive") is not None and self.archive is not None:
             self.archive.load_state_dict(state["archive"])
 

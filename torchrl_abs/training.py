@@ -462,6 +462,7 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
             if sampler is not None:
                 row["morph/bodies_drawn"] = sampler.drawn
                 row["morph/from_archive"] = sampler.from_archive
+                row["morph/at_vertices"] = sampler.at_vertices
             if cfg.morph == "adversarial" and iteration % cfg.morph_every == 0:
                 bar.set_description(f"ppo {cfg.robot}: attacking the policy")  # 30-100 s without a tick
                 row.update(_attack_current_policy(cfg, actor, sampler.archive, iteration))
@@ -538,12 +539,19 @@ def make_sampler(cfg: PPOConfig) -> BodySampler | None:
     space = BodyShapeSpace(cfg.robot, cfg.morph_attack, cfg.morph_eps)
     dim = space.dim
     if cfg.morph == "uniform":
-        return BodySampler(dim, cfg.morph_eps, seed=cfg.seed + MORPH_SEED_OFFSET)
+        return BodySampler(dim, cfg.morph_eps, seed=cfg.seed + MORPH_SEED_OFFSET, vertices=cfg.morph_vertices)
     # --morph-mirror: every body (known or found) enters with its mirror image
     archive = BodyArchive(cfg.morph_archive, mirror_names=space.names if cfg.morph_mirror else None)
     for body in cfg.morph_init_bodies:  # iteration -1: known before training (a resumed run reloads its archive)
         archive.add(body["delta"], body["fitness"], -1)
-    return BodySampler(dim, cfg.morph_eps, share=cfg.morph_share, archive=archive, seed=cfg.seed + MORPH_SEED_OFFSET)
+    return BodySampler(
+        dim,
+        cfg.morph_eps,
+        share=cfg.morph_share,
+        archive=archive,
+        seed=cfg.seed + MORPH_SEED_OFFSET,
+        vertices=cfg.morph_vertices,
+    )
 
 
 def _attack_current_policy(cfg: PPOConfig, actor, archive: BodyArchive, iteration: int) -> dict:
