@@ -44,17 +44,39 @@ def test_sampler_draws_in_the_box_and_from_the_archive():
     assert 0.45 < half.from_archive / half.drawn < 0.55
 
 
+def test_sampler_puts_a_share_of_the_box_draws_on_vertices():
+    sampler = BodySampler(7, 0.05, vertices=0.5, seed=0)
+    drawn = sampler.sample(2000)
+    at_vertex = np.isclose(np.abs(drawn), 0.05, rtol=0, atol=1e-15).all(axis=1)
+    assert sampler.at_vertices == int(at_vertex.sum()) and 0.45 < at_vertex.mean() < 0.55
+    corners = {tuple(np.sign(d).astype(int)) for d in drawn[at_vertex]}
+    assert len(corners) > 100  # 2^7 = 128 vertices, each part's sign drawn independently
+    assert (np.abs(drawn[~at_vertex]) < 0.05).all()  # the rest uniform inside
+    # without vertices the stream of bodies is the one of earlier runs (no extra draws)
+    np.testing.assert_array_equal(
+        BodySampler(7, 0.05, seed=4).sample(9), np.random.default_rng(4).uniform(-0.05, 0.05, (9, 7))
+    )
+    # the archive share applies first: every draw from a full-share archive is the archive's body
+    archive = BodyArchive(1)
+    archive.add(np.full(7, 0.01), 1.0, 0)
+    both = BodySampler(7, 0.05, share=1.0, archive=archive, vertices=1.0, seed=0)
+    np.testing.assert_array_equal(both.sample(5), np.full((5, 7), 0.01))
+    with pytest.raises(ValueError, match=r"morph_vertices must be in \[0, 1\]"):
+        BodySampler(7, 0.05, vertices=1.5)
+
+
 def test_sampler_state_round_trips():
     archive = BodyArchive(4)
     archive.add(np.full(4, 0.02), 10.0, 5)
-    a = BodySampler(4, 0.05, share=0.3, archive=archive, seed=3)
+    a = BodySampler(4, 0.05, share=0.3, archive=archive, seed=3, vertices=0.4)
     a.sample(17)
     state = a.state_dict()
     torch.save(state, "/dev/null")  # plain values: savable, and loadable with weights_only
-    b = BodySampler(4, 0.05, share=0.3, archive=BodyArchive(4), seed=99)
+    b = BodySampler(4, 0.05, share=0.3, archive=BodyArchive(4), seed=99, vertices=0.4)
     b.load_state_dict(state)
     np.testing.assert_array_equal(a.sample(40), b.sample(40))
-    assert (a.drawn, a.from_archive) == (b.drawn, b.from_archive) and b.archive.entries == archive.entries
+    assert (a.drawn, a.from_archive, a.at_vertices) == (b.drawn, b.from_archive, b.at_vertices)
+    assert a.at_vertices > 0 and b.archive.entries == archive.entries
 
 
 def test_transform_gives_reset_worlds_new_bodies_and_keeps_the_others():
@@ -99,6 +121,31 @@ def test_uniform_training_through_the_recipe(tmp_path):
     ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
     assert ckpt["morph"]["drawn"] > 8 and ckpt["morph"]["archive"] is None
     assert ckpt["history"][-1]["morph/bodies_drawn"] == ckpt["morph"]["drawn"]
+
+
+def test_vertex_training_through_the_recipe(tmp_path):
+    """--morph-vertices 1: every body the training env received is a vertex of the box."""
+    out = str(tmp_path / "run")
+    argv = [*TINY, "--morph", "uniform", "--morph-vertices", "1", "--total-frames", "512", "--out", out]
+    seen = []  # the bodies the batched env carries after each reset of the training worlds
+    original = MultiBodyEnv._reset
+
+    def spy(self, tensordict, **kwargs):
+        out = original(self, tensordict, **kwargs)
+        if self.batch_size[0] == 8:  # the 8 training worlds (the evaluations run 2)
+            seen.append(torch.as_tensor(self.delta.copy()))
+        return out
+
+    try:
+        MultiBodyEnv._reset = spy
+        assert training.main(argv) == 0
+    finally:
+        MultiBodyEnv._reset = original
+    deltas = torch.cat([d.reshape(-1, 7) for d in seen])
+    assert len(deltas) >= 8 and torch.allclose(deltas.abs(), torch.full_like(deltas, 0.05))
+    ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
+    assert ckpt["morph"]["at_vertices"] == ckpt["morph"]["drawn"] > 0
+    assert load_policy(os.path.join(out, "policy.pt")).config["morph_vertices"] == 1
 
 
 def test_adversarial_training_fills_the_archive_and_resumes_it(tmp_path):
@@ -266,6 +313,8 @@ def test_init_from_starts_from_another_runs_weights(tmp_path, capsys):
         (["--morph", "uniform", "--morph-eps", "1.5"], "morph_eps must be in (0, 1)"),
         (["--morph", "uniform", "--morph-eps", "0"], "morph_eps must be in (0, 1)"),
         (["--morph-share", "1.2"], "morph_share must be in [0, 1]"),
+        (["--morph", "uniform", "--morph-vertices", "-0.1"], "morph_vertices must be in [0, 1]"),
+        (["--morph-vertices", "0.5"], "morph_vertices: with morph 'none' every body is the nominal one"),
         (["--morph-every", "0"], "morph_every must be an integer >= 1"),
         (["--morph-pop-size", "2"], "morph_pop_size must be an integer >= 4"),
         (["--morph-seed", "9"], "morph_seed must be an integer in [0, morph_pop_size 8]"),
