@@ -360,12 +360,27 @@ def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, caps
         on_ref = json.loads((out / r["policy"] / f"reference-body-length-eps{r['eps']:g}.json").read_text())
         reference = json.loads((out / "vanilla" / f"length-eps{r['eps']:g}" / "result.json").read_text())
         assert on_ref["body"]["delta"] == reference["delta_best"] and r["reference"] == on_ref["return_mean"]
-        own = r["policy"] == "vanilla" or r["attacked"] <= r["reference"]  # vanilla's reference body is its own
-        assert r["worst_body"] == ("own" if own else "reference")
-        assert (
-            r["worst"] == (r["attacked"] if own else r["reference"])
-            and r["worst_share_of_clean"] == r["worst"] / r["clean"]
-        )
+        vertex = json.loads((out / r["policy"] / f"vertices-length-eps{r['eps']:g}.json").read_text())
+        signs = np.array(vertex["signs"])
+        assert vertex["vertices"] == 128 == len(vertex["vertex_returns"]) and set(signs.tolist()) <= {-1, 1}
+        assert vertex["selection_return"] == min(vertex["vertex_returns"])  # the worst of the enumeration
+        np.testing.assert_allclose(vertex["delta"], r["eps"] * signs)
+        assert r["vertex"] == vertex["return_mean"] and r["vertex_falls"] == vertex["fall_rate"]
+        bodies = {"own": r["attacked"], "vertex": r["vertex"]}
+        if r["policy"] != "vanilla":  # vanilla's reference body is its own
+            bodies["reference"] = r["reference"]
+        assert r["worst"] == min(bodies.values()) and bodies[r["worst_body"]] == r["worst"]
+        assert r["worst_share_of_clean"] == r["worst"] / r["clean"]
+    # the worst vertex's held-out return is the one of evaluate.py on that body and those seeds
+    from torchrl_abs.evaluation import Evaluator, evaluate_policy
+    from torchrl_abs.policies import load_policy
+
+    row = summary["rows"][-1]
+    vertex = json.loads((out / "v1" / "vertices-length-eps0.1.json").read_text())
+    ev = Evaluator("walker2d", load_policy("walker2d-v1"), attack="length", eps=0.1, max_episode_steps=40)
+    again = evaluate_policy(ev, 3, seed=20_000, delta=vertex["delta"])
+    ev.close()
+    assert again["return_mean"] == pytest.approx(row["vertex"], rel=1e-9)
     for name in ("table.md", "protocol.png"):
         assert (out / name).is_file()
     assert "| v1 | 0.1 |" in capsys.readouterr().out
@@ -384,7 +399,11 @@ def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, caps
     before = {f: f.read_bytes() for f in files}
     moved_argv = [*argv[: argv.index("--out")], "--out", str(moved), *argv[argv.index("--out") + 2 :]]
     assert robustness.main([*moved_argv, *TINY_PROTOCOL]) == 0
-    assert len(files) == 6 and all(f.read_bytes() == before[f] for f in files)
+    assert len(files) == 10 and all(f.read_bytes() == before[f] for f in files)
+    # --vertex-episodes 0: no vertex check, the table says so
+    assert robustness.main([*moved_argv, *TINY_PROTOCOL, "--vertex-episodes", "0"]) == 0
+    assert all(r["vertex"] is None for r in json.loads((moved / "protocol.json").read_text())["rows"])
+    assert "| n/a |" in (moved / "table.md").read_text()
 
 
 @pytest.mark.parametrize(
@@ -395,6 +414,7 @@ def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, caps
         (["--policy", "a=walker2d", "--policy", "b=ant"], "one robot"),
         (["--policy", "a=walker2d", "--eps", "1.5"], "eps"),
         (["--policy", "a=walker2d", "--clean-episodes", "0"], "clean-episodes must be >= 1"),
+        (["--policy", "a=walker2d", "--vertex-episodes", "-1"], "vertex-episodes must be >= 0"),
         (["--policy", "a=walker2d", "--pop-size", "2"], "pop-size must be an integer in [4,"),
     ],
 )

@@ -12,9 +12,13 @@ For every policy (the first one is the reference, e.g. the vanilla policy), at e
               --repeats 20``, held-out selection): the attacked return and its fall rate
   reference   the reference policy's adversarial body (from its attack above) applied to this
               policy (``--body-episodes``): does it survive the body that felled the reference?
-  worst       the lower of attacked and reference, as a share of clean: the strongest body
-              measured against this policy (a small search on a robust policy can miss a body
-              that the reference's attack found)
+  vertex      every vertex of the eps box (each part at +-eps; the corners where attacks find
+              their bodies), ``--vertex-episodes`` each on common seeds, and the worst of them
+              evaluated again on ``--body-episodes`` other episodes (held out from the choice,
+              as the attack's selection); skipped above 4096 vertices (12 parts)
+  worst       the lowest of attacked, reference and vertex, as a share of clean: the strongest
+              body measured against this policy (a small search on a robust policy can miss a
+              body that the reference's attack or the enumeration found)
 
 Each attack is a run folder under ``--out/<name>/<attack>-eps<eps>`` and is resumed, not rerun,
 when the script runs again with the same settings; each evaluation is a JSON file next to it.
@@ -29,13 +33,19 @@ import os
 
 import numpy as np
 
-KINDS = ("clean", "random", "attacked", "reference")
+KINDS = ("clean", "random", "attacked", "reference", "vertex")
 LABELS = {
     "clean": "clean body",
     "random": "random bodies",
     "attacked": "own adversarial body",
     "reference": "reference's adversarial body",
+    "vertex": "worst vertex of the box",
 }
+#: the vertex check enumerates the 2^D vertices of the box up to this many
+MAX_VERTICES = 4096
+#: seeds of the vertex check's choice: apart from evaluate.py's (20000 + i), which the worst
+#: vertex is evaluated on afterwards
+VERTEX_SELECTION_SEED = 40_000
 
 
 def parse_policies(items: list[str]) -> dict[str, str]:
@@ -85,6 +95,68 @@ def _evaluate(policy: str, out: str, episodes: int, body: str | None, max_steps:
         return json.load(f)
 
 
+def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, args) -> dict | None:
+    """The vertex check (module docstring), cached in ``out`` like :func:`_evaluate`; ``None``
+    when the box has more than :data:`MAX_VERTICES` vertices or ``--vertex-episodes`` is 0."""
+    import itertools
+
+    import torch
+
+    from torchrl_abs.evaluation import Evaluator, confidence_interval, evaluate_policy
+    from torchrl_abs.io import write_json
+    from torchrl_abs.morphology import BodyShapeSpace
+    from torchrl_abs.policies import load_policy
+
+    dim = BodyShapeSpace(robot, attack, eps).dim
+    if args.vertex_episodes == 0 or 2**dim > MAX_VERTICES:
+        return None
+    key = {
+        "policy": policy,
+        "attack": attack,
+        "eps": eps,
+        "vertex_episodes": args.vertex_episodes,
+        "episodes": args.body_episodes,
+        "max_episode_steps": args.max_episode_steps,
+    }
+    if os.path.isfile(out):
+        with open(out) as f:
+            cached = json.load(f)
+        if cached.get("key") == key:
+            return cached
+    from tqdm.auto import tqdm
+
+    signs = np.array(list(itertools.product([-1.0, 1.0], repeat=dim)))
+    evaluator = Evaluator(
+        robot, load_policy(policy, robot=robot), attack=attack, eps=eps, max_episode_steps=args.max_episode_steps
+    )
+    try:
+        k = args.vertex_episodes
+        seeds = (VERTEX_SELECTION_SEED + torch.arange(k)).expand(len(signs), k)
+        with tqdm(total=len(signs) * k, desc=f"vertices of {os.path.basename(os.path.dirname(out))}") as bar:
+            chosen = evaluator.evaluate(
+                torch.as_tensor(eps * signs), k, seeds=seeds, progress=lambda n: bar.update(n - bar.n)
+            )
+        returns = chosen["return"].mean(-1).numpy()
+        worst = int(np.argmin(returns))
+        held = evaluate_policy(evaluator, args.body_episodes, seed=20_000, per_episode=True, delta=eps * signs[worst])
+    finally:
+        evaluator.close()
+    mean, lo, hi = confidence_interval(held["returns"])
+    result = {
+        "key": key,
+        "vertices": len(signs),
+        "signs": signs[worst].astype(int).tolist(),
+        "delta": (eps * signs[worst]).tolist(),
+        "selection_return": float(returns[worst]),
+        "return_mean": mean,
+        "return_ci95": [lo, hi],
+        "fall_rate": held["fall_rate"],
+        "vertex_returns": returns.tolist(),
+    }
+    write_json(out, result)
+    return result
+
+
 #: the kind recorded in the output folder (other recipes refuse it, and it refuses theirs)
 RUN_KIND = "robustness"
 
@@ -107,6 +179,8 @@ def run_protocol(args) -> dict:
     for name in ("clean_episodes", "body_episodes", "max_episode_steps"):
         if getattr(args, name) < 1:
             raise ValueError(f"{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    if args.vertex_episodes < 0:
+        raise ValueError(f"vertex-episodes must be >= 0 (0: no vertex check), got {args.vertex_episodes}")
     given = getattr(args, "robot", None)
     robots = {name: load_policy(p, robot=given).robot or given for name, p in policies.items()}
     if None in robots.values():
@@ -159,12 +233,25 @@ def run_protocol(args) -> dict:
                     args.max_episode_steps,
                     robot,
                 )
+                vertex = _worst_vertex(
+                    policy,
+                    os.path.join(args.out, name, f"vertices-{args.attack}-eps{eps:g}.json"),
+                    robot,
+                    args.attack,
+                    eps,
+                    args,
+                )
                 a = attacks[name]
-                # the strongest body measured against this policy: its own attack's or the
-                # reference's (a small search can miss a body that another found); the
-                # reference's body is its own
-                own_first = name == reference or a["attacked_reward"]["mean"] <= on_ref["return_mean"]
-                worst = a["attacked_reward"]["mean"] if own_first else on_ref["return_mean"]
+                # the strongest body measured against this policy: its own attack's, the
+                # reference's (a small search can miss a body that another found; the
+                # reference's body is its own) or the worst vertex; ties go to the attack
+                bodies = {"own": a["attacked_reward"]["mean"]}
+                if name != reference:
+                    bodies["reference"] = on_ref["return_mean"]
+                if vertex is not None:
+                    bodies["vertex"] = vertex["return_mean"]
+                worst_body = min(bodies, key=bodies.get)
+                worst = bodies[worst_body]
                 rows.append(
                     {
                         "policy": name,
@@ -181,8 +268,12 @@ def run_protocol(args) -> dict:
                         "attacked_share_of_clean": a["attacked_reward"]["mean"] / clean["return_mean"],
                         "reference": on_ref["return_mean"],
                         "reference_falls": on_ref["fall_rate"],
+                        "vertex": None if vertex is None else vertex["return_mean"],
+                        "vertex_ci95": None if vertex is None else vertex["return_ci95"],
+                        "vertex_falls": None if vertex is None else vertex["fall_rate"],
+                        "vertex_signs": None if vertex is None else vertex["signs"],
                         "worst": worst,
-                        "worst_body": "own" if own_first else "reference",
+                        "worst_body": worst_body,
                         "worst_share_of_clean": worst / clean["return_mean"],
                     }
                 )
@@ -193,6 +284,7 @@ def run_protocol(args) -> dict:
             "budget": {k: getattr(args, k) for k in ("pop_size", "generations", "episodes", "repeats")},
             "clean_episodes": args.clean_episodes,
             "body_episodes": args.body_episodes,
+            "vertex_episodes": args.vertex_episodes,
             "rows": rows,
         }
         write_json(os.path.join(args.out, "protocol.json"), summary)
@@ -206,8 +298,8 @@ def markdown_table(summary: dict) -> str:
         f"{summary['robot']}, {summary['attack']} attack; reference body: {summary['reference']}'s adversarial body",
         "",
         "| policy | eps | clean return (falls [95% CI]) | random δ (falls) | fresh attack (falls) | attacked / clean "
-        "| reference's body (falls) | worst body / clean |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|",
+        "| reference's body (falls) | worst vertex (falls) | worst body / clean |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     from torchrl_abs.evaluation import proportion_interval
 
@@ -220,7 +312,8 @@ def markdown_table(summary: dict) -> str:
             f"| {r['random']:.0f} ({100 * r['random_falls']:.0f}%) "
             f"| {r['attacked']:.0f} ({100 * r['attacked_falls']:.0f}%) "
             f"| {100 * r['attacked_share_of_clean']:.1f}% | {r['reference']:.0f} ({100 * r['reference_falls']:.0f}%) "
-            f"| {100 * r['worst_share_of_clean']:.1f}% ({r['worst_body']}) |"
+            + ("| n/a " if r.get("vertex") is None else f"| {r['vertex']:.0f} ({100 * r['vertex_falls']:.0f}%) ")
+            + f"| {100 * r['worst_share_of_clean']:.1f}% ({r['worst_body']}) |"
         )
     return "\n".join(lines) + "\n"
 
@@ -238,7 +331,8 @@ def plot(path: str, summary: dict) -> None:
         x = np.arange(len(rows))
         width = 0.8 / len(KINDS)
         for k, kind in enumerate(KINDS):
-            ax.bar(x + (k - 1.5) * width, [r[kind] for r in rows], width, label=LABELS[kind])
+            heights = [np.nan if r.get(kind) is None else r[kind] for r in rows]  # no vertex check: no bar
+            ax.bar(x + (k - (len(KINDS) - 1) / 2) * width, heights, width, label=LABELS[kind])
         ax.set_xticks(x, [r["policy"] for r in rows])
         ax.set_title(f"{summary['robot']}, {summary['attack']}, ε = {eps:g}")
         ax.set_ylabel("episode return")
@@ -287,6 +381,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--clean-episodes", type=int, default=500, help="episodes on the nominal body (default: 500)")
     p.add_argument(
         "--body-episodes", type=int, default=200, help="episodes on the reference's adversarial body (default: 200)"
+    )
+    p.add_argument(
+        "--vertex-episodes",
+        type=int,
+        default=2,
+        help="episodes per vertex of the eps box in the vertex check, 0: no vertex check (default: 2)",
     )
     p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length (default: 1000)")
     p.add_argument("--seed", type=int, default=0, help="seed of the attacks (default: 0)")
