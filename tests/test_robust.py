@@ -483,6 +483,42 @@ def test_observe_body_training_and_the_checks_that_follow(tmp_path, capsys):
     assert "observes its own body" in capsys.readouterr().err
 
 
+def test_a_blind_run_fine_tunes_into_one_that_observes_its_body(tmp_path, capsys):
+    """--init-from a run without --observe-body: the body inputs are added with no effect, so the
+    widened policy acts as the source did, on any body, until training moves them."""
+    src, out = str(tmp_path / "src"), str(tmp_path / "fine")
+    assert training.main([*TINY, "--total-frames", "512", "--out", src]) == 0
+    argv = [*TINY, "--total-frames", "512", "--morph", "uniform", "--observe-body", "true", "--lr", "1e-12"]
+    assert training.main([*argv, "--init-from", src, "--out", out]) == 0
+    a = torch.load(os.path.join(src, "checkpoint.pt"), weights_only=True)["actor"]
+    b = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)["actor"]
+    first = next(k for k in a if k.endswith("net.0.weight"))
+    assert a[first].shape == (64, 17) and b[first].shape == (64, 24)
+    torch.testing.assert_close(b[first][:, :17], a[first], atol=1e-6, rtol=0)
+    assert b[first][:, 17:].abs().max() < 1e-6  # the body columns start at zero
+    blind = load_policy(os.path.join(src, "policy.pt"), deterministic=True)
+    seeing = load_policy(os.path.join(out, "policy.pt"), deterministic=True)
+    assert seeing.policy_spec.body_observation == ("length", 0.05)
+    obs = torch.randn(5, 17)
+    body = torch.rand(5, 7) * 2 - 1  # delta / eps of five bodies
+
+    def act(policy, *parts):
+        return policy(TensorDict({"observation": torch.cat(parts, -1)}, [5]))["action"]
+
+    # the body has no effect yet; with the source's statistics (the run's went on updating), the
+    # widened policy is the source
+    torch.testing.assert_close(act(seeing, obs, body), act(seeing, obs, -body), atol=1e-5, rtol=0)
+    seeing.load_state_dict(training.widen_inputs(blind.state_dict(), seeing.state_dict(), 7, "actor"))
+    torch.testing.assert_close(act(seeing, obs, body), act(blind, obs), atol=1e-6, rtol=0)
+    with pytest.raises(ValueError, match="only 3 body inputs more"):
+        training.widen_inputs(blind.state_dict(), seeing.state_dict(), 3, "actor")
+    # the reverse (a body-observing run into a blind one) is refused before anything is written
+    bad = str(tmp_path / "blind")
+    assert training.main([*TINY, "--morph", "uniform", "--init-from", out, "--out", bad]) == 2
+    assert "was trained with observe_body True; this run has False" in capsys.readouterr().err
+    assert not os.path.exists(bad)
+
+
 def test_observe_body_needs_randomised_bodies(tmp_path, capsys):
     assert training.main(["--observe-body", "true", "--out", str(tmp_path / "x")]) == 2
     assert "observe_body: with morph 'none'" in capsys.readouterr().err

@@ -235,13 +235,41 @@ def train_ppo(
 
 
 #: the settings a run started with --init-from must share with the run it starts from (the
-#: network and what it observes)
+#: network and what it observes; a run that observes its body may start from one that does not,
+#: see :func:`widen_inputs`)
 INIT_MATCH = ("robot", "hidden", "activation", "observe_body")
+
+
+def widen_inputs(theirs: dict, mine: dict, added: int, what: str) -> dict:
+    """The state dict ``theirs`` of a network for ``mine``'s, which observes ``added`` entries more
+    at the end of its observation (``--observe-body`` from a run without it). The normaliser sees
+    the new entries as already normalised (loc 0, var 1: the body enters as ``delta / eps``) and
+    the first layer's new input columns are zeros, so the widened network computes exactly what
+    the source did until training moves them. Any other difference is a ValueError."""
+    out = {}
+    for key, value in theirs.items():
+        target = mine.get(key)
+        if target is None:
+            raise ValueError(f"init_from: the {what} has no {key!r}")
+        if value.shape == target.shape:
+            out[key] = value
+        elif value.dim() == 1 and key.endswith((".loc", ".var")) and target.shape[0] == value.shape[0] + added:
+            fill = torch.zeros if key.endswith(".loc") else torch.ones
+            out[key] = torch.cat([value, fill(added, dtype=value.dtype)])
+        elif value.dim() == 2 and key.endswith(".weight") and target.shape == (value.shape[0], value.shape[1] + added):
+            out[key] = torch.cat([value, torch.zeros(value.shape[0], added, dtype=value.dtype)], dim=1)
+        else:
+            raise ValueError(
+                f"init_from: the {what}'s {key} has shape {tuple(value.shape)}, this run's "
+                f"{tuple(target.shape)}: only {added} body inputs more can be added"
+            )
+    return out
 
 
 def load_init_state(cfg: PPOConfig, out: str) -> dict | None:
     """The checkpoint of ``cfg.init_from`` (``None`` without one), checked against ``cfg``: the same
-    robot, network and observation, else ValueError naming the setting."""
+    robot, network and observation, else ValueError naming the setting. A run that observes its
+    body may start from one that does not (``"widen"``: :func:`widen_inputs`), not the reverse."""
     if cfg.init_from is None:
         return None
     src = cfg.init_from
@@ -261,7 +289,10 @@ def load_init_state(cfg: PPOConfig, out: str) -> dict | None:
     theirs = state["config"]
     mine = config_to_dict(cfg)
     names = list(INIT_MATCH)
-    if cfg.observe_body:  # the body observation's layout and scale
+    widen = cfg.observe_body and not theirs.get("observe_body", False)  # a blind run gets body inputs
+    if widen:
+        names.remove("observe_body")
+    elif cfg.observe_body:  # the body observation's layout and scale
         names += ["morph_attack", "morph_eps"]
     for name in names:
         if theirs.get(name) != mine[name]:
@@ -277,6 +308,7 @@ def load_init_state(cfg: PPOConfig, out: str) -> dict | None:
             "frames": state["frames"],
             "morph": theirs.get("morph", "none"),
         },
+        "widen": widen,
     }
 
 
@@ -363,8 +395,13 @@ def _train(cfg: PPOConfig, out: str, ckpt_path: str, state, changes: list, progr
                 log_std.clamp_(max=bound)
         init_info = state.get("init_from")
     elif init is not None:  # --init-from: the weights and statistics of another run, all else fresh
-        actor.load_state_dict(init["state"]["actor"])
-        critic.load_state_dict(init["state"]["critic"])
+        theirs_actor, theirs_critic = init["state"]["actor"], init["state"]["critic"]
+        if init["widen"]:  # --observe-body from a blind run: the body inputs start with no effect
+            added = spec.obs_dim - theirs_actor[next(k for k in theirs_actor if k.endswith(".loc"))].shape[0]
+            theirs_actor = widen_inputs(theirs_actor, actor.state_dict(), added, "actor")
+            theirs_critic = widen_inputs(theirs_critic, critic.state_dict(), added, "critic")
+        actor.load_state_dict(theirs_actor)
+        critic.load_state_dict(theirs_critic)
         theirs = init["state"]["scaler"]
         scaler.load_state_dict({**theirs, "ret": torch.zeros_like(scaler.ret)})  # running returns restart
         init_info = init["info"]
