@@ -390,6 +390,14 @@ def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, caps
     assert (out / "v1" / "length-eps0.1" / "result.json").stat().st_mtime_ns == stamp
     assert robustness.main([*argv, *TINY_PROTOCOL, "--pop-size", "6"]) == 2
     assert "holds another attack than requested" in capsys.readouterr().err
+    # a run of fewer policies or eps keeps the earlier rows of the same settings in the table
+    assert robustness.main(["--policy", "vanilla=walker2d", "--out", str(out), "--eps", "0.1", *TINY_PROTOCOL]) == 0
+    merged = json.loads((out / "protocol.json").read_text())
+    assert [(r["policy"], r["eps"]) for r in merged["rows"]] == [(r["policy"], r["eps"]) for r in summary["rows"]]
+    assert merged["kept_rows"] == [["vanilla", 0.05], ["v1", 0.05], ["v1", 0.1]]
+    assert (
+        merged["rows"] == summary["rows"] and "keeps the earlier rows of vanilla at eps 0.05" in capsys.readouterr().out
+    )
     # a moved (or cloned) results folder is reused as it is: evaluations match by body, not path
     import shutil
 
@@ -400,9 +408,15 @@ def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, caps
     moved_argv = [*argv[: argv.index("--out")], "--out", str(moved), *argv[argv.index("--out") + 2 :]]
     assert robustness.main([*moved_argv, *TINY_PROTOCOL]) == 0
     assert len(files) == 10 and all(f.read_bytes() == before[f] for f in files)
-    # --vertex-episodes 0: no vertex check, the table says so
-    assert robustness.main([*moved_argv, *TINY_PROTOCOL, "--vertex-episodes", "0"]) == 0
-    assert all(r["vertex"] is None for r in json.loads((moved / "protocol.json").read_text())["rows"])
+    # --vertex-episodes 0: no vertex check, the table says so; rows of other settings are not kept
+    assert (
+        robustness.main(
+            [*moved_argv[:2], "--out", str(moved), "--eps", "0.1", *TINY_PROTOCOL, "--vertex-episodes", "0"]
+        )
+        == 0
+    )
+    rows = json.loads((moved / "protocol.json").read_text())["rows"]
+    assert [(r["policy"], r["eps"], r["vertex"]) for r in rows] == [("vanilla", 0.1, None)]
     assert "| n/a |" in (moved / "table.md").read_text()
 
 

@@ -22,7 +22,9 @@ For every policy (the first one is the reference, e.g. the vanilla policy), at e
 
 Each attack is a run folder under ``--out/<name>/<attack>-eps<eps>`` and is resumed, not rerun,
 when the script runs again with the same settings; each evaluation is a JSON file next to it.
-The script writes ``table.md``, ``protocol.json`` and ``protocol.png`` (a bar chart) in ``--out``.
+The script writes ``table.md``, ``protocol.json`` and ``protocol.png`` (a bar chart) in ``--out``;
+rows of an earlier run in the folder with the same settings stay in them (a policy added at one
+eps does not drop the others from the table).
 """
 
 from __future__ import annotations
@@ -287,10 +289,40 @@ def run_protocol(args) -> dict:
             "vertex_episodes": args.vertex_episodes,
             "rows": rows,
         }
+        summary["rows"], summary["kept_rows"] = _merge_earlier_rows(args.out, summary, policies)
+        if summary["kept_rows"]:
+            kept = ", ".join(f"{name} at eps {eps:g}" for name, eps in summary["kept_rows"])
+            print(f"robustness: the table keeps the earlier rows of {kept} (same settings, not requested now)")
         write_json(os.path.join(args.out, "protocol.json"), summary)
         atomic_write(os.path.join(args.out, "table.md"), markdown_table(summary))
         plot(os.path.join(args.out, "protocol.png"), summary)
     return summary
+
+
+#: what an earlier protocol.json must share with this run for its rows to stay in the table
+MERGE_MATCH = ("robot", "attack", "reference", "budget", "clean_episodes", "body_episodes", "vertex_episodes")
+
+
+def _merge_earlier_rows(out: str, summary: dict, policies: dict) -> tuple[list, list]:
+    """This run's rows, and those of the folder's earlier ``protocol.json`` for the (policy, eps)
+    pairs not requested now, when it ran with the same settings (:data:`MERGE_MATCH`) and the
+    policy name still means the same file: a policy added at one eps does not drop the other
+    eps from the table. Rows are ordered by eps, then policy (this run's order first)."""
+    path = os.path.join(out, "protocol.json")
+    rows = list(summary["rows"])
+    kept = []
+    if os.path.isfile(path):
+        with open(path) as f:
+            earlier = json.load(f)
+        if all(earlier.get(k) == summary[k] for k in MERGE_MATCH):
+            done = {(r["policy"], r["eps"]) for r in rows}
+            for r in earlier["rows"]:
+                if (r["policy"], r["eps"]) not in done and policies.get(r["policy"], r["file"]) == r["file"]:
+                    rows.append(r)
+                    kept.append([r["policy"], r["eps"]])
+    order = list(policies) + [r["policy"] for r in rows if r["policy"] not in policies]
+    rows.sort(key=lambda r: (r["eps"], order.index(r["policy"])))
+    return rows, kept
 
 
 def markdown_table(summary: dict) -> str:
