@@ -125,8 +125,11 @@ def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, ar
             cached = json.load(f)
         if cached.get("key") == key:
             return cached
+    import time
+
     from tqdm.auto import tqdm
 
+    start = time.perf_counter()
     signs = np.array(list(itertools.product([-1.0, 1.0], repeat=dim)))
     evaluator = Evaluator(
         robot, load_policy(policy, robot=robot), attack=attack, eps=eps, max_episode_steps=args.max_episode_steps
@@ -154,6 +157,7 @@ def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, ar
         "return_ci95": [lo, hi],
         "fall_rate": held["fall_rate"],
         "vertex_returns": returns.tolist(),
+        "seconds": time.perf_counter() - start,
     }
     write_json(out, result)
     return result
