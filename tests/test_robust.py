@@ -363,7 +363,11 @@ def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, caps
         vertex = json.loads((out / r["policy"] / f"vertices-length-eps{r['eps']:g}.json").read_text())
         signs = np.array(vertex["signs"])
         assert vertex["vertices"] == 128 == len(vertex["vertex_returns"]) and set(signs.tolist()) <= {-1, 1}
-        assert vertex["selection_return"] == min(vertex["vertex_returns"])  # the worst of the enumeration
+        # the 8 worst of the enumeration run again, and the worst of those is chosen
+        recheck = vertex["recheck"]
+        assert sorted(e["selection_return"] for e in recheck) == sorted(vertex["vertex_returns"])[:8]
+        chosen = min(recheck, key=lambda e: e["recheck_return"])
+        assert chosen["signs"] == vertex["signs"] and chosen["selection_return"] == vertex["selection_return"]
         np.testing.assert_allclose(vertex["delta"], r["eps"] * signs)
         assert r["vertex"] == vertex["return_mean"] and r["vertex_falls"] == vertex["fall_rate"]
         bodies = {"own": r["attacked"], "vertex": r["vertex"]}
@@ -429,6 +433,7 @@ def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, caps
         (["--policy", "a=walker2d", "--eps", "1.5"], "eps"),
         (["--policy", "a=walker2d", "--clean-episodes", "0"], "clean-episodes must be >= 1"),
         (["--policy", "a=walker2d", "--vertex-episodes", "-1"], "vertex-episodes must be >= 0"),
+        (["--policy", "a=walker2d", "--vertex-top", "0"], "vertex-top must be >= 1"),
         (["--policy", "a=walker2d", "--pop-size", "2"], "pop-size must be an integer in [4,"),
     ],
 )

@@ -13,9 +13,10 @@ For every policy (the first one is the reference, e.g. the vanilla policy), at e
   reference   the reference policy's adversarial body (from its attack above) applied to this
               policy (``--body-episodes``): does it survive the body that felled the reference?
   vertex      every vertex of the eps box (each part at +-eps; the corners where attacks find
-              their bodies), ``--vertex-episodes`` each on common seeds, and the worst of them
-              evaluated again on ``--body-episodes`` other episodes (held out from the choice,
-              as the attack's selection); skipped above 4096 vertices (12 parts)
+              their bodies), ``--vertex-episodes`` each on common seeds; the ``--vertex-top``
+              worst again on ``--episodes`` (M) other episodes, and the worst of those
+              evaluated on ``--body-episodes`` more (held out from the choice, as the attack's
+              selection); skipped above 4096 vertices (12 parts)
   worst       the lowest of attacked, reference and vertex, as a share of clean: the strongest
               body measured against this policy (a small search on a robust policy can miss a
               body that the reference's attack or the enumeration found)
@@ -48,6 +49,8 @@ MAX_VERTICES = 4096
 #: seeds of the vertex check's choice: apart from evaluate.py's (20000 + i), which the worst
 #: vertex is evaluated on afterwards
 VERTEX_SELECTION_SEED = 40_000
+#: seeds of the second look at the worst few vertices
+VERTEX_RECHECK_SEED = 50_000
 
 
 def parse_policies(items: list[str]) -> dict[str, str]:
@@ -117,6 +120,8 @@ def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, ar
         "attack": attack,
         "eps": eps,
         "vertex_episodes": args.vertex_episodes,
+        "vertex_top": args.vertex_top,
+        "recheck_episodes": args.episodes,
         "episodes": args.body_episodes,
         "max_episode_steps": args.max_episode_steps,
     }
@@ -142,7 +147,13 @@ def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, ar
                 torch.as_tensor(eps * signs), k, seeds=seeds, progress=lambda n: bar.update(n - bar.n)
             )
         returns = chosen["return"].mean(-1).numpy()
-        worst = int(np.argmin(returns))
+        # the few worst, again on M episodes of other seeds: a 2-episode mean picks the unlucky
+        # vertex of a policy that falls now and then as readily as the one that always falls
+        top = np.argsort(returns, kind="stable")[: args.vertex_top]
+        m = args.episodes
+        seeds = (VERTEX_RECHECK_SEED + torch.arange(m)).expand(len(top), m)
+        recheck = evaluator.evaluate(torch.as_tensor(eps * signs[top]), m, seeds=seeds)["return"].mean(-1).numpy()
+        worst = int(top[int(np.argmin(recheck))])
         held = evaluate_policy(evaluator, args.body_episodes, seed=20_000, per_episode=True, delta=eps * signs[worst])
     finally:
         evaluator.close()
@@ -153,6 +164,10 @@ def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, ar
         "signs": signs[worst].astype(int).tolist(),
         "delta": (eps * signs[worst]).tolist(),
         "selection_return": float(returns[worst]),
+        "recheck": [
+            {"signs": signs[i].astype(int).tolist(), "selection_return": float(returns[i]), "recheck_return": float(r)}
+            for i, r in zip(top, recheck, strict=True)
+        ],
         "return_mean": mean,
         "return_ci95": [lo, hi],
         "fall_rate": held["fall_rate"],
@@ -187,6 +202,8 @@ def run_protocol(args) -> dict:
             raise ValueError(f"{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     if args.vertex_episodes < 0:
         raise ValueError(f"vertex-episodes must be >= 0 (0: no vertex check), got {args.vertex_episodes}")
+    if args.vertex_top < 1:
+        raise ValueError(f"vertex-top must be >= 1, got {args.vertex_top}")
     given = getattr(args, "robot", None)
     robots = {name: load_policy(p, robot=given).robot or given for name, p in policies.items()}
     if None in robots.values():
@@ -291,6 +308,7 @@ def run_protocol(args) -> dict:
             "clean_episodes": args.clean_episodes,
             "body_episodes": args.body_episodes,
             "vertex_episodes": args.vertex_episodes,
+            "vertex_top": args.vertex_top,
             "rows": rows,
         }
         summary["rows"], summary["kept_rows"] = _merge_earlier_rows(args.out, summary, policies)
@@ -305,6 +323,7 @@ def run_protocol(args) -> dict:
 
 #: what an earlier protocol.json must share with this run for its rows to stay in the table
 MERGE_MATCH = ("robot", "attack", "reference", "budget", "clean_episodes", "body_episodes", "vertex_episodes")
+MERGE_MATCH += ("vertex_top",)
 
 
 def _merge_earlier_rows(out: str, summary: dict, policies: dict) -> tuple[list, list]:
@@ -423,6 +442,12 @@ def make_parser() -> argparse.ArgumentParser:
         type=int,
         default=2,
         help="episodes per vertex of the eps box in the vertex check, 0: no vertex check (default: 2)",
+    )
+    p.add_argument(
+        "--vertex-top",
+        type=int,
+        default=8,
+        help="the worst vertices run again on --episodes (M) episodes before the worst is chosen (default: 8)",
     )
     p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length (default: 1000)")
     p.add_argument("--seed", type=int, default=0, help="seed of the attacks (default: 0)")
