@@ -256,11 +256,22 @@ def test_a_committed_result_is_reproduced_exactly_by_the_code():
         "the shipped policy changed: rerun results/reproducibility (see its run.json) and the results measured on it"
     )
     again = run_attack(cfg).to_dict()
-    for key in ("delta_best", "search_best_fitness"):
-        assert again[key] == recorded[key], key
+    # The same search path, body for body; the returns to 1e-6. On another machine (an AMD EPYC)
+    # the search's best fitness came out 2e-8 (relative) off with mujoco 4.0.0, 4.0.1 and 4.1.0,
+    # numpy 2.4.4 and 2.4.6, gymnasium 1.3 and 1.4 and tensordict 0.15.6 and 0.15.7 alike, and
+    # the code of the recording session too: last-bit float differences of the CPU (e.g. the
+    # kernels torch picks for float32 matmuls), not of this code or of a package version.
+    close = pytest.approx
+    assert again["delta_best"] == recorded["delta_best"]
+    assert again["search_best_fitness"] == close(recorded["search_best_fitness"], rel=1e-6)
     for key in ("clean_reward", "attacked_reward", "random_reward"):  # the recorded fields (later code adds some)
-        assert {k: again[key][k] for k in recorded[key]} == recorded[key], key
-    assert again["selection"]["candidates"] == recorded["selection"]["candidates"]
+        for field, want in recorded[key].items():
+            assert again[key][field] == close(want, rel=1e-6), (key, field)
+    for got, want in zip(again["selection"]["candidates"], recorded["selection"]["candidates"], strict=True):
+        assert got["delta"] == want["delta"]
+        assert {k: v for k, v in got.items() if k != "delta"} == close(
+            {k: v for k, v in want.items() if k != "delta"}, rel=1e-6
+        )
 
 
 def test_a_run_stopped_before_its_first_checkpoint_can_start_again(policy_file, tmp_path):
