@@ -107,6 +107,7 @@ def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, ar
 
     import torch
 
+    from torchrl_abs.cli import evaluate
     from torchrl_abs.evaluation import Evaluator, confidence_interval, evaluate_policy
     from torchrl_abs.io import write_json
     from torchrl_abs.morphology import BodyShapeSpace
@@ -154,7 +155,9 @@ def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, ar
         seeds = (VERTEX_RECHECK_SEED + torch.arange(m)).expand(len(top), m)
         recheck = evaluator.evaluate(torch.as_tensor(eps * signs[top]), m, seeds=seeds)["return"].mean(-1).numpy()
         worst = int(top[int(np.argmin(recheck))])
-        held = evaluate_policy(evaluator, args.body_episodes, seed=20_000, per_episode=True, delta=eps * signs[worst])
+        # on the episodes of evaluate.py's default seed, as the clean and reference evaluations
+        seed = evaluate.make_parser().get_default("seed")
+        held = evaluate_policy(evaluator, args.body_episodes, seed=seed, per_episode=True, delta=eps * signs[worst])
     finally:
         evaluator.close()
     mean, lo, hi = confidence_interval(held["returns"])
@@ -322,8 +325,16 @@ def run_protocol(args) -> dict:
 
 
 #: what an earlier protocol.json must share with this run for its rows to stay in the table
-MERGE_MATCH = ("robot", "attack", "reference", "budget", "clean_episodes", "body_episodes", "vertex_episodes")
-MERGE_MATCH += ("vertex_top",)
+MERGE_MATCH = (
+    "robot",
+    "attack",
+    "reference",
+    "budget",
+    "clean_episodes",
+    "body_episodes",
+    "vertex_episodes",
+    "vertex_top",
+)
 
 
 def _merge_earlier_rows(out: str, summary: dict, policies: dict) -> tuple[list, list]:
