@@ -574,17 +574,17 @@ def make_sampler(cfg: PPOConfig) -> BodySampler | None:
     from torchrl_abs.morphology import BodyShapeSpace
 
     space = BodyShapeSpace(cfg.robot, cfg.morph_attack, cfg.morph_eps)
-    dim = space.dim
-    if cfg.morph == "uniform":
-        return BodySampler(dim, cfg.morph_eps, seed=cfg.seed + MORPH_SEED_OFFSET, vertices=cfg.morph_vertices)
-    # --morph-mirror: every body (known or found) enters with its mirror image
-    archive = BodyArchive(cfg.morph_archive, mirror_names=space.names if cfg.morph_mirror else None)
-    for body in cfg.morph_init_bodies:  # iteration -1: known before training (a resumed run reloads its archive)
-        archive.add(body["delta"], body["fitness"], -1)
+    archive, share = None, 0.0  # uniform: the box only
+    if cfg.morph == "adversarial":
+        # --morph-mirror: every body (known or found) enters with its mirror image
+        archive = BodyArchive(cfg.morph_archive, mirror_names=space.names if cfg.morph_mirror else None)
+        for body in cfg.morph_init_bodies:  # iteration -1: known before training (a resumed run reloads its archive)
+            archive.add(body["delta"], body["fitness"], -1)
+        share = cfg.morph_share
     return BodySampler(
-        dim,
+        space.dim,
         cfg.morph_eps,
-        share=cfg.morph_share,
+        share=share,
         archive=archive,
         seed=cfg.seed + MORPH_SEED_OFFSET,
         vertices=cfg.morph_vertices,
