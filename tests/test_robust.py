@@ -16,7 +16,7 @@ from torchrl_abs import training
 from torchrl_abs.envs import MultiBodyEnv
 from torchrl_abs.policies import load_policy
 from torchrl_abs.ppo import PPOConfig
-from torchrl_abs.robust import BodyArchive, BodyRandomization, BodySampler
+from torchrl_abs.robust import BodyArchive, BodyRandomization, BodySampler, box_vertices, sweep_vertices
 
 # a tiny training run: 512 frames per iteration, 50-step episodes
 TINY = ["--robot", "walker2d", "--total-frames", "2048", "--num-worlds", "8", "--rollout-steps", "64"]
@@ -195,6 +195,74 @@ def test_adversarial_attacks_can_start_from_the_archive(tmp_path, monkeypatch):
     assert load_policy(os.path.join(out, "policy.pt")).config["morph_seed"] == 2
 
 
+def test_archive_refreshes_a_body_found_again():
+    archive = BodyArchive(4)
+    archive.add([0.05, -0.05], fitness=300.0, iteration=1)
+    archive.add([0.05, 0.05], fitness=500.0, iteration=1)
+    archive.add([0.05, -0.05], fitness=200.0, iteration=2)  # the same vertex, found again
+    assert [(e["delta"], e["fitness"], e["iteration"]) for e in archive.entries] == [
+        ([0.05, 0.05], 500.0, 1),
+        ([0.05, -0.05], 200.0, 2),
+    ]
+
+
+def test_sweep_vertices_runs_every_vertex_on_common_seeds():
+    """box_vertices: the 2^D distinct sign patterns; sweep_vertices: each vertex's mean return is
+    the one the Evaluator gives that body alone on the same seeds."""
+    from torchrl_abs.evaluation import Evaluator
+    from torchrl_abs.policies import load_policy as load
+
+    signs = box_vertices(3)
+    assert signs.shape == (8, 3) and len({tuple(r) for r in signs}) == 8 and set(np.unique(signs)) == {-1.0, 1.0}
+    with pytest.raises(ValueError, match="2\\^13 vertices, more than the 4096"):
+        box_vertices(13)
+    evaluator = Evaluator("walker2d", load("walker2d"), eps=0.05, num_worlds=16, max_episode_steps=30)
+    try:
+        signs, returns = sweep_vertices(evaluator, 0.05, 2, seed=123)
+        assert signs.shape == (128, 7) and returns.shape == (128,)
+        for i in (0, 77, 127):
+            alone = evaluator.evaluate(torch.as_tensor(0.05 * signs[i : i + 1]), 2, seeds=torch.tensor([[123, 124]]))
+            assert returns[i] == pytest.approx(float(alone["return"].mean()), rel=1e-12)
+    finally:
+        evaluator.close()
+
+
+def test_vertex_sweep_training_keeps_the_worst_vertices(tmp_path, monkeypatch):
+    """--morph-optimizer vertices: every sweep runs all 128 vertices of Walker2d's length box on its
+    own seeds, and its --morph-top worst join the archive, worst last; resume continues the sweeps."""
+    import torchrl_abs.robust as robust
+
+    sweeps, original = [], robust.sweep_vertices
+
+    def spy(evaluator, eps, episodes, seed, progress=None):
+        signs, returns = original(evaluator, eps, episodes, seed, progress)
+        sweeps.append((seed, signs, returns))
+        return signs, returns
+
+    monkeypatch.setattr(robust, "sweep_vertices", spy)
+    out = str(tmp_path / "run")
+    argv = [*TINY, *ADVERSARIAL, "--morph-optimizer", "vertices", "--morph-top", "3", "--morph-archive", "8"]
+    assert training.main([*argv, "--total-frames", "1024", "--out", out]) == 0  # 2 sweeps
+    ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
+    entries = ckpt["morph"]["archive"]["entries"]
+    assert [s[0] for s in sweeps] == [training.VERTEX_SWEEP_SEED + 1, training.VERTEX_SWEEP_SEED + 2]
+    held = {}
+    for iteration, (_, signs, returns) in enumerate(sweeps, start=1):
+        worst = np.argsort(returns, kind="stable")[:3][::-1]
+        for i in worst:  # a vertex found again moves to the newest place
+            held.pop(tuple(0.05 * signs[i]), None)
+            held[tuple(0.05 * signs[i])] = (float(returns[i]), iteration)
+        row = next(r for r in ckpt["history"] if r["iteration"] == iteration)
+        assert row["morph/attack_return"] == returns.min() and row["morph/vertex_mean"] == pytest.approx(returns.mean())
+    assert [(tuple(e["delta"]), (e["fitness"], e["iteration"])) for e in entries] == list(held.items())[-8:]
+    assert all(np.allclose(np.abs(e["delta"]), 0.05) for e in entries)
+    assert ckpt["history"][-1]["morph/from_archive"] > 0
+    assert training.main(["--out", out, "--resume", "--total-frames", "1536"]) == 0
+    assert [s[0] for s in sweeps][-1] == training.VERTEX_SWEEP_SEED + 3
+    config = load_policy(os.path.join(out, "policy.pt")).config
+    assert config["morph_optimizer"] == "vertices" and config["morph_top"] == 3
+
+
 def test_mirror_puts_each_found_body_and_its_mirror_image_in_the_archive(tmp_path):
     """--morph-mirror true: after every attack the archive holds its body and that body with the
     right and left parts swapped (walker2d: torso, right thigh/leg/foot, left thigh/leg/foot)."""
@@ -326,6 +394,10 @@ def test_init_from_starts_from_another_runs_weights(tmp_path, capsys):
         (["--robot", "hopper", "--morph", "adversarial", "--morph-mirror", "true"], "has no right/left pairs"),
         (["--morph-init", "corners"], "argument --morph-init: invalid choice: 'corners'"),
         (["--morph-init", "vertices", "--morph-optimizer", "cmaes"], "use morph_optimizer 'de'"),
+        (["--morph-top", "0"], "morph_top must be an integer >= 1"),
+        (["--morph-top", "3"], "morph_top 3: de and cmaes add their best body only (1)"),
+        (["--morph-optimizer", "vertices", "--morph-top", "129"], "morph_top must be at most the box's 2^7 = 128"),
+        (["--morph-optimizer", "vertices", "--morph-seed", "2"], "use morph_optimizer 'de', not 'vertices'"),
     ],
 )
 def test_bad_morph_settings_are_rejected(argv, message, capsys, tmp_path):

@@ -17,7 +17,7 @@ from torchrl_abs.robots import get_robot, simulated_robots
 __all__ = ["PRESETS", "PPOConfig", "ReturnScaler", "config_from_args", "make_parser", "preset_values"]
 
 ENVS = ("batched", "gym", "parallel")
-MORPH_OPTIMIZERS = ("de", "cmaes")
+MORPH_OPTIMIZERS = ("de", "cmaes", "vertices")
 #: seeds of training runs (the evaluation episodes use seed + 10000 and seed + 20000 + i)
 MAX_SEED = 2**31 - 1 - 30_000
 
@@ -110,7 +110,20 @@ class PPOConfig:
         default=100, metadata={"help": "adversarial: attack the current policy every N iterations"}
     )
     morph_archive: int = field(default=16, metadata={"help": "adversarial: bodies kept (the most recent attacks')"})
-    morph_optimizer: str = field(default="de", metadata={"help": "adversarial: the attack's optimiser, de or cmaes"})
+    morph_optimizer: str = field(
+        default="de",
+        metadata={
+            "help": "adversarial: the attack's optimiser, de or cmaes; or vertices: every vertex of the box "
+            "(each part at +-morph_eps, 2^D of them, D <= 12) runs morph_episodes episodes and the morph_top "
+            "worst join the archive"
+        },
+    )
+    morph_top: int = field(
+        default=1,
+        metadata={
+            "help": "adversarial: bodies each attack adds to the archive (more than 1: morph_optimizer vertices)"
+        },
+    )
     morph_init: str = field(
         default="uniform",
         metadata={"help": "adversarial: DE's initial population of each attack, uniform or vertices (parts at +-eps)"},
@@ -245,6 +258,26 @@ class PPOConfig:
                 raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
         if isinstance(self.morph_episodes, bool) or not isinstance(self.morph_episodes, int) or self.morph_episodes < 1:
             raise ValueError(f"morph_episodes must be an integer >= 1, got {self.morph_episodes!r}")
+        top = self.morph_top
+        if isinstance(top, bool) or not isinstance(top, int) or top < 1:
+            raise ValueError(f"morph_top must be an integer >= 1, got {top!r}")
+        if top > 1 and self.morph_optimizer != "vertices":
+            raise ValueError(
+                f"morph_top {top}: de and cmaes add their best body only (1); morph_optimizer 'vertices' adds the "
+                "morph_top worst vertices"
+            )
+        if self.morph_optimizer == "vertices":
+            from torchrl_abs.morphology import BodyShapeSpace
+            from torchrl_abs.robust import MAX_VERTICES
+
+            dim = BodyShapeSpace(self.robot, self.morph_attack, self.morph_eps).dim
+            if 2**dim > MAX_VERTICES:
+                raise ValueError(
+                    f"morph_optimizer 'vertices': the {self.morph_attack} box of {self.robot!r} has 2^{dim} vertices, "
+                    f"more than {MAX_VERTICES}: use de or cmaes"
+                )
+            if top > 2**dim:
+                raise ValueError(f"morph_top must be at most the box's 2^{dim} = {2**dim} vertices, got {top}")
         k = self.morph_seed
         if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k <= self.morph_pop_size:
             raise ValueError(f"morph_seed must be an integer in [0, morph_pop_size {self.morph_pop_size}], got {k!r}")

@@ -7,9 +7,11 @@ Training worlds get a body at every reset, drawn by a :class:`BodySampler`:
   ``+-eps``: the corners where the attacks find their bodies, which uniform draws in D dimensions
   almost never reach);
 - ``adversarial``: every ``morph_every`` iterations a small attack (:func:`torchrl_abs.attack.run_attack`,
-  DE or CMA-ES) against the current policy finds the body that hurts it most; the bodies found
-  are kept in a :class:`BodyArchive` (the most recent ``morph_archive``), and a reset draws from
-  the archive with probability ``morph_share``, from the box otherwise.
+  DE or CMA-ES) against the current policy finds the body that hurts it most; or, with
+  ``morph_optimizer="vertices"``, :func:`sweep_vertices` runs every vertex of the box and the
+  ``morph_top`` worst are kept. The bodies found are kept in a :class:`BodyArchive` (the most
+  recent ``morph_archive``), and a reset draws from the archive with probability ``morph_share``,
+  from the box otherwise.
 
 The :class:`BodyRandomization` transform puts the drawn deltas into the reset TensorDict of the
 batched env, for the worlds being reset only (TorchRL's ``"_reset"`` mask), so the collector's
@@ -38,17 +40,51 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import Transform
 
-__all__ = ["MORPHS", "BodyArchive", "BodyRandomization", "BodySampler", "attack_config"]
+__all__ = [
+    "MAX_VERTICES",
+    "MORPHS",
+    "BodyArchive",
+    "BodyRandomization",
+    "BodySampler",
+    "attack_config",
+    "box_vertices",
+    "sweep_vertices",
+]
 
 #: the values of ``--morph``
 MORPHS = ("none", "uniform", "adversarial")
 DELTA_KEY = ("morph", "delta")
+#: the vertex sweeps enumerate the 2^D vertices of the box up to this many (D <= 12)
+MAX_VERTICES = 4096
+
+
+def box_vertices(dim: int) -> np.ndarray:
+    """The (2^dim, dim) sign patterns of the vertices of a box, in ``itertools.product`` order
+    (the first part varies slowest): ``eps * box_vertices(D)`` are the bodies with every part at
+    ``+-eps``."""
+    import itertools
+
+    if 2**dim > MAX_VERTICES:
+        raise ValueError(f"a box of {dim} parts has 2^{dim} vertices, more than the {MAX_VERTICES} enumerated")
+    return np.array(list(itertools.product([-1.0, 1.0], repeat=dim)))
+
+
+def sweep_vertices(evaluator, eps: float, episodes: int, seed: int, progress=None) -> tuple[np.ndarray, np.ndarray]:
+    """Every vertex of the ``eps`` box of ``evaluator``'s space, ``episodes`` episodes each on the
+    common seeds ``seed, seed + 1, ...`` (the same episodes for every vertex, so that the
+    vertices are compared on equal terms). Returns the signs (V, D) and the mean returns (V,)."""
+    signs = box_vertices(evaluator.space.dim)
+    seeds = (int(seed) + torch.arange(int(episodes))).expand(len(signs), int(episodes))
+    returns = evaluator.evaluate(torch.as_tensor(eps * signs), episodes, seeds=seeds, progress=progress)
+    return signs, returns["return"].mean(-1).numpy()
 
 
 class BodyArchive:
     """The most recent ``capacity`` adversarial bodies, with the attack's fitness and iteration.
     With ``mirror_names`` (the parts' names) every body added is followed by its mirror image
-    (right and left parts swapped, ``morphology.diagnostics.mirrored``) with the same fitness."""
+    (right and left parts swapped, ``morphology.diagnostics.mirrored``) with the same fitness.
+    A body already held (the same delta, as a vertex found again) is refreshed, not duplicated:
+    its old entry leaves and the new one joins as the most recent."""
 
     def __init__(self, capacity: int, mirror_names: list[str] | None = None):
         if isinstance(capacity, bool) or not isinstance(capacity, int) or capacity < 1:
@@ -67,6 +103,7 @@ class BodyArchive:
 
             deltas.append(mirrored(self.mirror_names, deltas[0]))
         for d in deltas:
+            self.entries = [e for e in self.entries if e["delta"] != d]
             self.entries.append({"delta": d, "fitness": float(fitness), "iteration": int(iteration)})
         del self.entries[: max(0, len(self.entries) - self.capacity)]
 

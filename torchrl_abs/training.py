@@ -601,12 +601,17 @@ def _attack_current_policy(cfg: PPOConfig, actor, archive: BodyArchive, iteratio
     t0 = time.perf_counter()
     actor.eval()
     try:
-        seeded = archive.strongest(cfg.morph_seed)
-        result = run_attack(attack_config(cfg, index, seeded), policy=actor)
+        if cfg.morph_optimizer == "vertices":
+            row = _sweep_current_policy(cfg, actor, archive, iteration, index)
+        else:
+            seeded = archive.strongest(cfg.morph_seed)
+            result = run_attack(attack_config(cfg, index, seeded), policy=actor)
     finally:
         actor.train()
         torch.set_rng_state(rng)
         torch.set_num_threads(1)
+    if cfg.morph_optimizer == "vertices":
+        return {**row, "morph/archive_size": len(archive), "time/attack": time.perf_counter() - t0}
     attacked = result.attacked_reward["mean"]
     archive.add(result.delta_best, attacked, iteration)  # with its mirror image under --morph-mirror
     return {
@@ -615,6 +620,44 @@ def _attack_current_policy(cfg: PPOConfig, actor, archive: BodyArchive, iteratio
         "morph/attack_reduction_percent": result.reduction_percent,
         "morph/archive_size": len(archive),
         "time/attack": time.perf_counter() - t0,
+    }
+
+
+#: episode seeds of the training's vertex sweeps (--morph-optimizer vertices): the k-th sweep plays
+#: seeds VERTEX_SWEEP_SEED + k * morph_episodes + (0 .. morph_episodes - 1), apart from the seeds
+#: of evaluate.py (20000+) and of robustness.py's vertex check (40000+, 50000+)
+VERTEX_SWEEP_SEED = 1_000_000
+
+
+def _sweep_current_policy(cfg: PPOConfig, actor, archive: BodyArchive, iteration: int, index: int) -> dict:
+    """``--morph-optimizer vertices``: every vertex of the box, ``morph_episodes`` episodes each on
+    this sweep's common seeds; the ``morph_top`` worst join the archive (worst last, so that it is
+    the most recent), each with its mirror image under ``--morph-mirror``."""
+    from torchrl_abs.morphology import BodyShapeSpace
+    from torchrl_abs.robust import sweep_vertices
+
+    episodes = 2 ** BodyShapeSpace(cfg.robot, cfg.morph_attack, cfg.morph_eps).dim * cfg.morph_episodes
+    evaluator = Evaluator(
+        cfg.robot,
+        actor,
+        attack=cfg.morph_attack,
+        eps=cfg.morph_eps,
+        num_worlds=min(256, episodes),
+        num_threads=cfg.threads or None,
+        max_episode_steps=cfg.max_episode_steps,
+    )
+    try:
+        seed = VERTEX_SWEEP_SEED + index * cfg.morph_episodes
+        signs, returns = sweep_vertices(evaluator, cfg.morph_eps, cfg.morph_episodes, seed)
+    finally:
+        evaluator.close()
+    order = np.argsort(returns, kind="stable")
+    for i in order[: cfg.morph_top][::-1]:
+        archive.add(cfg.morph_eps * signs[i], float(returns[i]), iteration)
+    return {
+        "morph/attack_return": float(returns[order[0]]),
+        "morph/vertex_mean": float(returns.mean()),
+        "morph/vertex_top_mean": float(returns[order[: cfg.morph_top]].mean()),
     }
 
 

@@ -44,8 +44,6 @@ LABELS = {
     "reference": "reference's adversarial body",
     "vertex": "worst vertex of the box",
 }
-#: the vertex check enumerates the 2^D vertices of the box up to this many
-MAX_VERTICES = 4096
 #: seeds of the vertex check's choice: apart from evaluate.py's (20000 + i), which the worst
 #: vertex is evaluated on afterwards
 VERTEX_SELECTION_SEED = 40_000
@@ -103,8 +101,6 @@ def _evaluate(policy: str, out: str, episodes: int, body: str | None, max_steps:
 def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, args) -> dict | None:
     """The vertex check (module docstring), cached in ``out`` like :func:`_evaluate`; ``None``
     when the box has more than :data:`MAX_VERTICES` vertices or ``--vertex-episodes`` is 0."""
-    import itertools
-
     import torch
 
     from torchrl_abs.cli import evaluate
@@ -112,6 +108,7 @@ def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, ar
     from torchrl_abs.io import write_json
     from torchrl_abs.morphology import BodyShapeSpace
     from torchrl_abs.policies import load_policy
+    from torchrl_abs.robust import MAX_VERTICES, sweep_vertices
 
     dim = BodyShapeSpace(robot, attack, eps).dim
     if args.vertex_episodes == 0 or 2**dim > MAX_VERTICES:
@@ -136,18 +133,15 @@ def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, ar
     from tqdm.auto import tqdm
 
     start = time.perf_counter()
-    signs = np.array(list(itertools.product([-1.0, 1.0], repeat=dim)))
     evaluator = Evaluator(
         robot, load_policy(policy, robot=robot), attack=attack, eps=eps, max_episode_steps=args.max_episode_steps
     )
     try:
         k = args.vertex_episodes
-        seeds = (VERTEX_SELECTION_SEED + torch.arange(k)).expand(len(signs), k)
-        with tqdm(total=len(signs) * k, desc=f"vertices of {os.path.basename(os.path.dirname(out))}") as bar:
-            chosen = evaluator.evaluate(
-                torch.as_tensor(eps * signs), k, seeds=seeds, progress=lambda n: bar.update(n - bar.n)
+        with tqdm(total=2**dim * k, desc=f"vertices of {os.path.basename(os.path.dirname(out))}") as bar:
+            signs, returns = sweep_vertices(
+                evaluator, eps, k, VERTEX_SELECTION_SEED, progress=lambda n: bar.update(n - bar.n)
             )
-        returns = chosen["return"].mean(-1).numpy()
         # the few worst, again on M episodes of other seeds: a 2-episode mean picks the unlucky
         # vertex of a policy that falls now and then as readily as the one that always falls
         top = np.argsort(returns, kind="stable")[: args.vertex_top]
