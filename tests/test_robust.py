@@ -648,3 +648,33 @@ def test_adversarial_training_attacks_a_body_observing_policy(tmp_path):
     ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
     assert [e["iteration"] for e in ckpt["morph"]["archive"]["entries"]] == [1, 2]
     assert load_policy(os.path.join(out, "policy.pt")).policy_spec.body_observation == ("length", 0.05)
+
+
+def test_shipped_robust_policies_are_the_measured_runs():
+    """walker2d-robust, -blind and -v1 are the files of the training runs the results page measured
+    (observer-1, adversarial-4, adversarial-0), and the attack measured on the first robust policy
+    names it as walker2d-robust-v1 with that file's digest."""
+    from torchrl_abs.policies import policy_digest, shipped_policies
+
+    shipped = shipped_policies()
+    if "walker2d-robust" not in shipped:
+        pytest.skip("no shipped robust policies")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    runs = {
+        "walker2d-robust": "ppo-walker2d-observer-1",
+        "walker2d-robust-blind": "ppo-walker2d-adversarial-4",
+        "walker2d-robust-v1": "ppo-walker2d-adversarial-0",
+    }
+    if not os.path.isdir(os.path.join(root, "training", runs["walker2d-robust"])):
+        pytest.skip("training/ is not part of this checkout")
+    for name, run in runs.items():
+        assert policy_digest(shipped[name]) == policy_digest(os.path.join(root, "training", run, "policy.pt")), name
+    assert load_policy("walker2d-robust").policy_spec.body_observation == ("length", 0.05)
+    assert load_policy("walker2d-robust-blind").policy_spec.body_observation is None
+    assert load_policy("walker2d-robust-v1").policy_spec.body_observation is None
+    attack = os.path.join(root, "results", "robust-walker2d", "adversarial", "length-eps0.05-from-vanilla")
+    if os.path.isdir(attack):
+        for name in ("config.json", "result.json"):
+            recorded = json.load(open(os.path.join(attack, name)))
+            assert recorded["policy"] == "walker2d-robust-v1"
+            assert recorded["policy_sha256"] == policy_digest(shipped["walker2d-robust-v1"])
