@@ -379,28 +379,34 @@ def markdown_table(summary: dict) -> str:
 
 
 def plot(path: str, summary: dict) -> None:
+    """One panel per eps, one above the other (the policies side by side read best on one wide
+    axis), with a dotted mark at half of each policy's clean return (the robustness target)."""
     from torchrl_abs.report import pyplot
 
     plt = pyplot()
     eps_values = sorted({r["eps"] for r in summary["rows"]})
     policies = max(len([r for r in summary["rows"] if r["eps"] == eps]) for eps in eps_values)
-    fig_width = max(5.5, 1.1 * policies + 1.5) * len(eps_values)  # a panel widens with its policies
-    fig, axes = plt.subplots(1, len(eps_values), figsize=(fig_width, 4), squeeze=False)
-    for ax, eps in zip(axes[0], eps_values, strict=True):
+    fig_width = max(7.0, 1.2 * policies + 1.5)  # a panel widens with its policies
+    fig, axes = plt.subplots(len(eps_values), 1, figsize=(fig_width, 3.4 * len(eps_values) + 0.6), squeeze=False)
+    for ax, eps in zip(axes[:, 0], eps_values, strict=True):
         rows = [r for r in summary["rows"] if r["eps"] == eps]
         x = np.arange(len(rows))
         width = 0.8 / len(KINDS)
         for k, kind in enumerate(KINDS):
             heights = [np.nan if r.get(kind) is None else r[kind] for r in rows]  # no vertex check: no bar
             ax.bar(x + (k - (len(KINDS) - 1) / 2) * width, heights, width, label=LABELS[kind])
+        half = [0.5 * r["clean"] for r in rows]
+        ax.hlines(half, x - 0.42, x + 0.42, colors="black", linestyles=":", linewidth=1.2, label="half of clean")
         ax.set_xticks(x, [r["policy"] for r in rows])
+        ax.set_xlim(-0.6, max(len(rows), policies) - 0.4)  # the same bar width in every panel
         ax.set_title(f"{summary['robot']}, {summary['attack']}, ε = {eps:g}")
         ax.set_ylabel("episode return")
         ax.grid(axis="y", alpha=0.3)
     handles, labels = axes[0][0].get_legend_handles_labels()
-    ncol = len(KINDS) if fig_width >= 9 else 2  # the legend fits the figure's width
+    ncol = len(handles) if fig_width >= 11 else 3  # the legend fits the figure's width
+    rows_of_legend = -(-len(handles) // ncol)
     fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=9, frameon=False)
-    fig.tight_layout(rect=(0, 0.08 if ncol == len(KINDS) else 0.14, 1, 1))  # room for the legend below
+    fig.tight_layout(rect=(0, 0.035 * rows_of_legend * 2 / len(eps_values), 1, 1))  # room for the legend below
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
 
