@@ -592,34 +592,36 @@ def make_sampler(cfg: PPOConfig) -> BodySampler | None:
 
 
 def _attack_current_policy(cfg: PPOConfig, actor, archive: BodyArchive, iteration: int) -> dict:
-    """Attack the current policy with the ``morph_*`` budget; its best body joins the archive.
-    The training's torch RNG is left as it was (the attack draws its own)."""
-    from torchrl_abs.attack import run_attack
-
+    """Attack the current policy with the ``morph_*`` budget (DE/CMA-ES, or the vertex sweep); the
+    bodies found join the archive. The training's torch RNG is left as it was (the attack draws
+    its own)."""
     index = iteration // cfg.morph_every
+    search = _sweep_current_policy if cfg.morph_optimizer == "vertices" else _search_current_policy
     rng = torch.get_rng_state()
     t0 = time.perf_counter()
     actor.eval()
     try:
-        if cfg.morph_optimizer == "vertices":
-            row = _sweep_current_policy(cfg, actor, archive, iteration, index)
-        else:
-            seeded = archive.strongest(cfg.morph_seed)
-            result = run_attack(attack_config(cfg, index, seeded), policy=actor)
+        row = search(cfg, actor, archive, iteration, index)
     finally:
         actor.train()
         torch.set_rng_state(rng)
         torch.set_num_threads(1)
-    if cfg.morph_optimizer == "vertices":
-        return {**row, "morph/archive_size": len(archive), "time/attack": time.perf_counter() - t0}
+    return {**row, "morph/archive_size": len(archive), "time/attack": time.perf_counter() - t0}
+
+
+def _search_current_policy(cfg: PPOConfig, actor, archive: BodyArchive, iteration: int, index: int) -> dict:
+    """``--morph-optimizer de|cmaes``: one small attack (:func:`~torchrl_abs.attack.run_attack`)
+    from the ``morph_seed`` strongest archived bodies; its best body joins the archive (with its
+    mirror image under ``--morph-mirror``)."""
+    from torchrl_abs.attack import run_attack
+
+    result = run_attack(attack_config(cfg, index, archive.strongest(cfg.morph_seed)), policy=actor)
     attacked = result.attacked_reward["mean"]
-    archive.add(result.delta_best, attacked, iteration)  # with its mirror image under --morph-mirror
+    archive.add(result.delta_best, attacked, iteration)
     return {
         "morph/attack_clean": result.clean_reward["mean"],
         "morph/attack_return": attacked,
         "morph/attack_reduction_percent": result.reduction_percent,
-        "morph/archive_size": len(archive),
-        "time/attack": time.perf_counter() - t0,
     }
 
 
