@@ -63,9 +63,15 @@ def test_attack_writes_the_run_folder(policy_file, tmp_path):
     for key in ("clean_reward", "attacked_reward", "random_reward"):
         lo, hi = result[key]["ci95"]
         assert lo <= result[key]["mean"] <= hi
-    assert result["budget"]["generations"] == 3 and result["budget"]["episodes"] == (5 + 3 * 10) * 3
+    budget = result["budget"]
+    assert budget["strategy"] == "corners" and budget["limit_episodes"] == (5 + 3 * 10) * 3
+    stages = budget["stages"]
+    assert budget["episodes"] == stages["vertices"]["episodes"] + stages["search"]["episodes"] <= (5 + 3 * 10) * 3
+    assert stages["search"]["episodes"] == (5 + budget["generations"] * 10) * 3
     history = (out / "history.csv").read_text().splitlines()
-    assert len(history) == 1 + 4  # header, initial population, 3 generations
+    # header, the vertex stage, DE's initial population, its generations
+    assert len(history) == 1 + 1 + 1 + budget["generations"]
+    assert history[1].startswith("vertices,-1,")
     assert "right thigh" in (out / "table.md").read_text()
     import gymnasium
 
@@ -79,7 +85,10 @@ def test_baselines_run_with_the_same_cli(policy_file, tmp_path, optimizer):
     out = tmp_path / optimizer
     assert _recipe().main(_tiny(policy_file, out, "--optimizer", optimizer)) == 0
     result = json.loads((out / "result.json").read_text())
-    assert result["optimizer"] == optimizer and result["budget"]["episodes"] == 3 * 5 * 3
+    budget = result["budget"]
+    assert result["optimizer"] == optimizer and budget["limit_episodes"] == 3 * 5 * 3
+    assert budget["episodes"] == budget["stages"]["vertices"]["episodes"] + 5 * 3 * budget["generations"]
+    assert budget["episodes"] <= 3 * 5 * 3 and budget["generations"] >= 1
 
 
 @pytest.mark.parametrize(

@@ -21,7 +21,11 @@ def test_run_attack_from_python_in_a_few_lines(policy_file, tmp_path):
     config = AttackConfig(robot="walker2d", policy=str(policy_file), eps=0.1, **TINY)
     result = run_attack(config, out=tmp_path / "run", on_generation=seen.append)
     assert isinstance(result, AttackResult)
-    assert [row["generation"] for row in seen] == [0, 1, 2]
+    # the default strategy: the vertex stage (generation -1), DE's initial population, its generations
+    plan = config.resolved().plan(7)
+    assert plan.vertices > 0 and seen[0]["stage"] == "vertices"
+    assert [row["generation"] for row in seen] == [-1, *range(plan.generations + 1)]
+    assert result.budget["episodes"] == seen[-1]["episodes"] <= result.budget["limit_episodes"] == 3 * (5 + 2 * 10)
     assert len(result.delta_best) == 7 and max(abs(d) for d in result.delta_best) <= 0.1
     on_disk = json.loads((tmp_path / "run" / "result.json").read_text())
     assert on_disk == json.loads(json.dumps(result.to_dict()))

@@ -40,6 +40,8 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import Transform
 
+from torchrl_abs.attack.vertices import MAX_VERTICES, box_vertices
+
 __all__ = [
     "MAX_VERTICES",
     "MORPHS",
@@ -54,19 +56,6 @@ __all__ = [
 #: the values of ``--morph``
 MORPHS = ("none", "uniform", "adversarial")
 DELTA_KEY = ("morph", "delta")
-#: the vertex sweeps enumerate the 2^D vertices of the box up to this many (D <= 12)
-MAX_VERTICES = 4096
-
-
-def box_vertices(dim: int) -> np.ndarray:
-    """The (2^dim, dim) sign patterns of the vertices of a box, in ``itertools.product`` order
-    (the first part varies slowest): ``eps * box_vertices(D)`` are the bodies with every part at
-    ``+-eps``."""
-    import itertools
-
-    if 2**dim > MAX_VERTICES:
-        raise ValueError(f"a box of {dim} parts has 2^{dim} vertices, more than the {MAX_VERTICES} enumerated")
-    return np.array(list(itertools.product([-1.0, 1.0], repeat=dim)))
 
 
 def sweep_vertices(evaluator, eps: float, episodes: int, seed: int, progress=None) -> tuple[np.ndarray, np.ndarray]:

@@ -28,9 +28,11 @@ __all__ = [
     "MAX_SEED",
     "PRESETS",
     "SEARCH_SEED_BASE",
+    "STRATEGIES",
     "TARGETS",
     "VALIDATION_SEED_BASE",
     "AttackConfig",
+    "SearchPlan",
 ]
 
 #: what a preset sets (None: the robot's paper population, see ``Robot.paper_pop_size``)
@@ -39,6 +41,10 @@ PRESETS: dict[str, dict[str, int | None]] = {
     "paper": {"pop_size": None, "generations": 100, "episodes": 50, "repeats": 100},
 }
 BOUNDS = ("resample", "clip")
+#: how the search spends its budget: "corners" (the default) looks at the vertices of the box first,
+#: then runs the optimiser seeded from the strongest of them; "paper" is Algorithm 1 alone, as
+#: published (uniform initial population, every episode to DE)
+STRATEGIES = ("corners", "paper")
 TARGETS = ("reevaluate", "cached")
 BACKENDS = ("local", "ray")
 ENVS = ("batched", "serial", "parallel")
@@ -87,6 +93,23 @@ class AttackConfig:
     eps: float = field(default=0.05, metadata=_help("bound of ||delta||_inf, in (0, 1)"))
     preset: str = field(default="quick", metadata=_help("quick (minutes) or paper (NP 14/26/38, G 100, M 50, R 100)"))
     optimizer: str = field(default="de", metadata=_help("de (Algorithm 1), cmaes or random"))
+    strategy: str = field(
+        default="corners",
+        metadata=_help(
+            "corners: a vertex stage (every part at +-eps: all 2^D vertices, or a structured sample) takes "
+            "vertex-share of the budget, then the optimiser starts from the strongest vertices; paper: "
+            "Algorithm 1 alone, every episode to the optimiser"
+        ),
+    )
+    vertex_share: float = field(
+        default=0.5, metadata=_help("corners: share of the search's episode budget for the vertex stage, in (0, 1)")
+    )
+    vertex_episodes: int | None = field(
+        default=None,
+        metadata=_help(
+            "corners: episodes per vertex, 1 to M (default: as many as the share allows for every vertex, at most M)"
+        ),
+    )
     pop_size: int | None = field(default=None, metadata=_help("NP, candidates per generation (>= 4)"))
     generations: int | None = field(default=None, metadata=_help("generations after the initial population (>= 1)"))
     episodes: int | None = field(default=None, metadata=_help("M, episodes per fitness (>= 1)"))
@@ -151,6 +174,9 @@ class AttackConfig:
         values = dict(data)
         values.setdefault("select_top", 0)
         values.setdefault("select_episodes", 0)
+        values.setdefault("strategy", "paper")  # runs older than the vertex stage ran Algorithm 1 alone
+        if values["strategy"] == "paper":
+            values.setdefault("vertex_episodes", 0)
         values["register"] = tuple(values.get("register", ()))
         values["init_bodies"] = tuple(tuple(float(x) for x in b) for b in values.get("init_bodies", ()))
         m = values.get("mutation", (0.5, 1.0))
@@ -163,8 +189,33 @@ class AttackConfig:
     # ------------------------------------------------------------------ derived
     @property
     def rounds(self) -> int:
-        """ask/tell rounds of the search: DE evaluates its initial population first."""
+        """ask/tell rounds of Algorithm 1 with this budget: DE evaluates its initial population
+        first (the rounds of ``strategy="paper"``; ``plan(dim).rounds`` is what a run does)."""
         return self.generations + (1 if self.optimizer == "de" else 0)
+
+    @property
+    def episode_budget(self) -> int:
+        """The search's episode budget: what Algorithm 1 spends with NP, G and M (every strategy
+        stays within it; the held-out selection and the final evaluation come on top)."""
+        init = self.pop_size if self.optimizer == "de" else 0
+        return self.episodes * (init + self.generations * self.candidates_per_round())
+
+    def plan(self, dim: int) -> SearchPlan:
+        """How the search spends :attr:`episode_budget` on a box of ``dim`` parts (resolved config)."""
+        M, budget = self.episodes, self.episode_budget
+        if self.strategy == "paper":
+            return SearchPlan(budget, 0, 0, self.generations, self.rounds)
+        total_vertices = 2**dim if dim <= 62 else 2**62
+        init = self.pop_size * M if self.optimizer == "de" else 0
+        per_generation = self.candidates_per_round() * M
+        # the vertex stage's share, leaving the optimiser at least one generation where it can
+        share = min(int(self.vertex_share * budget), max(0, budget - init - per_generation))
+        each = self.vertex_episodes or max(1, min(M, share // total_vertices))
+        count = int(min(total_vertices, max(2, share // each)))
+        left = budget - count * each - init
+        generations = max(0 if self.optimizer == "de" else 1, left // per_generation)
+        rounds = 1 + generations + (1 if self.optimizer == "de" else 0)
+        return SearchPlan(budget, count, each, generations, rounds)
 
     @property
     def de_kwargs(self) -> dict:
@@ -213,6 +264,11 @@ class AttackConfig:
             raise ValueError(f"bounds must be one of {list(BOUNDS)}, got {self.bounds!r}")
         if self.init not in INITS:
             raise ValueError(f"init must be one of {list(INITS)}, got {self.init!r}")
+        if self.strategy not in STRATEGIES:
+            raise ValueError(f"strategy must be one of {list(STRATEGIES)}, got {self.strategy!r}")
+        _check_real("vertex_share", self.vertex_share, lo=0.0, hi=1.0, open_lo=True, open_hi=True)
+        if self.strategy == "paper" and self.vertex_episodes:
+            raise ValueError("vertex-episodes sets the vertex stage of strategy 'corners': strategy 'paper' has none")
         if self.init != "uniform" and self.optimizer != "de":
             raise ValueError(f"init {self.init!r} sets DE's initial population: use it with optimizer 'de'")
         if self.backend not in BACKENDS:
@@ -260,6 +316,15 @@ class AttackConfig:
         m_val = 2 * cfg.episodes if cfg.select_episodes is None else cfg.select_episodes
         _check_int("select_episodes", m_val, lo=1 if k else 0, hi=10**7)
         cfg = cfg.replace(select_top=k, select_episodes=m_val if k else 0)
+        if cfg.strategy == "paper":
+            cfg = cfg.replace(vertex_episodes=0)
+        else:
+            if cfg.vertex_episodes is not None:
+                _check_int("vertex_episodes", cfg.vertex_episodes, lo=1, hi=cfg.episodes)
+            from torchrl_abs.morphology import BodyShapeSpace
+
+            plan = cfg.plan(BodyShapeSpace(cfg.robot, cfg.attack, cfg.eps).dim)
+            cfg = cfg.replace(vertex_episodes=plan.vertex_episodes)
         cfg._check_init_bodies()
         cfg._check_seed_streams()
         cfg._check_memory()
@@ -311,10 +376,12 @@ class AttackConfig:
 
     def _check_seed_streams(self) -> None:
         per_round = self.episodes * (1 if self.crn else self.candidates_per_round())
-        search_end = SEARCH_SEED_BASE + self.seed * SEED_STRIDE + self.rounds * per_round
+        # strategy "corners": the vertex stage takes round 0's seeds, the optimiser's rounds follow
+        rounds = self.rounds + (1 if self.strategy != "paper" else 0)
+        search_end = SEARCH_SEED_BASE + self.seed * SEED_STRIDE + rounds * per_round
         if search_end > FINAL_SEED_BASE:
             raise ValueError(
-                f"the search needs {self.rounds * per_round} episode seeds from seed {self.seed}: more than its "
+                f"the search needs {rounds * per_round} episode seeds from seed {self.seed}: more than its "
                 f"stream holds; lower generations, episodes or seed, or keep crn on"
             )
         if self.repeats * self.episodes > VALIDATION_SEED_BASE - FINAL_SEED_BASE:
@@ -326,6 +393,29 @@ class AttackConfig:
 
         # the same figure as the Evaluator's own check: it is built with all the worlds asked for
         check_memory(self.worlds, self.max_episode_steps, body_model(self.robot).model.nu)
+
+
+@dataclass(frozen=True)
+class SearchPlan:
+    """How a search spends its episode budget (:meth:`AttackConfig.plan`).
+
+    Attributes:
+        budget: the episode budget (Algorithm 1's NP, G, M).
+        vertices: vertices of the box evaluated first (0: no vertex stage).
+        vertex_episodes: episodes per vertex, on common seeds.
+        generations: the optimiser's generations after its initial population.
+        rounds: ask/tell rounds in all (the vertex stage is one).
+    """
+
+    budget: int
+    vertices: int
+    vertex_episodes: int
+    generations: int
+    rounds: int
+
+    @property
+    def vertex_stage_episodes(self) -> int:
+        return self.vertices * self.vertex_episodes
 
 
 def _first(*values):

@@ -38,6 +38,7 @@ from torchrl_abs.attack.config import (
     AttackConfig,
 )
 from torchrl_abs.attack.selection import Archive, select_heldout
+from torchrl_abs.attack.vertices import vertex_sample
 from torchrl_abs.evaluation import Evaluator, confidence_interval
 from torchrl_abs.io import RunFolder, provenance, write_json
 from torchrl_abs.morphology import BodyShapeSpace, asymmetry, com_shift
@@ -207,7 +208,8 @@ def _progress_bars(enabled: bool) -> Progress | None:
 
     bars: dict[str, Any] = {}
     labels = {
-        "search": ("search (initial population + generations)", "gen"),
+        "search": ("search (vertex stage, initial population, generations)", "round"),
+        "vertices": ("vertex stage", "ep"),
         "selection": ("held-out selection", "ep"),
         "final": ("final evaluation (clean, attacked, random)", "ep"),
         "render": ("pictures and animation", "step"),
@@ -343,22 +345,74 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
     own_evaluator = evaluator is None
     evaluator = make_evaluator(cfg, policy) if own_evaluator else evaluator
     try:
-        opt = make_optimizer(cfg.optimizer, space.dim, cfg.eps, cfg.pop_size, seed=cfg.seed, **cfg.de_kwargs)
+        plan = cfg.plan(space.dim)
         archive = Archive(space.dim)
         history, episodes_done, steps_done, wall, step = [], 0, 0, 0.0, 0
+        vertices = None  # the vertex stage's {"delta", "fitness", "episodes", "steps", "seconds"}
         if state is not None:
-            opt.load_state_dict(state["optimizer"])
             history, step = list(state["history"]), int(state["step"])
             episodes_done, steps_done, wall = int(state["episodes"]), int(state["steps"]), float(state["wall"])
             if "archive" in state:
                 archive.load_state_dict(state["archive"])
-
-        # ---- search
-        offset = 1 if cfg.optimizer == "de" else 0  # DE's round 0 is its initial population
+            vertices = state.get("vertices")
         t0 = time.perf_counter() - wall
         if report:
-            report("search", step, cfg.rounds)
-        while step < cfg.rounds:
+            report("search", step, plan.rounds)
+
+        # ---- the vertex stage (strategy "corners"): corners of the box on common seeds
+        if plan.vertices and vertices is None:
+            signs = vertex_sample(space.names, plan.vertices, seed=cfg.seed)
+            deltas = torch.as_tensor(cfg.eps * signs)
+            ve = plan.vertex_episodes
+            # common seeds, round 0 of the search stream: every vertex plays the same episodes
+            seeds = (episode_seeds(cfg, 0, 1)[0, 0] + torch.arange(ve)).expand(len(deltas), ve).clone()
+            total = len(deltas) * ve
+            cb = (lambda n: report("vertices", n, total)) if report else None
+            steps_before = evaluator.steps_simulated
+            t_v = time.perf_counter()
+            result = evaluator.evaluate(deltas, ve, seeds=seeds, progress=cb)
+            fitness = result["return"].mean(-1).to(torch.float64)
+            archive.add(deltas, fitness)
+            step = 1
+            episodes_done += result.numel()
+            steps_done += evaluator.steps_simulated - steps_before
+            wall = time.perf_counter() - t0
+            vertices = {
+                "delta": deltas,
+                "fitness": fitness,
+                "episodes": int(result.numel()),
+                "steps": int(evaluator.steps_simulated - steps_before),
+                "seconds": time.perf_counter() - t_v,
+            }
+            best = int(torch.argmin(fitness))
+            row = {
+                "stage": "vertices",
+                "generation": -1,
+                "best": float(fitness[best]),
+                "mean": float(fitness.mean()),
+                "std": float(fitness.std()) if len(fitness) > 1 else 0.0,
+                "candidates_mean": float(fitness.mean()),
+                "fall_rate": float(result["fell"].double().mean()),
+                "episodes": episodes_done,
+                "env_steps": steps_done,
+                "wall_time_s": round(wall, 3),
+            }
+            history.append(row)
+            _checkpoint(folder, None, archive, history, step, episodes_done, steps_done, wall, vertices)
+            if on_generation is not None:
+                on_generation({**row, "best_delta": deltas[best].tolist()})
+            if report:
+                report("search", step, plan.rounds)
+
+        # ---- the optimiser (Algorithm 1 for DE), started from the strongest vertices
+        opt = make_optimizer(
+            cfg.optimizer, space.dim, cfg.eps, cfg.pop_size, seed=cfg.seed, **_seeded_kwargs(cfg, vertices)
+        )
+        if state is not None and state.get("optimizer") is not None:
+            opt.load_state_dict(state["optimizer"])
+        first = 1 if plan.vertices else 0  # the optimiser's rounds come after the vertex stage
+        offset = first + (1 if cfg.optimizer == "de" else 0)  # DE's first round is its initial population
+        while step < plan.rounds:
             cand = opt.ask()
             seeds = episode_seeds(cfg, step, len(cand))
             steps_before = evaluator.steps_simulated
@@ -371,9 +425,12 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
             steps_done += evaluator.steps_simulated - steps_before
             wall = time.perf_counter() - t0
             pop_fit = getattr(opt, "fitness", fitness).to(torch.float64)
+            best = opt.best_fitness
+            if vertices is not None:  # the best so far over every stage
+                best = min(best, float(vertices["fitness"].min()))
             row = {
                 "generation": step - offset,
-                "best": opt.best_fitness,
+                "best": best,
                 "mean": float(pop_fit.mean()),
                 "std": float(pop_fit.std()) if len(pop_fit) > 1 else 0.0,
                 "candidates_mean": float(fitness.mean()),
@@ -382,31 +439,21 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
                 "env_steps": steps_done,
                 "wall_time_s": round(wall, 3),
             }
+            if plan.vertices:
+                row = {"stage": "search", **row}
             history.append(row)
-            if folder is not None:
-                folder.save_state(
-                    "state.pt",
-                    {
-                        "optimizer": opt.state_dict(),
-                        "archive": archive.state_dict(),
-                        "history": history,
-                        "step": step,
-                        "episodes": episodes_done,
-                        "steps": steps_done,
-                        "wall": wall,
-                    },
-                )
-                from torchrl_abs.report import write_history_csv
-
-                write_history_csv(folder.path("history.csv"), history)
+            _checkpoint(folder, opt, archive, history, step, episodes_done, steps_done, wall, vertices)
             if on_generation is not None:  # the row, plus the optimiser's current best body
                 on_generation({**row, "best_delta": opt.best_delta.tolist()})
             if report:
-                report("search", step, cfg.rounds)
+                report("search", step, plan.rounds)
         search_wall = wall
 
-        # ---- held-out selection among the best distinct bodies
-        search_best = opt.best_delta.to(torch.float64)
+        # ---- held-out selection among the best distinct bodies of every stage
+        search_best, search_best_fitness = opt.best_delta.to(torch.float64), opt.best_fitness
+        if vertices is not None and float(vertices["fitness"].min()) < search_best_fitness:
+            i = int(torch.argmin(vertices["fitness"]))
+            search_best, search_best_fitness = vertices["delta"][i].to(torch.float64), float(vertices["fitness"][i])
         t_sel = time.perf_counter()
         if cfg.select_top > 0 and len(archive) > 0:
             k = min(cfg.select_top, len(archive))
@@ -471,7 +518,7 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
             parts=names,
             delta_best=delta_best.tolist(),
             delta_best_percent={n: round(100 * float(x), 3) for n, x in zip(names, delta_best, strict=True)},
-            search_best_fitness=opt.best_fitness,
+            search_best_fitness=search_best_fitness,
             clean_reward=summary["clean"],
             attacked_reward=summary["attacked"],
             random_reward=summary["random"],
@@ -480,13 +527,7 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
             selection=selection,
             diagnostics=diagnostics,
             evaluation={"repeats": R, "episodes_per_repeat": M, "seconds": eval_wall},
-            budget={
-                "generations": cfg.generations,
-                "pop_size": cfg.pop_size,
-                "episodes": episodes_done,
-                "env_steps": steps_done,
-                "seconds": search_wall,
-            },
+            budget=_budget(cfg, plan, vertices, episodes_done, steps_done, search_wall, selection, R, M),
             policy=cfg.policy,
             policy_sha256=cfg.policy_sha256,
             policy_info=as_policy(policy, deterministic=cfg.deterministic).describe(),
@@ -499,6 +540,78 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
     finally:
         if own_evaluator:
             evaluator.close()
+
+
+def _seeded_kwargs(cfg: AttackConfig, vertices: dict | None) -> dict:
+    """The optimiser's keyword arguments; after a vertex stage, its start at the strongest
+    vertices: DE's initial population takes the best ``NP // 2`` (after any ``init_bodies``), the
+    rest uniform; CMA-ES starts its mean at the best one; random search needs no start."""
+    kwargs = dict(cfg.de_kwargs)
+    if vertices is None:
+        return kwargs
+    order = torch.argsort(vertices["fitness"], stable=True)
+    if cfg.optimizer == "de":
+        known = [list(b) for b in cfg.init_bodies]
+        room = max(0, min(cfg.pop_size // 2, cfg.pop_size - len(known)))
+        kwargs["init_population"] = known + vertices["delta"][order[:room]].tolist()
+    elif cfg.optimizer == "cmaes":
+        kwargs["x0"] = vertices["delta"][order[0]].tolist()
+    return kwargs
+
+
+def _checkpoint(folder, opt, archive, history, step, episodes, steps, wall, vertices) -> None:
+    """state.pt after every round (plain tensors and numbers: ``weights_only`` loads it) and history.csv."""
+    if folder is None:
+        return
+    state = {
+        "optimizer": None if opt is None else opt.state_dict(),
+        "archive": archive.state_dict(),
+        "history": history,
+        "step": step,
+        "episodes": episodes,
+        "steps": steps,
+        "wall": wall,
+    }
+    if vertices is not None:
+        state["vertices"] = vertices
+    folder.save_state("state.pt", state)
+    from torchrl_abs.report import write_history_csv
+
+    write_history_csv(folder.path("history.csv"), history)
+
+
+def _budget(cfg, plan, vertices, episodes, steps, seconds, selection, repeats, m) -> dict:
+    """What the run spent: the search (every stage's episodes, within ``limit_episodes``), then the
+    held-out selection and the final evaluation on top, stage by stage."""
+    stages = {}
+    if vertices is not None:
+        stages["vertices"] = {
+            "bodies": len(vertices["delta"]),
+            "episodes_each": plan.vertex_episodes,
+            "episodes": vertices["episodes"],
+            "env_steps": vertices["steps"],
+            "seconds": vertices["seconds"],
+        }
+    stages["search"] = {
+        "optimizer": cfg.optimizer,
+        "generations": plan.generations,
+        "episodes": episodes - (vertices["episodes"] if vertices is not None else 0),
+    }
+    stages["selection"] = {"episodes": selection.get("top", 0) * selection.get("episodes", 0)}
+    stages["final"] = {"episodes": 3 * repeats * m + (repeats * m if "search_best_reward" in selection else 0)}
+    out = {
+        "strategy": cfg.strategy,
+        "generations": plan.generations,
+        "pop_size": cfg.pop_size,
+        "episodes": episodes,
+        "limit_episodes": plan.budget,
+        "env_steps": steps,
+        "seconds": seconds,
+    }
+    if cfg.strategy != "paper":
+        out["stages"] = stages
+        out["total_episodes"] = sum(s["episodes"] for s in stages.values())
+    return out
 
 
 def _in_archive(archive: Archive, delta: torch.Tensor) -> bool:

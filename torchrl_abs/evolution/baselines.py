@@ -87,15 +87,20 @@ class RandomSearch(_Tracker):
 
 
 class CMAES(_Tracker):
-    """Bounded CMA-ES from ``cma`` (starts at delta = 0 with sigma0 = ``sigma0_frac * eps``)."""
+    """Bounded CMA-ES from ``cma`` (starts at ``x0``, by default delta = 0, with sigma0 =
+    ``sigma0_frac * eps``; an ``x0`` on the box's face, such as a vertex, is moved a hair inside)."""
 
-    def __init__(self, dim: int, eps: float, pop_size: int, *, seed: int = 0, sigma0_frac: float = 0.3):
+    def __init__(self, dim: int, eps: float, pop_size: int, *, seed: int = 0, sigma0_frac: float = 0.3, x0=None):
         try:
             import cma
         except ImportError:
             raise ImportError("CMA-ES needs the 'cma' package: pip install cma") from None
         self._init_tracking(dim, eps, pop_size)
         self._seed, self._sigma0 = int(seed), float(sigma0_frac) * self.eps
+        self._x0 = np.zeros(self.dim) if x0 is None else np.asarray(x0, dtype=np.float64).reshape(-1)
+        if self._x0.shape != (self.dim,) or not np.isfinite(self._x0).all():
+            raise ValueError(f"x0 must be {self.dim} finite values, got {x0!r}")
+        self._x0 = np.clip(self._x0, -self.eps * (1 - 1e-6), self.eps * (1 - 1e-6))
         self._cma = cma
         self._history: list[tuple[torch.Tensor, torch.Tensor]] = []
         self._es = self._new_es()
@@ -109,7 +114,7 @@ class CMAES(_Tracker):
             "randn": lambda *shape: rng.standard_normal(shape),
             "verbose": -9,
         }
-        return self._cma.CMAEvolutionStrategy(np.zeros(self.dim), self._sigma0, opts)
+        return self._cma.CMAEvolutionStrategy(self._x0.copy(), self._sigma0, opts)
 
     def ask(self) -> TensorDict:
         if self._pending is None:
