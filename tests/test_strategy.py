@@ -141,6 +141,7 @@ def test_a_run_stopped_after_the_vertex_stage_resumes_to_the_same_result(policy_
     assert resumed.delta_best == full.delta_best
     assert resumed.attacked_reward == full.attacked_reward
     assert resumed.budget["episodes"] == full.budget["episodes"]
+
     def rows(run):  # every column but the wall time
         return [line.rsplit(",", 1)[0] for line in (tmp_path / run / "history.csv").read_text().splitlines()]
 

@@ -97,6 +97,13 @@ def make_parser() -> argparse.ArgumentParser:
         "--out", type=str, help="run folder (default: runs/attack-<robot>-<attack>-<eps>-<optimizer>-<seed>)"
     )
     p.add_argument(
+        "--from-config",
+        type=str,
+        metavar="CONFIG",
+        help="start from the settings of an earlier run (its config.json or run folder), then apply the flags "
+        "given; e.g. rerun a folder with --strategy corners (default: the defaults above)",
+    )
+    p.add_argument(
         "--resume",
         type=str,
         metavar="DIR",
@@ -107,16 +114,34 @@ def make_parser() -> argparse.ArgumentParser:
 
 def config_from_args(args: argparse.Namespace) -> AttackConfig:
     """The (unresolved) config of the given flags; the rest keeps the dataclass defaults."""
-    values = {k: v for k, v in vars(args).items() if k not in ("out", "resume")}
+    values = {k: v for k, v in vars(args).items() if k not in ("out", "resume", "from_config")}
     if "mutation" in values:
         values["mutation"] = tuple(values["mutation"])
     if "register" in values:
         values["register"] = tuple(values["register"])
+    base = read_config(args.from_config) if getattr(args, "from_config", None) else None
     if "init_bodies" in values:
-        defaults = AttackConfig()
+        defaults = base or AttackConfig()
         robot, attack = values.get("robot", defaults.robot), values.get("attack", defaults.attack)
         values["init_bodies"] = tuple(read_body(path, robot, attack) for path in values["init_bodies"])
+    if base is not None:
+        if "init_bodies" not in vars(args):
+            values["init_bodies"] = base.init_bodies
+        return base.replace(policy_sha256=None, **values)
     return AttackConfig(**values)
+
+
+def read_config(path: str) -> AttackConfig:
+    """An earlier attack's config (its ``config.json`` or its run folder); ValueError naming the file."""
+    import json
+
+    file = os.path.join(path, "config.json") if os.path.isdir(path) else path
+    try:
+        with open(file) as f:
+            data = json.load(f)
+        return AttackConfig.from_dict(data)
+    except (OSError, json.JSONDecodeError, TypeError, ValueError) as e:
+        raise ValueError(f"from-config: {file} is not an attack's config.json ({e})") from None
 
 
 def read_body(path: str, robot: str, attack: str) -> tuple[float, ...]:
