@@ -409,6 +409,7 @@ def test_bad_morph_settings_are_rejected(argv, message, capsys, tmp_path):
 # ---------------------------------------------------------------- recipes/robustness.py
 TINY_PROTOCOL = ["--pop-size", "4", "--generations", "1", "--episodes", "2", "--repeats", "2"]
 TINY_PROTOCOL += ["--clean-episodes", "3", "--body-episodes", "3", "--max-episode-steps", "40"]
+TINY_PROTOCOL += ["--certify-bodies", "5", "--certify-episodes", "1", "--transfer-episodes", "2", "--no-pictures"]
 
 
 def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, capsys):
@@ -447,6 +448,20 @@ def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, caps
             bodies["reference"] = r["reference"]
         assert r["worst"] == min(bodies.values()) and bodies[r["worst_body"]] == r["worst"]
         assert r["worst_share_of_clean"] == r["worst"] / r["clean"]
+        # the card: the certificate over the box, the strongest body in plain Gymnasium, its table
+        tag = f"length-eps{r['eps']:g}"
+        cert = json.loads((out / r["policy"] / f"certificate-{tag}.json").read_text())
+        assert cert["bodies"] == 5 == len(cert["returns"]) and cert["episodes"] == 1
+        assert cert["clean_return"] == r["clean"] and r["certificate_keep_lower"] == cert["keep_share_lower"]
+        transfer = json.loads((out / r["policy"] / f"transfer-{tag}.json").read_text())
+        assert transfer["gym_id"] == "Walker2d-v5" and transfer["key"]["delta"] == r["worst_delta"]
+        card = json.loads((out / r["policy"] / f"card-{tag}.json").read_text())
+        assert card["strongest"]["return_mean"] == r["worst"] and card["strongest"]["delta"] == r["worst_delta"]
+        assert card["certificate"]["returns"] == cert["returns"] and card["picture"] is None
+        page = (out / r["policy"] / f"card-{tag}.md").read_text()
+        assert "## Certificate over the box" in page and "right thigh" in page and "Walker2d-v5" in page
+        assert (out / r["policy"] / f"card-{tag}.png").stat().st_size > 1000
+    assert summary["cards"] == [f"{r['policy']}/card-length-eps{r['eps']:g}.md" for r in summary["rows"]]
     # the worst vertex's held-out return is the one of evaluate.py on that body and those seeds
     from torchrl_abs.evaluation import Evaluator, evaluate_policy
     from torchrl_abs.policies import load_policy
@@ -483,7 +498,8 @@ def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, caps
     before = {f: f.read_bytes() for f in files}
     moved_argv = [*argv[: argv.index("--out")], "--out", str(moved), *argv[argv.index("--out") + 2 :]]
     assert robustness.main([*moved_argv, *TINY_PROTOCOL]) == 0
-    assert len(files) == 10 and all(f.read_bytes() == before[f] for f in files)
+    cards = {f for f in files if f.name.startswith("card-")}  # the cards are written again, the same
+    assert len(files) == 22 and all(f.read_bytes() == before[f] for f in files if f not in cards)
     # --vertex-episodes 0: no vertex check, the table says so; rows of other settings are not kept
     assert (
         robustness.main(
@@ -507,6 +523,10 @@ def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, caps
         (["--policy", "a=walker2d", "--vertex-episodes", "-1"], "vertex-episodes must be >= 0"),
         (["--policy", "a=walker2d", "--vertex-top", "0"], "vertex-top must be >= 1"),
         (["--policy", "a=walker2d", "--pop-size", "2"], "pop-size must be an integer in [4,"),
+        (["--policy", "a=walker2d", "--certify-bodies", "-1"], "certify-bodies must be >= 0"),
+        (["--policy", "a=walker2d", "--certify-episodes", "0"], "certify-episodes must be >= 1"),
+        (["--policy", "a=walker2d", "--certify-threshold", "1.5"], "certify-threshold must be in (0, 1]"),
+        (["--policy", "a=walker2d", "--strategy", "x"], "argument --strategy: invalid choice"),
     ],
 )
 def test_robustness_rejects_bad_settings_before_writing(argv, message, tmp_path, capsys):

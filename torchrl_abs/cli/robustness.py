@@ -20,6 +20,16 @@ For every policy (the first one is the reference, e.g. the vanilla policy), at e
   worst       the lowest of attacked, reference and vertex, as a share of clean: the strongest
               body measured against this policy (a small search on a robust policy can miss a
               body that the reference's attack or the enumeration found)
+  certificate ``--certify-bodies`` (299) bodies uniform in the box, ``--certify-episodes`` each on
+              held-out seeds: the return over the box and, with 95% confidence, the share of the
+              box that keeps half of the clean return (exact Clopper-Pearson bound)
+  transfer    the strongest body in the plain Gymnasium env (robots with a Gymnasium id, policies
+              that do not observe their body), ``--transfer-episodes`` on it and on the nominal body
+
+Each policy gets a robustness card per eps, ``<out>/<name>/card-<attack>-eps<eps>.md`` with its
+JSON and chart: the measures above, the strongest body's per-part table and its picture.
+``--quick`` sets a small budget for every measure (about 5 minutes for a Walker2d policy on 2
+cores); flags given explicitly override it.
 
 Each attack is a run folder under ``--out/<name>/<attack>-eps<eps>`` and is resumed, not rerun,
 when the script runs again with the same settings; each evaluation is a JSON file next to it.
@@ -175,6 +185,108 @@ def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, ar
     return result
 
 
+def _certificate(policy: str, out: str, robot: str, attack: str, eps: float, clean: float, args) -> dict | None:
+    """The certificate over the box (:func:`torchrl_abs.certificate.certify`), cached in ``out``
+    like :func:`_evaluate`; ``None`` with ``--certify-bodies 0``."""
+    from torchrl_abs.certificate import certify
+    from torchrl_abs.evaluation import Evaluator
+    from torchrl_abs.io import write_json
+    from torchrl_abs.policies import load_policy
+
+    if args.certify_bodies == 0:
+        return None
+    key = {
+        "policy": policy,
+        "attack": attack,
+        "eps": eps,
+        "bodies": args.certify_bodies,
+        "episodes": args.certify_episodes,
+        "threshold": args.certify_threshold,
+        "clean": clean,
+        "max_episode_steps": args.max_episode_steps,
+    }
+    if os.path.isfile(out):
+        with open(out) as f:
+            cached = json.load(f)
+        if cached.get("key") == key:
+            return cached
+    import time
+
+    from tqdm.auto import tqdm
+
+    start = time.perf_counter()
+    evaluator = Evaluator(
+        robot, load_policy(policy, robot=robot), attack=attack, eps=eps, max_episode_steps=args.max_episode_steps
+    )
+    total = args.certify_bodies * args.certify_episodes
+    try:
+        with tqdm(total=total, desc=f"certificate of {os.path.basename(os.path.dirname(out))}") as bar:
+            cert = certify(
+                evaluator,
+                clean,
+                bodies=args.certify_bodies,
+                episodes=args.certify_episodes,
+                threshold=args.certify_threshold,
+                progress=lambda n: bar.update(n - bar.n),
+            )
+    finally:
+        evaluator.close()
+    cert = {"key": key, **cert, "seconds": time.perf_counter() - start}
+    write_json(out, cert)
+    return cert
+
+
+def _transfer(policy: str, out: str, robot: str, attack: str, eps: float, delta, args) -> dict | None:
+    """The strongest body in the plain Gymnasium env (TorchRL SerialEnv of Gymnasium workers with
+    the MorphologyTransform), and the nominal body on the same seeds; cached in ``out``. ``None``
+    for robots without a Gymnasium id, policies that observe their body, or ``--transfer-episodes 0``."""
+    import torch
+
+    from torchrl_abs.cli import evaluate
+    from torchrl_abs.gym_evaluation import GymEvaluator
+    from torchrl_abs.io import write_json
+    from torchrl_abs.policies import load_policy
+    from torchrl_abs.robots import get_robot
+
+    gym_id = get_robot(robot).gym_id
+    loaded = load_policy(policy, robot=robot)
+    spec = getattr(loaded, "policy_spec", None)
+    observes_body = spec is not None and spec.body_observation is not None
+    if args.transfer_episodes == 0 or gym_id is None or observes_body:
+        return None
+    delta = [float(x) for x in delta]
+    m = args.transfer_episodes
+    key = {"policy": policy, "attack": attack, "eps": eps, "delta": delta, "episodes": m}
+    if os.path.isfile(out):
+        with open(out) as f:
+            cached = json.load(f)
+        if cached.get("key") == key:
+            return cached
+    seed = evaluate.make_parser().get_default("seed")  # evaluate.py's episodes, as the clean evaluation
+    evaluator = GymEvaluator(
+        robot, loaded, attack=attack, eps=eps, workers=min(m, 4), parallel=False,
+        max_episode_steps=args.max_episode_steps,
+    )  # fmt: skip
+    try:
+        bodies = torch.tensor([[0.0] * len(delta), delta], dtype=torch.float64)
+        seeds = (seed + torch.arange(m)).expand(2, m)
+        r = evaluator.evaluate(bodies, m, seeds=seeds)
+    finally:
+        evaluator.close()
+    rows = {}
+    for k, name in enumerate(("clean", "body")):
+        rows[name] = {"return_mean": float(r["return"][k].mean()), "fall_rate": float(r["fell"][k].double().mean())}
+    result = {
+        "key": key,
+        "gym_id": gym_id,
+        "episodes": m,
+        **rows,
+        "share_of_clean": rows["body"]["return_mean"] / rows["clean"]["return_mean"],
+    }
+    write_json(out, result)
+    return result
+
+
 #: the kind recorded in the output folder (other recipes refuse it, and it refuses theirs)
 RUN_KIND = "robustness"
 
@@ -201,6 +313,13 @@ def run_protocol(args) -> dict:
         raise ValueError(f"vertex-episodes must be >= 0 (0: no vertex check), got {args.vertex_episodes}")
     if args.vertex_top < 1:
         raise ValueError(f"vertex-top must be >= 1, got {args.vertex_top}")
+    for name in ("certify_bodies", "transfer_episodes"):
+        if getattr(args, name) < 0:
+            raise ValueError(f"{name.replace('_', '-')} must be >= 0 (0: none), got {getattr(args, name)}")
+    if args.certify_episodes < 1:
+        raise ValueError(f"certify-episodes must be >= 1, got {args.certify_episodes}")
+    if not 0 < args.certify_threshold <= 1:
+        raise ValueError(f"certify-threshold must be in (0, 1], got {args.certify_threshold}")
     given = getattr(args, "robot", None)
     robots = {name: load_policy(p, robot=given).robot or given for name, p in policies.items()}
     if None in robots.values():
@@ -222,6 +341,7 @@ def run_protocol(args) -> dict:
                 repeats=args.repeats,
                 max_episode_steps=args.max_episode_steps,
                 seed=args.seed,
+                strategy=args.strategy,
                 render=args.render,
             ).resolved()  # ValueError naming a bad setting, before anything is written
     runs = {key: _attack_folder(args.out, key[0], args.attack, key[1]) for key in requests}
@@ -232,7 +352,7 @@ def run_protocol(args) -> dict:
     elif folder.recorded_kind() != RUN_KIND:
         folder.create({})  # raises, naming what the folder holds
     reference = next(iter(policies))
-    rows = []
+    rows, cards = [], []
     with folder.lock():
         for eps in args.eps:
             attacks = {name: run_or_reuse(requests[name, eps], runs[name, eps], progress=True) for name in policies}
@@ -266,12 +386,25 @@ def run_protocol(args) -> dict:
                 # reference's (a small search can miss a body that another found; the
                 # reference's body is its own) or the worst vertex; ties go to the attack
                 bodies = {"own": a["attacked_reward"]["mean"]}
+                deltas = {"own": a["delta_best"]}
                 if name != reference:
                     bodies["reference"] = on_ref["return_mean"]
+                    deltas["reference"] = attacks[reference]["delta_best"]
                 if vertex is not None:
                     bodies["vertex"] = vertex["return_mean"]
+                    deltas["vertex"] = vertex["delta"]
                 worst_body = min(bodies, key=bodies.get)
                 worst = bodies[worst_body]
+                folder_of = os.path.join(args.out, name)
+                tag = f"{args.attack}-eps{eps:g}"
+                cert = _certificate(
+                    policy, os.path.join(folder_of, f"certificate-{tag}.json"), robot, args.attack, eps,
+                    clean["return_mean"], args,
+                )  # fmt: skip
+                transfer = _transfer(
+                    policy, os.path.join(folder_of, f"transfer-{tag}.json"), robot, args.attack, eps,
+                    deltas[worst_body], args,
+                )  # fmt: skip
                 rows.append(
                     {
                         "policy": name,
@@ -294,9 +427,15 @@ def run_protocol(args) -> dict:
                         "vertex_signs": None if vertex is None else vertex["signs"],
                         "worst": worst,
                         "worst_body": worst_body,
+                        "worst_delta": [float(x) for x in deltas[worst_body]],
                         "worst_share_of_clean": worst / clean["return_mean"],
+                        "certificate_keep_lower": None if cert is None else cert["keep_share_lower"],
+                        "certificate_failures": None if cert is None else cert["failures"],
+                        "certificate_median": None if cert is None else cert["quantiles"]["q50"],
+                        "transfer_share_of_clean": None if transfer is None else transfer["share_of_clean"],
                     }
                 )
+                cards.append(_card(args, robot, name, policy, eps, clean, a, on_ref, vertex, rows[-1], cert, transfer))
         summary = {
             "robot": robot,
             "attack": args.attack,
@@ -306,7 +445,13 @@ def run_protocol(args) -> dict:
             "body_episodes": args.body_episodes,
             "vertex_episodes": args.vertex_episodes,
             "vertex_top": args.vertex_top,
+            "strategy": args.strategy,
+            "certify_bodies": args.certify_bodies,
+            "certify_episodes": args.certify_episodes,
+            "certify_threshold": args.certify_threshold,
+            "transfer_episodes": args.transfer_episodes,
             "rows": rows,
+            "cards": [os.path.relpath(c["page"], args.out) for c in cards],
         }
         summary["rows"], summary["kept_rows"] = _merge_earlier_rows(args.out, summary, policies)
         if summary["kept_rows"]:
@@ -316,6 +461,75 @@ def run_protocol(args) -> dict:
         atomic_write(os.path.join(args.out, "table.md"), markdown_table(summary))
         plot(os.path.join(args.out, "protocol.png"), summary)
     return summary
+
+
+def _card(args, robot, name, policy, eps, clean, a, on_ref, vertex, row, cert, transfer) -> dict:
+    """Write the policy's robustness card (:mod:`torchrl_abs.card`) for this eps."""
+    from torchrl_abs.card import body_picture, write_card
+    from torchrl_abs.evaluation import proportion_interval
+    from torchrl_abs.morphology import BodyShapeSpace
+    from torchrl_abs.report import write_table
+
+    space = BodyShapeSpace(robot, args.attack, eps)
+    folder = os.path.join(args.out, name)
+    delta = np.asarray(row["worst_delta"])
+    n = clean["episodes"]
+    _, lo, hi = proportion_interval(round(clean["fall_rate"] * n), n)
+    falls = {"own": a["attacked_reward"]["fall_rate"], "reference": on_ref["fall_rate"]}
+    if vertex is not None:
+        falls["vertex"] = vertex["fall_rate"]
+    source = {"own": "the fresh attack's body", "reference": "the reference's body", "vertex": "the worst vertex"}
+    picture = None
+    if not args.no_pictures:
+        picture = body_picture(space, delta, os.path.join(folder, f"card-{args.attack}-eps{eps:g}-body.png"))
+    card = {
+        "policy": name,
+        "file": policy,
+        "sha256": a.get("policy_sha256"),
+        "robot": robot,
+        "attack": args.attack,
+        "eps": eps,
+        "clean": {
+            "return_mean": clean["return_mean"],
+            "return_ci95": clean["return_ci95"],
+            "fall_rate": clean["fall_rate"],
+            "fall_ci95": [lo, hi],
+            "episodes": n,
+        },
+        "search": {
+            "return_mean": a["attacked_reward"]["mean"],
+            "return_ci95": a["attacked_reward"]["ci95"],
+            "fall_rate": a["attacked_reward"]["fall_rate"],
+            "strategy": a["budget"].get("strategy", "paper"),
+            "episodes": a["budget"]["episodes"],
+            "delta": a["delta_best"],
+        },
+        "reference": None
+        if row["worst_body"] is None or name == next(iter(parse_policies(args.policy)))
+        else {"return_mean": on_ref["return_mean"], "fall_rate": on_ref["fall_rate"]},
+        "vertex": None
+        if vertex is None
+        else {
+            "return_mean": vertex["return_mean"],
+            "return_ci95": vertex["return_ci95"],
+            "fall_rate": vertex["fall_rate"],
+            "vertices": vertex["vertices"],
+            "signs": vertex["signs"],
+        },
+        "strongest": {
+            "source": source[row["worst_body"]],
+            "return_mean": row["worst"],
+            "share_of_clean": row["worst_share_of_clean"],
+            "fall_rate": falls[row["worst_body"]],
+            "delta": row["worst_delta"],
+            "delta_percent": {p: round(100 * float(d), 3) for p, d in zip(space.names, delta, strict=True)},
+            "table": write_table(None, space.names, delta, space.nominal, title="strongest body"),
+        },
+        "certificate": None if cert is None else {k: v for k, v in cert.items() if k != "key"},
+        "transfer": None if transfer is None else {k: v for k, v in transfer.items() if k != "key"},
+        "picture": picture,
+    }
+    return write_card(folder, card)
 
 
 #: what an earlier protocol.json must share with this run for its rows to stay in the table
@@ -328,6 +542,11 @@ MERGE_MATCH = (
     "body_episodes",
     "vertex_episodes",
     "vertex_top",
+    "strategy",
+    "certify_bodies",
+    "certify_episodes",
+    "certify_threshold",
+    "transfer_episodes",
 )
 
 
@@ -411,6 +630,44 @@ def plot(path: str, summary: dict) -> None:
     plt.close(fig)
 
 
+#: the budget of every measure, and the quick one (--quick)
+FULL = {
+    "pop_size": 14,
+    "generations": 15,
+    "episodes": 20,
+    "repeats": 20,
+    "clean_episodes": 500,
+    "body_episodes": 200,
+    "vertex_episodes": 2,
+    "vertex_top": 8,
+    "certify_bodies": 299,
+    "certify_episodes": 8,
+    "transfer_episodes": 50,
+}
+QUICK = {
+    "pop_size": 8,
+    "generations": 10,
+    "episodes": 8,
+    "repeats": 10,
+    "clean_episodes": 100,
+    "body_episodes": 50,
+    "vertex_episodes": 2,
+    "vertex_top": 4,
+    "certify_bodies": 299,
+    "certify_episodes": 2,
+    "transfer_episodes": 10,
+}
+
+
+def fill_budget(args) -> argparse.Namespace:
+    """Every budget flag not given: from :data:`QUICK` with ``--quick``, else :data:`FULL`."""
+    preset = QUICK if args.quick else FULL
+    for name, value in preset.items():
+        if getattr(args, name, None) is None:
+            setattr(args, name, value)
+    return args
+
+
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="robustness.py", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -440,25 +697,42 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--eps", type=float, nargs="+", default=[0.05, 0.1], help="the eps boxes of the attacks (default: 0.05 0.1)"
     )
-    p.add_argument("--pop-size", type=int, default=14, help="NP of the attacks (default: 14)")
-    p.add_argument("--generations", type=int, default=15, help="generations of the attacks (default: 15)")
-    p.add_argument("--episodes", type=int, default=20, help="M, episodes per fitness of the attacks (default: 20)")
-    p.add_argument("--repeats", type=int, default=20, help="R of the attacks' final evaluation (default: 20)")
-    p.add_argument("--clean-episodes", type=int, default=500, help="episodes on the nominal body (default: 500)")
     p.add_argument(
-        "--body-episodes", type=int, default=200, help="episodes on the reference's adversarial body (default: 200)"
+        "--quick",
+        action="store_true",
+        help="the quick budget for every measure not given explicitly: "
+        + ", ".join(f"--{k.replace('_', '-')} {v}" for k, v in QUICK.items()),
+    )
+
+    def budget(flag: str, help: str, kind=int) -> None:
+        name = flag[2:].replace("-", "_")
+        p.add_argument(flag, type=kind, default=None, help=f"{help} (default: {FULL[name]}; --quick: {QUICK[name]})")
+
+    budget("--pop-size", "NP of the attacks")
+    budget("--generations", "generations of the attacks' budget")
+    budget("--episodes", "M, episodes per fitness of the attacks")
+    budget("--repeats", "R of the attacks' final evaluation")
+    budget("--clean-episodes", "episodes on the nominal body")
+    budget("--body-episodes", "episodes on the reference's adversarial body and on the worst vertex")
+    budget("--vertex-episodes", "episodes per vertex of the eps box in the vertex check, 0: no vertex check")
+    budget("--vertex-top", "the worst vertices run again on --episodes (M) episodes before the worst is chosen")
+    budget("--certify-bodies", "uniform bodies of the certificate over the box, 0: no certificate")
+    budget("--certify-episodes", "episodes per body of the certificate")
+    budget("--transfer-episodes", "episodes of the strongest body in plain Gymnasium, 0: no transfer")
+    p.add_argument(
+        "--certify-threshold",
+        type=float,
+        default=0.5,
+        help="a certificate body fails below this share of the clean return (default: 0.5)",
     )
     p.add_argument(
-        "--vertex-episodes",
-        type=int,
-        default=2,
-        help="episodes per vertex of the eps box in the vertex check, 0: no vertex check (default: 2)",
+        "--strategy",
+        default="corners",
+        choices=["corners", "paper"],
+        help="the attacks' search: corners (vertex stage, then DE) or paper (Algorithm 1 alone) (default: corners)",
     )
     p.add_argument(
-        "--vertex-top",
-        type=int,
-        default=8,
-        help="the worst vertices run again on --episodes (M) episodes before the worst is chosen (default: 8)",
+        "--no-pictures", action="store_true", help="no picture of the strongest body on the cards (default: one)"
     )
     p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length (default: 1000)")
     p.add_argument("--seed", type=int, default=0, help="seed of the attacks (default: 0)")
@@ -472,6 +746,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(make_parser(), argv)
     if isinstance(args, int):
         return args
+    fill_budget(args)
 
     def work() -> int:
         print(markdown_table(run_protocol(args)))
