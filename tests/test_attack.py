@@ -224,3 +224,24 @@ def test_tiny_attack_on_the_shipped_walker2d_lowers_its_reward(tmp_path):
     assert _recipe().main(argv) == 0
     result = json.loads((out / "result.json").read_text())
     assert result["attacked_reward"]["mean"] < result["clean_reward"]["mean"]
+
+
+def test_from_config_reruns_an_earlier_run_with_the_new_default(policy_file, tmp_path, capsys):
+    """A folder made by Algorithm 1 (its config has no strategy: read as 'paper') rerun with
+    --strategy corners keeps every other setting and gets the vertex stage's own default."""
+    old = tmp_path / "old"
+    assert _recipe().main(_tiny(policy_file, old, "--strategy", "paper")) == 0
+    config = json.loads((old / "config.json").read_text())
+    for key in ("strategy", "vertex_share", "vertex_episodes"):
+        config.pop(key)
+    (old / "config.json").write_text(json.dumps(config))
+    new = tmp_path / "new"
+    assert _recipe().main(["--from-config", str(old), "--strategy", "corners", "--out", str(new)]) == 0
+    a, b = json.loads((old / "config.json").read_text()), json.loads((new / "config.json").read_text())
+    assert b["strategy"] == "corners" and b["vertex_episodes"] >= 1
+    assert {k: v for k, v in a.items() if k != "policy_sha256"} == {
+        k: v for k, v in b.items() if k not in ("strategy", "vertex_share", "vertex_episodes", "policy_sha256")
+    }
+    assert json.loads((new / "result.json").read_text())["budget"]["strategy"] == "corners"
+    assert _recipe().main(["--from-config", str(tmp_path / "none"), "--out", str(tmp_path / "x")]) == 2
+    assert "from-config:" in capsys.readouterr().err and not (tmp_path / "x").exists()

@@ -127,6 +127,8 @@ def config_from_args(args: argparse.Namespace) -> AttackConfig:
     if base is not None:
         if "init_bodies" not in vars(args):
             values["init_bodies"] = base.init_bodies
+        if values.get("strategy", base.strategy) != base.strategy and "vertex_episodes" not in values:
+            values["vertex_episodes"] = None  # the new strategy's own default
         return base.replace(policy_sha256=None, **values)
     return AttackConfig(**values)
 
