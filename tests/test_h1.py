@@ -260,3 +260,31 @@ def test_the_batched_recurrent_policy_is_upstreams_up_to_rounding(h1):
     again = fast.actions(obs, None)
     assert torch.equal(again[1], a_fast[0]) or torch.allclose(again[1], a_fast[0], atol=1e-6)
     assert not torch.allclose(again[0], a_fast[0], atol=1e-6)
+
+
+def _deploy_example():
+    import importlib.util
+    import os
+
+    path = os.path.join(os.path.dirname(__file__), "..", "examples", "h1_deploy_loop.py")
+    spec = importlib.util.spec_from_file_location("h1_deploy_loop", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_published_h1_body_fells_upstreams_own_loop(h1, unitree_root, capsys):
+    """The body the default search reports for the H1 (length, eps 0.05), exported and run in a plain
+    MuJoCo loop written as upstream's deploy script: it falls within two seconds, under half a metre."""
+    import os
+
+    result = os.path.join(os.path.dirname(__file__), "..", "results", "h1", "length-eps0.05-corners", "result.json")
+    out = _deploy_example().main(["--asset-root", str(unitree_root), "--result", result])
+    assert out["distance_m"] <= 0.5 and out["fell_at_s"] is not None and out["fell_at_s"] < 2.0
+    assert "walked" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_the_nominal_h1_walks_in_upstreams_loop(h1, unitree_root):
+    out = _deploy_example().main(["--asset-root", str(unitree_root)])
+    assert out["distance_m"] > 8.5 and out["fell_at_s"] is None
