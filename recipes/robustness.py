@@ -8,7 +8,10 @@ A thin command line over :mod:`torchrl_abs.cli.robustness` (see that module).
 
 from __future__ import annotations
 
+import os
 import sys
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering (the cards' pictures); must precede importing mujoco
 
 from torchrl_abs.cli.robustness import main
 

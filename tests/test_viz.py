@@ -186,3 +186,12 @@ def test_body_picture_shows_left_and_right_parts_apart_with_a_legend(tmp_path):
     assert share(left, viz.RED) > 0.002 and share(left, viz.BLUE) < 0.0005  # the shorter left leg only
     out = viz.side_by_side(images, labels, str(tmp_path / "body.png"), legend_eps=0.05)
     assert (tmp_path / "body.png").stat().st_size > 1000 and out.shape[0] > 96
+
+
+def test_the_card_picture_shows_the_nominal_beside_the_strongest_body(tmp_path):
+    from torchrl_abs.card import body_picture
+    from torchrl_abs.morphology import BodyShapeSpace
+
+    space = BodyShapeSpace("walker2d", "length", 0.05)
+    path, why = body_picture(space, [0.05, -0.05, 0.05, -0.05, 0.05, -0.05, 0.05], str(tmp_path / "body.png"))
+    assert why is None and path == str(tmp_path / "body.png") and (tmp_path / "body.png").stat().st_size > 1000

@@ -24,22 +24,22 @@ from torchrl_abs.io import atomic_write, write_json
 __all__ = ["body_picture", "card_markdown", "plot_card", "write_card"]
 
 
-def body_picture(space, delta, path: str) -> str | None:
-    """``path``: the nominal body beside ``delta``, colour-coded (as an attack's body.png); None
-    (and nothing written) where MuJoCo cannot render offscreen."""
+def body_picture(space, delta, path: str) -> tuple[str | None, str | None]:
+    """``(path, None)``: the nominal body beside ``delta``, colour-coded (as an attack's body.png),
+    written to ``path``; ``(None, why)`` and nothing written where MuJoCo cannot render offscreen."""
     from torchrl_abs.viz import body_views, check_rendering, side_by_side
 
     try:
         check_rendering()
-    except RuntimeError:
-        return None
+    except RuntimeError as e:
+        return None, str(e)
     images, labels = [], []
     for name, d in (("nominal", np.zeros(space.dim)), (f"strongest body, eps {space.eps:g}", np.asarray(delta))):
         views, sides = body_views(space, d)
         images += views
         labels += [f"{name}: {side}" if side else name for side in sides]
     side_by_side(images, labels, path, legend_eps=space.eps, attack=space.attack)
-    return path
+    return path, None
 
 
 def plot_card(path: str, card: dict) -> None:
@@ -147,15 +147,20 @@ def card_markdown(card: dict) -> str:
     lines += ["## The strongest body", "", s["table"].split("\n", 2)[2].strip(), ""]
     if card.get("picture"):
         lines += [f"![nominal and strongest body]({os.path.basename(card['picture'])})", ""]
+    elif card.get("picture_note"):
+        lines += [f"No picture: {card['picture_note']}.", ""]
     lines += [f"![certificate and the bodies found]({os.path.basename(card['chart'])})", ""]
     return "\n".join(lines)
 
 
 def write_card(folder: str, card: dict) -> dict:
-    """Write ``card-<attack>-eps<eps>.{md,json,png}`` into ``folder``; returns the card with the paths."""
-    stem = os.path.join(folder, f"card-{card['attack']}-eps{card['eps']:g}")
-    card = {**card, "chart": stem + ".png", "page": stem + ".md"}
-    plot_card(card["chart"], card)
-    atomic_write(card["page"], card_markdown(card))
-    write_json(stem + ".json", {k: v for k, v in card.items()})
+    """Write ``card-<attack>-eps<eps>.{md,json,png}`` into ``folder``; returns the card with the
+    names of its files (``page``, ``chart``, ``picture``: beside it in ``folder``)."""
+    stem = f"card-{card['attack']}-eps{card['eps']:g}"
+    picture = card.get("picture")
+    # the files it names are beside it: the folder can move
+    card = {**card, "chart": stem + ".png", "page": stem + ".md", "picture": picture and os.path.basename(picture)}
+    plot_card(os.path.join(folder, card["chart"]), card)
+    atomic_write(os.path.join(folder, card["page"]), card_markdown(card))
+    write_json(os.path.join(folder, stem + ".json"), card)
     return card

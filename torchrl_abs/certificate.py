@@ -150,7 +150,7 @@ def certify(
     quantiles = {f"q{round(100 * q):02d}": float(np.quantile(means, q)) for q in qs}
     statement = (
         f"With {100 * confidence:.0f}% confidence, at least {100 * keep:.1f}% of the ε = {space.eps:g} "
-        f"{space.attack} box keeps ≥ {100 * threshold:.0f}% of the clean return ({limit:.4g}) in an "
+        f"{space.attack} box keeps ≥ {100 * threshold:.0f}% of the clean return ({limit:.4g}) in the "
         f"{episodes}-episode test, and at least {100 * no_fall:.1f}% falls in at most half of its episodes "
         f"({failures} and {falling} of {bodies} uniform bodies failed). A statement about a random body of "
         "the box, not about every body: the attack's bodies are in the box too."

@@ -451,7 +451,7 @@ def run_protocol(args) -> dict:
             "certify_threshold": args.certify_threshold,
             "transfer_episodes": args.transfer_episodes,
             "rows": rows,
-            "cards": [os.path.relpath(c["page"], args.out) for c in cards],
+            "cards": [f"{c['policy']}/{c['page']}" for c in cards],
         }
         summary["rows"], summary["kept_rows"] = _merge_earlier_rows(args.out, summary, policies)
         if summary["kept_rows"]:
@@ -479,9 +479,9 @@ def _card(args, robot, name, policy, eps, clean, a, on_ref, vertex, row, cert, t
     if vertex is not None:
         falls["vertex"] = vertex["fall_rate"]
     source = {"own": "the fresh attack's body", "reference": "the reference's body", "vertex": "the worst vertex"}
-    picture = None
+    picture, why = None, "turned off (--no-pictures)"
     if not args.no_pictures:
-        picture = body_picture(space, delta, os.path.join(folder, f"card-{args.attack}-eps{eps:g}-body.png"))
+        picture, why = body_picture(space, delta, os.path.join(folder, f"card-{args.attack}-eps{eps:g}-body.png"))
     card = {
         "policy": name,
         "file": policy,
@@ -528,6 +528,7 @@ def _card(args, robot, name, policy, eps, clean, a, on_ref, vertex, row, cert, t
         "certificate": None if cert is None else {k: v for k, v in cert.items() if k != "key"},
         "transfer": None if transfer is None else {k: v for k, v in transfer.items() if k != "key"},
         "picture": picture,
+        "picture_note": why,
     }
     return write_card(folder, card)
 
