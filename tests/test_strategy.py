@@ -85,6 +85,8 @@ def test_the_default_finds_the_worst_corner_that_algorithm_1_misses(policy_file)
     assert result.delta_best == (EPS * CORNER).tolist()
     assert result.attacked_reward["mean"] == pytest.approx(100.0)
     assert result.budget["stages"]["vertices"]["bodies"] == 128  # every vertex fits the budget
+    assert result.budget["stages"]["vertices"]["best_delta"] == result.delta_best
+    assert result.budget["stages"]["vertices"]["best_fitness"] == pytest.approx(100.0)
     paper = _attack(policy_file, SyntheticEvaluator(corner_well), strategy="paper", **budget)
     # the same budget, Algorithm 1 alone: a uniform start in 7 dimensions never comes near the well
     assert paper.search_best_fitness > 900 and paper.budget["episodes"] == paper.budget["limit_episodes"]

@@ -585,12 +585,15 @@ def _budget(cfg, plan, vertices, episodes, steps, seconds, selection, repeats, m
     held-out selection and the final evaluation on top, stage by stage."""
     stages = {}
     if vertices is not None:
+        best = int(torch.argmin(vertices["fitness"]))
         stages["vertices"] = {
             "bodies": len(vertices["delta"]),
             "episodes_each": plan.vertex_episodes,
             "episodes": vertices["episodes"],
             "env_steps": vertices["steps"],
             "seconds": vertices["seconds"],
+            "best_delta": vertices["delta"][best].tolist(),  # the strongest vertex on the stage's seeds
+            "best_fitness": float(vertices["fitness"][best]),
         }
     stages["search"] = {
         "optimizer": cfg.optimizer,
