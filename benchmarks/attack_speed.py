@@ -154,6 +154,8 @@ def our_side(
     from torchrl_abs.attack import AttackConfig, run_attack
 
     cfg = AttackConfig(robot="walker2d", policy=policy_name, attack="length", eps=eps, seed=seed, render=False)
+    # Algorithm 1 against Algorithm 1 (the paper's code); --ours-set strategy=corners for the default
+    cfg = cfg.replace(strategy="paper")
     # only the search counts: no selection, and the threshold or the cap ends it
     cfg = cfg.replace(pop_size=pop_size, episodes=episodes, generations=2_000, select_top=0, repeats=1)
     cfg = cfg.replace(**(overrides or {}))

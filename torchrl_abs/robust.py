@@ -224,7 +224,9 @@ def attack_config(cfg, index: int, init_bodies=()):
     """The :class:`~torchrl_abs.attack.AttackConfig` of the ``index``-th attack of an adversarial
     training run (``cfg``: its :class:`~torchrl_abs.ppo.PPOConfig`): the ``morph_*`` budget, one
     final repeat, no held-out selection, no pictures; its own seed per attack; ``init_bodies``
-    (archived bodies, ``morph_seed``) in DE's initial population."""
+    (archived bodies, ``morph_seed``) in DE's initial population. Algorithm 1 alone
+    (``strategy="paper"``), as the runs trained with it: the corners come from
+    ``morph_optimizer="vertices"`` and ``morph_vertices``."""
     from torchrl_abs.attack import AttackConfig
     from torchrl_abs.attack.config import MAX_SEED
 
@@ -233,6 +235,7 @@ def attack_config(cfg, index: int, init_bodies=()):
         attack=cfg.morph_attack,
         eps=cfg.morph_eps,
         optimizer=cfg.morph_optimizer,
+        strategy="paper",
         init=cfg.morph_init,
         pop_size=cfg.morph_pop_size,
         generations=cfg.morph_generations,
