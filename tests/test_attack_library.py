@@ -254,6 +254,8 @@ def test_a_committed_result_is_reproduced_exactly_by_the_code():
         pytest.skip("results/ is not part of this checkout")
     recorded = json.loads(open(os.path.join(run, "result.json")).read())
     cfg = AttackConfig.from_dict(json.loads(open(os.path.join(run, "config.json")).read()))
+    # recorded before the default search looked at the corners: Algorithm 1 alone, strategy "paper"
+    assert cfg.strategy == "paper" and cfg.vertex_episodes == 0
     from torchrl_abs.policies import load_policy
 
     assert load_policy(cfg.policy).sha256 == cfg.policy_sha256, (

@@ -80,6 +80,18 @@ def test_a_registered_robot_trains_evaluates_and_is_attacked_through_the_recipes
     result = json.loads((out / "result.json").read_text())
     assert result["robot"] == "tinybot" and result["parts"] == ["torso", "leg"]
     assert json.loads((out / "config.json").read_text())["register"] == ["tinybots"]
+    # the robustness card of the user's robot (no Gymnasium twin: no transfer)
+    from torchrl_abs.cli import robustness
+
+    cards = tinybots / "cards"
+    argv = ["--register", "tinybots", "--policy", f"mine={policy}", "--out", str(cards), "--eps", "0.05"]
+    argv += ["--pop-size", "4", "--generations", "1", "--episodes", "2", "--repeats", "2", "--clean-episodes", "2"]
+    argv += ["--body-episodes", "2", "--max-episode-steps", "40", "--certify-bodies", "4", "--certify-episodes", "1"]
+    argv += ["--no-pictures"]
+    assert robustness.main(argv) == 0
+    card = json.loads((cards / "mine" / "card-length-eps0.05.json").read_text())
+    assert card["robot"] == "tinybot" and card["transfer"] is None and card["certificate"]["bodies"] == 4
+    assert json.loads((cards / "mine" / "length-eps0.05" / "config.json").read_text())["register"] == ["tinybots"]
 
 
 def test_registration_errors_name_the_robot_and_the_file(tmp_path):

@@ -75,7 +75,9 @@ def parse_policies(items: list[str]) -> dict[str, str]:
     return policies
 
 
-def _evaluate(policy: str, out: str, episodes: int, body: str | None, max_steps: int, robot: str) -> dict:
+def _evaluate(
+    policy: str, out: str, episodes: int, body: str | None, max_steps: int, robot: str, robot_argv=()
+) -> dict:
     """evaluate.py's summary, cached in ``out``: reused when it evaluated the same policy, episodes
     and episode length on the same body (its attack, eps and delta; not the path it was read from,
     so a moved or cloned results folder is reused)."""
@@ -99,7 +101,7 @@ def _evaluate(policy: str, out: str, episodes: int, body: str | None, max_steps:
         ):
             return s
     argv = ["--policy", policy, "--robot", robot, "--episodes", str(episodes), "--max-episode-steps", str(max_steps)]
-    argv += ["--json", out]
+    argv += ["--json", out, *robot_argv]
     if body:
         argv += ["--body", body]
     if evaluate.main(argv) != 0:
@@ -108,16 +110,35 @@ def _evaluate(policy: str, out: str, episodes: int, body: str | None, max_steps:
         return json.load(f)
 
 
+def _cached(out: str, key: dict) -> dict | None:
+    """The JSON in ``out`` when it was measured with ``key`` (the settings that made it), else None."""
+    if os.path.isfile(out):
+        with open(out) as f:
+            cached = json.load(f)
+        if cached.get("key") == key:
+            return cached
+    return None
+
+
+def _box_evaluator(policy: str, robot: str, attack: str, eps: float, args):
+    """The batched evaluator of ``policy`` in the eps box of ``attack``."""
+    from torchrl_abs.evaluation import Evaluator
+    from torchrl_abs.policies import load_policy
+
+    return Evaluator(
+        robot, load_policy(policy, robot=robot), attack=attack, eps=eps, max_episode_steps=args.max_episode_steps
+    )
+
+
 def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, args) -> dict | None:
     """The vertex check (module docstring), cached in ``out`` like :func:`_evaluate`; ``None``
     when the box has more than :data:`MAX_VERTICES` vertices or ``--vertex-episodes`` is 0."""
     import torch
 
     from torchrl_abs.cli import evaluate
-    from torchrl_abs.evaluation import Evaluator, confidence_interval, evaluate_policy
+    from torchrl_abs.evaluation import confidence_interval, evaluate_policy
     from torchrl_abs.io import write_json
     from torchrl_abs.morphology import BodyShapeSpace
-    from torchrl_abs.policies import load_policy
     from torchrl_abs.robust import MAX_VERTICES, sweep_vertices
 
     dim = BodyShapeSpace(robot, attack, eps).dim
@@ -133,19 +154,15 @@ def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, ar
         "episodes": args.body_episodes,
         "max_episode_steps": args.max_episode_steps,
     }
-    if os.path.isfile(out):
-        with open(out) as f:
-            cached = json.load(f)
-        if cached.get("key") == key:
-            return cached
+    cached = _cached(out, key)
+    if cached is not None:
+        return cached
     import time
 
     from tqdm.auto import tqdm
 
     start = time.perf_counter()
-    evaluator = Evaluator(
-        robot, load_policy(policy, robot=robot), attack=attack, eps=eps, max_episode_steps=args.max_episode_steps
-    )
+    evaluator = _box_evaluator(policy, robot, attack, eps, args)
     try:
         k = args.vertex_episodes
         with tqdm(total=2**dim * k, desc=f"vertices of {os.path.basename(os.path.dirname(out))}") as bar:
@@ -189,9 +206,7 @@ def _certificate(policy: str, out: str, robot: str, attack: str, eps: float, cle
     """The certificate over the box (:func:`torchrl_abs.certificate.certify`), cached in ``out``
     like :func:`_evaluate`; ``None`` with ``--certify-bodies 0``."""
     from torchrl_abs.certificate import certify
-    from torchrl_abs.evaluation import Evaluator
     from torchrl_abs.io import write_json
-    from torchrl_abs.policies import load_policy
 
     if args.certify_bodies == 0:
         return None
@@ -205,19 +220,15 @@ def _certificate(policy: str, out: str, robot: str, attack: str, eps: float, cle
         "clean": clean,
         "max_episode_steps": args.max_episode_steps,
     }
-    if os.path.isfile(out):
-        with open(out) as f:
-            cached = json.load(f)
-        if cached.get("key") == key:
-            return cached
+    cached = _cached(out, key)
+    if cached is not None:
+        return cached
     import time
 
     from tqdm.auto import tqdm
 
     start = time.perf_counter()
-    evaluator = Evaluator(
-        robot, load_policy(policy, robot=robot), attack=attack, eps=eps, max_episode_steps=args.max_episode_steps
-    )
+    evaluator = _box_evaluator(policy, robot, attack, eps, args)
     total = args.certify_bodies * args.certify_episodes
     try:
         with tqdm(total=total, desc=f"certificate of {os.path.basename(os.path.dirname(out))}") as bar:
@@ -257,11 +268,9 @@ def _transfer(policy: str, out: str, robot: str, attack: str, eps: float, delta,
     delta = [float(x) for x in delta]
     m = args.transfer_episodes
     key = {"policy": policy, "attack": attack, "eps": eps, "delta": delta, "episodes": m}
-    if os.path.isfile(out):
-        with open(out) as f:
-            cached = json.load(f)
-        if cached.get("key") == key:
-            return cached
+    cached = _cached(out, key)
+    if cached is not None:
+        return cached
     seed = evaluate.make_parser().get_default("seed")  # evaluate.py's episodes, as the clean evaluation
     evaluator = GymEvaluator(
         robot, loaded, attack=attack, eps=eps, workers=min(m, 4), parallel=False,
@@ -320,7 +329,15 @@ def run_protocol(args) -> dict:
         raise ValueError(f"certify-episodes must be >= 1, got {args.certify_episodes}")
     if not 0 < args.certify_threshold <= 1:
         raise ValueError(f"certify-threshold must be in (0, 1], got {args.certify_threshold}")
+    from torchrl_abs.robots import load_robot_modules, provide_robot
+
     given = getattr(args, "robot", None)
+    load_robot_modules(tuple(args.register))
+    if args.asset_root is not None and given is None:
+        raise ValueError("asset-root: name the robot it holds with --robot")
+    asset_root = provide_robot(given, args.asset_root) if given is not None else None
+    robot_argv = [*(["--register", *args.register] if args.register else [])]
+    robot_argv += ["--asset-root", asset_root] if asset_root else []
     robots = {name: load_policy(p, robot=given).robot or given for name, p in policies.items()}
     if None in robots.values():
         raise ValueError(f"robot: a policy does not say which robot it is for ({robots}): pass --robot")
@@ -342,6 +359,8 @@ def run_protocol(args) -> dict:
                 max_episode_steps=args.max_episode_steps,
                 seed=args.seed,
                 strategy=args.strategy,
+                register=tuple(args.register),
+                asset_root=asset_root,
                 render=args.render,
             ).resolved()  # ValueError naming a bad setting, before anything is written
     runs = {key: _attack_folder(args.out, key[0], args.attack, key[1]) for key in requests}
@@ -364,6 +383,7 @@ def run_protocol(args) -> dict:
                     None,
                     args.max_episode_steps,
                     robot,
+                    robot_argv,
                 )
                 on_ref = _evaluate(
                     policy,
@@ -372,6 +392,7 @@ def run_protocol(args) -> dict:
                     _attack_folder(args.out, reference, args.attack, eps),
                     args.max_episode_steps,
                     robot,
+                    robot_argv,
                 )
                 vertex = _worst_vertex(
                     policy,
@@ -688,6 +709,15 @@ def make_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--out", required=True, default=argparse.SUPPRESS, help="folder of the attacks, evaluations, table and chart"
+    )
+    p.add_argument(
+        "--register", nargs="+", default=(), metavar="MODULE", help="modules that register robots (default: none)"
+    )
+    p.add_argument(
+        "--asset-root",
+        default=None,
+        help="folder of a robot read from its upstream repository, with --robot (h1: a clone of "
+        "unitreerobotics/unitree_rl_gym; default: $UNITREE_RL_GYM)",
     )
     p.add_argument(
         "--attack",
