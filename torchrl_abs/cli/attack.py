@@ -19,7 +19,7 @@ import argparse
 import os
 from dataclasses import MISSING, fields
 
-from torchrl_abs.attack.config import BACKENDS, BOUNDS, ENVS, INITS, PRESETS, TARGETS, AttackConfig
+from torchrl_abs.attack.config import BACKENDS, BOUNDS, ENVS, INITS, PRESETS, STRATEGIES, TARGETS, AttackConfig
 
 __all__ = ["config_from_args", "main", "make_parser"]
 
@@ -34,6 +34,7 @@ _CHOICES = {
     "attack": ("length", "thickness", "both"),
     "preset": tuple(PRESETS),
     "optimizer": ("de", "random", "cmaes"),
+    "strategy": STRATEGIES,
     "bounds": BOUNDS,
     "init": INITS,
     "target": TARGETS,
@@ -86,7 +87,7 @@ def make_parser() -> argparse.ArgumentParser:
             p.add_argument(flag, type=int, help=text)
         elif f.name in ("policy", "ray_address", "asset_root"):
             p.add_argument(flag, type=str, help=text)
-        elif f.name == "ray_actors":
+        elif f.name in ("ray_actors", "vertex_episodes"):
             p.add_argument(flag, type=int, help=text)
         else:
             kind = type(default)
