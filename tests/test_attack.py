@@ -104,7 +104,7 @@ def test_baselines_run_with_the_same_cli(policy_file, tmp_path, optimizer):
         (["--optimizer", "pso"], "argument --optimizer: invalid choice: 'pso'"),
         (["--strategy", "vertices"], "argument --strategy: invalid choice: 'vertices'"),
         (["--vertex-episodes", "0"], "vertex-episodes must be an integer in [1, 3]"),
-        (["--vertex-share", "0"], "vertex_share must be in (0, 1)"),
+        (["--vertex-share", "0"], "vertex-share must be in (0, 1)"),
         (["--crossover", "2"], "crossover must be in [0, 1]"),
         (["--mutation", "nan"], "mutation must be in [0, 2]"),
         (["--seed", "-1"], "seed must be an integer in [0, 8999]"),

@@ -169,7 +169,7 @@ def test_paper_strategy_configs_and_old_configs_read_as_paper(policy_file):
     assert cfg.vertex_episodes == 0 and cfg.plan(7).vertices == 0 and cfg.plan(7).rounds == cfg.rounds
     with pytest.raises(ValueError, match="strategy must be one of"):
         AttackConfig(policy=str(policy_file), strategy="corner", render=False).resolved()
-    with pytest.raises(ValueError, match=r"vertex_share must be in \(0, 1\)"):
+    with pytest.raises(ValueError, match=r"vertex-share must be in \(0, 1\)"):
         AttackConfig(policy=str(policy_file), vertex_share=1.0, render=False).resolved()
     with pytest.raises(ValueError, match=r"vertex-episodes must be an integer in \[1, 8\]"):
         AttackConfig(policy=str(policy_file), vertex_episodes=9, render=False).resolved()

@@ -266,7 +266,7 @@ class AttackConfig:
             raise ValueError(f"init must be one of {list(INITS)}, got {self.init!r}")
         if self.strategy not in STRATEGIES:
             raise ValueError(f"strategy must be one of {list(STRATEGIES)}, got {self.strategy!r}")
-        _check_real("vertex_share", self.vertex_share, lo=0.0, hi=1.0, open_lo=True, open_hi=True)
+        _check_real("vertex-share", self.vertex_share, lo=0.0, hi=1.0, open_lo=True, open_hi=True)
         if self.strategy == "paper" and self.vertex_episodes:
             raise ValueError("vertex-episodes sets the vertex stage of strategy 'corners': strategy 'paper' has none")
         if self.init != "uniform" and self.optimizer != "de":
