@@ -16,9 +16,9 @@ default search (``strategy="corners"``) looks at the vertices first:
     >>> from torchrl_abs.attack.vertices import box_vertices, vertex_sample
     >>> box_vertices(2).tolist()
     [[-1.0, -1.0], [-1.0, 1.0], [1.0, -1.0], [1.0, 1.0]]
-    >>> signs = vertex_sample(["torso", "right leg", "left leg"], 4, seed=0)
-    >>> sorted(map(tuple, signs.tolist()))[:2]
-    [(-1.0, -1.0, -1.0), (-1.0, -1.0, 1.0)]
+    >>> names = ["torso", "right thigh", "right leg", "left thigh", "left leg"]
+    >>> vertex_sample(names, 4).tolist()  # all longer; the torso shorter; the left leg shorter; both
+    [[1.0, 1.0, 1.0, 1.0, 1.0], [-1.0, 1.0, 1.0, 1.0, 1.0], [1.0, 1.0, 1.0, -1.0, -1.0], [-1.0, 1.0, 1.0, -1.0, -1.0]]
 """
 
 from __future__ import annotations

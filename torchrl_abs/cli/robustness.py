@@ -732,7 +732,8 @@ def make_parser() -> argparse.ArgumentParser:
         "--quick",
         action="store_true",
         help="the quick budget for every measure not given explicitly: "
-        + ", ".join(f"--{k.replace('_', '-')} {v}" for k, v in QUICK.items()),
+        + ", ".join(f"--{k.replace('_', '-')} {v}" for k, v in QUICK.items())
+        + " (default: the full budget, each flag's default)",
     )
 
     def budget(flag: str, help: str, kind=int) -> None:
