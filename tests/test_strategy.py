@@ -260,3 +260,10 @@ def test_certificate_settings_are_checked(kwargs, message):
         certify(SyntheticEvaluator(corner_well), 1000.0, **kwargs)
     with pytest.raises(ValueError, match="clean_return must be a finite positive return"):
         certify(SyntheticEvaluator(corner_well), float("nan"))
+
+
+def test_a_config_of_the_adaptive_m_days_reads_when_it_was_off(policy_file):
+    cfg = AttackConfig(policy=str(policy_file)).to_dict()
+    assert AttackConfig.from_dict({**cfg, "max_episodes": 8, "episodes": 8}).episodes == 8
+    with pytest.raises(ValueError, match=r"max_episodes 20 .* differs from episodes 8"):
+        AttackConfig.from_dict({**cfg, "max_episodes": 20, "episodes": 8})

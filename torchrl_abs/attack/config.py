@@ -168,6 +168,14 @@ class AttackConfig:
     def from_dict(cls, data: dict[str, Any]) -> AttackConfig:
         """A config from ``config.json`` (runs older than the held-out selection ran without it)."""
         known = {f.name for f in fields(cls)}
+        data = dict(data)
+        # adaptive M (tried, then dropped): runs of its time record max_episodes, equal to M when it was off
+        legacy = data.pop("max_episodes", None)
+        if legacy is not None and legacy != data.get("episodes"):
+            raise ValueError(
+                f"max_episodes {legacy} (adaptive M, no longer in the code) differs from episodes "
+                f"{data.get('episodes')}: this run cannot be repeated by the current code"
+            )
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"unknown attack settings {unknown}")
