@@ -66,12 +66,20 @@ def row(rel: str) -> str:
     if os.path.isfile(os.path.join(path, "protocol.json")):
         s = _load(os.path.join(path, "protocol.json"))
         names = ", ".join(dict.fromkeys(r["policy"] for r in s["rows"]))
-        return f"| {link} | {names} | robustness comparison | | `table.md`, `protocol.png` | yes |"
+        cards = ", `<policy>/card-*.md`" if s.get("cards") else ""
+        return f"| {link} | {names} | robustness comparison | | `table.md`, `protocol.png`{cards} | yes |"
     r = _load(os.path.join(path, "result.json"))
     b = r["budget"]
     budget = f"NP {b['pop_size']}, G {b['generations']}, {b['episodes']} episodes"
+    if "stages" in b:  # the default search: the vertex stage first
+        v = b["stages"].get("vertices")
+        if v:
+            budget = (
+                f"{v['bodies']} vertices × {v['episodes_each']} + NP {b['pop_size']}, G {b['generations']}; "
+                f"{b['episodes']} episodes"
+            )
     provenance = "yes" if os.path.isfile(os.path.join(path, "run.json")) else "no"
-    what = f"{r['attack']} ε {r['eps']:g} ({r['optimizer']})"
+    what = f"{r['attack']} ε {r['eps']:g} ({b.get('strategy', 'paper')}, {r['optimizer']})"
     clean, attacked = r["clean_reward"]["mean"], r["attacked_reward"]["mean"]
     numbers = f"{_num(clean)} → {_num(attacked)} ({_change(r['reduction_percent'])})"
     return f"| {link} | {_policy(r['policy'])} | {what} | {budget} | {numbers} | {provenance} |"
