@@ -525,8 +525,8 @@ def _card(args, robot, name, policy, eps, clean, a, on_ref, vertex, row, cert, t
             "episodes": a["budget"]["episodes"],
             "delta": a["delta_best"],
         },
-        "reference": None
-        if row["worst_body"] is None or name == next(iter(parse_policies(args.policy)))
+        "reference": None  # the reference policy's own body is its attack's
+        if name == next(iter(parse_policies(args.policy)))
         else {"return_mean": on_ref["return_mean"], "fall_rate": on_ref["fall_rate"]},
         "vertex": None
         if vertex is None
