@@ -425,9 +425,10 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
             steps_done += evaluator.steps_simulated - steps_before
             wall = time.perf_counter() - t0
             pop_fit = getattr(opt, "fitness", fitness).to(torch.float64)
-            best = opt.best_fitness
-            if vertices is not None:  # the best so far over every stage
-                best = min(best, float(vertices["fitness"].min()))
+            best, best_delta = opt.best_fitness, opt.best_delta
+            if vertices is not None and float(vertices["fitness"].min()) < best:  # the best so far, every stage
+                i = int(torch.argmin(vertices["fitness"]))
+                best, best_delta = float(vertices["fitness"][i]), vertices["delta"][i]
             row = {
                 "generation": step - offset,
                 "best": best,
@@ -443,8 +444,8 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
                 row = {"stage": "search", **row}
             history.append(row)
             _checkpoint(folder, opt, archive, history, step, episodes_done, steps_done, wall, vertices)
-            if on_generation is not None:  # the row, plus the optimiser's current best body
-                on_generation({**row, "best_delta": opt.best_delta.tolist()})
+            if on_generation is not None:  # the row, plus the best body so far
+                on_generation({**row, "best_delta": best_delta.tolist()})
             if report:
                 report("search", step, plan.rounds)
         search_wall = wall
