@@ -215,3 +215,183 @@ def test_two_processes_cannot_work_in_one_run_folder(policy_file, tmp_path, caps
     with RunFolder(out, "attack").lock():  # another process holds it
         with pytest.raises(ValueError, match="is in use by process"):
             run_attack(cfg, out=out, resume=True)
+
+
+def _tiny_attack_config(policy_file, **kw):
+    from torchrl_abs.attack import AttackConfig
+
+    cfg = AttackConfig(policy=str(policy_file), pop_size=4, generations=2, episodes=2, repeats=2, worlds=8)
+    return cfg.replace(render=False, max_episode_steps=30, **kw)
+
+
+def test_a_second_run_on_a_folder_in_use_writes_nothing(policy_file, tmp_path):
+    """The first run holds the folder's lock before it writes its config: a second run with other
+    settings on the same out is refused and the first run's config.json stays as it was."""
+    from torchrl_abs.attack import run_attack
+    from torchrl_abs.io import RunFolder
+
+    out = tmp_path / "run"
+    first = RunFolder(out, "attack")
+    with first.lock():  # the first run, created and working, before its first checkpoint
+        first.create(_tiny_attack_config(policy_file, seed=3).resolved().to_dict())
+        before = {p.name: p.read_bytes() for p in out.iterdir() if p.name != ".lock"}
+        with pytest.raises(ValueError, match="is in use by process"):
+            run_attack(_tiny_attack_config(policy_file, seed=5), out=out)
+        assert {p.name: p.read_bytes() for p in out.iterdir() if p.name != ".lock"} == before
+    assert not (out / ".lock").exists()  # the lock leaves with its holder
+
+
+def test_a_lock_is_not_left_in_a_folder_of_someone_else(policy_file, tmp_path):
+    from torchrl_abs.attack import run_attack
+
+    other = tmp_path / "mine"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    with pytest.raises(ValueError, match="is not a run folder"):
+        run_attack(_tiny_attack_config(policy_file), out=other)
+    assert sorted(p.name for p in other.iterdir()) == ["notes.txt"]
+
+
+def test_resume_refuses_a_config_json_edited_after_the_run_started(policy_file, tmp_path):
+    import json
+
+    from torchrl_abs.attack import AttackConfig, run_attack
+
+    out = tmp_path / "run"
+
+    class Stop(Exception):
+        pass
+
+    def stop(row):
+        if row["generation"] >= 0:
+            raise Stop
+
+    with pytest.raises(Stop):
+        run_attack(_tiny_attack_config(policy_file, seed=3), out=out, on_generation=stop)
+    config = json.loads((out / "config.json").read_text())
+    edited = {**config, "seed": 5, "episodes": 3}
+    (out / "config.json").write_text(json.dumps(edited))
+    state = (out / "state.pt").read_bytes()
+    with pytest.raises(ValueError, match=r"not the config this run was computed with \(episodes: 2 in state.pt"):
+        run_attack(AttackConfig.from_dict(edited), out=out, resume=True)
+    assert (out / "state.pt").read_bytes() == state and json.loads((out / "config.json").read_text()) == edited
+    assert not (out / "result.json").exists() and not (out / ".lock").exists()
+
+
+def test_resuming_a_finished_run_changes_nothing(policy_file, tmp_path, capsys):
+    from torchrl_abs.attack import run_attack
+    from torchrl_abs.cli import attack
+
+    out = tmp_path / "run"
+    result = run_attack(_tiny_attack_config(policy_file), out=out)
+    assert not (out / ".lock").exists()
+    files = {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in out.iterdir()}
+    again = run_attack(_tiny_attack_config(policy_file), out=out, resume=True)
+    assert again.delta_best == result.delta_best and again.attacked_reward == result.attacked_reward
+    assert attack.main(["--resume", str(out)]) == 0
+    assert "is finished: nothing to resume, nothing changed" in capsys.readouterr().err
+    assert {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in out.iterdir()} == files
+
+
+def test_parallel_workers_are_bounded_and_die_with_their_parent(tmp_path):
+    """256 worlds on --env parallel start at most max_processes workers, and a kill -9 of the
+    parent leaves none of them running (they ignore Ctrl-C, so only the parent's death ends them)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "parent.py"
+    script.write_text(
+        "import time\n"
+        "from torchrl_abs.gym_evaluation import GymEvaluator\n"
+        "from torchrl_abs.policies import load_policy\n"
+        "if __name__ == '__main__':\n"
+        "    ev = GymEvaluator('walker2d', load_policy('walker2d'), workers=256, parallel=True, max_processes=2,\n"
+        "                      max_episode_steps=20)\n"
+        "    ev.env.reset()\n"
+        "    print(ev.workers, ' '.join(str(p.pid) for p in ev.env._workers), flush=True)\n"
+        "    time.sleep(600)\n"
+    )
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True, cwd=tmp_path)
+    try:
+        line = proc.stdout.readline().split()
+        workers, pids = int(line[0]), [int(p) for p in line[1:]]
+        assert workers == 2 and len(pids) == 2
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+
+    def running(pid):
+        try:
+            with open(f"/proc/{pid}/status") as f:
+                return "State:\tZ" not in f.read()
+        except FileNotFoundError:
+            return False
+
+    deadline = time.time() + 10
+    while time.time() < deadline and any(running(p) for p in pids):
+        time.sleep(0.1)
+    left = [p for p in pids if running(p)]
+    for p in left:
+        os.kill(p, signal.SIGKILL)
+    assert not left, f"workers {left} outlived their parent"
+
+
+def test_parallel_workers_count_in_the_memory_check(monkeypatch):
+    from torchrl_abs import evaluation, gym_evaluation
+
+    monkeypatch.setattr(evaluation, "available_memory", lambda: 2**30)
+    with pytest.raises(ValueError, match=r"worlds: 8 worker processes need about 1\.2 GiB, more than 80% of the"):
+        gym_evaluation.check_worker_memory(8)
+    assert gym_evaluation.max_workers() >= 1
+
+
+@pytest.mark.parametrize("bound", [True, False])
+def test_a_worker_bound_to_its_parent_dies_with_it(tmp_path, bound):
+    """die_with_parent: a worker that ignores Ctrl-C and waits on nothing (a busy ParallelEnv
+    worker) exits when its parent is killed with SIGKILL; without it, it lives on (the control)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "parent.py"
+    script.write_text(
+        "import multiprocessing, signal, time\n"
+        "from torchrl_abs.gym_evaluation import die_with_parent\n"
+        "def work(bound):\n"
+        "    signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+        "    if bound:\n"
+        "        die_with_parent()\n"
+        "    time.sleep(600)\n"
+        "if __name__ == '__main__':\n"
+        f"    p = multiprocessing.get_context('spawn').Process(target=work, args=({bound},))\n"
+        "    p.start()\n"
+        "    time.sleep(2.0)\n"  # the child has called prctl
+        "    print(p.pid, flush=True)\n"
+        "    time.sleep(600)\n"
+    )
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True, cwd=tmp_path)
+    try:
+        pid = int(proc.stdout.readline())
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+
+    def running():
+        try:
+            with open(f"/proc/{pid}/status") as f:
+                return "State:\tZ" not in f.read()
+        except FileNotFoundError:
+            return False
+
+    deadline = time.time() + (10 if bound else 2)
+    while time.time() < deadline and running():
+        time.sleep(0.1)
+    alive = running()
+    if alive:
+        os.kill(pid, signal.SIGKILL)
+    assert alive != bound

@@ -24,6 +24,8 @@ always False here.
 
 from __future__ import annotations
 
+import os
+import sys
 import warnings
 
 import torch
@@ -33,7 +35,37 @@ from torchrl_abs.envs import DELTA_KEY
 from torchrl_abs.envs.transforms import SEED_KEY
 from torchrl_abs.evaluation import EpisodeNoise
 
-__all__ = ["GymEvaluator"]
+__all__ = ["WORKER_BYTES", "GymEvaluator", "die_with_parent", "max_workers"]
+
+#: memory of one ParallelEnv worker process (Python, torch, MuJoCo, one Gymnasium env), measured
+#: about 140 MB on Walker2d; counted by the memory check before the workers start
+WORKER_BYTES = 160 * 2**20
+
+
+def max_workers() -> int:
+    """The most worker processes a parallel evaluation starts by default: the CPUs it may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def die_with_parent() -> None:
+    """In a worker process: exit when the parent process dies, even by SIGKILL (Linux
+    ``PR_SET_PDEATHSIG``; workers ignore SIGINT, so without it they would outlive a killed run).
+    Elsewhere a no-op. Not for the main process: it would die with the shell that started it."""
+    import multiprocessing
+
+    if multiprocessing.parent_process() is None or not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+
+    parent = multiprocessing.parent_process().pid
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    if os.getppid() != parent:  # the parent died before the call: nobody to signal us
+        os._exit(1)
 
 
 def _make_worker(gym_id: str, robot: str, attack: str, eps: float, max_episode_steps: int):
@@ -43,10 +75,23 @@ def _make_worker(gym_id: str, robot: str, attack: str, eps: float, max_episode_s
     from torchrl_abs.envs import MorphologyTransform
     from torchrl_abs.envs.worlds import route_mujoco_warnings
 
+    die_with_parent()
     route_mujoco_warnings()  # in a worker process too: not into a MUJOCO_LOG.TXT in its working directory
     base = GymEnv(gym_id, max_episode_steps=max_episode_steps)
     base.set_info_dict_reader(default_info_dict_reader(["x_velocity"]))
     return TransformedEnv(base, MorphologyTransform(robot, attack=attack, eps=eps))
+
+
+def check_worker_memory(workers: int) -> None:
+    """ValueError naming the workers if their processes would not fit in the memory available."""
+    from torchrl_abs.evaluation import available_memory
+
+    need, have = int(workers) * WORKER_BYTES, available_memory()
+    if have is not None and need > 0.8 * have:
+        raise ValueError(
+            f"worlds: {workers} worker processes need about {need / 2**30:.1f} GiB, more than 80% of the "
+            f"{have / 2**30:.1f} GiB available: use fewer worlds, or env 'batched'"
+        )
 
 
 class GymEvaluator:
@@ -56,8 +101,11 @@ class GymEvaluator:
         robot: a registered robot with a Gymnasium id (``Robot.gym_id``).
         policy: anything :func:`torchrl_abs.adapters.as_policy` wraps.
         attack, eps: the body-shape space of the candidates.
-        workers: W, worker envs (episodes per wave).
-        parallel: ``ParallelEnv`` (one process per worker) instead of ``SerialEnv``.
+        workers: W, worker envs (episodes per wave); with ``parallel``, at most
+            :func:`max_workers` (the CPUs) unless ``max_processes`` says otherwise.
+        parallel: ``ParallelEnv`` (one process per worker, each bound to this process: it exits
+            when this one dies) instead of ``SerialEnv``.
+        max_processes: the most worker processes of ``parallel`` (default: :func:`max_workers`).
         deterministic, max_episode_steps: as for :class:`~torchrl_abs.evaluation.Evaluator`.
     """
 
@@ -72,6 +120,7 @@ class GymEvaluator:
         parallel: bool = True,
         deterministic: bool = False,
         max_episode_steps: int = 1000,
+        max_processes: int | None = None,
         **_ignored,
     ):
         import functools
@@ -89,6 +138,12 @@ class GymEvaluator:
             )
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f"workers must be an int >= 1, got {workers!r}")
+        if parallel:
+            cap = max_workers() if max_processes is None else max_processes
+            if isinstance(cap, bool) or not isinstance(cap, int) or cap < 1:
+                raise ValueError(f"max_processes must be an int >= 1, got {max_processes!r}")
+            workers = min(workers, cap)
+            check_worker_memory(workers)
         self.space = BodyShapeSpace(robot, attack, eps)
         self.robot, self.max_steps, self.workers = robot, int(max_episode_steps), workers
         make = functools.partial(_make_worker, gym_id, robot, attack, eps, self.max_steps)

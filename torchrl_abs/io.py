@@ -138,14 +138,13 @@ class RunFolder:
         return set(os.listdir(self.root)) <= {RUN_FILE, "config.json", LOCK_FILE, "logs", "history.csv", "curve.png"}
 
     def is_empty(self) -> bool:
-        return not os.path.exists(self.root) or not os.listdir(self.root)
+        """No folder, or nothing in it but a lock (a run that is being created)."""
+        return not os.path.exists(self.root) or not [f for f in os.listdir(self.root) if f != LOCK_FILE]
 
-    def create(self, config: dict) -> None:
-        """Make the folder for a new run and write ``run.json`` and ``config.json``.
-
-        Refuses (ValueError naming the folder) a non-empty folder: a run of this kind can be
-        resumed instead, anything else belongs to someone else.
-        """
+    def check_new(self) -> None:
+        """Raise (ValueError naming the folder) unless a new run may start here: the folder is
+        missing, empty, or holds a run of this kind that computed nothing yet. Writes nothing:
+        call it before :meth:`lock`, which must not leave a lock in someone else's folder."""
         if os.path.exists(self.root) and not os.path.isdir(self.root):
             raise ValueError(f"out {self.root} is a file, not a folder")
         if not self.is_empty() and not self.restartable():
@@ -157,6 +156,16 @@ class RunFolder:
             else:
                 hint = "it is not a run folder: choose another out"
             raise ValueError(f"out folder {self.root} exists and is not empty ({hint})")
+
+    def create(self, config: dict) -> None:
+        """Make the folder for a new run and write ``run.json`` and ``config.json``; call it while
+        holding :meth:`lock` (after :meth:`check_new`), so that a second run started on the same
+        folder is refused before it writes anything.
+
+        Refuses (ValueError naming the folder) a non-empty folder: a run of this kind can be
+        resumed instead, anything else belongs to someone else.
+        """
+        self.check_new()
         os.makedirs(self.root, exist_ok=True)
         from torchrl_abs import __version__
 
@@ -217,21 +226,32 @@ class RunFolder:
     # ------------------------------------------------------------------ lock
     @contextlib.contextmanager
     def lock(self):
-        """Hold the folder's lock while working in it; another holder: ValueError naming it."""
+        """Hold the folder's lock while working in it; another holder: ValueError naming it. The
+        lock file leaves with the lock: a finished (or failed) run leaves none behind."""
         os.makedirs(self.root, exist_ok=True)
         path = self.path(LOCK_FILE)
-        f = open(path, "a+")
-        try:
+        while True:
+            f = open(path, "a+")
             try:
                 fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
                 f.seek(0)
                 holder = f.read().strip() or "another process"
+                f.close()
                 raise ValueError(f"{self.root} is in use by {holder}: wait for it to finish") from None
+            try:  # the holder before us may have removed the file we locked: lock the one at the path
+                if os.stat(path).st_ino == os.fstat(f.fileno()).st_ino:
+                    break
+            except FileNotFoundError:
+                pass
+            f.close()
+        try:
             f.seek(0)
             f.truncate()
             f.write(f"process {os.getpid()}")
             f.flush()
             yield self
         finally:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)  # while still holding it: a newcomer locks a new file
             f.close()

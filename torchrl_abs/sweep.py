@@ -76,12 +76,13 @@ def run_sweep(
         raise ValueError("eps: no value > 0 to attack")
     requests = {(a, e): base.replace(attack=a, eps=e, render=False).resolved() for a in attacks for e in strengths}
     folder = RunFolder(out, SWEEP_KIND)
-    if folder.is_empty():
-        folder.create({"robot": base.robot, "eps": list(eps_values), "attacks": list(attacks)})
-    elif folder.recorded_kind() != SWEEP_KIND:
-        folder.create({})  # raises, naming what the folder holds
+    new = folder.is_empty()
+    if not new and folder.recorded_kind() != SWEEP_KIND:
+        folder.check_new()  # raises, naming what the folder holds
     results = {}
     with folder.lock():
+        if new:
+            folder.create({"robot": base.robot, "eps": list(eps_values), "attacks": list(attacks)})
         runs = {(attack, eps): os.path.join(out, f"{attack}-eps{eps:g}") for attack, eps in requests}
         check_finished_runs({runs[key]: cfg for key, cfg in requests.items()})  # before running anything
         for key, cfg in requests.items():

@@ -209,8 +209,10 @@ def train_ppo(
     cfg = cfg.validate()
     if not resume:
         init = load_init_state(cfg, out)  # before anything is written
-        folder.create(config_to_dict(cfg))
-    with folder.lock():  # before anything of a resumed run is read or written
+        folder.check_new()  # writes nothing: the lock is not left in a folder of someone else's
+    with folder.lock():  # before anything of the run is read or written
+        if not resume:
+            folder.create(config_to_dict(cfg))
         state, changes = None, []
         if resume:
             recorded = folder.read_config()  # a ppo run folder with a readable config, else ValueError

@@ -141,7 +141,8 @@ class AttackConfig:
         default="batched",
         metadata=_help(
             "where episodes run: batched (MultiBodyEnv), serial or parallel (TorchRL SerialEnv / ParallelEnv "
-            "of Gymnasium workers with the MorphologyTransform; worlds = workers)"
+            "of Gymnasium workers with the MorphologyTransform; worlds = workers, parallel: at most one "
+            "process per CPU, each exiting with the run)"
         ),
     )
     worlds: int = field(default=256, metadata=_help("worlds simulated at once (workers of serial / parallel)"))
@@ -401,6 +402,10 @@ class AttackConfig:
 
         # the same figure as the Evaluator's own check: it is built with all the worlds asked for
         check_memory(self.worlds, self.max_episode_steps, body_model(self.robot).model.nu)
+        if self.env == "parallel":  # and the worker processes a ParallelEnv will start
+            from torchrl_abs.gym_evaluation import check_worker_memory, max_workers
+
+            check_worker_memory(min(self.worlds, max_workers()))
 
 
 @dataclass(frozen=True)

@@ -274,12 +274,26 @@ def run_attack(
         cfg = recorded.replace(policy=cfg.policy) if recorded.policy_sha256 is not None else recorded
         # a run stopped before its first checkpoint starts again from its recorded config
         state = None if folder.restartable() else folder.load_state("state.pt")
+        _check_state_config(folder, recorded, state)
     else:
         cfg = config.resolved(check_policy=policy is None)
         if folder is not None:
-            folder.create(cfg.to_dict())
+            folder.check_new()  # writes nothing: the lock is not left in a folder of someone else's
     with folder.lock() if folder is not None else _nullcontext():
+        if folder is not None and not resume:  # a second run on the same folder is refused before this
+            folder.create(cfg.to_dict())
+        if folder is not None and resume and os.path.isfile(folder.path("result.json")):
+            log.warning("%s is finished: nothing to resume, its result.json is returned as it is", folder.root)
+            return _recorded_result(folder)
         return _run(cfg, folder, state, report, on_generation, evaluator, policy)
+
+
+def _recorded_result(folder) -> AttackResult:
+    """The :class:`AttackResult` of a finished run's ``result.json`` (fields it lacks: None)."""
+    with open(folder.path("result.json")) as f:
+        data = json.load(f)
+    names = [f.name for f in dataclasses.fields(AttackResult) if f.name != "out"]
+    return AttackResult(**{n: data.get(n) for n in names}, out=folder.root)
 
 
 class _nullcontext:
@@ -306,6 +320,22 @@ def _check_same_run(recorded: AttackConfig, requested: AttackConfig) -> None:
     if differ:
         changes = ", ".join(f"{k}: {a[k]!r} -> {b[k]!r}" for k in differ)
         raise ValueError(f"resume continues the run with its recorded settings; these differ: {changes}")
+
+
+def _check_state_config(folder, recorded: AttackConfig, state: dict | None) -> None:
+    """The checkpoint was computed with the settings config.json shows (an edited config.json
+    would make the run finish under settings its first generations did not use, and say so)."""
+    if state is None or "config" not in state:  # checkpoints of runs older than this check
+        return
+    computed = json.loads(state["config"])
+    shown = recorded.to_dict()
+    differ = sorted(k for k in set(computed) | set(shown) if computed.get(k) != shown.get(k) and k != "policy")
+    if differ:
+        changes = ", ".join(f"{k}: {computed.get(k)!r} in state.pt, {shown.get(k)!r} in config.json" for k in differ)
+        raise ValueError(
+            f"resume: {folder.path('config.json')} is not the config this run was computed with ({changes}); "
+            "restore it, or start a new run in another out"
+        )
 
 
 def check_finished_runs(requests: dict[str, AttackConfig]) -> None:
@@ -398,7 +428,7 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
                 "wall_time_s": round(wall, 3),
             }
             history.append(row)
-            _checkpoint(folder, None, archive, history, step, episodes_done, steps_done, wall, vertices)
+            _checkpoint(folder, cfg, None, archive, history, step, episodes_done, steps_done, wall, vertices)
             if on_generation is not None:
                 on_generation({**row, "best_delta": deltas[best].tolist()})
             if report:
@@ -443,7 +473,7 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
             if plan.vertices:
                 row = {"stage": "search", **row}
             history.append(row)
-            _checkpoint(folder, opt, archive, history, step, episodes_done, steps_done, wall, vertices)
+            _checkpoint(folder, cfg, opt, archive, history, step, episodes_done, steps_done, wall, vertices)
             if on_generation is not None:  # the row, plus the best body so far
                 on_generation({**row, "best_delta": best_delta.tolist()})
             if report:
@@ -560,11 +590,13 @@ def _seeded_kwargs(cfg: AttackConfig, vertices: dict | None) -> dict:
     return kwargs
 
 
-def _checkpoint(folder, opt, archive, history, step, episodes, steps, wall, vertices) -> None:
-    """state.pt after every round (plain tensors and numbers: ``weights_only`` loads it) and history.csv."""
+def _checkpoint(folder, cfg, opt, archive, history, step, episodes, steps, wall, vertices) -> None:
+    """state.pt after every round (plain tensors and numbers: ``weights_only`` loads it) and
+    history.csv; the state records the config it was computed with (``--resume`` checks it)."""
     if folder is None:
         return
     state = {
+        "config": json.dumps(cfg.to_dict(), sort_keys=True),
         "optimizer": None if opt is None else opt.state_dict(),
         "archive": archive.state_dict(),
         "history": history,

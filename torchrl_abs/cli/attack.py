@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from dataclasses import MISSING, fields
 
 from torchrl_abs.attack.config import BACKENDS, BOUNDS, ENVS, INITS, PRESETS, STRATEGIES, TARGETS, AttackConfig
@@ -179,6 +180,8 @@ def main(argv: list[str] | None = None) -> int:
                     "start a new run with another --out to change them"
                 )
             cfg, resume = load_config(args.resume), True
+            if os.path.isfile(os.path.join(args.resume, "result.json")):
+                print(f"{args.resume} is finished: nothing to resume, nothing changed", file=sys.stderr)
         else:
             cfg, resume = config_from_args(args).resolved(), False
             where["out"] = getattr(args, "out", None) or default_out(cfg)

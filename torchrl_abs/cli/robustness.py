@@ -366,13 +366,14 @@ def run_protocol(args) -> dict:
     runs = {key: _attack_folder(args.out, key[0], args.attack, key[1]) for key in requests}
     check_finished_runs({runs[key]: cfg for key, cfg in requests.items()})
     folder = RunFolder(args.out, RUN_KIND)
-    if folder.is_empty():
-        folder.create({"policies": policies, "attack": args.attack, "eps": list(args.eps)})
-    elif folder.recorded_kind() != RUN_KIND:
-        folder.create({})  # raises, naming what the folder holds
+    new = folder.is_empty()
+    if not new and folder.recorded_kind() != RUN_KIND:
+        folder.check_new()  # raises, naming what the folder holds
     reference = next(iter(policies))
     rows, cards = [], []
     with folder.lock():
+        if new:
+            folder.create({"policies": policies, "attack": args.attack, "eps": list(args.eps)})
         for eps in args.eps:
             attacks = {name: run_or_reuse(requests[name, eps], runs[name, eps], progress=True) for name in policies}
             for name, policy in policies.items():
