@@ -182,3 +182,83 @@ def test_run_attack_takes_a_policy_object(tmp_path):
     assert again.policy == "object:function" and again.policy_info["kind"] == "callable"
     with pytest.raises(ValueError, match="cannot be sent to Ray actors"):
         run_attack(cfg.replace(backend="ray"), policy=net)
+
+
+class _Marker:
+    """Unpickled, it creates a file: what a crafted model file does to a loader that unpickles."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (open, (self.path, "w"))
+
+
+def _crafted_zip(source, target, marker):
+    """``source`` (an SB3 model zip) with a pickle that creates ``marker`` in place of the
+    observation space's serialized blob."""
+    import base64
+    import json
+    import pickle
+    import zipfile
+
+    with zipfile.ZipFile(source) as z:
+        entries = {name: z.read(name) for name in z.namelist()}
+    data = json.loads(entries["data"])
+    data["observation_space"][":serialized:"] = base64.b64encode(pickle.dumps(_Marker(marker))).decode()
+    entries["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(target, "w") as z:
+        for name, raw in entries.items():
+            z.writestr(name, raw)
+
+
+def test_sb3_files_never_run_code_by_default(tmp_path):
+    """A model zip and a VecNormalize file crafted to create a file when unpickled: the default
+    loader reads the model without touching the pickle, refuses the statistics naming what it
+    would have run, and creates nothing; sb3:...?trust=1 (SB3's own loader) does run it."""
+    import pickle
+
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    venv = VecNormalize(DummyVecEnv([_walker_env]))
+    model = sb3.PPO("MlpPolicy", venv, n_steps=64, batch_size=32, seed=0, device="cpu")
+    model.save(tmp_path / "ppo.zip")
+    venv.save(str(tmp_path / "vecnormalize.pkl"))
+    marker = tmp_path / "ran"
+    _crafted_zip(tmp_path / "ppo.zip", tmp_path / "crafted.zip", marker)
+    adapter = load_policy(f"sb3:{tmp_path / 'crafted.zip'}", robot="walker2d", deterministic=True)
+    expected, _ = model.predict(OBS.numpy(), deterministic=True)
+    np.testing.assert_allclose(adapter.actions(OBS, torch.zeros(32, 6)).numpy(), expected, rtol=0, atol=1e-5)
+    assert not marker.exists()
+    (tmp_path / "crafted.pkl").write_bytes(pickle.dumps(_Marker(marker)))
+    with pytest.raises(ValueError, match=r"the unpickler refuses io\.open.*trust=1"):
+        load_policy(f"sb3:{tmp_path / 'ppo.zip'}?vecnormalize={tmp_path / 'crafted.pkl'}", robot="walker2d")
+    assert not marker.exists()
+    # the control: SB3's own loader, asked for, unpickles the blob (then finds no space in it)
+    with pytest.raises(ValueError, match="Stable-Baselines3 cannot load it"):
+        load_policy(f"sb3:{tmp_path / 'crafted.zip'}?trust=1", robot="walker2d")
+    assert marker.exists()
+
+
+def test_sb3_statistics_of_another_model_are_refused_by_size(tmp_path):
+    import gymnasium
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    model = sb3.PPO("MlpPolicy", _walker_env(), n_steps=64, batch_size=32, seed=0, device="cpu")
+    model.save(tmp_path / "ppo.zip")
+    VecNormalize(DummyVecEnv([lambda: gymnasium.make("Hopper-v5")])).save(str(tmp_path / "hopper.pkl"))
+    with pytest.raises(ValueError, match=r"statistics of 11 observation entries, but the model .* observes 17"):
+        load_policy(f"sb3:{tmp_path / 'ppo.zip'}?vecnormalize={tmp_path / 'hopper.pkl'}", robot="walker2d")
+    with pytest.raises(ValueError, match="trust must be 0 or 1"):
+        load_policy(f"sb3:{tmp_path / 'ppo.zip'}?trust=yes", robot="walker2d")
+
+
+def test_the_shipped_sb3_example_reads_the_same_both_ways():
+    import os
+
+    root = os.path.join(os.path.dirname(__file__), "..", "examples", "sb3-walker2d")
+    name = f"sb3:{root}/model.zip?vecnormalize={root}/vecnormalize.pkl"
+    safe = load_policy(name, robot="walker2d", deterministic=True)
+    trusted = load_policy(name + "&trust=1", robot="walker2d", deterministic=True)
+    assert torch.equal(safe.actions(OBS, torch.zeros(32, 6)), trusted.actions(OBS, torch.zeros(32, 6)))
+    assert all(torch.equal(safe.normalize[k], trusted.normalize[k]) for k in ("mean", "var"))

@@ -336,7 +336,7 @@ class SB3Adapter(PolicyAdapter):
 
     def __init__(self, model, *, normalize: dict | None = None, deterministic: bool = False):
         self.model, self.policy = model, model.policy
-        self.algo = type(model).__name__
+        self.algo = getattr(model, "algo_name", type(model).__name__)  # sb3_files.SafeSB3Model names it
         if self.algo not in ("PPO", "A2C", "SAC", "TD3", "DDPG"):
             raise ValueError(f"SB3 algorithm {self.algo} is not supported (PPO, A2C, SAC, TD3, DDPG)")
         if getattr(model, "use_sde", False) or getattr(self.policy, "use_sde", False):
@@ -428,11 +428,17 @@ def load_torchscript(path: str, *, exact: bool = False) -> ModuleAdapter:
     return adapter
 
 
-def load_sb3(path: str, *, vecnormalize: str | None = None, deterministic: bool = False) -> SB3Adapter:
+def load_sb3(
+    path: str, *, vecnormalize: str | None = None, deterministic: bool = False, trust: bool = False
+) -> SB3Adapter:
     """A Stable-Baselines3 model file (``model.save``), with its ``VecNormalize`` statistics file.
 
-    Both are read with SB3's own loaders, which unpickle parts of their files: load only files
-    you trust. Needs ``pip install "torchrl-abs[sb3]"``.
+    By default neither file runs code (:mod:`torchrl_abs.sb3_files`: the policy is built from the
+    model's description and its weights read with ``weights_only``; the statistics through an
+    unpickler that admits numpy's arrays only). ``trust=True`` (``sb3:PATH?trust=1``) reads them
+    with SB3's own loaders, which unpickle parts of the files: only for files you trust (a model
+    whose policy this reader does not build, e.g. a custom network). Needs ``pip install
+    "torchrl-abs[sb3]"``.
     """
     try:
         import stable_baselines3 as sb3
@@ -451,7 +457,12 @@ def load_sb3(path: str, *, vecnormalize: str | None = None, deterministic: bool 
             data = json.loads(z.read("data").decode()) if "data" in z.namelist() else {}
         except ValueError:
             data = {}
-    module = str(data.get("policy_class", {}).get("__module__", "")) if isinstance(data, dict) else ""
+    data = data if isinstance(data, dict) else {}
+    module = (
+        str((data.get("policy_class") or {}).get("__module__", ""))
+        if isinstance(data.get("policy_class"), dict)
+        else ""
+    )
     algo = None
     if module.startswith("stable_baselines3.sac"):
         algo = "SAC"
@@ -461,39 +472,65 @@ def load_sb3(path: str, *, vecnormalize: str | None = None, deterministic: bool 
         algo = "PPO" if "clip_range" in data else "A2C"
     if algo is None:
         raise ValueError(f"{path}: cannot tell which SB3 algorithm saved it (PPO, SAC, TD3, A2C, DDPG)")
-    try:
-        model = getattr(sb3, algo).load(path, device="cpu")
-    except Exception as e:  # SB3's loader: a truncated or foreign zip
-        raise ValueError(
-            f"{path}: Stable-Baselines3 cannot load it as {algo}: {type(e).__name__}: {str(e)[:200]}"
-        ) from None
+    if trust:
+        try:
+            model = getattr(sb3, algo).load(path, device="cpu")
+        except Exception as e:  # SB3's loader: a truncated or foreign zip
+            raise ValueError(
+                f"{path}: Stable-Baselines3 cannot load it as {algo}: {type(e).__name__}: {str(e)[:200]}"
+            ) from None
+    else:
+        from torchrl_abs.sb3_files import read_sb3_model
+
+        model = read_sb3_model(path, algo, data)
     normalize = None
     files = [path]
     if vecnormalize:
         if not os.path.isfile(vecnormalize):
             raise ValueError(f"VecNormalize statistics not found: {vecnormalize}")
-        import pickle
+        stats = _trusted_vecnormalize(vecnormalize) if trust else None
+        if not trust:
+            from torchrl_abs.sb3_files import read_vecnormalize
 
-        try:
-            with open(vecnormalize, "rb") as f:
-                vn = pickle.load(f)  # SB3's VecNormalize.save format (a pickle): trusted files only
-            rms = vn.obs_rms
-        except Exception as e:
-            raise ValueError(
-                f"{vecnormalize} is not SB3 VecNormalize statistics (VecNormalize.save): {type(e).__name__}: {e}"
-            ) from None
-        normalize = {
-            "mean": torch.as_tensor(rms.mean, dtype=torch.float64),
-            "var": torch.as_tensor(rms.var, dtype=torch.float64),
-            "epsilon": float(vn.epsilon),
-            "clip_obs": float(vn.clip_obs),
-        }
-        if not vn.norm_obs:
-            normalize = None
+            stats = read_vecnormalize(vecnormalize)
+        if stats is not None:
+            obs_dim = int(np.prod(model.observation_space.shape))
+            if stats["mean"].size != obs_dim:
+                raise ValueError(
+                    f"{vecnormalize}: statistics of {stats['mean'].size} observation entries, but the model "
+                    f"{path} observes {obs_dim}: statistics of another model or robot"
+                )
+            normalize = {
+                "mean": torch.as_tensor(stats["mean"], dtype=torch.float64).reshape(-1),
+                "var": torch.as_tensor(stats["var"], dtype=torch.float64).reshape(-1),
+                "epsilon": float(stats["epsilon"]),
+                "clip_obs": float(stats["clip_obs"]),
+            }
         files.append(vecnormalize)
     adapter = SB3Adapter(model, normalize=normalize, deterministic=deterministic)
     adapter.path, adapter.sha256 = path, file_digest(*files)
     return adapter
+
+
+def _trusted_vecnormalize(path: str) -> dict | None:
+    """SB3's VecNormalize.save file read by unpickling it (``trust``: it may run code)."""
+    import pickle
+
+    try:
+        with open(path, "rb") as f:
+            vn = pickle.load(f)  # trusted files only: this runs whatever the pickle says
+        rms = vn.obs_rms
+        stats = {
+            "mean": np.asarray(rms.mean, dtype=np.float64),
+            "var": np.asarray(rms.var, dtype=np.float64),
+            "epsilon": float(vn.epsilon),
+            "clip_obs": float(vn.clip_obs),
+        }
+    except Exception as e:
+        raise ValueError(
+            f"{path} is not SB3 VecNormalize statistics (VecNormalize.save): {type(e).__name__}: {e}"
+        ) from None
+    return stats if vn.norm_obs else None
 
 
 def as_policy(policy, *, deterministic: bool = False) -> PolicyAdapter:

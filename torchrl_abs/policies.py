@@ -274,7 +274,7 @@ POLICY_PREFIXES = ("torchscript", "sb3")
 
 
 def parse_policy_name(name: str) -> tuple[str, str, dict[str, str]]:
-    """``(kind, path, options)`` of a policy name: ``torchscript:PATH``, ``sb3:PATH[?vecnormalize=FILE]``,
+    """``(kind, path, options)`` of a policy name: ``torchscript:PATH``, ``sb3:PATH[?vecnormalize=FILE][&trust=1]``,
     or a project policy file / shipped name (kind ``"torchrl-abs"``). Files are also recognised by
     their content: an SB3 zip (``policy.pth`` inside) or a TorchScript archive (``constants.pkl``)."""
     name = os.fspath(name)
@@ -283,7 +283,7 @@ def parse_policy_name(name: str) -> tuple[str, str, dict[str, str]]:
             rest = name[len(prefix) + 1 :]
             path, _, query = rest.partition("?")
             options = dict(item.split("=", 1) for item in query.split("&") if "=" in item)
-            unknown = sorted(set(options) - ({"vecnormalize"} if prefix == "sb3" else set()))
+            unknown = sorted(set(options) - ({"vecnormalize", "trust"} if prefix == "sb3" else set()))
             if unknown:
                 raise ValueError(f"policy {name!r}: unknown option(s) {unknown}")
             return prefix, path, options
@@ -305,7 +305,7 @@ def canonical_policy_name(name: str) -> str:
     kind, path, options = parse_policy_name(name)
     if kind == "torchrl-abs":
         return name if name in shipped_policies() else os.path.abspath(path)
-    query = "&".join(f"{k}={os.path.abspath(v)}" for k, v in sorted(options.items()))
+    query = "&".join(f"{k}={os.path.abspath(v) if k == 'vecnormalize' else v}" for k, v in sorted(options.items()))
     return f"{kind}:{os.path.abspath(path)}" + (f"?{query}" if query else "")
 
 
@@ -316,7 +316,12 @@ def _load_foreign(kind: str, path: str, options: dict, *, robot: str | None, det
     if kind == "torchscript":
         adapter = load_torchscript(path)
     else:
-        adapter = load_sb3(path, vecnormalize=options.get("vecnormalize"), deterministic=deterministic)
+        trust = options.get("trust", "0")
+        if trust not in ("0", "1"):
+            raise ValueError(f"policy sb3:{path}: trust must be 0 or 1, got {trust!r}")
+        adapter = load_sb3(
+            path, vecnormalize=options.get("vecnormalize"), deterministic=deterministic, trust=trust == "1"
+        )
     adapter.robot = robot
     if robot is not None:
         from torchrl_abs.envs import get_task
