@@ -85,6 +85,10 @@ def _huge_hidden(payload):
     payload["spec"]["hidden"] = [10**9, 10**9]
 
 
+def _nan_action_low(payload):
+    payload["spec"]["action_low"] = [float("nan")] * len(payload["spec"]["action_low"])
+
+
 def _nan_weights(payload):
     key = next(k for k in payload["actor_state"] if k.endswith("weight"))
     payload["actor_state"][key] = torch.full_like(payload["actor_state"][key], float("nan"))
@@ -97,6 +101,7 @@ def _nan_weights(payload):
         (_drop_key, "spec lacks ['act_dim']"),
         (_huge_hidden, "implausible sizes"),
         (_nan_weights, "non-finite"),
+        (_nan_action_low, "action_low / action_high must be 6 finite pairs with low < high"),
     ],
 )
 def test_tampered_policy_files_are_refused_before_anything_is_built(tmp_path, policy_file, change, message):
@@ -114,6 +119,9 @@ def test_tampered_policy_is_refused_by_the_recipes_without_writing(tmp_path, pol
     assert "non-finite" in capsys.readouterr().err and not out.exists()
     assert evaluate.main(["--policy", path, "--episodes", "2"]) == 2
     assert "non-finite" in capsys.readouterr().err
+    bounds = _tampered(tmp_path, policy_file, _nan_action_low)
+    assert attack.main(["--policy", bounds, "--out", str(out), "--no-render"]) == 2
+    assert "finite pairs with low < high" in capsys.readouterr().err and not out.exists()
 
 
 def test_policy_with_the_wrong_robot_sizes_is_refused(tmp_path):

@@ -350,6 +350,14 @@ def _checked_spec(path: str, payload: dict) -> PolicySpec:
         low, high = tuple(float(x) for x in s["action_low"]), tuple(float(x) for x in s["action_high"])
     except (TypeError, ValueError) as e:
         raise ValueError(f"policy file {path}: malformed spec ({e})") from None
+    import math
+
+    bounds_ok = all(math.isfinite(a) and math.isfinite(b) and a < b for a, b in zip(low, high, strict=False))
+    if len(low) != act_dim or len(high) != act_dim or not bounds_ok:
+        raise ValueError(
+            f"policy file {path}: action_low / action_high must be {act_dim} finite pairs with low < high, "
+            f"got {list(low)} / {list(high)}"
+        )
     if not (1 <= obs_dim <= 100_000 and 1 <= act_dim <= 10_000 and all(1 <= h <= MAX_HIDDEN for h in hidden)):
         raise ValueError(
             f"policy file {path}: implausible sizes (obs_dim {obs_dim}, act_dim {act_dim}, hidden {list(hidden)}; "
