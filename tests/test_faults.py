@@ -403,3 +403,17 @@ def test_a_worker_bound_to_its_parent_dies_with_it(tmp_path, bound):
     if alive:
         os.kill(pid, signal.SIGKILL)
     assert alive != bound
+
+
+@pytest.mark.parametrize("where", ["folder", "under_a_file"])
+def test_evaluate_json_path_is_checked_before_the_evaluation(tmp_path, capsys, where, monkeypatch):
+    from torchrl_abs.cli import evaluate
+    from torchrl_abs.evaluation import Evaluator
+
+    (tmp_path / "a_file").write_text("x")
+    target = tmp_path if where == "folder" else tmp_path / "a_file" / "out.json"
+    ran = []
+    monkeypatch.setattr(Evaluator, "evaluate", lambda *a, **k: ran.append(1))
+    assert evaluate.main(["--policy", "walker2d", "--episodes", "2", "--json", str(target)]) == 2
+    err = capsys.readouterr().err
+    assert ("is a folder" if where == "folder" else "which is a file") in err and not ran

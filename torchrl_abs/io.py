@@ -47,6 +47,23 @@ def atomic_write(path: str | os.PathLike, data: str | bytes) -> str:
     return path
 
 
+def check_output_file(path: str | os.PathLike, flag: str) -> str:
+    """``path`` (absolute) if a file can be written there, else ValueError naming ``flag``: not a
+    folder, not under a file, in a folder (or the first existing folder above it) this process
+    may write. Writes nothing: call it before the long work whose result goes there."""
+    path = os.path.abspath(os.fspath(path))
+    if os.path.isdir(path):
+        raise ValueError(f"{flag}: {path} is a folder; give a file name")
+    parent = os.path.dirname(path)
+    while not os.path.exists(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise ValueError(f"{flag}: {path} lies under {parent}, which is a file")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag}: cannot write into {parent} (permission denied)")
+    return path
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)

@@ -95,6 +95,10 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
     for name in ("episodes", "worlds", "max_episode_steps"):
         if getattr(args, name) < 1:
             raise ValueError(f"{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    if args.json:  # checked before the evaluation, not after it
+        from torchrl_abs.io import check_output_file
+
+        check_output_file(args.json, "json")
     if not 0 <= args.seed <= 2**62:
         raise ValueError(f"seed must be an integer in [0, 2**62], got {args.seed}")
     from torchrl_abs.robots import load_robot_modules, provide_robot
