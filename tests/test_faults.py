@@ -417,3 +417,17 @@ def test_evaluate_json_path_is_checked_before_the_evaluation(tmp_path, capsys, w
     assert evaluate.main(["--policy", "walker2d", "--episodes", "2", "--json", str(target)]) == 2
     err = capsys.readouterr().err
     assert ("is a folder" if where == "folder" else "which is a file") in err and not ran
+
+
+def test_a_transform_on_another_robot_s_env_is_refused():
+    from torchrl.envs import GymEnv, TransformedEnv
+
+    from torchrl_abs.envs import MorphologyTransform
+
+    env = TransformedEnv(GymEnv("Hopper-v5"), MorphologyTransform("walker2d"))
+    with pytest.raises(
+        ValueError,
+        match=r"MorphologyTransform\('walker2d'\) is attached to the wrong robot: the env's MuJoCo model has",
+    ):
+        env.reset()
+    env.close()

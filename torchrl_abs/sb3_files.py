@@ -205,7 +205,7 @@ class _StatisticsUnpickler(pickle.Unpickler):
             ("numpy.random._pickle", "__randomstate_ctor"),
             ("numpy.random._pcg64", "PCG64"),
             ("numpy.random.bit_generator", "__pyx_unpickle_SeedSequence"),
-        ("numpy.random.bit_generator", "SeedSequence"),
+            ("numpy.random.bit_generator", "SeedSequence"),
             ("collections", "OrderedDict"),
         }
     )

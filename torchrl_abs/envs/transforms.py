@@ -118,6 +118,26 @@ class MorphologyTransform(Transform):
         self.space = BodyShapeSpace(robot, attack, eps, keep_clearance=keep_clearance)
         self.register_buffer("delta", torch.zeros(self.space.dim, dtype=torch.float64))
         self.rebuilds = 0  # number of bodies compiled, for users and tests
+        self._checked = False  # the base env runs this robot's model (checked at the first reset)
+
+    def _check_robot(self) -> None:
+        """ValueError naming both if the base env's MuJoCo model is not the robot's (its bodies,
+        joints and actuators): a Walker2d transform on a Hopper env would edit the wrong body."""
+        model, _ = _find_mujoco(self.parent.base_env)
+        nominal = self.space.apply(np.zeros(self.space.dim))
+
+        def layout(m):
+            return [m.body(i).name for i in range(m.nbody)], m.njnt, m.nu
+
+        if layout(model) != layout(nominal):
+            name = self.space.robot.name
+            (env_bodies, env_joints, env_nu), (bodies, joints, nu) = layout(model), layout(nominal)
+            raise ValueError(
+                f"MorphologyTransform({name!r}) is attached to the wrong robot: the env's MuJoCo model has bodies "
+                f"{env_bodies} ({env_joints} joints, {env_nu} actuators), {name} has {bodies} ({joints} joints, "
+                f"{nu} actuators)"
+            )
+        self._checked = True
 
     # --------------------------------------------------------------- spec hooks
     def _delta_spec(self, batch_size: torch.Size, device) -> Bounded:
@@ -134,6 +154,8 @@ class MorphologyTransform(Transform):
 
     # --------------------------------------------------------------- behaviour
     def _reset_env_preprocess(self, tensordict: TensorDictBase | None) -> TensorDictBase | None:
+        if not self._checked:
+            self._check_robot()
         if tensordict is not None and SEED_KEY in tensordict.keys():
             seed = int(tensordict.get(SEED_KEY).reshape(-1)[0])
             if seed >= 0:
