@@ -21,11 +21,11 @@ def test_action_of_the_wrong_shape_is_refused_on_every_backend(robot):
     env.close()
 
 
-@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf"), 1e300, -3e6])
 def test_non_finite_action_ends_the_episode_as_unstable(bad):
     env = MultiBodyEnv("walker2d", num_worlds=3, max_episode_steps=10)
     td = env.reset()
-    action = torch.zeros(3, env.nu)
+    action = torch.zeros(3, env.nu, dtype=torch.float64)  # 1e300 does not fit a float32
     action[1, 2] = bad
     td["action"] = action
     nxt = env.step(td)["next"]
@@ -33,6 +33,24 @@ def test_non_finite_action_ends_the_episode_as_unstable(bad):
     assert nxt["info", "unstable"].tolist() == [False, True, False]
     assert nxt["terminated"].reshape(-1).tolist() == [False, True, False]
     env.close()
+
+
+def test_complex_actions_are_refused():
+    env = MultiBodyEnv("walker2d", num_worlds=2, max_episode_steps=10)
+    td = env.reset()
+    td["action"] = torch.zeros(2, env.nu, dtype=torch.complex64)
+    with pytest.raises(ValueError, match=r"action must be real, got torch\.complex64"):
+        env.step(td)
+    env.close()
+
+
+def test_a_policy_of_huge_finite_actions_falls_with_finite_returns():
+    from torchrl_abs.evaluation import Evaluator, evaluate_policy
+
+    ev = Evaluator("walker2d", lambda obs: np.full((len(obs), 6), 1e200), num_worlds=4, max_episode_steps=20)
+    s = evaluate_policy(ev, 4)
+    ev.close()
+    assert np.isfinite(s["return_mean"]) and np.isfinite(s["return_std"]) and s["fall_rate"] == 1.0
 
 
 def test_evaluator_counts_non_finite_policies_as_unstable_falls():
@@ -431,3 +449,22 @@ def test_a_transform_on_another_robot_s_env_is_refused():
     ):
         env.reset()
     env.close()
+
+
+def test_type_errors_become_messages_naming_the_argument(policy_file):
+    from torchrl_abs.attack import AttackConfig
+    from torchrl_abs.robots import Robot, register_robot
+
+    with pytest.raises(ValueError, match="xml_path must be the path of its MJCF file"):
+        register_robot(Robot(name="nofile", xml_path=None))
+    bad = AttackConfig(policy=str(policy_file), init_bodies=((0.01j,) * 7,), render=False)
+    with pytest.raises(ValueError, match="init-bodies: body 0 must be 7 finite length deltas"):
+        bad.resolved()
+
+
+def test_the_memory_check_says_what_it_compares_with(monkeypatch):
+    from torchrl_abs import evaluation
+
+    monkeypatch.setattr(evaluation, "available_memory", lambda: 2**30)
+    with pytest.raises(ValueError, match=r"more than 80% of the 1\.0 GiB this machine has available"):
+        evaluation.check_memory(100_000, 1000, 6)

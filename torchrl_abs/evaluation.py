@@ -54,7 +54,7 @@ def check_memory(num_worlds: int, max_episode_steps: int, nu: int) -> None:
     if have is not None and need > 0.8 * have:
         raise ValueError(
             f"worlds ({num_worlds}) x max_episode_steps ({max_episode_steps}) need about {need / 2**30:.1f} GiB, "
-            f"more than the {have / 2**30:.1f} GiB this machine has available"
+            f"more than 80% of the {have / 2**30:.1f} GiB this machine has available"
         )
 
 

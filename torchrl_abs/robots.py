@@ -137,6 +137,12 @@ class Robot:
 
     def resolve_xml_path(self) -> str:
         path = self.xml_path() if callable(self.xml_path) else self.xml_path
+        if not isinstance(path, str | os.PathLike):
+            raise FileNotFoundError(
+                f"robot {self.name!r}: xml_path must be the path of its MJCF file (or a function returning it), "
+                f"got {type(path).__name__}"
+            )
+        path = os.fspath(path)
         if not os.path.isfile(path):
             raise FileNotFoundError(f"MJCF file of robot {self.name!r} not found: {path}")
         return path

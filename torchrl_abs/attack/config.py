@@ -374,7 +374,10 @@ class AttackConfig:
             raise ValueError(f"init-bodies: {len(self.init_bodies)} bodies do not fit a population of {self.pop_size}")
         dim = BodyShapeSpace(self.robot, self.attack, self.eps).dim
         for i, body in enumerate(self.init_bodies):
-            values = [float(x) for x in body] if isinstance(body, list | tuple) else []
+            try:
+                values = [float(x) for x in body] if isinstance(body, list | tuple) else []
+            except (TypeError, ValueError):  # complex or text entries
+                values = []
             if len(values) != dim or not all(math.isfinite(x) for x in values):
                 raise ValueError(f"init-bodies: body {i} must be {dim} finite {self.attack} deltas, got {body!r}")
             if max(abs(x) for x in values) > self.eps * (1 + 1e-9):

@@ -40,6 +40,10 @@ _BODY_CACHE_SIZE = 256  # compiled bodies kept (an attack generation has 2 NP <=
 _BODY_CACHE_BYTES = 1 << 30
 
 
+#: the largest |action| taken as a control: beyond it a step is unstable (the episode falls)
+MAX_ABS_ACTION = 1e6
+
+
 class MultiBodyEnv(EnvBase):
     """B MuJoCo worlds of one robot, each with its own body, stepped together in C.
 
@@ -274,12 +278,17 @@ class MultiBodyEnv(EnvBase):
         return TensorDict(out, batch_size=self.batch_size, device=self.device)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict.get("action").detach().cpu().numpy().astype(np.float64)
+        raw = tensordict.get("action")
+        if raw.is_complex():
+            raise ValueError(f"action must be real, got {raw.dtype}")
+        action = raw.detach().cpu().numpy().astype(np.float64)
         B = self.batch_size[0]
         if action.shape != (B, self.nu):
             raise ValueError(f"action must have shape ({B}, {self.nu}) for {self.robot}, got {tuple(action.shape)}")
-        bad_action = ~np.isfinite(action).all(axis=1)
-        if bad_action.any():  # a non-finite action ends that world's episode as unstable
+        # a non-finite or absurd action (no actuator means |a| > MAX_ABS_ACTION) ends that world's
+        # episode as unstable: never a NaN or infinite return
+        bad_action = ~(np.isfinite(action) & (np.abs(action) <= MAX_ABS_ACTION)).all(axis=1)
+        if bad_action.any():
             action = np.where(bad_action[:, None], 0.0, action)
         s = self.worlds.state
         frozen = self._done.copy() if self.freeze_done else None
@@ -300,6 +309,7 @@ class MultiBodyEnv(EnvBase):
         unstable = self.worlds.unstable | bad_action
         if bad_action.any():
             self.worlds.unstable[bad_action] = True  # reported in info until the world is reset
+        unstable = unstable | ~np.isfinite(reward)
         reward = np.where(np.isfinite(reward), reward, 0.0)
         unstable = unstable | ~np.isfinite(s["qpos"]).all(axis=1) | ~np.isfinite(s["qvel"]).all(axis=1)
         terminated = (~healthy & self.task.terminate_when_unhealthy) | unstable
