@@ -110,8 +110,8 @@ def test_baselines_run_with_the_same_cli(policy_file, tmp_path, optimizer):
         (["--seed", "-1"], "seed must be an integer in [0, 8999]"),
         (["--seed", "1e20"], "argument --seed: invalid int value"),
         (["--worlds", "100000000"], "worlds must be an integer in [1, 10000000]"),
-        (["--worlds", "1000000", "--pop-size", "1000", "--episodes", "100"], "more than the"),
-        (["--max-episode-steps", "10000000", "--worlds", "4096", "--pop-size", "4096"], "more than the"),
+        (["--worlds", "1000000", "--pop-size", "1000", "--episodes", "100"], "more than 80% of the"),
+        (["--max-episode-steps", "10000000", "--worlds", "4096", "--pop-size", "4096"], "more than 80% of the"),
         (["--resume", "x"], "takes no other option"),
     ],
 )

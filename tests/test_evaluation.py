@@ -182,7 +182,7 @@ def test_evaluate_recipe_reports_falls_with_their_interval(policy_file, tmp_path
         (["--episodes", "0"], "episodes must be >= 1"),
         (["--worlds", "0"], "worlds must be >= 1"),
         (["--seed", "-1"], "seed must be an integer in [0,"),
-        (["--episodes", "100000", "--worlds", "100000", "--max-episode-steps", "100000"], "more than the"),
+        (["--episodes", "100000", "--worlds", "100000", "--max-episode-steps", "100000"], "more than 80% of the"),
     ],
 )
 def test_evaluate_recipe_rejects_bad_arguments(policy_file, capsys, extra, message):

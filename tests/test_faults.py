@@ -192,7 +192,7 @@ BAD_INPUTS = [
     (_attack, ["--seed", "-800"], "seed must be an integer in [0, 8999]"),
     (_attack, ["--pop-size", "1000000000"], "pop-size must be an integer in [4, 100000]"),
     (_attack, ["--max-episode-steps", "100000000"], "max-episode-steps must be an integer in [1, 10000000]"),
-    (_attack, ["--worlds", "5000000", "--pop-size", "100000", "--episodes", "100"], "more than the"),
+    (_attack, ["--worlds", "5000000", "--pop-size", "100000", "--episodes", "100"], "more than 80% of the"),
     (_attack, ["--policy", "no/such/file.pt"], "no such file"),
     (_train, ["--seed", "-1"], "seed must be an integer in [0,"),
     (_train, ["--lr", "nan"], "lr must be in"),
