@@ -468,3 +468,24 @@ def test_the_memory_check_says_what_it_compares_with(monkeypatch):
     monkeypatch.setattr(evaluation, "available_memory", lambda: 2**30)
     with pytest.raises(ValueError, match=r"more than 80% of the 1\.0 GiB this machine has available"):
         evaluation.check_memory(100_000, 1000, 6)
+
+
+def test_the_library_renders_headless_without_mujoco_gl(tmp_path):
+    """The README's "From Python" block on a machine without a display and without MUJOCO_GL:
+    importing the package picks egl, so an attack with pictures passes its rendering check."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "PYOPENGL_PLATFORM")}
+    code = (
+        "import os\n"
+        "from torchrl_abs.attack import AttackConfig\n"
+        "print(os.environ['MUJOCO_GL'])\n"
+        "AttackConfig(robot='walker2d', generations=2).resolved()  # render=True: the rendering check\n"
+        "from torchrl_abs.viz import check_rendering\n"
+        "check_rendering()\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=tmp_path, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split()[0] == "egl"

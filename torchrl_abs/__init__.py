@@ -7,6 +7,14 @@ policies, evaluation, optimisers) load on first use, so ``import torchrl_abs`` s
 from __future__ import annotations
 
 import importlib
+import os
+import sys
+
+# Offscreen rendering on a machine without a display (a server, CI): MuJoCo picks its OpenGL
+# backend when it is imported, from MUJOCO_GL. The recipes set egl; a library user gets the same
+# unless they chose a backend, have a display, or imported mujoco before this package.
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY") and "mujoco" not in sys.modules:
+    os.environ["MUJOCO_GL"] = "egl"
 
 from torchrl_abs.morphology import ATTACKS, BodyShapeSpace, Part, body_model
 from torchrl_abs.robots import Robot, get_robot, register_robot, robot_names

@@ -3,8 +3,9 @@
 Rendering uses MuJoCo's offscreen context. On a machine without a display set ``MUJOCO_GL``
 before ``mujoco`` is imported: ``MUJOCO_GL=egl`` (Mesa's EGL: Debian packages ``libegl1`` and
 ``libgl1-mesa-dri``) or ``MUJOCO_GL=osmesa`` (``libosmesa6``). The recipes set ``egl`` by
-default. Without a working backend :func:`check_rendering` raises a ``RuntimeError`` naming
-the fix; nothing else in the project needs OpenGL.
+default, and so does ``import torchrl_abs`` when nothing chose a backend, there is no display
+and ``mujoco`` was not imported before it. Without a working backend :func:`check_rendering`
+raises a ``RuntimeError`` naming the fix; nothing else in the project needs OpenGL.
 
 Colour code (the paper's Figs. 3, 5, 7): a part that the attack made longer or thicker is blue,
 shorter or thinner red, with intensity ``|delta| / eps``; untouched parts are grey.
