@@ -489,3 +489,11 @@ def test_the_library_renders_headless_without_mujoco_gl(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], env=env, cwd=tmp_path, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.split()[0] == "egl"
+
+
+def test_an_unknown_robot_is_named_before_the_policy_is_blamed(capsys):
+    from torchrl_abs.cli import evaluate
+
+    assert evaluate.main(["--robot", "walkr", "--policy", "walker2d", "--episodes", "2"]) == 2
+    err = capsys.readouterr().err
+    assert "robot must be one of" in err and "'walkr'" in err and "is for robot" not in err
