@@ -497,3 +497,32 @@ def test_an_unknown_robot_is_named_before_the_policy_is_blamed(capsys):
     assert evaluate.main(["--robot", "walkr", "--policy", "walker2d", "--episodes", "2"]) == 2
     err = capsys.readouterr().err
     assert "robot must be one of" in err and "'walkr'" in err and "is for robot" not in err
+
+
+def test_the_command_lists_robots_and_policies_and_runs_the_recipes(capsys):
+    from torchrl_abs.__main__ import main
+
+    assert main(["robots"]) == 0
+    out = capsys.readouterr().out
+    assert "walker2d (Gymnasium: Walker2d-v5)" in out and "right thigh" in out and "h1 (read from a clone" in out
+    assert main(["policies"]) == 0
+    out = capsys.readouterr().out
+    assert "walker2d-robust: robot walker2d, observes its body's length deltas" in out
+    assert main(["attack", "--help"]) == 0 and "--strategy" in capsys.readouterr().out
+    assert main(["atack"]) == 2 and "command must be one of" in capsys.readouterr().err
+
+
+def test_resume_hints_work_from_any_folder(policy_file, tmp_path, capsys, monkeypatch):
+    import os
+
+    from torchrl_abs.attack import run as run_module
+    from torchrl_abs.cli import attack
+
+    def interrupt(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(run_module, "run_attack", interrupt)
+    monkeypatch.chdir(tmp_path)
+    assert attack.main(["--policy", str(policy_file), "--no-render", "--out", "rel/run"]) == 130
+    err = capsys.readouterr().err
+    assert f"python -m torchrl_abs attack --resume {os.path.join(tmp_path, 'rel', 'run')}" in err

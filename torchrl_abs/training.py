@@ -186,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
             return ""
         saved = os.path.isfile(os.path.join(out, "checkpoint.pt"))
         what = "checkpoint saved; continue" if saved else "nothing to keep yet; start again"
-        return f"{what} with  python recipes/ppo_train.py --out {out} --resume"
+        return f"{what} with  python -m torchrl_abs train --out {os.path.abspath(out)} --resume"
 
     return guarded(work, interrupted=interrupted)
 

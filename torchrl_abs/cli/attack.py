@@ -197,6 +197,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     def interrupted() -> str:
-        return f"continue with  python recipes/de_attack.py --resume {where['out']}" if where["out"] else ""
+        # from any folder: the package's own entry point and the folder's full path
+        out = where["out"]
+        return f"continue with  python -m torchrl_abs attack --resume {os.path.abspath(out)}" if out else ""
 
     return guarded(work, interrupted=interrupted)
