@@ -70,8 +70,18 @@ def test_a_registered_robot_trains_evaluates_and_is_attacked_through_the_recipes
     argv += ["--eval-episodes", "2", "--final-eval-episodes", "2", "--max-episode-steps", "40", "--out", str(ppo)]
     assert training.main(argv) == 0
     policy = ppo / "policy.pt"
+    assert json.loads((ppo / "config.json").read_text())["register"] == ["tinybots"]
     assert evaluate.main(["--register", "tinybots", "--policy", str(policy), "--episodes", "2"]) == 0
     assert "tinybot" in capsys.readouterr().out
+    # in a new process (the robot not registered): the messages name the module the run recorded,
+    # and --resume loads it itself
+    robots._REGISTRY.pop("tinybot", None)
+    robots._LOADED_MODULES.discard("tinybots")
+    sys.modules.pop("tinybots", None)
+    assert evaluate.main(["--policy", str(policy), "--episodes", "2"]) == 2
+    assert "pass --register tinybots (the modules its training run registered robots with)" in capsys.readouterr().err
+    assert training.main(["--out", str(ppo), "--resume", "--total-frames", "512"]) == 0
+    assert "tinybot" in robots.simulated_robots()
     out = tinybots / "attack"
     argv = ["--register", "tinybots", "--robot", "tinybot", "--policy", str(policy), "--pop-size", "4"]
     argv += ["--generations", "1", "--episodes", "2", "--repeats", "2", "--max-episode-steps", "40"]

@@ -29,6 +29,10 @@ class PPOConfig:
     robot: str = field(
         default="walker2d", metadata={"help": "robot to train: a registered robot with a task (see torchrl_abs.robots)"}
     )
+    register: tuple[str, ...] = field(
+        default=(),
+        metadata={"help": "modules that register robots, recorded in the run and its policy file (--register)"},
+    )
     preset: str = field(default="tuned", metadata={"help": "'tuned' (fast, per robot) or 'paper' (SMC 2022 values)"})
     env: str = field(
         default="batched",
@@ -183,6 +187,9 @@ class PPOConfig:
         return self.init_log_std + (self.final_log_std - self.init_log_std) * frac
 
     def validate(self) -> PPOConfig:
+        if isinstance(self.register, str) or not all(isinstance(m, str) for m in self.register):
+            raise ValueError(f"register must be module names, got {self.register!r}")
+        self.register = tuple(self.register)
         if self.robot not in simulated_robots():
             raise ValueError(f"robot must be one of {simulated_robots()}, got {self.robot!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed <= MAX_SEED:
@@ -429,6 +436,8 @@ def make_parser() -> argparse.ArgumentParser:
         description="Train a PPO walker with TorchRL on the batched multi-body env.",
     )
     for f in fields(PPOConfig):
+        if f.name == "register":  # its own flag below, beside --out
+            continue
         flag = "--" + f.name.replace("_", "-")
         text = f"{f.metadata['help']} {_default_text(f)}"
         if f.type in ("bool", bool):
@@ -477,7 +486,7 @@ def config_from_args(args: argparse.Namespace) -> PPOConfig:
     for f in fields(PPOConfig):
         v = getattr(args, f.name, None)
         if v is not None:
-            values[f.name] = tuple(v) if f.name == "hidden" else v
+            values[f.name] = tuple(v) if f.name in ("hidden", "register") else v
     if values.get("morph_init_bodies"):
         attack = values.get("morph_attack", PPOConfig.morph_attack)
         values["morph_init_bodies"] = tuple(read_archive_body(p, robot, attack) for p in values["morph_init_bodies"])

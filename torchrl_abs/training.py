@@ -158,6 +158,12 @@ def main(argv: list[str] | None = None) -> int:
 
     def work() -> int:
         load_robot_modules(args.register or ())
+        if args.resume and args.out and os.path.isfile(os.path.join(args.out, "config.json")):
+            import json
+
+            with open(os.path.join(args.out, "config.json")) as f:  # the modules the run was started with
+                recorded = json.load(f)
+            load_robot_modules(tuple(recorded.get("register", ())) if isinstance(recorded, dict) else ())
         if args.resume:
             others = sorted(
                 k for k, v in vars(args).items() if v is not None and k not in ("out", "resume", "register", *RESUMABLE)

@@ -114,6 +114,12 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
     robot = args.robot or getattr(policy, "robot", None)
     if robot is None:
         raise ValueError(f"robot: {args.policy} does not say which robot it is for: pass --robot")
+    from torchrl_abs.robots import simulated_robots
+
+    if robot not in simulated_robots():
+        raise ValueError(
+            f"policy {args.policy} is for robot {robot!r}, which is not registered: {_register_hint(args)}"
+        )
     body = read_body(args.body, robot) if args.body else None
     shape = {"attack": body["attack"], "eps": body["eps"]} if body else {}
     torch.set_num_threads(1)
@@ -196,6 +202,20 @@ def read_body(path: str, robot: str) -> dict:
     if other != robot:
         raise ValueError(f"body: {file} is a body of {other!r}, the policy is for {robot!r}")
     return body
+
+
+def _register_hint(args) -> str:
+    """What to pass for a policy of a robot that is not registered: the modules its training run
+    recorded, when its file says."""
+    try:
+        from torchrl_abs.policies import load_policy_file
+
+        modules = list(load_policy_file(args.policy).get("config", {}).get("register", []))
+    except Exception:  # not a project policy file: nothing recorded
+        modules = []
+    if modules:
+        return f"pass --register {' '.join(modules)} (the modules its training run registered robots with)"
+    return "pass --register MODULE, the module that registers it"
 
 
 def main(argv: list[str] | None = None) -> int:
