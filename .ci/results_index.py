@@ -16,6 +16,26 @@ RESULTS = os.path.join(ROOT, "results")
 BEGIN, END = "<!-- index: begin (python .ci/results_index.py) -->", "<!-- index: end -->"
 
 
+def reproduced() -> dict[str, str]:
+    """The folders the test suite reruns from their config.json: ``"fast"`` (the default test
+    command) or ``"slow"`` (``pytest -m slow``), from results/reproduced.json."""
+    path = os.path.join(RESULTS, "reproduced.json")
+    return _load(path) if os.path.isfile(path) else {}
+
+
+def _code(rel: str, path: str) -> str:
+    """Whether today's code reproduces the folder: tested, or which code made it."""
+    tier = reproduced().get(rel)
+    if tier:
+        return "yes: rerun by the test suite" + (" (`-m slow`)" if tier == "slow" else "")
+    marker = os.path.join(path, "run.json")
+    if not os.path.isfile(marker):
+        return "not expected: made before run folders recorded their code"
+    made = _load(marker).get("created_by", {})
+    commit = str(made.get("git_commit") or "?")[:7]
+    return f"not expected: made by {commit}" + (" (dirty tree)" if made.get("git_dirty") else "")
+
+
 def _load(path: str):
     with open(path) as f:
         return json.load(f)
@@ -67,7 +87,9 @@ def row(rel: str) -> str:
         s = _load(os.path.join(path, "protocol.json"))
         names = ", ".join(dict.fromkeys(r["policy"] for r in s["rows"]))
         cards = ", `<policy>/card-*.md`" if s.get("cards") else ""
-        return f"| {link} | {names} | robustness comparison | | `table.md`, `protocol.png`{cards} | yes |"
+        return (
+            f"| {link} | {names} | robustness comparison | | `table.md`, `protocol.png`{cards} | {_code(rel, path)} |"
+        )
     r = _load(os.path.join(path, "result.json"))
     b = r["budget"]
     budget = f"NP {b['pop_size']}, G {b['generations']}, {b['episodes']} episodes"
@@ -78,7 +100,7 @@ def row(rel: str) -> str:
                 f"{v['bodies']} vertices × {v['episodes_each']} + NP {b['pop_size']}, G {b['generations']}; "
                 f"{b['episodes']} episodes"
             )
-    provenance = "yes" if os.path.isfile(os.path.join(path, "run.json")) else "no"
+    provenance = _code(rel, path)
     what = f"{r['attack']} ε {r['eps']:g} ({b.get('strategy', 'paper')}, {r['optimizer']})"
     clean, attacked = r["clean_reward"]["mean"], r["attacked_reward"]["mean"]
     numbers = f"{_num(clean)} → {_num(attacked)} ({_change(r['reduction_percent'])})"
@@ -88,7 +110,7 @@ def row(rel: str) -> str:
 def index() -> str:
     lines = [
         BEGIN,
-        "| folder | policy | what | budget | clean → attacked | `run.json` |",
+        "| folder | policy | what | budget | clean → attacked | reproduced by today's code |",
         "|---|---|---|---|---|---|",
     ]
     lines += [row(rel) for rel in run_folders()]

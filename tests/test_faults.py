@@ -526,3 +526,16 @@ def test_resume_hints_work_from_any_folder(policy_file, tmp_path, capsys, monkey
     assert attack.main(["--policy", str(policy_file), "--no-render", "--out", "rel/run"]) == 130
     err = capsys.readouterr().err
     assert f"python -m torchrl_abs attack --resume {os.path.join(tmp_path, 'rel', 'run')}" in err
+
+
+def test_an_attack_on_a_policy_that_cannot_act_stops_at_its_first_round(tmp_path, policy_file):
+    """A policy of NaN actions: every episode unstable, every return 0, the reduction undefined;
+    the attack says so after its first round instead of reporting a NaN reduction."""
+    from torchrl_abs.attack import run_attack
+
+    def nan_policy(obs):
+        return np.full((len(obs), 6), np.nan)
+
+    with pytest.raises(ValueError, match="episodes of the search's first round were unstable"):
+        run_attack(_tiny_attack_config(policy_file), out=tmp_path / "run", policy=nan_policy)
+    assert not (tmp_path / "run" / "result.json").exists()

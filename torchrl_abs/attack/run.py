@@ -401,6 +401,7 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
             steps_before = evaluator.steps_simulated
             t_v = time.perf_counter()
             result = evaluator.evaluate(deltas, ve, seeds=seeds, progress=cb)
+            _check_the_policy_acts(result)
             fitness = result["return"].mean(-1).to(torch.float64)
             archive.add(deltas, fitness)
             step = 1
@@ -447,6 +448,8 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
             seeds = episode_seeds(cfg, step, len(cand))
             steps_before = evaluator.steps_simulated
             result = evaluator.evaluate(cand["delta"], cfg.episodes, seeds=seeds)
+            if step == 0:
+                _check_the_policy_acts(result)
             fitness = result["return"].mean(-1)
             opt.tell(cand.set("fitness", fitness))
             archive.add(cand["delta"], fitness)
@@ -571,6 +574,18 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
     finally:
         if own_evaluator:
             evaluator.close()
+
+
+def _check_the_policy_acts(result) -> None:
+    """ValueError if every episode of the search's first round was unstable: the policy's actions
+    are not finite or absurd (a NaN policy), and every return, the clean one included, would be 0,
+    its reduction undefined."""
+    unstable = result.get("unstable", None)
+    if unstable is not None and bool(unstable.all()):
+        raise ValueError(
+            f"policy: all {unstable.numel()} episodes of the search's first round were unstable (non-finite "
+            "or absurd actions, or a diverging simulation): check the policy before attacking it"
+        )
 
 
 def _seeded_kwargs(cfg: AttackConfig, vertices: dict | None) -> dict:

@@ -1,0 +1,65 @@
+"""The committed run folders that today's code must reproduce (results/reproduced.json): each is
+rerun from its own config.json and compared with its result.json. The fast one is the
+reproducibility run (tests/test_attack_library.py); the others take minutes and are ``slow``."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from torchrl_abs.attack import AttackConfig, run_attack
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RESULTS = os.path.join(ROOT, "results")
+
+
+def _listed(tier: str) -> list[str]:
+    path = os.path.join(RESULTS, "reproduced.json")
+    if not os.path.isfile(path):
+        return []
+    with open(path) as f:
+        return [rel for rel, t in json.load(f).items() if t == tier]
+
+
+def test_every_listed_folder_exists_and_is_an_attack():
+    path = os.path.join(RESULTS, "reproduced.json")
+    if not os.path.isfile(path):
+        pytest.skip("results/ is not part of this checkout")
+    with open(path) as f:
+        listed = json.load(f)
+    assert set(listed.values()) <= {"fast", "slow"}
+    for rel in listed:
+        assert os.path.isfile(os.path.join(RESULTS, rel, "config.json")), rel
+        assert os.path.isfile(os.path.join(RESULTS, rel, "result.json")), rel
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rel", _listed("slow"))
+def test_a_listed_folder_is_reproduced_by_todays_code(rel, request):
+    folder = os.path.join(RESULTS, rel)
+    with open(os.path.join(folder, "config.json")) as f:
+        config = json.load(f)
+    with open(os.path.join(folder, "result.json")) as f:
+        recorded = json.load(f)
+    if config["robot"] == "h1":  # the Unitree files at this machine's path: the policy by its digest
+        root = request.getfixturevalue("unitree_root")
+        old = config["asset_root"]
+        config["asset_root"] = root
+        config["policy"] = config["policy"].replace(old, root)
+    cfg = AttackConfig.from_dict(config).replace(render=False)  # pictures do not change the numbers
+    from torchrl_abs.policies import load_policy
+    from torchrl_abs.robots import provide_robot
+
+    provide_robot(cfg.robot, cfg.asset_root)  # the H1: registered from its files
+    if cfg.policy_sha256 is not None:
+        assert load_policy(cfg.policy, robot=cfg.robot).sha256 == cfg.policy_sha256, "the policy file changed"
+    again = run_attack(cfg).to_dict()
+    close = pytest.approx
+    assert again["delta_best"] == recorded["delta_best"]
+    assert again["search_best_fitness"] == close(recorded["search_best_fitness"], rel=1e-6)
+    for key in ("clean_reward", "attacked_reward", "random_reward"):
+        for field, want in recorded[key].items():  # None: no episode fell
+            assert again[key][field] == (want if want is None else close(want, rel=1e-6, abs=1e-9)), (key, field)
+    assert again["budget"]["episodes"] == recorded["budget"]["episodes"]
