@@ -603,18 +603,20 @@ def markdown_table(summary: dict) -> str:
         "| reference's body (falls) | worst vertex (falls) | worst body / clean |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
+    from torchrl_abs.cli import return_format
     from torchrl_abs.evaluation import proportion_interval
 
     n = summary["clean_episodes"]
     for r in summary["rows"]:
         _, lo, hi = proportion_interval(round(r["clean_falls"] * n), n)
+        num = return_format(r["clean"])  # the H1's metres walked to 4 digits, returns to the unit
         lines.append(
-            f"| {r['policy']} | {r['eps']:g} | {r['clean']:.0f} ({100 * r['clean_falls']:.1f}% "
+            f"| {r['policy']} | {r['eps']:g} | {num(r['clean'])} ({100 * r['clean_falls']:.1f}% "
             f"[{100 * lo:.1f}, {100 * hi:.1f}]) "
-            f"| {r['random']:.0f} ({100 * r['random_falls']:.0f}%) "
-            f"| {r['attacked']:.0f} ({100 * r['attacked_falls']:.0f}%) "
-            f"| {100 * r['attacked_share_of_clean']:.1f}% | {r['reference']:.0f} ({100 * r['reference_falls']:.0f}%) "
-            + ("| n/a " if r.get("vertex") is None else f"| {r['vertex']:.0f} ({100 * r['vertex_falls']:.0f}%) ")
+            f"| {num(r['random'])} ({100 * r['random_falls']:.0f}%) "
+            f"| {num(r['attacked'])} ({100 * r['attacked_falls']:.0f}%) "
+            f"| {100 * r['attacked_share_of_clean']:.1f}% | {num(r['reference'])} ({100 * r['reference_falls']:.0f}%) "
+            + ("| n/a " if r.get("vertex") is None else f"| {num(r['vertex'])} ({100 * r['vertex_falls']:.0f}%) ")
             + f"| {100 * r['worst_share_of_clean']:.1f}% ({r['worst_body']}) |"
         )
     return "\n".join(lines) + "\n"
