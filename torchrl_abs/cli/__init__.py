@@ -6,13 +6,26 @@ import argparse
 import sys
 from collections.abc import Callable
 
-__all__ = ["guarded", "parse"]
+__all__ = ["add_robot_arguments", "guarded", "parse"]
 
 
 def return_format(reference: float) -> Callable[[float], str]:
     """How a command prints returns of the size of ``reference``: hundreds or more to the unit,
     small ones (the H1's metres walked) to 4 significant digits."""
     return (lambda x: f"{x:.0f}") if abs(reference) >= 100 else (lambda x: f"{x:.4g}")
+
+
+def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--register`` and ``--asset-root``, the same on every recipe that loads robots."""
+    parser.add_argument(
+        "--register", nargs="+", default=(), metavar="MODULE", help="modules that register robots (default: none)"
+    )
+    parser.add_argument(
+        "--asset-root",
+        default=None,
+        help="folder of a robot read from its upstream repository, with --robot (h1: a clone of "
+        "unitreerobotics/unitree_rl_gym; default: $UNITREE_RL_GYM)",
+    )
 
 
 def parse(parser: argparse.ArgumentParser, argv: list[str] | None, *, known: bool = False):

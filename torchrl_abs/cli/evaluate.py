@@ -22,6 +22,7 @@ import time
 import torch
 from tqdm import tqdm
 
+from torchrl_abs.cli import add_robot_arguments
 from torchrl_abs.evaluation import Evaluator, confidence_interval, evaluate_policy, proportion_interval
 from torchrl_abs.io import write_json
 from torchrl_abs.policies import load_policy, shipped_policies
@@ -41,15 +42,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--robot", default=None, help="the robot (default: the policy file's own; needed for torchscript: and sb3:)"
     )
-    p.add_argument(
-        "--register", nargs="+", default=(), metavar="MODULE", help="modules that register robots (default: none)"
-    )
-    p.add_argument(
-        "--asset-root",
-        default=None,
-        help="folder of a robot read from its upstream repository (h1: a clone of unitreerobotics/unitree_rl_gym; "
-        "default: $UNITREE_RL_GYM)",
-    )
+    add_robot_arguments(p)
     p.add_argument("--episodes", type=int, default=500, help="episodes to run, >= 1 (default: 500)")
     p.add_argument(
         "--deterministic",

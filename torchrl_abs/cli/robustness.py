@@ -694,6 +694,8 @@ def fill_budget(args) -> argparse.Namespace:
 
 
 def make_parser() -> argparse.ArgumentParser:
+    from torchrl_abs.cli import add_robot_arguments
+
     p = argparse.ArgumentParser(
         prog="robustness.py", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -713,15 +715,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out", required=True, default=argparse.SUPPRESS, help="folder of the attacks, evaluations, table and chart"
     )
-    p.add_argument(
-        "--register", nargs="+", default=(), metavar="MODULE", help="modules that register robots (default: none)"
-    )
-    p.add_argument(
-        "--asset-root",
-        default=None,
-        help="folder of a robot read from its upstream repository, with --robot (h1: a clone of "
-        "unitreerobotics/unitree_rl_gym; default: $UNITREE_RL_GYM)",
-    )
+    add_robot_arguments(p)
     p.add_argument(
         "--attack",
         default="length",
