@@ -180,7 +180,7 @@ class AttackConfig:
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"unknown attack settings {unknown}")
-        values = dict(data)
+        values = data  # a copy already
         values.setdefault("select_top", 0)
         values.setdefault("select_episodes", 0)
         values.setdefault("strategy", "paper")  # runs older than the vertex stage ran Algorithm 1 alone
@@ -428,10 +428,6 @@ class SearchPlan:
     vertex_episodes: int
     generations: int
     rounds: int
-
-    @property
-    def vertex_stage_episodes(self) -> int:
-        return self.vertices * self.vertex_episodes
 
 
 def _first(*values):

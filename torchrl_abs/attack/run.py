@@ -416,18 +416,9 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
                 "seconds": time.perf_counter() - t_v,
             }
             best = int(torch.argmin(fitness))
-            row = {
-                "stage": "vertices",
-                "generation": -1,
-                "best": float(fitness[best]),
-                "mean": float(fitness.mean()),
-                "std": float(fitness.std()) if len(fitness) > 1 else 0.0,
-                "candidates_mean": float(fitness.mean()),
-                "fall_rate": float(result["fell"].double().mean()),
-                "episodes": episodes_done,
-                "env_steps": steps_done,
-                "wall_time_s": round(wall, 3),
-            }
+            row = _history_row(
+                "vertices", -1, float(fitness[best]), fitness, fitness, result, episodes_done, steps_done, wall
+            )
             history.append(row)
             _checkpoint(folder, cfg, None, archive, history, step, episodes_done, steps_done, wall, vertices)
             if on_generation is not None:
@@ -458,23 +449,9 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
             steps_done += evaluator.steps_simulated - steps_before
             wall = time.perf_counter() - t0
             pop_fit = getattr(opt, "fitness", fitness).to(torch.float64)
-            best, best_delta = opt.best_fitness, opt.best_delta
-            if vertices is not None and float(vertices["fitness"].min()) < best:  # the best so far, every stage
-                i = int(torch.argmin(vertices["fitness"]))
-                best, best_delta = float(vertices["fitness"][i]), vertices["delta"][i]
-            row = {
-                "generation": step - offset,
-                "best": best,
-                "mean": float(pop_fit.mean()),
-                "std": float(pop_fit.std()) if len(pop_fit) > 1 else 0.0,
-                "candidates_mean": float(fitness.mean()),
-                "fall_rate": float(result["fell"].double().mean()),
-                "episodes": episodes_done,
-                "env_steps": steps_done,
-                "wall_time_s": round(wall, 3),
-            }
-            if plan.vertices:
-                row = {"stage": "search", **row}
+            best, best_delta = _best_so_far(opt, vertices)
+            stage = "search" if plan.vertices else None  # Algorithm 1's rows stay as they were
+            row = _history_row(stage, step - offset, best, pop_fit, fitness, result, episodes_done, steps_done, wall)
             history.append(row)
             _checkpoint(folder, cfg, opt, archive, history, step, episodes_done, steps_done, wall, vertices)
             if on_generation is not None:  # the row, plus the best body so far
@@ -484,10 +461,7 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
         search_wall = wall
 
         # ---- held-out selection among the best distinct bodies of every stage
-        search_best, search_best_fitness = opt.best_delta.to(torch.float64), opt.best_fitness
-        if vertices is not None and float(vertices["fitness"].min()) < search_best_fitness:
-            i = int(torch.argmin(vertices["fitness"]))
-            search_best, search_best_fitness = vertices["delta"][i].to(torch.float64), float(vertices["fitness"][i])
+        search_best_fitness, search_best = _best_so_far(opt, vertices)
         t_sel = time.perf_counter()
         if cfg.select_top > 0 and len(archive) > 0:
             k = min(cfg.select_top, len(archive))
@@ -574,6 +548,32 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
     finally:
         if own_evaluator:
             evaluator.close()
+
+
+def _best_so_far(opt, vertices: dict | None) -> tuple[float, torch.Tensor]:
+    """The lowest single evaluation over every stage: the optimiser's best, or the vertex stage's
+    when it is lower (``(fitness, delta)``, the delta in float64)."""
+    best, delta = opt.best_fitness, opt.best_delta
+    if vertices is not None and float(vertices["fitness"].min()) < best:
+        i = int(torch.argmin(vertices["fitness"]))
+        best, delta = float(vertices["fitness"][i]), vertices["delta"][i]
+    return best, delta.to(torch.float64)
+
+
+def _history_row(stage, generation, best, population, candidates, result, episodes, steps, wall) -> dict:
+    """A round's row of history.csv (``stage``: None for Algorithm 1 alone, whose rows have none)."""
+    row = {
+        "generation": generation,
+        "best": best,
+        "mean": float(population.mean()),
+        "std": float(population.std()) if len(population) > 1 else 0.0,
+        "candidates_mean": float(candidates.mean()),
+        "fall_rate": float(result["fell"].double().mean()),
+        "episodes": episodes,
+        "env_steps": steps,
+        "wall_time_s": round(wall, 3),
+    }
+    return row if stage is None else {"stage": stage, **row}
 
 
 def _check_the_policy_acts(result) -> None:
