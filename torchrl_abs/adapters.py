@@ -488,11 +488,9 @@ def load_sb3(
     if vecnormalize:
         if not os.path.isfile(vecnormalize):
             raise ValueError(f"VecNormalize statistics not found: {vecnormalize}")
-        stats = _trusted_vecnormalize(vecnormalize) if trust else None
-        if not trust:
-            from torchrl_abs.sb3_files import read_vecnormalize
+        from torchrl_abs.sb3_files import read_vecnormalize
 
-            stats = read_vecnormalize(vecnormalize)
+        stats = read_vecnormalize(vecnormalize, trust=trust)
         if stats is not None:
             obs_dim = int(np.prod(model.observation_space.shape))
             if stats["mean"].size != obs_dim:
@@ -510,27 +508,6 @@ def load_sb3(
     adapter = SB3Adapter(model, normalize=normalize, deterministic=deterministic)
     adapter.path, adapter.sha256 = path, file_digest(*files)
     return adapter
-
-
-def _trusted_vecnormalize(path: str) -> dict | None:
-    """SB3's VecNormalize.save file read by unpickling it (``trust``: it may run code)."""
-    import pickle
-
-    try:
-        with open(path, "rb") as f:
-            vn = pickle.load(f)  # trusted files only: this runs whatever the pickle says
-        rms = vn.obs_rms
-        stats = {
-            "mean": np.asarray(rms.mean, dtype=np.float64),
-            "var": np.asarray(rms.var, dtype=np.float64),
-            "epsilon": float(vn.epsilon),
-            "clip_obs": float(vn.clip_obs),
-        }
-    except Exception as e:
-        raise ValueError(
-            f"{path} is not SB3 VecNormalize statistics (VecNormalize.save): {type(e).__name__}: {e}"
-        ) from None
-    return stats if vn.norm_obs else None
 
 
 def as_policy(policy, *, deterministic: bool = False) -> PolicyAdapter:

@@ -218,13 +218,14 @@ class _StatisticsUnpickler(pickle.Unpickler):
         raise pickle.UnpicklingError(f"refuses {module}.{name}")
 
 
-def read_vecnormalize(path: str) -> dict | None:
+def read_vecnormalize(path: str, *, trust: bool = False) -> dict | None:
     """The observation statistics of a ``VecNormalize.save`` file (``mean``, ``var``, ``epsilon``,
     ``clip_obs``), None when it does not normalise observations; ValueError naming the file and
-    what it holds otherwise."""
+    what it holds otherwise. ``trust``: unpickled as SB3 does, which runs whatever the file says
+    (``sb3:...?trust=1``, for files you trust)."""
     try:
         with open(path, "rb") as f:
-            vn = _StatisticsUnpickler(f).load()
+            vn = pickle.load(f) if trust else _StatisticsUnpickler(f).load()
         rms = vn.obs_rms
         mean = np.asarray(rms.mean, dtype=np.float64)
         var = np.asarray(rms.var, dtype=np.float64)
