@@ -47,15 +47,21 @@ def available_memory() -> int | None:
     return None
 
 
-def check_memory(num_worlds: int, max_episode_steps: int, nu: int) -> None:
-    """ValueError naming the settings if ``num_worlds`` worlds with their noise tables would not fit."""
-    need = int(num_worlds) * (WORLD_BYTES + int(max_episode_steps) * int(nu) * 4)
+def require_memory(need: int, what: str, hint: str = "") -> None:
+    """ValueError if ``need`` bytes (``what`` needs them, named in the message) exceed 80% of the
+    memory this machine has available (unknown: no check)."""
     have = available_memory()
     if have is not None and need > 0.8 * have:
         raise ValueError(
-            f"worlds ({num_worlds}) x max_episode_steps ({max_episode_steps}) need about {need / 2**30:.1f} GiB, "
-            f"more than 80% of the {have / 2**30:.1f} GiB this machine has available"
+            f"{what} need about {need / 2**30:.1f} GiB, more than 80% of the {have / 2**30:.1f} GiB this machine "
+            f"has available{hint}"
         )
+
+
+def check_memory(num_worlds: int, max_episode_steps: int, nu: int) -> None:
+    """ValueError naming the settings if ``num_worlds`` worlds with their noise tables would not fit."""
+    need = int(num_worlds) * (WORLD_BYTES + int(max_episode_steps) * int(nu) * 4)
+    require_memory(need, f"worlds ({num_worlds}) x max_episode_steps ({max_episode_steps})")
 
 
 class EpisodeNoise:

@@ -84,14 +84,11 @@ def _make_worker(gym_id: str, robot: str, attack: str, eps: float, max_episode_s
 
 def check_worker_memory(workers: int) -> None:
     """ValueError naming the workers if their processes would not fit in the memory available."""
-    from torchrl_abs.evaluation import available_memory
+    from torchrl_abs.evaluation import require_memory
 
-    need, have = int(workers) * WORKER_BYTES, available_memory()
-    if have is not None and need > 0.8 * have:
-        raise ValueError(
-            f"worlds: {workers} worker processes need about {need / 2**30:.1f} GiB, more than 80% of the "
-            f"{have / 2**30:.1f} GiB available: use fewer worlds, or env 'batched'"
-        )
+    require_memory(
+        int(workers) * WORKER_BYTES, f"worlds: {workers} worker processes", ": use fewer worlds, or env 'batched'"
+    )
 
 
 class GymEvaluator:

@@ -94,21 +94,17 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
         check_output_file(args.json, "json")
     if not 0 <= args.seed <= 2**62:
         raise ValueError(f"seed must be an integer in [0, 2**62], got {args.seed}")
-    from torchrl_abs.robots import load_robot_modules, provide_robot
+    from torchrl_abs.robots import load_robot_modules, provide_robot, simulated_robots
 
     load_robot_modules(args.register)
     if args.robot is not None:
         provide_robot(args.robot, args.asset_root)
-        from torchrl_abs.robots import simulated_robots
-
         if args.robot not in simulated_robots():  # the robot named first, before the policy is blamed
             raise ValueError(f"robot must be one of {simulated_robots()}, got {args.robot!r}")
     policy = load_policy(args.policy, deterministic=args.deterministic, robot=args.robot)
     robot = args.robot or getattr(policy, "robot", None)
     if robot is None:
         raise ValueError(f"robot: {args.policy} does not say which robot it is for: pass --robot")
-    from torchrl_abs.robots import simulated_robots
-
     if robot not in simulated_robots():
         raise ValueError(
             f"policy {args.policy} is for robot {robot!r}, which is not registered: {_register_hint(args)}"
