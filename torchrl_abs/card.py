@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import os
 
-import numpy as np
-
 from torchrl_abs.io import atomic_write, write_json
 
 __all__ = ["body_picture", "card_markdown", "plot_card", "write_card"]
@@ -27,18 +25,13 @@ __all__ = ["body_picture", "card_markdown", "plot_card", "write_card"]
 def body_picture(space, delta, path: str) -> tuple[str | None, str | None]:
     """``(path, None)``: the nominal body beside ``delta``, colour-coded (as an attack's body.png),
     written to ``path``; ``(None, why)`` and nothing written where MuJoCo cannot render offscreen."""
-    from torchrl_abs.viz import body_views, check_rendering, side_by_side
+    from torchrl_abs.viz import check_rendering, compare_bodies
 
     try:
         check_rendering()
     except RuntimeError as e:
         return None, str(e)
-    images, labels = [], []
-    for name, d in (("nominal", np.zeros(space.dim)), (f"strongest body, eps {space.eps:g}", np.asarray(delta))):
-        views, sides = body_views(space, d)
-        images += views
-        labels += [f"{name}: {side}" if side else name for side in sides]
-    side_by_side(images, labels, path, legend_eps=space.eps, attack=space.attack)
+    compare_bodies(space, delta, path, names=("nominal", f"strongest body, eps {space.eps:g}"))
     return path, None
 
 

@@ -310,6 +310,17 @@ def record_episode(
     return frames, {"fell_at": state["fell_at"], "return": state["return"]}
 
 
+def compare_bodies(space, delta, path: str, *, names: tuple[str, str]) -> None:
+    """``path``: the nominal body beside ``delta``, colour-coded with the scale under them (one
+    view per side for robots with right and left parts); ``names`` label the two bodies."""
+    images, labels = [], []
+    for name, d in zip(names, (np.zeros(space.dim), np.asarray(delta, dtype=np.float64)), strict=True):
+        views, sides = body_views(space, d)
+        images += views
+        labels += [f"{name}: {side}" if side else name for side in sides]
+    side_by_side(images, labels, path, legend_eps=space.eps, attack=space.attack)
+
+
 def render_attack(out: str, space, policy, delta, *, steps: int = 300, seed: int | None = None, progress=None) -> None:
     """An attack's pictures in ``out``: body.png (clean beside adversarial, colour-coded),
     filmstrip.png and walk.mp4 (clean and attacked body side by side, same policy and seed).
@@ -322,12 +333,7 @@ def render_attack(out: str, space, policy, delta, *, steps: int = 300, seed: int
     eps, attack = space.eps, space.attack
     delta = np.asarray(delta, dtype=np.float64)
     zero = np.zeros(space.dim)
-    images, labels = [], []
-    for name, d in (("clean", zero), (f"{attack} attack, eps {eps}", delta)):
-        views, sides = body_views(space, d)
-        images += views
-        labels += [f"{name}: {side}" if side else name for side in sides]
-    side_by_side(images, labels, os.path.join(out, "body.png"), legend_eps=eps, attack=attack)
+    compare_bodies(space, delta, os.path.join(out, "body.png"), names=("clean", f"{attack} attack, eps {eps}"))
     every = 3
     kwargs = dict(attack=attack, eps=eps, seed=seed, steps=steps, every=every)
     done = [0, 0]
