@@ -78,6 +78,11 @@ def card_markdown(card: dict) -> str:
         "",
         f"Policy: `{card['file']}`" + (f" (sha256 {card['sha256'][:12]}…)" if card.get("sha256") else ""),
         "",
+        *(
+            f"**Not the complete robot**: mesh file `{s['file']}` is missing; the {s['geoms_dropped']} geoms of "
+            f"{', '.join(s['bodies'])} that use it were dropped (a stand-in: that body's contacts and picture).\n"
+            for s in card.get("robot_stand_ins") or []
+        ),
         "| measure | return | share of clean | falls |",
         "|---|---:|---:|---:|",
         f"| clean body ({c['episodes']} episodes) | {c['return_mean']:.4g} | 100% "

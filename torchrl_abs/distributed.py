@@ -46,7 +46,13 @@ class _EvalWorker:
     """The body of a Ray actor: a local Evaluator built from the policy file."""
 
     def __init__(
-        self, robot: str, policy: str, kwargs: dict, register: tuple[str, ...] = (), asset_root: str | None = None
+        self,
+        robot: str,
+        policy: str,
+        kwargs: dict,
+        register: tuple[str, ...] = (),
+        asset_root: str | None = None,
+        missing_meshes: str = "error",
     ):
         import torch as _torch
 
@@ -55,7 +61,7 @@ class _EvalWorker:
         from torchrl_abs.robots import load_robot_modules, provide_robot
 
         load_robot_modules(register)  # robots registered by the user's modules exist here too
-        provide_robot(robot, asset_root)  # and robots read from the user's asset folder (h1)
+        provide_robot(robot, asset_root, missing_meshes=missing_meshes)  # and robots read from the user's clone
         _torch.set_num_threads(1)
         deterministic = kwargs.get("deterministic", False)
         self.evaluator = Evaluator(robot, load_policy(policy, robot=robot, deterministic=deterministic), **kwargs)
@@ -90,7 +96,7 @@ class RayEvaluator:
         max_retries: re-runs of a share whose actor died, before giving up.
         register: modules every actor imports first (robots registered with ``--register``).
         asset_root: the asset folder of a robot read from its upstream repository (``h1``), as seen
-            from every node.
+            from every node; missing_meshes: its stand-in for missing mesh files (:mod:`torchrl_abs.mjcf`).
         **evaluator_kwargs: passed to each actor's Evaluator (attack, eps, num_worlds, ...).
     """
 
@@ -105,6 +111,7 @@ class RayEvaluator:
         max_retries: int = 3,
         register: tuple[str, ...] = (),
         asset_root: str | None = None,
+        missing_meshes: str = "error",
         **evaluator_kwargs,
     ):
         ray = require_ray()
@@ -119,7 +126,7 @@ class RayEvaluator:
         if num_actors < 1:
             raise ValueError(f"num_actors must be >= 1, got {num_actors}")
         threads = evaluator_kwargs.pop("num_threads", None) or max(1, int(cpus_per_actor))
-        self._args = (robot, str(policy), {**evaluator_kwargs, "num_threads": threads}, tuple(register), asset_root)
+        self._args = (robot, str(policy), {**evaluator_kwargs, "num_threads": threads}, tuple(register), asset_root, missing_meshes)
         self._remote = ray.remote(num_cpus=cpus_per_actor, max_restarts=0)(_EvalWorker)
         self._cpus_per_actor = float(cpus_per_actor)
         self.actors = [self._new_actor() for _ in range(int(num_actors))]

@@ -20,6 +20,8 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from torchrl_abs.mjcf import MISSING_MESHES, drop_missing_meshes, missing_meshes, missing_meshes_error, stand_in_record
+
 __all__ = [
     "Link",
     "Robot",
@@ -117,6 +119,10 @@ class Robot:
             attack rescales, in any order (parts follow the MJCF's order); their lengths and
             thicknesses are read from the MJCF. Empty (default): the parts are the MJCF's
             capsules, cylinders and spheres.
+        missing_meshes: a mesh file of the MJCF that is absent or empty: ``"error"`` (default)
+            names it; ``"drop"`` removes the geoms that use it (:mod:`torchrl_abs.mjcf`), a
+            stand-in that runs record (:meth:`stand_ins`).
+        get_it: where to get the robot's files, for error messages (``"git clone ..."``).
     """
 
     name: str
@@ -128,6 +134,8 @@ class Robot:
     paper_pop_size: int | None = None
     arena_bytes: int | None = None
     links: tuple[Link, ...] = ()
+    missing_meshes: str = "error"
+    get_it: str | None = None
 
     def make_task(self, **overrides):
         """The robot's task with keyword overrides of its constants (ValueError without one)."""
@@ -146,6 +154,29 @@ class Robot:
         if not os.path.isfile(path):
             raise FileNotFoundError(f"MJCF file of robot {self.name!r} not found: {path}")
         return path
+
+    def load_spec(self):
+        """The robot's MJCF as a fresh ``mujoco.MjSpec``, with the stand-in for missing mesh files when
+        ``missing_meshes="drop"`` (ValueError naming every missing file otherwise)."""
+        import mujoco
+
+        path = self.resolve_xml_path()
+        spec = mujoco.MjSpec.from_file(path)
+        missing = missing_meshes(spec)
+        if missing:
+            if self.missing_meshes != "drop":
+                raise missing_meshes_error(f"robot {self.name!r} ({path})", missing, self.get_it)
+            drop_missing_meshes(spec, missing)
+        return spec
+
+    def stand_ins(self) -> list[dict]:
+        """What this robot's runs replace (JSON records of :func:`torchrl_abs.mjcf.stand_in_record`):
+        empty for the complete robot."""
+        if self.missing_meshes != "drop":
+            return []
+        import mujoco
+
+        return stand_in_record(missing_meshes(mujoco.MjSpec.from_file(self.resolve_xml_path())))
 
     def display_name(self, geom_name: str) -> str:
         return self.part_names.get(geom_name, geom_name.replace("_", " "))
@@ -332,8 +363,16 @@ def validate_robot(robot: Robot) -> None:
     arena = robot.arena_bytes
     if arena is not None and (isinstance(arena, bool) or not isinstance(arena, int) or not 1 << 14 <= arena <= 1 << 36):
         raise ValueError(f"{where}: arena_bytes must be an integer in [16 KiB, 64 GiB] (or None), got {arena!r}")
+    if robot.missing_meshes not in MISSING_MESHES:
+        raise ValueError(f"{where}: missing_meshes must be one of {list(MISSING_MESHES)}, got {robot.missing_meshes!r}")
     try:
-        model = mujoco.MjSpec.from_file(path).compile()
+        spec = robot.load_spec()
+    except ValueError as e:
+        if "mesh file" in str(e):
+            raise
+        raise ValueError(f"{where}: the MJCF does not load: {str(e).strip()[:300]}") from None
+    try:
+        model = spec.compile()
     except Exception as e:  # mujoco raises ValueError for parse and compile errors
         raise ValueError(f"{where}: the MJCF does not load: {str(e).strip()[:300]}") from None
     geoms = {model.geom(g).name for g in range(model.ngeom)}
@@ -370,21 +409,28 @@ def validate_robot(robot: Robot) -> None:
 #: name -> (``module:function`` registering it from that folder, the environment variable naming the
 #: folder when ``asset_root`` is not given, where to get the files)
 PROVIDED_ROBOTS: dict[str, tuple[str, str, str]] = {
-    "h1": (
-        "torchrl_abs.unitree:register_h1",
-        "UNITREE_RL_GYM",
-        "git clone https://github.com/unitreerobotics/unitree_rl_gym",
-    ),
+    name: ("torchrl_abs.unitree:register_unitree", "UNITREE_RL_GYM", "git clone https://github.com/unitreerobotics/unitree_rl_gym")
+    for name in ("h1", "h1-2", "g1")
 }
 
 
-def provide_robot(name: str, asset_root: str | None = None) -> str | None:
+def provide_robot(name: str, asset_root: str | None = None, *, missing_meshes: str = "error") -> str | None:
     """Register a robot of :data:`PROVIDED_ROBOTS` from its asset folder (``asset_root``, else the
     folder its environment variable names); other names are left alone. Returns the folder used
-    (absolute), or ``None``. ValueError naming where to get the files when there is none."""
+    (absolute), or ``None``. ValueError naming where to get the files when there is none.
+
+    ``missing_meshes``: what to do with a mesh file the folder lacks (``"error"``, ``"drop"``:
+    :mod:`torchrl_abs.mjcf`)."""
+    if missing_meshes not in MISSING_MESHES:
+        raise ValueError(f"missing_meshes must be one of {list(MISSING_MESHES)}, got {missing_meshes!r}")
     if name not in PROVIDED_ROBOTS:
         if asset_root is not None:
             raise ValueError(f"asset_root is for the robots {sorted(PROVIDED_ROBOTS)}, not {name!r}")
+        if missing_meshes != "error":
+            raise ValueError(
+                f"missing_meshes is for the robots {sorted(PROVIDED_ROBOTS)}; a registered robot sets "
+                f"Robot(missing_meshes=...) itself, not {name!r}"
+            )
         return None
     target, env, get = PROVIDED_ROBOTS[name]
     root = asset_root or os.environ.get(env)
@@ -397,7 +443,7 @@ def provide_robot(name: str, asset_root: str | None = None) -> str | None:
 
     module, function = target.split(":")
     root = os.path.abspath(os.path.expanduser(root))
-    getattr(importlib.import_module(module), function)(root, name=name)
+    getattr(importlib.import_module(module), function)(root, name=name, missing_meshes=missing_meshes)
     return root
 
 

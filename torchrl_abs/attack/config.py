@@ -18,6 +18,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from torchrl_abs.evolution.de import INITS
+from torchrl_abs.mjcf import MISSING_MESHES
 
 __all__ = [
     "BACKENDS",
@@ -78,8 +79,15 @@ class AttackConfig:
     asset_root: str | None = field(
         default=None,
         metadata=_help(
-            "folder of a robot read from its upstream repository (h1: a clone of unitreerobotics/unitree_rl_gym; "
-            "default: $UNITREE_RL_GYM)"
+            "folder of a robot read from its upstream repository (h1, h1-2, g1: a clone of "
+            "unitreerobotics/unitree_rl_gym; default: $UNITREE_RL_GYM)"
+        ),
+    )
+    missing_meshes: str = field(
+        default="error",
+        metadata=_help(
+            "a mesh file the asset folder lacks: error names it; drop runs without the geoms that use it "
+            "(a stand-in, recorded in the result as robot_stand_ins)"
         ),
     )
     policy: str | None = field(
@@ -257,7 +265,10 @@ class AttackConfig:
         from torchrl_abs.robots import get_robot, load_robot_modules, provide_robot, simulated_robots
 
         load_robot_modules(tuple(self.register))
-        asset_root = provide_robot(self.robot, self.asset_root)  # h1: registered from the user's clone
+        if self.missing_meshes not in MISSING_MESHES:
+            raise ValueError(f"missing-meshes must be one of {list(MISSING_MESHES)}, got {self.missing_meshes!r}")
+        # h1, h1-2, g1: registered from the user's clone
+        asset_root = provide_robot(self.robot, self.asset_root, missing_meshes=self.missing_meshes)
         if self.robot not in simulated_robots():
             raise ValueError(f"robot must be one of {simulated_robots()}, got {self.robot!r}")
         if self.attack not in ATTACKS:

@@ -42,6 +42,7 @@ from torchrl_abs.attack.vertices import vertex_sample
 from torchrl_abs.evaluation import Evaluator, confidence_interval
 from torchrl_abs.io import RunFolder, provenance, write_json
 from torchrl_abs.morphology import BodyShapeSpace, asymmetry, com_shift
+from torchrl_abs.robots import get_robot
 
 __all__ = [
     "RUN_KIND",
@@ -90,6 +91,8 @@ class AttackResult:
     policy_sha256: str | None
     policy_info: dict = field(default_factory=dict)
     provenance: dict = field(default_factory=dict)
+    #: what the run's robot replaced (missing mesh files dropped: :mod:`torchrl_abs.mjcf`); empty: the complete robot
+    robot_stand_ins: list = field(default_factory=list)
     out: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
@@ -152,6 +155,7 @@ def make_evaluator(cfg: AttackConfig, policy):
             address=cfg.ray_address,
             register=tuple(cfg.register),
             asset_root=cfg.asset_root,
+            missing_meshes=cfg.missing_meshes,
             **common,
         )
     return Evaluator(cfg.robot, policy, **common)
@@ -540,6 +544,7 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
             policy_sha256=cfg.policy_sha256,
             policy_info=as_policy(policy, deterministic=cfg.deterministic).describe(),
             provenance=provenance(),
+            robot_stand_ins=get_robot(cfg.robot).stand_ins(),
             out=folder.root if folder is not None else None,
         )
         if folder is not None:
@@ -681,6 +686,12 @@ def _write_run_folder(folder, cfg, space, policy, result: AttackResult, history,
     summary = {"clean": result.clean_reward, "attacked": result.attacked_reward, "random": result.random_reward}
     text = write_table(None, space.names, d, space.nominal, title=title)
     text += diagnostics_text(result.diagnostics, summary, result.reduction_percent, result.selection)
+    for s in result.robot_stand_ins:
+        text += (
+            f"\n**Stand-in**: mesh file `{s['file']}` is missing; its {s['geoms_dropped']} geoms of "
+            f"{', '.join(s['bodies'])} were dropped (contacts and picture of that body, not its inertial): "
+            "not the complete robot.\n"
+        )
     from torchrl_abs.io import atomic_write
 
     atomic_write(folder.path("table.md"), text)

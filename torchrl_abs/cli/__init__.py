@@ -6,6 +6,8 @@ import argparse
 import sys
 from collections.abc import Callable
 
+from torchrl_abs.mjcf import MISSING_MESHES
+
 __all__ = ["add_robot_arguments", "guarded", "parse"]
 
 
@@ -23,8 +25,15 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--asset-root",
         default=None,
-        help="folder of a robot read from its upstream repository, with --robot (h1: a clone of "
+        help="folder of a robot read from its upstream repository, with --robot (h1, h1-2, g1: a clone of "
         "unitreerobotics/unitree_rl_gym; default: $UNITREE_RL_GYM)",
+    )
+    parser.add_argument(
+        "--missing-meshes",
+        default="error",
+        choices=MISSING_MESHES,
+        help="a mesh file the asset folder lacks: error (default) names it; drop runs without the geoms that "
+        "use it (a stand-in recorded in the run's config and result)",
     )
 
 

@@ -21,6 +21,7 @@ import sys
 from dataclasses import MISSING, fields
 
 from torchrl_abs.attack.config import BACKENDS, BOUNDS, ENVS, INITS, PRESETS, STRATEGIES, TARGETS, AttackConfig
+from torchrl_abs.mjcf import MISSING_MESHES
 
 __all__ = ["config_from_args", "main", "make_parser"]
 
@@ -41,6 +42,7 @@ _CHOICES = {
     "target": TARGETS,
     "backend": BACKENDS,
     "env": ENVS,
+    "missing_meshes": MISSING_MESHES,
 }
 #: booleans whose flag turns a default-on setting off
 _NEGATED = {"crn": "--no-crn", "render": "--no-render"}

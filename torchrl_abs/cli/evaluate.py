@@ -98,7 +98,7 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
 
     load_robot_modules(args.register)
     if args.robot is not None:
-        provide_robot(args.robot, args.asset_root)
+        provide_robot(args.robot, args.asset_root, missing_meshes=args.missing_meshes)
         if args.robot not in simulated_robots():  # the robot named first, before the policy is blamed
             raise ValueError(f"robot must be one of {simulated_robots()}, got {args.robot!r}")
     policy = load_policy(args.policy, deterministic=args.deterministic, robot=args.robot)

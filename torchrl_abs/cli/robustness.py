@@ -336,9 +336,12 @@ def run_protocol(args) -> dict:
     load_robot_modules(tuple(args.register))
     if args.asset_root is not None and given is None:
         raise ValueError("asset-root: name the robot it holds with --robot")
-    asset_root = provide_robot(given, args.asset_root) if given is not None else None
+    if args.missing_meshes != "error" and given is None:
+        raise ValueError("missing-meshes: name the robot it applies to with --robot")
+    asset_root = provide_robot(given, args.asset_root, missing_meshes=args.missing_meshes) if given is not None else None
     robot_argv = [*(["--register", *args.register] if args.register else [])]
     robot_argv += ["--asset-root", asset_root] if asset_root else []
+    robot_argv += ["--missing-meshes", args.missing_meshes] if args.missing_meshes != "error" else []
     robots = {name: load_policy(p, robot=given).robot or given for name, p in policies.items()}
     if None in robots.values():
         raise ValueError(f"robot: a policy does not say which robot it is for ({robots}): pass --robot")
@@ -362,6 +365,7 @@ def run_protocol(args) -> dict:
                 strategy=args.strategy,
                 register=tuple(args.register),
                 asset_root=asset_root,
+                missing_meshes=args.missing_meshes,
                 render=args.render,
             ).resolved()  # ValueError naming a bad setting, before anything is written
     runs = {key: _attack_folder(args.out, key[0], args.attack, key[1]) for key in requests}
@@ -515,6 +519,7 @@ def _card(args, robot, name, policy, eps, clean, a, on_ref, vertex, row, cert, t
         "file": policy,
         "sha256": a.get("policy_sha256"),
         "robot": robot,
+        "robot_stand_ins": a.get("robot_stand_ins") or [],
         "attack": args.attack,
         "eps": eps,
         "clean": {

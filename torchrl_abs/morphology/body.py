@@ -143,7 +143,7 @@ class BodyModel:
     def __init__(self, robot: str | Robot):
         self.robot = get_robot(robot)
         self.xml_path = self.robot.resolve_xml_path()
-        self._spec = mujoco.MjSpec.from_file(self.xml_path)  # never edited
+        self._spec = self.robot.load_spec()  # never edited
         if self.robot.arena_bytes is not None:  # every world's MjData arena (see Robot.arena_bytes)
             self._spec.memory = int(self.robot.arena_bytes)
             self._spec.nstack = -1  # the older way to size it (HalfCheetah's MJCF): one of the two

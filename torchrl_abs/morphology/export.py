@@ -15,6 +15,8 @@ import xml.etree.ElementTree as ET
 import mujoco
 import numpy as np
 
+from torchrl_abs.mjcf import mesh_files
+
 __all__ = ["mesh_files", "spec_to_xml", "write_model"]
 
 
@@ -94,18 +96,6 @@ def spec_to_xml(spec: mujoco.MjSpec, model: mujoco.MjModel) -> str:
         _rewrite(el, "quat", model.site_quat[s], always=True)
         _rewrite(el, "size", model.site_size[s])
     return ET.tostring(root, encoding="unicode")
-
-
-def mesh_files(spec: mujoco.MjSpec) -> dict[str, str]:
-    """The mesh files a spec reads: the name its MJCF gives each (``file``) -> the file's absolute path."""
-    import os
-
-    out = {}
-    base = os.path.join(spec.modelfiledir or "", spec.meshdir or "")
-    for mesh in spec.meshes:
-        if mesh.file:
-            out[mesh.file] = mesh.file if os.path.isabs(mesh.file) else os.path.abspath(os.path.join(base, mesh.file))
-    return out
 
 
 def write_model(spec: mujoco.MjSpec, model: mujoco.MjModel, path: str, *, assets: str = "meshes") -> str:

@@ -22,8 +22,15 @@ as the same map maps a uniform solid:
   the other two second moments; the rule is exact for a uniform solid, which the tests check
   against MuJoCo's own inertia of a mesh compiled with inertia from its geometry.
 
-Axes must be along a coordinate axis of the link's frame (meshes scale per axis of their own
-frame); a link whose axis is not is refused with a message naming it. After the edit the root
+A link whose axis runs along a coordinate axis of its frame (the H1's, the H1-2's) scales its
+meshes and boxes with MuJoCo's per-axis ``scale`` and ``size``; a cylinder or capsule along the
+axis (the H1-2's collision shapes) takes ``s_a`` on its half-length and ``s_t`` on its radius, and
+one across the axis or a sphere keeps its round section, ``s_t`` on all of its sizes (exact for a
+thickness change; for a length change such a primitive moves with the map and keeps its size). A link whose axis is tilted in its
+frame (the G1's thigh: its knee sits 24 degrees off the hip-yaw link's z axis) has ``S`` off the
+diagonal; its meshes get the same map applied to their vertices (a mesh of ``uservert`` and
+``userface``, the nominal faces kept, so every body compiles to the same layout) and boxes are
+refused. After the edit the root
 is raised or lowered so that the lowest point of any collision mesh keeps its nominal clearance
 above the floor, as for the capsule robots.
 """
@@ -42,6 +49,8 @@ from torchrl_abs.robots import Link, Robot, get_robot
 __all__ = ["LinkBodyModel", "scale_inertial"]
 
 _MESH = int(mujoco.mjtGeom.mjGEOM_MESH)
+_ROUND = (mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_SPHERE)
+_SCALABLE = (mujoco.mjtGeom.mjGEOM_MESH, mujoco.mjtGeom.mjGEOM_BOX, *_ROUND)
 #: mesh attributes copied into a link's own copy of a mesh (those this MuJoCo has)
 _MESH_ATTRS = (
     "file",
@@ -72,30 +81,32 @@ def _quat_mat(quat) -> np.ndarray:
 def scale_inertial(
     mass: float, ipos, iquat, inertia, anchor, scale
 ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-    """The inertial of a uniform solid after ``x -> anchor + diag(scale) (x - anchor)``.
+    """The inertial of a uniform solid after ``x -> anchor + S (x - anchor)``.
 
     Args:
         mass, ipos, iquat, inertia: the body's mass, centre of mass, principal-axes quaternion
             (w, x, y, z) and principal moments, in the body's frame.
-        anchor: (3,) fixed point of the map; scale: (3,) factors along the frame's axes.
+        anchor: (3,) fixed point of the map; scale: (3,) factors along the frame's axes
+            (``S = diag(scale)``), or the (3, 3) symmetric positive-definite ``S`` itself.
 
     Returns:
         ``(mass, ipos, iquat, inertia)`` of the scaled solid, in the same frame.
     """
     S = np.asarray(scale, dtype=np.float64)
+    S = np.diag(S) if S.ndim == 1 else S
     a = np.asarray(anchor, dtype=np.float64)
     R = _quat_mat(iquat)
     full = R @ np.diag(np.asarray(inertia, dtype=np.float64)) @ R.T
     sigma = np.trace(full) / 2.0 * np.eye(3) - full  # second moment about the centre of mass
-    ratio = float(np.prod(S))
-    sigma = ratio * (S[:, None] * sigma * S[None, :])
+    ratio = float(np.linalg.det(S))
+    sigma = ratio * (S @ sigma @ S.T)
     full = np.trace(sigma) * np.eye(3) - sigma
     moments, axes = np.linalg.eigh((full + full.T) / 2.0)
     if np.linalg.det(axes) < 0:
         axes[:, 0] = -axes[:, 0]
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, axes.flatten())
-    return mass * ratio, a + S * (np.asarray(ipos, dtype=np.float64) - a), quat, moments
+    return mass * ratio, a + S @ (np.asarray(ipos, dtype=np.float64) - a), quat, moments
 
 
 @dataclass(frozen=True)
@@ -103,14 +114,19 @@ class _LinkInfo:
     part: Part
     body_id: int
     anchor: np.ndarray  # (3,) the link's joint, in its frame
-    axis_index: int  # the coordinate axis of the link's frame its length runs along
+    axis: np.ndarray  # (3,) unit vector its length runs along, in its frame
+    axis_index: int | None  # the coordinate axis of the link's frame along ``axis``; None: tilted
     children: tuple[int, ...]  # child body ids
     child: int | None  # the child whose joint ends the link (None: thickness only)
 
     def scale(self, s_length: float, s_thickness: float) -> np.ndarray:
-        S = np.full(3, float(s_thickness))
-        S[self.axis_index] = float(s_length)
-        return S
+        """(3, 3) ``S``: ``s_length`` along the axis, ``s_thickness`` across it."""
+        u = self.axis
+        if self.axis_index is not None:  # exactly diagonal
+            S = np.full(3, float(s_thickness))
+            S[self.axis_index] = float(s_length)
+            return np.diag(S)
+        return float(s_thickness) * np.eye(3) + (float(s_length) - float(s_thickness)) * np.outer(u, u)
 
 
 class LinkBodyModel:
@@ -126,7 +142,7 @@ class LinkBodyModel:
         if not self.robot.links:
             raise ValueError(f"robot {self.robot.name!r} has no links (Robot.links) for a mesh-link body model")
         self.xml_path = self.robot.resolve_xml_path()
-        self._spec = mujoco.MjSpec.from_file(self.xml_path)  # never edited after __init__
+        self._spec = self.robot.load_spec()  # never edited after __init__
         if self.robot.arena_bytes is not None:
             self._spec.memory = int(self.robot.arena_bytes)
             self._spec.nstack = -1
@@ -197,11 +213,7 @@ class LinkBodyModel:
         else:
             raise ValueError(f"{where}: without a length, the thickness needs an axis: Link(axis='x'|'y'|'z')")
         k = int(np.argmax(np.abs(axis)))
-        if abs(abs(axis[k]) - 1.0) > 1e-9:
-            raise ValueError(
-                f"{where}: its axis {np.round(axis, 6).tolist()} (joint to child joint) is not along an axis "
-                "of the link's frame; meshes scale along the axes of their frames only"
-            )
+        aligned = abs(abs(axis[k]) - 1.0) <= 1e-9
         geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == b]
         collide = [g for g in geoms if m.geom_contype[g] or m.geom_conaffinity[g]]
         if not geoms:
@@ -214,37 +226,68 @@ class LinkBodyModel:
             body_id=b,
             geom_type="mesh",
             length=length,
-            thickness=self._radius(m, b, anchor, k, collide or geoms),
+            thickness=self._radius(m, b, anchor, axis, self._thickness_geoms(m, geoms)),
             geom_ids=tuple(geoms),
         )
-        return _LinkInfo(part, b, anchor, k, children, child)
+        if aligned:
+            axis = np.eye(3)[k] * np.sign(axis[k])
+        return _LinkInfo(part, b, anchor, axis, k if aligned else None, children, child)
 
     @staticmethod
-    def _radius(model: mujoco.MjModel, body: int, anchor: np.ndarray, k: int, geoms) -> float:
-        """Largest distance of the geoms' mesh vertices from the axis ``k`` through ``anchor``."""
-        across = [i for i in range(3) if i != k]
+    def _thickness_geoms(model: mujoco.MjModel, geoms) -> list[int]:
+        """The geoms a link's thickness is read from: its collision meshes, else its (visual) meshes
+        (the H1-2 collides with thin cylinders and draws its meshes), else its collision geoms."""
+        collide = [g for g in geoms if model.geom_contype[g] or model.geom_conaffinity[g]]
+        meshes = [g for g in geoms if int(model.geom_type[g]) == _MESH]
+        return [g for g in collide if g in meshes] or meshes or collide or list(geoms)
+
+    @staticmethod
+    def _radius(model: mujoco.MjModel, body: int, anchor: np.ndarray, axis: np.ndarray, geoms) -> float:
+        """Largest distance of the geoms' mesh vertices from the line along ``axis`` through ``anchor``."""
+        u = np.asarray(axis, dtype=np.float64)
         best = 0.0
         for g in geoms:
-            if int(model.geom_type[g]) == _MESH and model.geom_dataid[g] >= 0:
+            kind, size = int(model.geom_type[g]), model.geom_size[g]
+            if kind == _MESH and model.geom_dataid[g] >= 0:
                 pts = _mesh_points(model, g)
-            else:  # a box: its corners
-                corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T * model.geom_size[g]
-                pts = model.geom_pos[g] + corners @ _quat_mat(model.geom_quat[g]).T
-            best = max(best, float(np.max(np.linalg.norm((pts - anchor)[:, across], axis=1))))
+            else:  # a box: its corners; a round primitive: its rims (and a capsule's tips)
+                if kind == int(mujoco.mjtGeom.mjGEOM_BOX):
+                    local = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T * size
+                elif kind == int(mujoco.mjtGeom.mjGEOM_SPHERE):
+                    local = np.vstack([np.eye(3), -np.eye(3)]) * size[0]
+                else:
+                    ring = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]]) * size[0]
+                    local = np.array([[x, y, z] for x, y in ring for z in (-size[1], size[1])])
+                    if kind == int(mujoco.mjtGeom.mjGEOM_CAPSULE):
+                        local = np.vstack([local, [[0, 0, size[1] + size[0]], [0, 0, -size[1] - size[0]]]])
+                pts = model.geom_pos[g] + local @ _quat_mat(model.geom_quat[g]).T
+            rel = pts - anchor
+            best = max(best, float(np.max(np.linalg.norm(rel - np.outer(rel @ u, u), axis=1))))
         return best
 
     def _check_meshes(self) -> None:
-        """Each geom of a link must scale per axis: a mesh (or box) whose frame axes are the link's,
-        up to a signed permutation, and meshes without refpos/refquat."""
+        """Each geom of a link must be a mesh or a box, without refpos/refquat; a link along a
+        coordinate axis scales them per axis (their frames' axes the link's, up to a signed
+        permutation), a tilted link maps mesh vertices and has no boxes."""
         spec = self._spec
         for info in self._links:
             where = f"robot {self.robot.name!r} link {info.part.body!r}"
             for g in info.part.geom_ids:
                 geom = spec.geoms[g]
-                if geom.type not in (mujoco.mjtGeom.mjGEOM_MESH, mujoco.mjtGeom.mjGEOM_BOX):
+                if geom.type not in _SCALABLE:
                     kind = geom.type.name
-                    raise ValueError(f"{where}: geom {g} is a {kind}: a mesh link scales meshes and boxes only")
-                self._axes(geom, where)
+                    raise ValueError(
+                        f"{where}: geom {g} is a {kind}: a mesh link scales meshes, boxes, cylinders, capsules "
+                        "and spheres only"
+                    )
+                if info.axis_index is not None:
+                    self._axes(geom, where)
+                elif geom.type != mujoco.mjtGeom.mjGEOM_MESH:
+                    raise ValueError(
+                        f"{where}: geom {g} is a {geom.type.name} on a link whose axis "
+                        f"{np.round(info.axis, 6).tolist()} is tilted in its frame: only a mesh can be "
+                        "stretched along a tilted axis"
+                    )
                 if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
                     mesh = spec.mesh(geom.meshname)
                     if mesh is None:
@@ -267,8 +310,11 @@ class LinkBodyModel:
             for g in info.part.geom_ids:
                 geom = spec.geoms[g]
                 if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
-                    key = (geom.meshname, info.part.body, tuple(self._axes(geom, "")))
-                    groups.setdefault(key, []).append(g)
+                    if info.axis_index is not None:
+                        frame = tuple(self._axes(geom, ""))
+                    else:  # vertices mapped in the geom's frame: one copy per frame
+                        frame = (*np.asarray(geom.pos).tolist(), *np.asarray(geom.quat).tolist())
+                    groups.setdefault((geom.meshname, info.part.body, frame), []).append(g)
         copied = False
         for (mesh_name, owner, _perm), geoms in groups.items():
             if users[mesh_name] == {("geom", g) for g in geoms}:
@@ -320,7 +366,7 @@ class LinkBodyModel:
         spec = self._spec.copy()
         for info in self._links:
             S = info.scale(s_len[info.body_id], s_thick[info.body_id])
-            if np.all(S == 1.0):
+            if np.array_equal(S, np.eye(3)):
                 continue
             self._scale_link(spec, info, S)
         model, shift = spec.compile(), 0.0
@@ -332,17 +378,38 @@ class LinkBodyModel:
         a = info.anchor
         body = spec.bodies[info.body_id]
         for c in info.children:
-            spec.bodies[c].pos = a + S * (np.asarray(spec.bodies[c].pos) - a)
+            spec.bodies[c].pos = a + S @ (np.asarray(spec.bodies[c].pos) - a)
         for site in body.sites:
-            site.pos = a + S * (np.asarray(site.pos) - a)
+            site.pos = a + S @ (np.asarray(site.pos) - a)
         scaled: set[str] = set()
         for g in info.part.geom_ids:
             geom = spec.geoms[g]
-            geom.pos = a + S * (np.asarray(geom.pos) - a)
-            Sg = S[self._axes(geom, "")]  # the factors along the geom's own axes
+            pos = np.asarray(geom.pos, dtype=np.float64)
+            geom.pos = a + S @ (pos - a)
+            if geom.meshname in scaled:  # the link's own mesh (see _own_meshes), already mapped
+                continue
+            if info.axis_index is None:  # tilted: map the mesh's vertices in the geom's frame
+                R = _quat_mat(geom.quat)
+                verts, faces = self._mesh_data(g)
+                mesh = spec.mesh(geom.meshname)
+                mesh.file = ""
+                mesh.scale = np.ones(3)
+                mesh.uservert = ((verts - pos) @ S.T @ R).astype(np.float32).ravel().tolist()
+                mesh.userface = faces.ravel().tolist()
+                scaled.add(geom.meshname)
+                continue
+            perm = self._axes(geom, "")
+            Sg = np.diag(S)[perm]  # the factors along the geom's own axes
             if geom.type == mujoco.mjtGeom.mjGEOM_BOX:
                 geom.size = np.asarray(geom.size) * Sg
-            elif geom.meshname not in scaled:  # the link's own mesh (see _own_meshes)
+            elif geom.type in _ROUND:
+                s_t = float(np.diag(S)[[i for i in range(3) if i != info.axis_index][0]])
+                along = geom.type != mujoco.mjtGeom.mjGEOM_SPHERE and perm[2] == info.axis_index
+                size = np.asarray(geom.size, dtype=np.float64).copy()
+                size[0] *= s_t  # the radius
+                size[1] *= float(S[info.axis_index, info.axis_index]) if along else s_t  # the half-length
+                geom.size = size
+            else:
                 mesh = spec.mesh(geom.meshname)
                 mesh.scale = np.asarray(mesh.scale, dtype=np.float64) * Sg
                 scaled.add(geom.meshname)
@@ -352,6 +419,15 @@ class LinkBodyModel:
             body.mass, body.ipos, body.iquat, body.inertia = scale_inertial(
                 body.mass, body.ipos, body.iquat, body.inertia, a, S
             )
+
+    def _mesh_data(self, g: int) -> tuple[np.ndarray, np.ndarray]:
+        """Geom ``g``'s mesh in the nominal model: (n, 3) vertices in its body's frame, (f, 3) faces."""
+        cache = self.__dict__.setdefault("_mesh_cache", {})
+        if g not in cache:
+            m, mesh = self.model, self.model.geom_dataid[g]
+            adr, num = m.mesh_faceadr[mesh], m.mesh_facenum[mesh]
+            cache[g] = (_mesh_points(m, g), m.mesh_face[adr : adr + num].astype(np.int64))
+        return cache[g]
 
     @staticmethod
     def _copy_mesh(spec: mujoco.MjSpec, mesh, owner: str, scale: np.ndarray) -> str:
@@ -384,8 +460,8 @@ class LinkBodyModel:
             lengths.append(float(np.linalg.norm(end - info.anchor)))
         thick = []
         for info in self._links:
-            geoms = [g for g in info.part.geom_ids if model.geom_contype[g] or model.geom_conaffinity[g]]
-            thick.append(self._radius(model, info.body_id, info.anchor, info.axis_index, geoms or info.part.geom_ids))
+            geoms = self._thickness_geoms(model, info.part.geom_ids)
+            thick.append(self._radius(model, info.body_id, info.anchor, info.axis, geoms))
         return np.array(lengths), np.array(thick)
 
 

@@ -1,0 +1,104 @@
+"""The files an MJCF reads, and what to do when one of them is missing.
+
+A robot's MJCF names mesh files beside it (``<compiler meshdir>``). A clone that lacks one (a
+snapshot that stored a file empty, a Git LFS pointer never pulled) does not compile, and MuJoCo's
+message names a path it guessed. :func:`missing_meshes` names every absent or empty file first;
+:func:`drop_missing_meshes` is the documented stand-in: the geoms that use such a mesh are removed
+(with the mesh asset), which changes that body's contacts and its picture, never its inertial
+when the body has an explicit ``<inertial>`` (the Unitree robots' bodies all do). A run that used
+it records :func:`stand_in_record` so nobody mistakes it for the complete robot.
+"""
+
+from __future__ import annotations
+
+import os
+
+import mujoco
+
+__all__ = [
+    "MISSING_MESHES",
+    "drop_missing_meshes",
+    "mesh_files",
+    "missing_meshes",
+    "missing_meshes_error",
+    "stand_in_record",
+]
+
+#: what to do with a mesh file that is absent or empty: ``error`` (default) names it and stops;
+#: ``drop`` removes the geoms that use it (and the mesh), recorded in the run's config and result
+MISSING_MESHES = ("error", "drop")
+
+
+def mesh_files(spec: mujoco.MjSpec) -> dict[str, str]:
+    """The mesh files a spec reads: the name its MJCF gives each (``file``) -> the file's absolute path."""
+    out = {}
+    base = os.path.join(spec.modelfiledir or "", spec.meshdir or "")
+    for mesh in spec.meshes:
+        if mesh.file:
+            out[mesh.file] = mesh.file if os.path.isabs(mesh.file) else os.path.abspath(os.path.join(base, mesh.file))
+    return out
+
+
+def missing_meshes(spec: mujoco.MjSpec) -> list[dict]:
+    """One record per mesh whose file is absent or empty: ``mesh`` (asset name), ``file`` (as the MJCF
+    names it), ``path`` (absolute), ``geoms`` (how many geoms use it) and ``bodies`` (theirs)."""
+    out = []
+    for mesh in spec.meshes:
+        if not mesh.file:
+            continue
+        base = os.path.join(spec.modelfiledir or "", spec.meshdir or "")
+        path = os.path.abspath(mesh.file if os.path.isabs(mesh.file) else os.path.join(base, mesh.file))
+        if os.path.isfile(path) and os.path.getsize(path) > 0:
+            continue
+        name = mesh.file
+        if os.path.isabs(name) and os.path.dirname(name) == os.path.abspath(spec.modelfiledir or "."):
+            # MuJoCo's parser makes a file it cannot find in meshdir absolute, beside the MJCF:
+            # name the place the MJCF means, in meshdir
+            name = os.path.basename(name)
+            path = os.path.abspath(os.path.join(base, name))
+        users = [g for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH and g.meshname == mesh.name]
+        bodies = sorted({g.parent.name for g in users})
+        out.append({"mesh": mesh.name, "file": name, "path": path, "geoms": len(users), "bodies": bodies})
+    return out
+
+
+def missing_meshes_error(where: str, missing: list[dict], get_it: str | None = None) -> ValueError:
+    """The error for a model with missing mesh files: every file, its geoms, and the two ways on."""
+    files = "; ".join(
+        f"{m['path']} ({'empty' if os.path.isfile(m['path']) else 'absent'}; mesh {m['mesh']!r}, "
+        f"{m['geoms']} geom{'s' * (m['geoms'] != 1)} of {', '.join(m['bodies']) or 'no body'})"
+        for m in missing
+    )
+    fix = f"{get_it}, or " if get_it else "supply the files, or "
+    return ValueError(
+        f"{where}: {len(missing)} mesh file{'s' * (len(missing) != 1)} missing: {files}. {fix}run without the "
+        "geoms that use them with missing_meshes='drop' (--missing-meshes drop): a stand-in that changes "
+        "those bodies' contacts and pictures, recorded in the run's config and result"
+    )
+
+
+def drop_missing_meshes(spec: mujoco.MjSpec, missing: list[dict] | None = None) -> list[dict]:
+    """Remove, in place, the geoms using a missing mesh file and the mesh assets themselves; returns
+    the records of :func:`missing_meshes` that were dropped. A body that held only such geoms keeps
+    its inertial: ValueError if it had none (its mass came from the lost mesh)."""
+    missing = missing_meshes(spec) if missing is None else missing
+    names = {m["mesh"] for m in missing}
+    for geom in [g for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH and g.meshname in names]:
+        body = geom.parent
+        if not body.explicitinertial:
+            raise ValueError(
+                f"body {body.name!r} takes its mass from mesh {geom.meshname!r}, whose file is missing: "
+                "dropping the geom would change its dynamics, not only its contacts; supply the file"
+            )
+        spec.delete(geom)
+    for mesh in [m for m in spec.meshes if m.name in names]:
+        spec.delete(mesh)
+    return missing
+
+
+def stand_in_record(dropped: list[dict]) -> list[dict]:
+    """What a run records about its stand-ins (JSON): per dropped mesh, its file and what lost it."""
+    return [
+        {"stand_in": "drop", "mesh": m["mesh"], "file": m["file"], "geoms_dropped": m["geoms"], "bodies": m["bodies"]}
+        for m in dropped
+    ]
