@@ -229,9 +229,170 @@ def test_link_errors_name_the_link(toy, links, message):
         LinkBodyModel(Robot(name="toy-links", xml_path=toy.xml_path, links=links))
 
 
-def test_a_rotated_link_axis_is_refused(tmp_path):
-    xml = _TOY.replace('<body name="l_shin" pos="0 0 -0.3">', '<body name="l_shin" pos="0.1 0 -0.3">')
+def _tilted(tmp_path, extra=""):
+    """The toy with its left knee 0.1 m ahead of the hip: the left thigh's axis is tilted in its frame."""
+    xml = _TOY.replace('<body name="l_shin" pos="0 0 -0.3">', f'{extra}<body name="l_shin" pos="0.1 0 -0.3">')
     path = tmp_path / "tilted.xml"
     path.write_text(xml)
-    with pytest.raises(ValueError, match=r"link 'l_thigh': its axis .* is not along an axis"):
-        LinkBodyModel(Robot(name="toy-links", xml_path=str(path), links=LINKS))
+    return Robot(name="toy-tilted", xml_path=str(path), links=LINKS)
+
+
+def test_a_tilted_link_scales_along_its_own_axis(tmp_path):
+    """The G1's thigh case: length along the hip-to-knee direction, thickness across it, the meshes'
+    vertices under the same affine map, and every body in the same layout for mujoco.batch."""
+    import mujoco.batch
+
+    body = LinkBodyModel(_tilted(tmp_path))
+    ref = body.model
+    L = np.hypot(0.1, 0.3)
+    u = np.array([0.1, 0.0, -0.3]) / L
+    assert body.length_parts[0].length == pytest.approx(L)
+    s_a, s_t = 1.08, 0.95
+    built = body.build(np.array([s_a - 1, 0.0]), np.array([s_t - 1, 0.0, 0.0, 0.0]), keep_clearance=False)
+    m = built.model
+    S = s_t * np.eye(3) + (s_a - s_t) * np.outer(u, u)
+    hip, knee = _joint_world(m, "l_hip"), _joint_world(m, "l_knee")
+    assert np.linalg.norm(knee - hip) == pytest.approx(s_a * L)
+    np.testing.assert_allclose((knee - hip) / np.linalg.norm(knee - hip), u, atol=1e-12)  # the same direction
+    np.testing.assert_allclose(m.site_pos[0], S @ np.array([0, 0, -0.15]), atol=1e-12)
+    lengths, thick = body.measure(m)
+    assert lengths[0] == pytest.approx(s_a * L) and thick[0] == pytest.approx(s_t * body.parts[0].thickness)
+    b = m.body("l_thigh").id
+    # the mesh: MuJoCo's compiled vertices (in the body's frame) are the map of the nominal ones
+    from torchrl_abs.morphology.links import _mesh_points
+
+    for g in (2, 3):
+        np.testing.assert_allclose(_mesh_points(m, g), _mesh_points(ref, g) @ S.T, atol=1e-6)  # float32 vertices
+    mass, ipos, iquat, inertia = scale_inertial(
+        ref.body_mass[b], ref.body_ipos[b], ref.body_iquat[b], ref.body_inertia[b], np.zeros(3), S
+    )
+    assert m.body_mass[b] == pytest.approx(2 * s_a * s_t**2) and mass == pytest.approx(m.body_mass[b])
+    np.testing.assert_allclose(m.body_ipos[b], ipos, atol=1e-15)
+    np.testing.assert_allclose(ipos, S @ ref.body_ipos[b], atol=1e-15)
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, iquat)
+    np.testing.assert_allclose(_full(m, b), R.reshape(3, 3) @ np.diag(inertia) @ R.reshape(3, 3).T, atol=1e-12)
+    for f in ("nbvh", "nbvhstatic", "nmeshvert", "nmeshface", "nmeshgraph"):
+        assert getattr(m, f) == getattr(ref, f), f
+    batch = mujoco.batch.Batch(ref, 2, nthread=1)
+    batch.set_models([ref, m])
+    batch.step(nstep=2)
+    # zero delta: the MJCF as MuJoCo compiles it
+    plain = mujoco.MjModel.from_xml_path(body.xml_path)
+    for f in ("body_pos", "body_mass", "body_inertia", "geom_pos", "geom_quat"):
+        np.testing.assert_array_equal(getattr(body.build(np.zeros(2), np.zeros(4)).model, f), getattr(plain, f))
+
+
+def test_the_general_inertia_rule_matches_mujoco_mesh_inertia():
+    """scale_inertial with a full S (a tilted axis) against MuJoCo's inertia of the mapped mesh."""
+    u = np.array([0.3, -0.2, -0.9])
+    u /= np.linalg.norm(u)
+    S = 0.94 * np.eye(3) + (1.09 - 0.94) * np.outer(u, u)
+    verts = np.array(_VERTS.split(), float).reshape(-1, 3)
+
+    def compile_(points):
+        flat = " ".join(repr(float(x)) for x in points.ravel())
+        xml = f"""<mujoco><asset><mesh name="m" vertex="{flat}"/></asset>
+        <worldbody><body name="b"><joint axis="0 1 0"/><geom type="mesh" mesh="m"/></body></worldbody></mujoco>"""
+        return mujoco.MjModel.from_xml_string(xml)
+
+    nominal, mapped = compile_(verts), compile_(verts @ S.T)
+    mass, ipos, iquat, inertia = scale_inertial(
+        nominal.body_mass[1], nominal.body_ipos[1], nominal.body_iquat[1], nominal.body_inertia[1], np.zeros(3), S
+    )
+    # MuJoCo keeps vertices in float32: the mapped mesh's volume is exact to ~1e-7
+    assert mass == pytest.approx(mapped.body_mass[1], rel=1e-6)
+    np.testing.assert_allclose(ipos, mapped.body_ipos[1], rtol=0, atol=1e-8)
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, iquat)
+    R = R.reshape(3, 3)
+    np.testing.assert_allclose(R @ np.diag(inertia) @ R.T, _full(mapped, 1), rtol=0, atol=1e-6 * np.max(inertia))
+    assert not np.allclose(_full(nominal, 1), _full(mapped, 1), rtol=1e-3)  # the map changed it
+
+
+def test_a_tilted_link_with_a_box_is_refused(tmp_path):
+    robot = _tilted(tmp_path, extra='<geom type="box" size=".02 .02 .1" pos="0 0 -.1"/>')
+    with pytest.raises(ValueError, match=r"link 'l_thigh': geom \d+ is a mjGEOM_BOX on a link whose axis .* tilted"):
+        LinkBodyModel(robot)
+
+
+def test_round_primitives_on_a_link(tmp_path):
+    """The H1-2's collision shapes: a cylinder along the link's axis stretches with its length and
+    thickens with its thickness; one across the axis keeps its round section (thickness only)."""
+    along = '<geom type="cylinder" size=".02 .1" pos="0 0 -.15"/>'
+    across = '<geom type="cylinder" size=".03 .01" pos="0 .05 0" quat="0.707107 0.707107 0 0"/>'
+    xml = _TOY.replace('<site name="l_mid" pos="0 0 -0.15"/>', f'<site name="l_mid" pos="0 0 -0.15"/>{along}{across}')
+    path = tmp_path / "round.xml"
+    path.write_text(xml)
+    body = LinkBodyModel(Robot(name="toy-round", xml_path=str(path), links=LINKS))
+    g_along, g_across = 4, 5  # after the pelvis box (1) and the thigh's two meshes
+    m = body.build(np.array([0.1, 0.0]), np.array([-0.05, 0, 0, 0]), keep_clearance=False).model
+    np.testing.assert_allclose(m.geom_size[g_along, :2], [0.02 * 0.95, 0.1 * 1.1])
+    np.testing.assert_allclose(m.geom_pos[g_along], [0, 0, -0.15 * 1.1])
+    np.testing.assert_allclose(m.geom_size[g_across, :2], [0.03 * 0.95, 0.01 * 0.95])
+    np.testing.assert_allclose(m.geom_pos[g_across], [0, 0.05 * 0.95, 0], atol=1e-15)
+
+
+_MISSING = """
+<mujoco model="half-missing">
+  <compiler meshdir="meshes/"/>
+  <asset><mesh name="here" file="here.obj"/><mesh name="gone" file="gone.stl"/></asset>
+  <worldbody>
+    <geom name="floor" type="plane" size="5 5 .1"/>
+    <body name="torso" pos="0 0 1">
+      <freejoint/>
+      <inertial pos="0 0 0" mass="5" diaginertia="0.1 0.1 0.1"/>
+      <geom type="mesh" mesh="gone" contype="0" conaffinity="0"/>
+      <geom type="mesh" mesh="gone"/>
+      <body name="leg" pos="0 0 -.2">
+        <joint name="hip" axis="0 1 0"/>
+        <inertial pos="0 0 -.15" mass="1" diaginertia="0.01 0.01 0.001"/>
+        <geom type="mesh" mesh="here"/>
+        <body name="foot" pos="0 0 -.3"><joint name="ankle" axis="0 1 0"/><geom type="box" size=".05 .02 .01"/></body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator><motor joint="hip"/></actuator>
+</mujoco>
+"""
+
+
+def _missing_robot(tmp_path, **kw):
+    (tmp_path / "meshes").mkdir()
+    verts = np.array(_VERTS.split(), float).reshape(-1, 3)
+    (tmp_path / "meshes" / "here.obj").write_text("".join(f"v {x} {y} {z}\n" for x, y, z in verts))
+    (tmp_path / "robot.xml").write_text(_MISSING)
+    return Robot(name="half-missing", xml_path=str(tmp_path / "robot.xml"), links=(Link("leg", "leg"),), **kw)
+
+
+def test_a_missing_mesh_file_is_named(tmp_path):
+    from torchrl_abs.robots import register_robot
+
+    robot = _missing_robot(tmp_path)
+    gone = str(tmp_path / "meshes" / "gone.stl")
+    with pytest.raises(ValueError, match=rf"1 mesh file missing: {gone} \(absent; mesh 'gone', 2 geoms of torso\)"):
+        register_robot(robot)
+    (tmp_path / "meshes" / "gone.stl").write_bytes(b"")  # an empty file (a snapshot's placeholder) is missing too
+    with pytest.raises(ValueError, match=r"\(empty; mesh 'gone'.*missing_meshes='drop'"):
+        LinkBodyModel(robot)
+    (tmp_path / "gone").mkdir()
+    with pytest.raises(ValueError, match=r"missing_meshes must be one of \['error', 'drop'\], got 'skip'"):
+        register_robot(_missing_robot(tmp_path / "gone", missing_meshes="skip"))
+
+
+def test_the_stand_in_drops_the_geoms_of_a_missing_mesh(tmp_path):
+    robot = _missing_robot(tmp_path, missing_meshes="drop")
+    body = LinkBodyModel(robot)
+    m = body.model
+    assert m.nmesh == 1 and m.body_geomnum[m.body("torso").id] == 0  # both torso geoms gone, with their mesh
+    assert m.body_mass[m.body("torso").id] == 5.0  # its explicit inertial kept
+    assert robot.stand_ins() == [
+        {"stand_in": "drop", "mesh": "gone", "file": "gone.stl", "geoms_dropped": 2, "bodies": ["torso"]}
+    ]
+    (tmp_path / "complete").mkdir()
+    assert _missing_robot(tmp_path / "complete").stand_ins() == []  # no stand-in asked for: none recorded
+    # a body whose mass came from the lost mesh cannot be stood in for
+    xml = _MISSING.replace('<inertial pos="0 0 0" mass="5" diaginertia="0.1 0.1 0.1"/>', "")
+    (tmp_path / "robot.xml").write_text(xml)
+    with pytest.raises(ValueError, match="body 'torso' takes its mass from mesh 'gone'"):
+        robot.load_spec()

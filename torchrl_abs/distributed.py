@@ -126,7 +126,14 @@ class RayEvaluator:
         if num_actors < 1:
             raise ValueError(f"num_actors must be >= 1, got {num_actors}")
         threads = evaluator_kwargs.pop("num_threads", None) or max(1, int(cpus_per_actor))
-        self._args = (robot, str(policy), {**evaluator_kwargs, "num_threads": threads}, tuple(register), asset_root, missing_meshes)
+        self._args = (
+            robot,
+            str(policy),
+            {**evaluator_kwargs, "num_threads": threads},
+            tuple(register),
+            asset_root,
+            missing_meshes,
+        )
         self._remote = ray.remote(num_cpus=cpus_per_actor, max_restarts=0)(_EvalWorker)
         self._cpus_per_actor = float(cpus_per_actor)
         self.actors = [self._new_actor() for _ in range(int(num_actors))]

@@ -353,8 +353,6 @@ def register_robot(robot: Robot, *, overwrite: bool = False, validate: bool = Tr
 
 def validate_robot(robot: Robot) -> None:
     """ValueError naming the robot and its file if the robot cannot be built, simulated or attacked."""
-    import mujoco
-
     try:
         path = robot.resolve_xml_path()
     except FileNotFoundError as e:
@@ -409,7 +407,11 @@ def validate_robot(robot: Robot) -> None:
 #: name -> (``module:function`` registering it from that folder, the environment variable naming the
 #: folder when ``asset_root`` is not given, where to get the files)
 PROVIDED_ROBOTS: dict[str, tuple[str, str, str]] = {
-    name: ("torchrl_abs.unitree:register_unitree", "UNITREE_RL_GYM", "git clone https://github.com/unitreerobotics/unitree_rl_gym")
+    name: (
+        "torchrl_abs.unitree:register_unitree",
+        "UNITREE_RL_GYM",
+        "git clone https://github.com/unitreerobotics/unitree_rl_gym",
+    )
     for name in ("h1", "h1-2", "g1")
 }
 

@@ -338,7 +338,9 @@ def run_protocol(args) -> dict:
         raise ValueError("asset-root: name the robot it holds with --robot")
     if args.missing_meshes != "error" and given is None:
         raise ValueError("missing-meshes: name the robot it applies to with --robot")
-    asset_root = provide_robot(given, args.asset_root, missing_meshes=args.missing_meshes) if given is not None else None
+    asset_root = (
+        provide_robot(given, args.asset_root, missing_meshes=args.missing_meshes) if given is not None else None
+    )
     robot_argv = [*(["--register", *args.register] if args.register else [])]
     robot_argv += ["--asset-root", asset_root] if asset_root else []
     robot_argv += ["--missing-meshes", args.missing_meshes] if args.missing_meshes != "error" else []

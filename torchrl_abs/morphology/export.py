@@ -78,11 +78,14 @@ def spec_to_xml(spec: mujoco.MjSpec, model: mujoco.MjModel) -> str:
         _rewrite(el, "quat", model.geom_quat[g], always=True)
         _rewrite(el, "size", model.geom_size[g])
     asset = root.find("asset")
-    if asset is not None:  # a scaled mesh (mesh links): its scale at full precision
+    if asset is not None:  # a scaled mesh (mesh links): its scale, or its mapped vertices, at full precision
         for el in asset.iter("mesh"):
             mesh = spec.mesh(el.attrib.get("name", ""))
             if mesh is not None and "scale" in el.attrib:
                 el.attrib["scale"] = _fmt(mesh.scale)
+            if mesh is not None and "vertex" in el.attrib and len(mesh.uservert):
+                # float32 values, as MuJoCo stores them: repr of each round-trips
+                el.attrib["vertex"] = _fmt(np.asarray(mesh.uservert, dtype=np.float32))
     for j, el in enumerate(joints):
         if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE):
             continue

@@ -26,12 +26,12 @@ A link whose axis runs along a coordinate axis of its frame (the H1's, the H1-2'
 meshes and boxes with MuJoCo's per-axis ``scale`` and ``size``; a cylinder or capsule along the
 axis (the H1-2's collision shapes) takes ``s_a`` on its half-length and ``s_t`` on its radius, and
 one across the axis or a sphere keeps its round section, ``s_t`` on all of its sizes (exact for a
-thickness change; for a length change such a primitive moves with the map and keeps its size). A link whose axis is tilted in its
-frame (the G1's thigh: its knee sits 24 degrees off the hip-yaw link's z axis) has ``S`` off the
-diagonal; its meshes get the same map applied to their vertices (a mesh of ``uservert`` and
-``userface``, the nominal faces kept, so every body compiles to the same layout) and boxes are
-refused. After the edit the root
-is raised or lowered so that the lowest point of any collision mesh keeps its nominal clearance
+thickness change; for a length change such a primitive moves with the map and keeps its size).
+A link whose axis is tilted in its frame (the G1's thigh: its knee sits 24 degrees off the hip-yaw
+link's z axis) has ``S`` off the diagonal; its meshes get the same map applied to their vertices
+(a mesh of ``uservert`` and ``userface``, the nominal faces kept, so every body compiles to the
+same layout) and its primitives are refused. After the edit the root is raised or lowered so
+that the lowest point of any collision geom keeps its nominal clearance
 above the floor, as for the capsule robots.
 """
 
@@ -403,7 +403,7 @@ class LinkBodyModel:
             if geom.type == mujoco.mjtGeom.mjGEOM_BOX:
                 geom.size = np.asarray(geom.size) * Sg
             elif geom.type in _ROUND:
-                s_t = float(np.diag(S)[[i for i in range(3) if i != info.axis_index][0]])
+                s_t = float(np.diag(S)[next(i for i in range(3) if i != info.axis_index)])
                 along = geom.type != mujoco.mjtGeom.mjGEOM_SPHERE and perm[2] == info.axis_index
                 size = np.asarray(geom.size, dtype=np.float64).copy()
                 size[0] *= s_t  # the radius
