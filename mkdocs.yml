@@ -18,7 +18,7 @@ nav:
       - The attack: attack.md
       - Bring your own policy: policies.md
       - Bring your own robot: robots.md
-      - A real robot, the Unitree H1: h1.md
+      - Real robots, the Unitree humanoids: unitree.md
       - Pictures, animations and the ε sweep: pictures.md
       - Running on a cluster (Ray): cluster.md
   - Benchmarks: benchmarks.md

@@ -10,6 +10,8 @@ upstream's script does it.
     python examples/unitree_deploy_loop.py --asset-root ~/unitree_rl_gym \\
         --result results/h1/length-eps0.05-corners/result.json
     python examples/unitree_deploy_loop.py --asset-root ~/unitree_rl_gym --robot h1-2   # the nominal scene
+    python examples/unitree_deploy_loop.py --asset-root ~/unitree_rl_gym \\
+        --result results/unitree-cards/h1-2-length/h1-2/card-length-eps0.05.json      # a card's strongest body
 
 A G1 clone without its torso mesh runs with ``--missing-meshes drop`` (the two torso geoms that
 use it removed, in a copy of the scene written to a temporary folder).
@@ -83,7 +85,12 @@ def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--asset-root", default=os.environ.get("UNITREE_RL_GYM"), help="a unitree_rl_gym clone")
     p.add_argument("--robot", default=None, help="h1 (default), h1-2 or g1; with --result: the result's robot")
-    p.add_argument("--result", default=None, help="an attack's result.json (its body is exported to a temp folder)")
+    p.add_argument(
+        "--result",
+        default=None,
+        help="an attack's result.json, or a robustness card's JSON (its strongest body): the body is exported to a "
+        "temp folder",
+    )
     p.add_argument("--xml", default=None, help="a scene to run instead (e.g. an attack's adversarial_body.xml)")
     p.add_argument("--missing-meshes", default="error", choices=("error", "drop"), help="see de_attack.py")
     p.add_argument("--seconds", type=float, default=20.0, help="walk length (default: 20)")
@@ -97,6 +104,8 @@ def main(argv: list[str] | None = None) -> dict:
     if args.result:
         with open(args.result) as f:
             result = json.load(f)
+        if "strongest" in result:  # a robustness card: its strongest body
+            result = {**result, "delta_best": result["strongest"]["delta"]}
     robot = args.robot or (result["robot"] if result else "h1")
     if result and result["robot"] != robot:
         raise SystemExit(f"--robot {robot}: the result is {result['robot']}'s")

@@ -1,14 +1,17 @@
-"""Unitree H1 worlds per second: the batched env against the physics limit and upstream's plain loop.
+"""Unitree humanoid worlds per second: the batched env against the physics limit and upstream's plain loop.
 
-    python benchmarks/h1_throughput.py --asset-root ~/unitree_rl_gym --worlds 64 256 --seconds 10
+    python benchmarks/unitree_throughput.py --asset-root ~/unitree_rl_gym --robots h1 h1-2 g1 --worlds 256
+
+(a clone without the G1's torso mesh: add ``--missing-meshes drop``; every path then runs the same
+stand-in model)
 
 One unit is a control step of one world (20 ms of simulated time: 10 physics steps of 2 ms and one
 call of the pretrained recurrent policy). Per batch size B, run interleaved ``--repeats`` times:
 
-  batched        MultiBodyEnv("h1"), B worlds on B / 8 distinct bodies (8 episodes per body, as an
+  batched        MultiBodyEnv(robot), B worlds on B / 8 distinct bodies (8 episodes per body, as an
                  attack's M = 8; random length perturbations at eps = 0.05; an H1 model is 57 MB, its
-                 meshes), upstream's policy run world by world with each world's memory
-                 (RecurrentModuleAdapter, bit-identical to upstream), finished episodes restarted
+                 meshes), upstream's policy batched with each world's memory (RecurrentModuleAdapter,
+                 the attack's default), finished episodes restarted
   physics_limit  mujoco.batch.Batch (its thread pool, all cores) of the same B bodies, the PD law
                  inside MuJoCo (each motor as a position servo with the task's kp/kd), replaying the
                  PD targets the batched run recorded: mj_step only, 10 physics steps per call
@@ -33,6 +36,8 @@ import torch
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--asset-root", default=os.environ.get("UNITREE_RL_GYM"), help="a unitree_rl_gym clone")
+    p.add_argument("--robots", nargs="+", default=["h1"], choices=("h1", "h1-2", "g1"), help="(default: h1)")
+    p.add_argument("--missing-meshes", default="error", choices=("error", "drop"), help="see de_attack.py")
     p.add_argument("--worlds", type=int, nargs="+", default=[64, 256], help="batch sizes of the batched env")
     p.add_argument("--seconds", type=float, default=10.0, help="measuring time per path and repeat (s)")
     p.add_argument("--repeats", type=int, default=3, help="interleaved repeats")
@@ -40,14 +45,14 @@ def make_parser() -> argparse.ArgumentParser:
     return p
 
 
-def batched(paths: dict, deltas: np.ndarray, seconds: float, record: bool = False):
+def batched(robot: str, paths: dict, deltas: np.ndarray, seconds: float, record: bool = False):
     """World control steps per second of the batched env with upstream's policy (and the recorded
     PD targets, initial states and resets when ``record``)."""
     from torchrl_abs.adapters import load_torchscript
     from torchrl_abs.envs import MultiBodyEnv
 
     B = len(deltas)
-    env = MultiBodyEnv("h1", num_worlds=B, attack="length", eps=0.05, seed=0)
+    env = MultiBodyEnv(robot, num_worlds=B, attack="length", eps=0.05, seed=0)
     policy = load_torchscript(paths["policy"])
     policy.reset(torch.arange(B), B)
     td = env.reset(env.reset_with_delta(torch.as_tensor(deltas)))
@@ -108,19 +113,22 @@ def physics_limit(task, models, trace: dict, seconds: float) -> float:
     return n / (time.perf_counter() - t0)
 
 
-def plain(paths: dict, seconds: float) -> float:
-    """Upstream's deploy loop, control steps per second (restarted when the H1 falls)."""
+def plain(robot: str, paths: dict, seconds: float) -> float:
+    """Upstream's deploy loop, control steps per second (restarted when the robot falls)."""
     import mujoco
 
-    from torchrl_abs.unitree import h1_task_settings
+    from torchrl_abs.robots import get_robot
+    from torchrl_abs.unitree import UNITREE_ROBOTS, unitree_task_settings
 
-    c = h1_task_settings(paths["config"])
+    c = unitree_task_settings(paths["config"])
     kps, kds = np.array(c["kp"], dtype=np.float32), np.array(c["kd"], dtype=np.float32)
     default = np.array(c["default_angles"], dtype=np.float32)
-    m = mujoco.MjModel.from_xml_path(paths["xml"])
+    n_j, low = len(default), UNITREE_ROBOTS[robot].min_base_height
+    m = get_robot(robot).load_spec().compile()  # upstream's MJCF (with the stand-in, if asked for)
+    m.opt.timestep = c["physics_dt"]
     d = mujoco.MjData(m)
     policy = torch.jit.load(paths["policy"])
-    obs = np.zeros(41, dtype=np.float32)
+    obs = np.zeros(9 + 3 * n_j + 2, dtype=np.float32)
     target, counter, n = default.copy(), 0, 0
     t0 = time.perf_counter()
     while time.perf_counter() - t0 < seconds:
@@ -129,12 +137,12 @@ def plain(paths: dict, seconds: float) -> float:
         counter += 1
         if counter % c["decimation"] == 0:
             obs[:3] = d.qvel[3:6] * 0.25  # the observation's cost, not its exact terms
-            obs[9:19] = d.qpos[7:] - default
-            obs[19:29] = d.qvel[6:] * 0.05
+            obs[9 : 9 + n_j] = d.qpos[7:] - default
+            obs[9 + n_j : 9 + 2 * n_j] = d.qvel[6:] * 0.05
             action = policy(torch.from_numpy(obs).unsqueeze(0)).detach().numpy().squeeze()
             target = action * c["action_scale"] + default
             n += 1
-            if d.qpos[2] < 0.6:
+            if d.qpos[2] < low:
                 mujoco.mj_resetData(m, d)
                 policy.reset_memory()
     return n / (time.perf_counter() - t0)
@@ -142,46 +150,50 @@ def plain(paths: dict, seconds: float) -> float:
 
 def main(argv=None) -> int:
     args = make_parser().parse_args(argv)
-    from torchrl_abs.unitree import h1_paths, register_h1
+    from torchrl_abs.envs import get_task
+    from torchrl_abs.unitree import register_unitree, unitree_paths
 
     if not args.asset_root:
         raise SystemExit("--asset-root: a clone of github.com/unitreerobotics/unitree_rl_gym (or set UNITREE_RL_GYM)")
-    register_h1(args.asset_root)
-    paths = h1_paths(args.asset_root)
     torch.set_num_threads(1)
-    rng = np.random.default_rng(0)
-    from torchrl_abs.envs import get_task
-
-    task = get_task("h1")
-    rows = {}
-    for B in args.worlds:
-        deltas = np.repeat(rng.uniform(-0.05, 0.05, size=(max(1, B // 8), 4)), 8, axis=0)[:B]
-        runs = {"batched": [], "physics_limit": [], "plain": []}
-        for r in range(args.repeats):
-            rate, models, trace = batched(paths, deltas, args.seconds, record=True)
-            runs["batched"].append(rate)
-            runs["physics_limit"].append(physics_limit(task, models, trace, args.seconds))
-            runs["plain"].append(plain(paths, args.seconds))
-            print(f"B={B} repeat {r + 1}: " + ", ".join(f"{k} {v[-1]:,.0f}/s" for k, v in runs.items()), flush=True)
-        ratio_limit = [b / p for b, p in zip(runs["batched"], runs["physics_limit"], strict=True)]
-        ratio_plain = [b / p for b, p in zip(runs["batched"], runs["plain"], strict=True)]
-        rows[B] = {
-            **{k: statistics.median(v) for k, v in runs.items()},
-            "batched_over_limit": [statistics.median(ratio_limit), min(ratio_limit), max(ratio_limit)],
-            "batched_over_plain": [statistics.median(ratio_plain), min(ratio_plain), max(ratio_plain)],
-            "runs": runs,
-        }
-        row = rows[B]
-        print(
-            f"B={B}: batched {row['batched']:,.0f} world control steps/s = "
-            f"{row['batched_over_limit'][0]:.2f}x the physics limit "
-            f"[{min(ratio_limit):.2f}, {max(ratio_limit):.2f}], {row['batched_over_plain'][0]:.1f}x upstream's "
-            f"plain loop [{min(ratio_plain):.1f}, {max(ratio_plain):.1f}]"
-        )
+    out = {}
+    for robot in args.robots:
+        register_unitree(args.asset_root, robot, missing_meshes=args.missing_meshes)
+        paths = unitree_paths(args.asset_root, robot)
+        task = get_task(robot)
+        rng = np.random.default_rng(0)
+        rows = {}
+        for B in args.worlds:
+            deltas = np.repeat(rng.uniform(-0.05, 0.05, size=(max(1, B // 8), 4)), 8, axis=0)[:B]
+            runs = {"batched": [], "physics_limit": [], "plain": []}
+            for r in range(args.repeats):
+                rate, models, trace = batched(robot, paths, deltas, args.seconds, record=True)
+                runs["batched"].append(rate)
+                runs["physics_limit"].append(physics_limit(task, models, trace, args.seconds))
+                runs["plain"].append(plain(robot, paths, args.seconds))
+                print(f"{robot} B={B} repeat {r + 1}: " + ", ".join(f"{k} {v[-1]:,.0f}/s" for k, v in runs.items()))
+            ratio_limit = [b / p for b, p in zip(runs["batched"], runs["physics_limit"], strict=True)]
+            ratio_plain = [b / p for b, p in zip(runs["batched"], runs["plain"], strict=True)]
+            rows[B] = {
+                **{k: statistics.median(v) for k, v in runs.items()},
+                "batched_over_limit": [statistics.median(ratio_limit), min(ratio_limit), max(ratio_limit)],
+                "batched_over_plain": [statistics.median(ratio_plain), min(ratio_plain), max(ratio_plain)],
+                "runs": runs,
+            }
+            row = rows[B]
+            print(
+                f"{robot} B={B}: batched {row['batched']:,.0f} world control steps/s = "
+                f"{row['batched_over_limit'][0]:.2f}x the physics limit "
+                f"[{min(ratio_limit):.2f}, {max(ratio_limit):.2f}], {row['batched_over_plain'][0]:.1f}x upstream's "
+                f"plain loop [{min(ratio_plain):.1f}, {max(ratio_plain):.1f}]",
+                flush=True,
+            )
+        out[robot] = rows
     if args.json:
         from torchrl_abs.io import atomic_write
 
-        atomic_write(args.json, json.dumps({"cores": os.cpu_count(), "seconds": args.seconds, "rows": rows}, indent=2))
+        record = {"cores": os.cpu_count(), "seconds": args.seconds, "missing_meshes": args.missing_meshes}
+        atomic_write(args.json, json.dumps({**record, "robots": out}, indent=2))
     return 0
 
 
