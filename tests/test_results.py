@@ -10,6 +10,7 @@ import os
 import pytest
 
 from torchrl_abs.attack import AttackConfig, run_attack
+from torchrl_abs.unitree import UNITREE_ROBOTS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RESULTS = os.path.join(ROOT, "results")
@@ -43,16 +44,18 @@ def test_a_listed_folder_is_reproduced_by_todays_code(rel, request):
         config = json.load(f)
     with open(os.path.join(folder, "result.json")) as f:
         recorded = json.load(f)
-    if config["robot"] == "h1":  # the Unitree files at this machine's path: the policy by its digest
+    if config["robot"] in UNITREE_ROBOTS:  # the Unitree files at this machine's path: the policy by its digest
         root = request.getfixturevalue("unitree_root")
         old = config["asset_root"]
         config["asset_root"] = root
         config["policy"] = config["policy"].replace(old, root)
     cfg = AttackConfig.from_dict(config).replace(render=False)  # pictures do not change the numbers
     from torchrl_abs.policies import load_policy
-    from torchrl_abs.robots import provide_robot
+    from torchrl_abs.robots import get_robot, provide_robot
 
-    provide_robot(cfg.robot, cfg.asset_root)  # the H1: registered from its files
+    provide_robot(cfg.robot, cfg.asset_root, missing_meshes=cfg.missing_meshes)  # Unitree's: from their files
+    if get_robot(cfg.robot).stand_ins() != (recorded.get("robot_stand_ins") or []):
+        pytest.skip(f"{rel} ran with the stand-ins {recorded.get('robot_stand_ins')}; this clone's robot differs")
     if cfg.policy_sha256 is not None:
         assert load_policy(cfg.policy, robot=cfg.robot).sha256 == cfg.policy_sha256, "the policy file changed"
     again = run_attack(cfg).to_dict()

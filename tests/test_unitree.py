@@ -9,6 +9,7 @@ cut out of its text, not through this package. With a complete clone both run th
 
 from __future__ import annotations
 
+import glob
 import importlib.util
 import json
 import os
@@ -190,3 +191,42 @@ def test_the_nominal_robot_walks_in_upstreams_loop(unitree_root, name, distance)
     flag = ["--missing-meshes", "drop"] if _incomplete(paths) else []
     out = _deploy_example().main(["--asset-root", str(unitree_root), "--robot", name, *flag])
     assert out["distance_m"] > distance and out["fell_at_s"] is None
+
+
+def _cards() -> list[str]:
+    root = os.path.join(os.path.dirname(__file__), "..", "results", "unitree-cards")
+    return sorted(os.path.relpath(p, root) for p in glob.glob(os.path.join(root, "*", "*", "card-*.json")))
+
+
+def _card_params():
+    out = []
+    for rel in _cards():
+        fast = rel.endswith("card-length-eps0.05.json")  # the headline: each robot's length attack at 5%
+        out.append(
+            pytest.param(
+                rel, marks=() if fast else pytest.mark.slow, id=rel.split(os.sep)[-1][:-5] + "-" + rel.split(os.sep)[0]
+            )
+        )
+    return out
+
+
+@pytest.mark.parametrize("rel", _card_params())
+def test_a_cards_strongest_body_does_the_same_in_upstreams_loop(rel, unitree_root):
+    """The strongest body of each committed Unitree card, exported and run in a plain MuJoCo loop
+    written as upstream's deploy script: it falls there if it fell in most of the card's episodes,
+    and otherwise walks at least half the clean distance, as the card says."""
+    path = os.path.join(os.path.dirname(__file__), "..", "results", "unitree-cards", rel)
+    with open(path) as f:
+        card = json.load(f)
+    paths = unitree_paths(unitree_root, card["robot"])
+    if bool(card.get("robot_stand_ins")) != bool(_incomplete(paths)):
+        pytest.skip(
+            f"{rel} was made {'with' if card.get('robot_stand_ins') else 'without'} a stand-in; this clone differs"
+        )
+    out = _deploy_example().main(["--asset-root", str(unitree_root), "--result", path])
+    s = card["strongest"]
+    if s["fall_rate"] >= 0.5:
+        assert out["fell_at_s"] is not None, (rel, out)
+    else:
+        assert out["fell_at_s"] is None and out["distance_m"] >= 0.5 * card["clean"]["return_mean"], (rel, out)
+    assert abs(out["distance_m"] - s["return_mean"]) <= max(1.0, 0.2 * card["clean"]["return_mean"]), (rel, out)

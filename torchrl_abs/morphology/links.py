@@ -147,6 +147,7 @@ class LinkBodyModel:
             self._spec.memory = int(self.robot.arena_bytes)
             self._spec.nstack = -1
         self.model = self._spec.copy().compile()
+        self._mesh_cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # see _mesh_data
         self._links = self._find_links()
         self.parts = [info.part for info in self._links]
         self.length_parts = [info.part for info in self._links if info.part.has_length]
@@ -266,9 +267,9 @@ class LinkBodyModel:
         return best
 
     def _check_meshes(self) -> None:
-        """Each geom of a link must be a mesh or a box, without refpos/refquat; a link along a
-        coordinate axis scales them per axis (their frames' axes the link's, up to a signed
-        permutation), a tilted link maps mesh vertices and has no boxes."""
+        """Each geom of a link must be a mesh (without refpos/refquat), a box, a cylinder, a capsule or
+        a sphere; a link along a coordinate axis scales them per axis (their frames' axes the
+        link's, up to a signed permutation), a tilted link maps mesh vertices and has only meshes."""
         spec = self._spec
         for info in self._links:
             where = f"robot {self.robot.name!r} link {info.part.body!r}"
@@ -422,7 +423,7 @@ class LinkBodyModel:
 
     def _mesh_data(self, g: int) -> tuple[np.ndarray, np.ndarray]:
         """Geom ``g``'s mesh in the nominal model: (n, 3) vertices in its body's frame, (f, 3) faces."""
-        cache = self.__dict__.setdefault("_mesh_cache", {})
+        cache = self._mesh_cache
         if g not in cache:
             m, mesh = self.model, self.model.geom_dataid[g]
             adr, num = m.mesh_faceadr[mesh], m.mesh_facenum[mesh]
