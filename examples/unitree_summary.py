@@ -1,11 +1,13 @@
 """The same ε on the Unitree humanoids: one table and one chart from their robustness cards.
 
 Reads every ``card-<attack>-eps<eps>.json`` under the given folders (``recipes/robustness.py`` run
-folders), the attack run beside each card (its random-δ evaluation and its timings), and runs each
-card's strongest body once in a plain MuJoCo loop written as upstream's deploy script
+folders), the attack run beside each card (its random-δ evaluation and its timings), and attack
+run folders without a card (``--attacks``: their body, no certificate), and runs each strongest
+body once in a plain MuJoCo loop written as upstream's deploy script
 (``examples/unitree_deploy_loop.py``). Writes a markdown table and a chart:
 
     python examples/unitree_summary.py --asset-root ~/unitree_rl_gym --cards results/unitree-cards \\
+        --attacks results/h1/length-eps0.02-corners results/h1/length-eps0.1-corners \\
         --markdown results/unitree-cards/summary.md --chart docs/img/unitree-summary.png
 """
 
@@ -38,9 +40,39 @@ def collect(folders: list[str]) -> list[dict]:
             with open(os.path.join(attack_dir, "result.json")) as f:
                 result = json.load(f)
             rows.append({"card": card, "result": result, "path": path})
-    order = {"h1": 0, "h1-2": 1, "g1": 2}
-    rows.sort(key=lambda r: (r["card"]["attack"], order.get(r["card"]["robot"], 9), r["card"]["eps"]))
     return rows
+
+
+def collect_attacks(folders: list[str]) -> list[dict]:
+    """One row per attack run folder without a card (``de_attack.py``): its body and rewards, no
+    certificate. Shaped as a card's row, the strongest body being the attack's."""
+    rows = []
+    for folder in folders:
+        with open(os.path.join(folder, "result.json")) as f:
+            r = json.load(f)
+        clean, attacked = r["clean_reward"], r["attacked_reward"]
+        card = {
+            "robot": r["robot"],
+            "robot_stand_ins": r.get("robot_stand_ins") or [],
+            "attack": r["attack"],
+            "eps": r["eps"],
+            "clean": {"return_mean": clean["mean"]},
+            "strongest": {
+                "return_mean": attacked["mean"],
+                "share_of_clean": attacked["mean"] / clean["mean"],
+                "fall_rate": attacked["fall_rate"],
+                "delta": r["delta_best"],
+                "delta_percent": r["delta_best_percent"],
+            },
+            "certificate": None,
+        }
+        rows.append({"card": card, "result": r, "path": os.path.join(folder, "result.json")})
+    return rows
+
+
+def _sort(rows: list[dict]) -> list[dict]:
+    order = {"h1": 0, "h1-2": 1, "g1": 2}
+    return sorted(rows, key=lambda r: (r["card"]["attack"], order.get(r["card"]["robot"], 9), r["card"]["eps"]))
 
 
 def plain_walks(rows: list[dict], asset_root: str) -> None:
@@ -119,12 +151,13 @@ def chart(rows: list[dict], path: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--cards", nargs="+", default=["results/unitree-cards"], help="robustness.py run folders")
+    p.add_argument("--attacks", nargs="*", default=[], help="de_attack.py run folders of rows without a card")
     p.add_argument("--asset-root", default=os.environ.get("UNITREE_RL_GYM"), help="a unitree_rl_gym clone")
     p.add_argument("--no-plain-loop", action="store_true", help="skip the plain-loop walks")
     p.add_argument("--markdown", default=None, help="write the table here (default: print it)")
     p.add_argument("--chart", default=None, help="write the chart here (PNG)")
     args = p.parse_args(argv)
-    rows = collect(args.cards)
+    rows = _sort(collect(args.cards) + collect_attacks(args.attacks))
     if not rows:
         raise SystemExit(f"no robustness cards under {args.cards}")
     if not args.no_plain_loop:

@@ -421,7 +421,7 @@ def test_compiled_bodies_are_bounded_in_bytes(monkeypatch):
 
     env = MultiBodyEnv("walker2d", num_worlds=2, eps=0.1)
     size = int(env._body(np.zeros(env.space.dim))[0].nbuffer)
-    monkeypatch.setattr(batched, "_BODY_CACHE_BYTES", int(2.5 * size))
+    monkeypatch.setattr(batched, "BODY_CACHE_BYTES", int(2.5 * size))
     for d in env.space.sample(5, 0):
         env._body(d)
     assert len(env._bodies) == 2

@@ -85,6 +85,38 @@ def test_results_do_not_depend_on_batching_and_match_a_single_episode():
     assert results[0]["length"][1, 1].item() == length
 
 
+def test_bodies_in_flight_are_bounded_and_released():
+    """A robot whose compiled bodies are large (the Unitree H1-2: 145 MB each) runs at most
+    ``max_bodies`` distinct bodies at once, the other worlds waiting on the nominal model; the
+    episodes are the same, bit for bit, and a world left without work gives its body back."""
+    policy = _policy()
+    rng = np.random.default_rng(0)
+    deltas = rng.uniform(-0.1, 0.1, size=(7, 7))
+    seeds = torch.arange(21).reshape(7, 3)
+    free = Evaluator("walker2d", policy, num_worlds=8, eps=0.1, max_episode_steps=30)
+    assert free.max_bodies is None or free.max_bodies > 7  # small models: no limit reached
+    expected = free.evaluate(deltas, 3, seeds=seeds)
+    capped = Evaluator("walker2d", policy, num_worlds=8, eps=0.1, max_episode_steps=30)
+    capped.max_bodies = 2
+    seen = []
+
+    def on_step(env, td):
+        running = ~torch.as_tensor(env._done)
+        seen.append({tuple(d) for d in env.delta[running.numpy()].round(12).tolist()})
+
+    got = capped.evaluate(deltas, 3, seeds=seeds, on_step=on_step)
+    torch.testing.assert_close(got["return"], expected["return"], rtol=0, atol=0)
+    assert torch.equal(got["length"], expected["length"])
+    assert max(len(s) for s in seen) <= 2 and max(len(s) for s in seen[:5]) == 2
+    # every world is back on the nominal model: no candidate's compiled body is held
+    assert np.array_equal(capped.env.delta, np.zeros((8, 7)))
+    nominal = capped.env._nominal_model
+    assert all(
+        m is nominal or (m.nbuffer == nominal.nbuffer and np.array_equal(m.body_pos, nominal.body_pos))
+        for m in capped.env.worlds.models
+    )
+
+
 def test_common_random_numbers_and_fields():
     policy = _policy()
     ev = Evaluator("walker2d", policy, num_worlds=8, eps=0.1, max_episode_steps=40)

@@ -26,6 +26,7 @@ from tensordict import TensorDict
 from torchrl.envs import step_mdp
 
 from torchrl_abs.envs import DELTA_KEY, MultiBodyEnv
+from torchrl_abs.envs.batched import BODY_CACHE_BYTES
 
 __all__ = ["EpisodeNoise", "Evaluator", "check_memory", "confidence_interval", "evaluate_policy", "proportion_interval"]
 
@@ -56,6 +57,26 @@ def require_memory(need: int, what: str, hint: str = "") -> None:
             f"{what} need about {need / 2**30:.1f} GiB, more than 80% of the {have / 2**30:.1f} GiB this machine "
             f"has available{hint}"
         )
+
+
+#: the share of the memory available at an evaluator's start that the compiled bodies in flight may take
+BODIES_MEMORY_SHARE = 0.6
+
+
+def body_capacity(model_bytes: int, reserved: int = 0) -> int | None:
+    """How many distinct compiled bodies of ``model_bytes`` each may be in flight at once: those that
+    fit :data:`BODIES_MEMORY_SHARE` of the available memory less ``reserved`` bytes (``None``:
+    unknown, no limit). ValueError if not even one fits."""
+    have = available_memory()
+    if have is None:
+        return None
+    cap = int((BODIES_MEMORY_SHARE * have - reserved) // max(int(model_bytes), 1))
+    if cap < 1:
+        raise ValueError(
+            f"one compiled body of this robot takes {model_bytes / 2**20:.0f} MiB: with {have / 2**30:.1f} GiB "
+            "available, not even one fits beside the worlds (free memory, or use fewer worlds)"
+        )
+    return cap
 
 
 def check_memory(num_worlds: int, max_episode_steps: int, nu: int) -> None:
@@ -142,6 +163,10 @@ class Evaluator:
         self.noise = EpisodeNoise(max_episode_steps, self.env.nu)
         self.space = self.env.space
         self.steps_simulated = 0
+        # distinct bodies in flight at once: the worlds hold one compiled model per body they run
+        # (57-145 MB for the Unitree humanoids, mostly meshes); at most this many, the other worlds wait
+        reserved = num_worlds * (WORLD_BYTES + max_episode_steps * self.env.nu * 4) + BODY_CACHE_BYTES
+        self.max_bodies = body_capacity(int(self.env._nominal_model.nbuffer), reserved)
 
     def close(self) -> None:
         self.env.close()
@@ -172,6 +197,10 @@ class Evaluator:
             TensorDict [N, M]: ``return`` (float64), ``length``, ``fell`` (terminated before
             the time limit), ``unstable`` (the simulation diverged), ``x_velocity`` (mean
             forward velocity, m/s).
+
+        Worlds take the episodes in order (candidate by candidate); at most :attr:`max_bodies`
+        distinct bodies run at once (the rest of the worlds wait, holding the nominal model), and a
+        world left without an episode gives its body back (:meth:`MultiBodyEnv.release`).
         """
         deltas = torch.as_tensor(self.space.validate(deltas, batch=True))
         N, M = deltas.shape[0], int(episodes)
@@ -200,9 +229,22 @@ class Evaluator:
         noise = torch.zeros((B, self.noise.max_steps, env.nu))
         next_episode = 0
 
+        cap = self.max_bodies if self.max_bodies is not None else total
+        live: dict[int, int] = {}  # candidate -> worlds playing one of its episodes
+
         def assign(worlds: torch.Tensor, td=None):
+            """Give ``worlds`` the next episodes, as long as their candidates fit ``cap``."""
             nonlocal next_episode
-            n = min(len(worlds), total - next_episode)
+            n = 0
+            while n < len(worlds) and next_episode + n < total:
+                c = (next_episode + n) // M
+                if c not in live and len(live) >= cap:
+                    break
+                live[c] = live.get(c, 0) + 1
+                n += 1
+            waiting = worlds[n:]
+            if len(waiting):
+                env.release(waiting.numpy())  # idle until a body finishes, holding the nominal model
             worlds = worlds[:n]
             if n == 0:
                 return td, worlds
@@ -226,7 +268,7 @@ class Evaluator:
             return env.reset(reset), worlds
 
         td, _ = assign(torch.arange(B))
-        # worlds left without an episode (N * M < B) start frozen
+        # worlds left without an episode (N * M < B, or bodies beyond the cap) start frozen
         if (episode < 0).any():
             env.set_idle(torch.nonzero(episode < 0).reshape(-1).numpy())
         done_count = 0
@@ -255,11 +297,18 @@ class Evaluator:
                 out["unstable"][e] = unstable[worlds]
                 out["x_velocity"][e] = vel[worlds] / t[worlds].clamp(min=1)
                 episode[worlds] = -1
+                for c in (e // M).tolist():
+                    live[c] -= 1
+                    if live[c] == 0:
+                        del live[c]
                 done_count += len(worlds)
                 if progress is not None:
                     progress(done_count)
-                if next_episode < total:
-                    td, _ = assign(worlds, td)
+                if next_episode < total:  # the finished worlds and those waiting for room
+                    pool = torch.nonzero(episode < 0).reshape(-1)
+                    td, _ = assign(pool, td)
+                else:
+                    env.release(worlds.numpy())
         return TensorDict({k: v.reshape(N, M) for k, v in out.items()}, batch_size=[N, M])
 
 

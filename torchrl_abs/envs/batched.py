@@ -37,7 +37,7 @@ DELTA_KEY = ("morph", "delta")
 _BODY_CACHE_SIZE = 256  # compiled bodies kept (an attack generation has 2 NP <= 76 distinct bodies)
 #: and at most this many bytes of them: a mesh robot's model is large (the H1's: 57 MB, its meshes),
 #: where a capsule walker's is 0.1-0.5 MB
-_BODY_CACHE_BYTES = 1 << 30
+BODY_CACHE_BYTES = 1 << 30
 
 
 #: the largest |action| taken as a control: beyond it a step is unstable (the episode falls)
@@ -174,8 +174,20 @@ class MultiBodyEnv(EnvBase):
         return TensorDict({DELTA_KEY: delta}, batch_size=self.batch_size, device=self.device)
 
     def set_idle(self, worlds) -> None:
-        """Mark worlds as done so that, with ``freeze_done``, they are not simulated until reset."""
-        self._done[np.asarray(worlds)] = True
+        """Mark worlds as done so that, with ``freeze_done``, they are not simulated until reset (they
+        report ``truncated`` until then: a frozen world keeps the flags it had, and these are its)."""
+        worlds = np.asarray(worlds)
+        self._done[worlds] = True
+        self._trunc_prev[worlds] = True
+
+    def release(self, worlds) -> None:
+        """Idle worlds give their bodies back: each carries the nominal model until its next reset, so
+        that a finished body's compiled model (145 MB for the Unitree H1-2) is not kept alive by a
+        world that no longer runs it. Their state is untouched; they are marked idle."""
+        worlds = np.asarray(worlds, dtype=np.int64).reshape(-1)
+        if len(worlds):
+            self.set_idle(worlds)
+            self._set_bodies(worlds, np.zeros((len(worlds), self.space.dim)))
 
     def healthy(self) -> np.ndarray:
         """(B,) bool: whether each world's current state is inside the task's healthy windows."""
@@ -189,7 +201,7 @@ class MultiBodyEnv(EnvBase):
     def _body(self, delta: np.ndarray):
         """The compiled body of ``delta`` and its healthy window, from a small LRU cache (the M
         episodes of one candidate share one compiled model; at most ``_BODY_CACHE_SIZE`` models and
-        ``_BODY_CACHE_BYTES`` bytes)."""
+        ``BODY_CACHE_BYTES`` bytes)."""
         key = delta.tobytes()
         hit = self._bodies.pop(key, None)
         if hit is None:
@@ -199,7 +211,7 @@ class MultiBodyEnv(EnvBase):
             size = int(built.model.nbuffer)
             while self._bodies and (
                 len(self._bodies) >= _BODY_CACHE_SIZE
-                or sum(int(m.nbuffer) for m, _ in self._bodies.values()) + size > _BODY_CACHE_BYTES
+                or sum(int(m.nbuffer) for m, _ in self._bodies.values()) + size > BODY_CACHE_BYTES
             ):
                 self._bodies.pop(next(iter(self._bodies)))  # least recently used first
         self._bodies[key] = hit
