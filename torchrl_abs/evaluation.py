@@ -166,7 +166,8 @@ class Evaluator:
         # distinct bodies in flight at once: the worlds hold one compiled model per body they run
         # (57-145 MB for the Unitree humanoids, mostly meshes); at most this many, the other worlds wait
         reserved = num_worlds * (WORLD_BYTES + max_episode_steps * self.env.nu * 4) + BODY_CACHE_BYTES
-        self.max_bodies = body_capacity(int(self.env._nominal_model.nbuffer), reserved)
+        per_body = int(self.env._nominal_model.nbuffer) * getattr(self.env.worlds, "model_copies", 1)
+        self.max_bodies = body_capacity(per_body, reserved)
 
     def close(self) -> None:
         self.env.close()

@@ -137,6 +137,9 @@ class ThreadWorlds:
             resets that world's data) or holds a non-finite state.
     """
 
+    #: copies of each distinct compiled model this backend holds (the worlds share the caller's)
+    model_copies = 1
+
     def __init__(
         self,
         model: mujoco.MjModel,
@@ -316,6 +319,10 @@ class BatchWorlds:
     qvel are live views of the batch's state, other fields are its outputs). Instabilities are
     detected from the clock, as in :class:`ThreadWorlds` (see ``CLOCK_START``).
     """
+
+    #: copies of each distinct compiled model this backend holds: the caller's and ``mujoco.batch``'s own
+    #: (``set_models`` copies every model; measured: 290 MB per 145 MB H1-2 body in flight)
+    model_copies = 2
 
     def __init__(
         self, model: mujoco.MjModel, num_worlds: int, fields: tuple[str, ...] = (), *, num_threads: int | None = None
