@@ -119,8 +119,8 @@ def main(argv: list[str] | None = None) -> dict:
         if result or (stand_in == "drop" and not args.xml):
             register_unitree(args.asset_root, robot, missing_meshes=stand_in)
             if result or get_robot(robot).stand_ins():  # else the complete robot: upstream's own scene
-                space = BodyShapeSpace(robot, result["attack"], result["eps"]) if result else None
-                space = space or BodyShapeSpace(robot, "length", 0.05)
+                attack, eps = (result["attack"], result["eps"]) if result else ("length", 0.05)
+                space = BodyShapeSpace(robot, attack, eps)
                 delta = result["delta_best"] if result else [0.0] * space.dim
                 xml = space.write_xml(delta, os.path.join(tmp, "body.xml"))
         out = deploy_loop(xml, paths["config"], paths["policy"], args.seconds, UNITREE_ROBOTS[robot].min_base_height)

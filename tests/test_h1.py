@@ -9,7 +9,7 @@ import pytest
 import torch
 from upstream_deploy import upstream_loop
 
-from torchrl_abs.adapters import RecurrentModuleAdapter, load_torchscript
+from torchrl_abs.adapters import load_torchscript
 from torchrl_abs.envs import MultiBodyEnv
 from torchrl_abs.morphology import BodyShapeSpace
 from torchrl_abs.morphology.links import scale_inertial
@@ -20,24 +20,6 @@ from torchrl_abs.unitree import h1_paths, h1_task_settings, register_h1
 def h1(unitree_root):
     register_h1(unitree_root)
     return h1_paths(unitree_root)
-
-
-def test_batched_env_is_upstreams_deploy_loop_bit_for_bit(h1):
-    steps = 120
-    reference = upstream_loop(h1, steps)
-    env = MultiBodyEnv("h1", num_worlds=3, reset_noise_scale=0.0, backend="batch")
-    policy = load_torchscript(h1["policy"], exact=True)
-    assert isinstance(policy, RecurrentModuleAdapter) and policy.batch_invariant
-    policy.reset(torch.arange(3), 3)
-    td = env.reset()
-    for k in range(steps):
-        obs, qpos = td["observation"].numpy(), env.worlds.state["qpos"]
-        for w in range(3):  # every world is upstream's run, whatever else is in the batch
-            np.testing.assert_array_equal(obs[w], reference[k][0], err_msg=f"observation, step {k}")
-            np.testing.assert_array_equal(qpos[w], reference[k][1], err_msg=f"qpos, step {k}")
-        td["action"] = policy.actions(td["observation"], None)
-        td = env.step(td)["next"]
-    assert reference[-1][1][0] > 0.5  # it walks forward
 
 
 def test_episodes_with_reset_noise_are_upstreams_from_the_same_start(h1):
@@ -163,28 +145,6 @@ def test_h1_needs_its_asset_folder(monkeypatch):
         AttackConfig(robot="h1", asset_root=".").resolved(check_policy=False)
     with pytest.raises(ValueError, match=r"asset_root is for the robots \['g1', 'h1', 'h1-2'\], not 'walker2d'"):
         provide_robot("walker2d", "/somewhere")
-
-
-def test_exported_body_loads_alone_and_runs_in_upstreams_loop(h1, tmp_path):
-    """The adversarial H1 written by the attack is a complete scene (meshes copied beside it, floor
-    included) that reloads bit for bit, and upstream's deploy loop on it is the batched env's run."""
-    space = BodyShapeSpace("h1", "both", eps=0.1)
-    delta = np.linspace(-0.1, 0.1, space.dim)
-    path = space.write_xml(delta, tmp_path / "run" / "adversarial_body.xml")
-    reloaded, built = mujoco.MjModel.from_xml_path(path), space.apply(delta)
-    for f in ("body_pos", "body_quat", "body_mass", "body_inertia", "body_ipos", "geom_pos", "geom_size", "mesh_vert"):
-        np.testing.assert_array_equal(getattr(reloaded, f), getattr(built, f), err_msg=f)
-    assert "floor" in {reloaded.geom(g).name for g in range(reloaded.ngeom)}
-    steps = 40
-    reference = upstream_loop(h1, steps, xml=path)
-    env = MultiBodyEnv("h1", num_worlds=2, attack="both", eps=0.1, reset_noise_scale=0.0)
-    policy = load_torchscript(h1["policy"], exact=True)
-    policy.reset(torch.arange(2), 2)
-    td = env.reset(env.reset_with_delta(torch.as_tensor(np.stack([delta, delta]))))
-    for k in range(steps):
-        np.testing.assert_array_equal(env.worlds.state["qpos"][1], reference[k][1], err_msg=f"step {k}")
-        td["action"] = policy.actions(td["observation"], None)
-        td = env.step(td)["next"]
 
 
 def test_the_batched_recurrent_policy_is_upstreams_up_to_rounding(h1):

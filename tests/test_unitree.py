@@ -1,5 +1,6 @@
-"""The Unitree H1-2 and G1 and their pretrained policies (unitreerobotics/unitree_rl_gym), run by the
-batched env exactly as upstream's deploy script runs them in plain MuJoCo (the H1: tests/test_h1.py).
+"""The Unitree H1, H1-2 and G1 and their pretrained policies (unitreerobotics/unitree_rl_gym), run by the
+batched env exactly as upstream's deploy script runs them in plain MuJoCo (what only the H1 has, its
+reset-noise episodes and the published body: tests/test_h1.py).
 Skipped without the assets.
 
 The workplace's G1 lacks one file (its torso mesh): the G1 then runs with the documented stand-in
@@ -28,9 +29,9 @@ from torchrl_abs.morphology import BodyShapeSpace
 from torchrl_abs.robots import get_robot
 from torchrl_abs.unitree import UNITREE_ROBOTS, register_unitree, unitree_paths, unitree_task_settings
 
-ROBOTS = ("h1-2", "g1")
+ROBOTS = ("h1", "h1-2", "g1")
 #: per robot: joints, nominal thigh and shin lengths (m), base height (m)
-EXPECTED = {"h1-2": (12, 0.4, 0.4, 1.03), "g1": (12, 0.193858, 0.30001, 0.793)}
+EXPECTED = {"h1": (10, 0.4, 0.4, 1.05), "h1-2": (12, 0.4, 0.4, 1.03), "g1": (12, 0.193858, 0.30001, 0.793)}
 
 
 def _incomplete(paths) -> list[dict]:
@@ -92,7 +93,7 @@ def test_task_reads_upstreams_config(robot):
     s = unitree_task_settings(paths["config"])
     assert len(s["kp"]) == joints and s["decimation"] == 10 and s["command"] == (0.5, 0.0, 0.0)
     env = MultiBodyEnv(name, num_worlds=1)
-    assert env.obs_dim == 9 + 3 * joints + 2 == 47 and env.nu == joints
+    assert env.obs_dim == 9 + 3 * joints + 2 == {10: 41, 12: 47}[joints] and env.nu == joints
     assert env.task.max_episode_steps == 1000 and env.task.min_base_height == UNITREE_ROBOTS[name].min_base_height
 
 
@@ -124,7 +125,8 @@ def test_exported_body_loads_alone_and_runs_in_upstreams_loop(robot, tmp_path):
     reloaded, built = mujoco.MjModel.from_xml_path(path), space.apply(delta)
     for f in ("body_pos", "body_quat", "body_mass", "body_inertia", "body_ipos", "geom_pos", "geom_size", "mesh_vert"):
         np.testing.assert_array_equal(getattr(reloaded, f), getattr(built, f), err_msg=f)
-    steps = 30
+    assert "floor" in {reloaded.geom(g).name for g in range(reloaded.ngeom)}
+    steps = 40
     reference = upstream_loop(paths, steps, xml=path)
     env = MultiBodyEnv(name, num_worlds=2, attack="both", eps=0.1, reset_noise_scale=0.0)
     policy = load_torchscript(paths["policy"], exact=True)
