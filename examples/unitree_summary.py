@@ -20,6 +20,8 @@ import json
 import os
 import sys
 
+from torchrl_abs.report import pyplot, save_figure
+
 
 def _deploy_module():
     path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "unitree_deploy_loop.py")
@@ -115,10 +117,7 @@ def markdown(rows: list[dict]) -> str:
 
 
 def chart(rows: list[dict], path: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     attacks = sorted({r["card"]["attack"] for r in rows})
     fig, axes = plt.subplots(1, len(attacks), figsize=(5.2 * len(attacks), 3.8), squeeze=False, sharey=True)
@@ -144,7 +143,7 @@ def chart(rows: list[dict], path: str) -> None:
     fig.suptitle("Unitree's pretrained walking policies on their worst body within ε", fontsize=11)
     fig.tight_layout()
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 

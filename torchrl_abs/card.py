@@ -38,7 +38,7 @@ def body_picture(space, delta, path: str) -> tuple[str | None, str | None]:
 def plot_card(path: str, card: dict) -> None:
     """The certificate's distribution of body returns, with the clean return, the threshold, the
     fresh attack, the worst vertex and the strongest body marked."""
-    from torchrl_abs.report import pyplot
+    from torchrl_abs.report import pyplot, save_figure
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 3.8))
@@ -61,7 +61,7 @@ def plot_card(path: str, card: dict) -> None:
     ax.legend(fontsize=8, loc="upper left")
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 

@@ -6,10 +6,20 @@ import csv
 import io
 
 import numpy as np
+from PIL import Image
 
 from torchrl_abs.io import atomic_write, write_json
 
-__all__ = ["diagnostics_text", "plot_fitness", "pyplot", "write_csv", "write_history_csv", "write_json", "write_table"]
+__all__ = [
+    "diagnostics_text",
+    "plot_fitness",
+    "pyplot",
+    "save_figure",
+    "write_csv",
+    "write_history_csv",
+    "write_json",
+    "write_table",
+]
 
 
 def pyplot():
@@ -20,6 +30,24 @@ def pyplot():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def save_figure(fig, path: str, *, dpi: int, photo: bool = False, **savefig_kw) -> str:
+    """``fig`` as a 256-colour palette PNG at ``path``, written whole or not at all.
+
+    Plots have few colours, so the palette loses nothing visible and the file is about a third of
+    matplotlib's RGBA PNG (run folders stay small enough to keep in a repository). ``photo``:
+    rendered frames (bodies, filmstrips), dithered so their shading keeps its gradients.
+    """
+    raw = io.BytesIO()
+    fig.savefig(raw, format="png", dpi=dpi, **savefig_kw)
+    raw.seek(0)
+    rgb = Image.open(raw).convert("RGB")
+    dither = Image.Dither.FLOYDSTEINBERG if photo else Image.Dither.NONE
+    palette = rgb.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=dither)
+    out = io.BytesIO()
+    palette.save(out, format="PNG", optimize=True)
+    return atomic_write(path, out.getvalue())
 
 
 def write_csv(path: str, rows: list[dict], fieldnames: list[str] | None = None) -> None:
@@ -102,5 +130,5 @@ def plot_fitness(path: str, history: list[dict], *, title: str, clean: float | N
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)

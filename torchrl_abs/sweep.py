@@ -24,7 +24,7 @@ import numpy as np
 from torchrl_abs.attack import AttackConfig
 from torchrl_abs.attack.run import check_finished_runs, run_or_reuse
 from torchrl_abs.io import RunFolder
-from torchrl_abs.report import pyplot, write_csv
+from torchrl_abs.report import pyplot, save_figure, write_csv
 
 __all__ = ["main", "make_parser", "plot_sweep", "run_sweep"]
 
@@ -133,7 +133,7 @@ def plot_sweep(path, rows, attacks, eps_values, robot) -> None:
     ax.grid(axis="y", alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
 
 

@@ -123,7 +123,7 @@ MORPH_SEED_OFFSET = 30_000
 
 
 def write_history(out: str, history: list[dict]) -> None:
-    from torchrl_abs.report import pyplot, write_csv
+    from torchrl_abs.report import pyplot, save_figure, write_csv
 
     write_csv(os.path.join(out, "history.csv"), history, sorted({k for row in history for k in row}))
     plt = pyplot()
@@ -142,7 +142,7 @@ def write_history(out: str, history: list[dict]) -> None:
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(os.path.join(out, "curve.png"), dpi=120)
+    save_figure(fig, os.path.join(out, "curve.png"), dpi=120)
     plt.close(fig)
 
 

@@ -125,7 +125,7 @@ def side_by_side(
     """
     from matplotlib.colors import LinearSegmentedColormap
 
-    from torchrl_abs.report import pyplot
+    from torchrl_abs.report import pyplot, save_figure
 
     plt = pyplot()
     extra = 0.9 if legend_eps else 0.0
@@ -154,7 +154,7 @@ def side_by_side(
     fig.canvas.draw()
     out = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
     if path:
-        fig.savefig(path, dpi=110)
+        save_figure(fig, path, dpi=110, photo=True)
     plt.close(fig)
     return out
 
@@ -163,7 +163,7 @@ def filmstrip(
     rows: list[list[np.ndarray]], labels: list[str], path: str, *, frames: int = 8, steps_per_frame: int = 1
 ) -> np.ndarray:
     """Evenly spaced frames of each animation, one row per animation (paper Figs. 3c, 5c, 7c)."""
-    from torchrl_abs.report import pyplot
+    from torchrl_abs.report import pyplot, save_figure
 
     plt = pyplot()
 
@@ -180,7 +180,7 @@ def filmstrip(
             if r == len(rows) - 1:
                 ax.set_xlabel(f"step {i * steps_per_frame}", fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100, photo=True)
     fig.canvas.draw()
     out = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
     plt.close(fig)

@@ -638,7 +638,7 @@ def markdown_table(summary: dict) -> str:
 def plot(path: str, summary: dict) -> None:
     """One panel per eps, one above the other (the policies side by side read best on one wide
     axis), with a dotted mark at half of each policy's clean return (the robustness target)."""
-    from torchrl_abs.report import pyplot
+    from torchrl_abs.report import pyplot, save_figure
 
     plt = pyplot()
     eps_values = sorted({r["eps"] for r in summary["rows"]})
@@ -664,7 +664,7 @@ def plot(path: str, summary: dict) -> None:
     rows_of_legend = -(-len(handles) // ncol)
     fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=9, frameon=False)
     fig.tight_layout(rect=(0, 0.035 * rows_of_legend * 2 / len(eps_values), 1, 1))  # room for the legend below
-    fig.savefig(path, dpi=120, bbox_inches="tight")
+    save_figure(fig, path, dpi=120, bbox_inches="tight")
     plt.close(fig)
 
 
