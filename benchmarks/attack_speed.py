@@ -38,9 +38,19 @@ import statistics
 import sys
 import tempfile
 import time
+import types as pytypes
+import typing
 
+import gymnasium
 import numpy as np
 import torch
+from tensordict import TensorDict
+
+from torchrl_abs import BodyShapeSpace
+from torchrl_abs.attack import AttackConfig, run_attack
+from torchrl_abs.evaluation import Evaluator
+from torchrl_abs.io import write_json
+from torchrl_abs.policies import load_policy
 
 HELDOUT_SEED_BASE = 5_000_000_000  # disjoint from every seed stream of the attack
 
@@ -53,9 +63,6 @@ class Probe:
     """Held-out reward reduction of a body (cached), and a clock that stops while it is measured."""
 
     def __init__(self, policy_name: str, eps: float, episodes: int, threshold: float, cap_s: float):
-        from torchrl_abs.evaluation import Evaluator
-        from torchrl_abs.policies import load_policy
-
         self.evaluator = Evaluator("walker2d", load_policy(policy_name, robot="walker2d"), attack="length", eps=eps)
         self.episodes, self.threshold, self.cap_s = episodes, threshold, cap_s
         self.returns: dict[tuple, float] = {}
@@ -90,12 +97,7 @@ class Probe:
 
 def authors_side(probe: Probe, policy_name: str, eps: float, episodes: int, seed: int) -> list[dict]:
     """scipy DE over serial Gymnasium episodes; returns [{time_s, generation, delta, ...}] per generation."""
-    import gymnasium
-    from scipy.optimize import differential_evolution
-    from tensordict import TensorDict
-
-    from torchrl_abs import BodyShapeSpace
-    from torchrl_abs.policies import load_policy
+    from scipy.optimize import differential_evolution  # noqa: PLC0415 (the peer: scipy, a dev extra)
 
     space = BodyShapeSpace("walker2d", "length", eps)
     policy = load_policy(policy_name, robot="walker2d")  # samples its actions, as the paper's PPO did
@@ -151,7 +153,6 @@ def authors_side(probe: Probe, policy_name: str, eps: float, episodes: int, seed
 def our_side(
     probe: Probe, policy_name: str, eps: float, seed: int, pop_size: int, episodes: int, overrides: dict | None = None
 ) -> list[dict]:
-    from torchrl_abs.attack import AttackConfig, run_attack
 
     cfg = AttackConfig(robot="walker2d", policy=policy_name, attack="length", eps=eps, seed=seed, render=False)
     # Algorithm 1 against Algorithm 1 (the paper's code); --ours-set strategy=corners for the default
@@ -170,10 +171,6 @@ def our_side(
 def parse_overrides(items: list[str]) -> dict:
     """``["init=vertices", "crossover=0.9"]`` -> AttackConfig fields, each value in its field's type,
     checked by ``AttackConfig.resolved`` before anything is timed (SystemExit names the setting)."""
-    import types as pytypes
-    import typing
-
-    from torchrl_abs.attack import AttackConfig
 
     types = {}
     for name, hint in typing.get_type_hints(AttackConfig).items():  # int | None -> int
@@ -204,7 +201,7 @@ def parse_overrides(items: list[str]) -> dict:
         else:
             raise SystemExit(f"--ours-set: {key} ({kind.__name__}) cannot be set from the command line")
     try:  # the values themselves (e.g. init=vertex): refused before any side runs
-        AttackConfig(robot="walker2d", attack="length", render=False, **out).resolved(check_policy=False)
+        AttackConfig(robot="walker2d", attack="length", render=False, **out).resolved()
     except ValueError as e:
         raise SystemExit(f"--ours-set: {e}") from None
     return out
@@ -298,8 +295,6 @@ def main(argv: list[str] | None = None) -> int:
         r = summary["pair_ratios"]
         print(f"  ratios over all pairs of runs: {r['min']:.1f}x to {r['max']:.1f}x (median {r['median']:.1f}x)")
     if args.json:
-        from torchrl_abs.io import write_json
-
         write_json(args.json, {"summary": summary, "runs": runs, "args": vars(args)})
     probe.evaluator.close()
     return 0

@@ -18,13 +18,20 @@ import tempfile
 import time
 
 import torch
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
+from torchrl.envs import GymEnv
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+
+from torchrl_abs.cli import train as recipe
+from torchrl_abs.policies import ObservationNormalizer, PolicySpec, make_actor, make_critic
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def ours(frames: int) -> float:
-    from torchrl_abs import training as recipe
-
     with tempfile.TemporaryDirectory() as tmp:
         argv = ["--robot", "walker2d", "--total-frames", str(frames), "--eval-every", "100000"]
         argv += ["--final-eval-episodes", "1", "--max-episode-steps", "1000", "--out", tmp]
@@ -36,15 +43,6 @@ def ours(frames: int) -> float:
 
 
 def torchrl_example(frames: int) -> float:
-    from torchrl.collectors import Collector
-    from torchrl.data import LazyTensorStorage, ReplayBuffer
-    from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
-    from torchrl.envs import GymEnv
-    from torchrl.objectives import ClipPPOLoss
-    from torchrl.objectives.value import GAE
-
-    from torchrl_abs.policies import ObservationNormalizer, PolicySpec, make_actor, make_critic
-
     env = GymEnv("Walker2d-v5", device="cpu")
     obs_dim, act_dim = env.observation_spec["observation"].shape[-1], env.action_spec.shape[-1]
     spec = PolicySpec(obs_dim, act_dim, (-1.0,) * act_dim, (1.0,) * act_dim)

@@ -29,12 +29,12 @@ import time
 
 import numpy as np
 
+from torchrl_abs.cli import attack
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def _recipe():
-    from torchrl_abs.cli import attack
-
     return attack
 
 

@@ -18,6 +18,9 @@ import os
 import sys
 import time
 
+import gymnasium
+import torch
+
 
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -31,12 +34,10 @@ def make_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
 
-    import gymnasium
-    import torch
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.evaluation import evaluate_policy
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3 import PPO  # noqa: PLC0415 (the peer: SB3, a dev extra)
+    from stable_baselines3.common.callbacks import BaseCallback  # noqa: PLC0415 (the peer: SB3, a dev extra)
+    from stable_baselines3.common.evaluation import evaluate_policy  # noqa: PLC0415 (the peer: SB3, a dev extra)
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: PLC0415 (the peer: SB3, a dev extra)
 
     torch.set_num_threads(1)
     os.makedirs(args.out, exist_ok=True)

@@ -29,14 +29,20 @@ import subprocess
 import sys
 import time
 
+import gymnasium
+import mujoco.batch
 import numpy as np
 import torch
 from torch import nn
+from torchrl.envs import GymEnv, ParallelEnv
+
+from torchrl_abs.envs import MultiBodyEnv
+from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.robots import get_robot, get_task
 
 
 def gym_id(robot: str) -> str:
     """The robot's Gymnasium id (imported here: the EnvPool child's venv has no torchrl_abs)."""
-    from torchrl_abs.robots import get_robot
 
     return get_robot(robot).gym_id
 
@@ -65,7 +71,6 @@ def record_trace(robot: str, deltas: np.ndarray, steps: int) -> dict:
     """What the batched env's physics does in ``steps`` closed-loop steps of the benchmark's
     policy: the worlds' initial state, every step's controls, and where episodes restarted, the
     worlds and their new state. :func:`physics_limit` replays it."""
-    from torchrl_abs.envs import MultiBodyEnv
 
     env = MultiBodyEnv(robot, num_worlds=len(deltas), eps=0.05, seed=0)
     policy = mlp(env.obs_dim, env.nu)
@@ -92,9 +97,6 @@ def physics_limit(robot: str, models, trace: dict, seconds: float) -> float:
     Random actions would not do: they give other states, and another cost per step (Humanoid
     under random actions is mostly in the air, 0.4 contacts per world against 1.1-1.6 under the
     benchmark's policy, and steps 15% faster)."""
-    import mujoco.batch
-
-    from torchrl_abs.envs import get_task
 
     nstep = get_task(robot).frame_skip
     B = len(models)
@@ -129,8 +131,6 @@ def physics_limit(robot: str, models, trace: dict, seconds: float) -> float:
 
 
 def batched(robot: str, deltas: np.ndarray, seconds: float, threads: int | None) -> float:
-    from torchrl_abs.envs import MultiBodyEnv
-
     B = len(deltas)
     env = MultiBodyEnv(robot, num_worlds=B, eps=0.05, seed=0, num_threads=threads)
     policy = mlp(env.obs_dim, env.nu)
@@ -150,8 +150,6 @@ def batched(robot: str, deltas: np.ndarray, seconds: float, threads: int | None)
 
 
 def gym_single(robot: str, seconds: float) -> float:
-    import gymnasium
-
     env = gymnasium.make(gym_id(robot))
     policy = mlp(env.observation_space.shape[0], env.action_space.shape[0])
     obs, _ = env.reset(seed=0)
@@ -167,8 +165,6 @@ def gym_single(robot: str, seconds: float) -> float:
 
 
 def gym_vector(robot: str, seconds: float, n: int, asynchronous: bool) -> float:
-    import gymnasium
-
     cls = gymnasium.vector.AsyncVectorEnv if asynchronous else gymnasium.vector.SyncVectorEnv
     env = cls([lambda: gymnasium.make(gym_id(robot)) for _ in range(n)])
     policy = mlp(env.single_observation_space.shape[0], env.single_action_space.shape[0])
@@ -187,8 +183,6 @@ def gym_vector(robot: str, seconds: float, n: int, asynchronous: bool) -> float:
 
 
 def torchrl_parallel(robot: str, seconds: float, n: int) -> float:
-    from torchrl.envs import GymEnv, ParallelEnv
-
     name = gym_id(robot)
     env = ParallelEnv(n, lambda: GymEnv(name), mp_start_method="fork")
     obs_dim = env.observation_spec["observation"].shape[-1]
@@ -218,7 +212,7 @@ def envpool(task_id: str, seconds: float, n: int = 64, python: str | None = None
             return None
         return float(done.stdout.strip().splitlines()[-1])
     try:
-        import envpool as ep
+        import envpool as ep  # noqa: PLC0415 (the peer: EnvPool, optional)
     except ImportError:
         return None
     env = ep.make_gymnasium(task_id, num_envs=n, num_threads=os.cpu_count() or 1)
@@ -253,7 +247,6 @@ def main(argv: list[str] | None = None) -> None:
     if args.only_envpool:  # child process in the EnvPool venv: print steps/s only
         print(envpool(args.only_envpool, args.seconds))
         return
-    from torchrl_abs.morphology import BodyShapeSpace
 
     results = {}
     for robot in args.robots:

@@ -29,8 +29,16 @@ import os
 import statistics
 import time
 
+import mujoco
+import mujoco.batch
 import numpy as np
 import torch
+
+from torchrl_abs.envs import MultiBodyEnv
+from torchrl_abs.io import atomic_write
+from torchrl_abs.policies.adapters import load_torchscript
+from torchrl_abs.robots import get_robot, get_task
+from torchrl_abs.robots.unitree import UNITREE_ROBOTS, register_unitree, unitree_paths, unitree_task_settings
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -48,8 +56,6 @@ def make_parser() -> argparse.ArgumentParser:
 def batched(robot: str, paths: dict, deltas: np.ndarray, seconds: float, record: bool = False):
     """World control steps per second of the batched env with upstream's policy (and the recorded
     PD targets, initial states and resets when ``record``)."""
-    from torchrl_abs.adapters import load_torchscript
-    from torchrl_abs.envs import MultiBodyEnv
 
     B = len(deltas)
     env = MultiBodyEnv(robot, num_worlds=B, attack="length", eps=0.05, seed=0)
@@ -79,8 +85,6 @@ def batched(robot: str, paths: dict, deltas: np.ndarray, seconds: float, record:
 def physics_limit(task, models, trace: dict, seconds: float) -> float:
     """The same worlds in ``mujoco.batch`` with the PD law as MuJoCo position servos, replaying the
     recorded targets: world control steps per second of mj_step alone."""
-    import mujoco
-    import mujoco.batch
 
     servos = []
     for m in models:  # in place: the env that compiled them is closed
@@ -115,10 +119,6 @@ def physics_limit(task, models, trace: dict, seconds: float) -> float:
 
 def plain(robot: str, paths: dict, seconds: float) -> float:
     """Upstream's deploy loop, control steps per second (restarted when the robot falls)."""
-    import mujoco
-
-    from torchrl_abs.robots import get_robot
-    from torchrl_abs.unitree import UNITREE_ROBOTS, unitree_task_settings
 
     c = unitree_task_settings(paths["config"])
     kps, kds = np.array(c["kp"], dtype=np.float32), np.array(c["kd"], dtype=np.float32)
@@ -150,8 +150,6 @@ def plain(robot: str, paths: dict, seconds: float) -> float:
 
 def main(argv=None) -> int:
     args = make_parser().parse_args(argv)
-    from torchrl_abs.envs import get_task
-    from torchrl_abs.unitree import register_unitree, unitree_paths
 
     if not args.asset_root:
         raise SystemExit("--asset-root: a clone of github.com/unitreerobotics/unitree_rl_gym (or set UNITREE_RL_GYM)")
@@ -190,8 +188,6 @@ def main(argv=None) -> int:
             )
         out[robot] = rows
     if args.json:
-        from torchrl_abs.io import atomic_write
-
         record = {"cores": os.cpu_count(), "seconds": args.seconds, "missing_meshes": args.missing_meshes}
         atomic_write(args.json, json.dumps({**record, "robots": out}, indent=2))
     return 0

@@ -17,6 +17,8 @@ import json
 import subprocess
 import sys
 
+from torchrl_abs.robots import get_robot
+
 CHILD = r"""
 import dataclasses, json, sys
 import numpy as np
@@ -65,7 +67,6 @@ def make_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
-    from torchrl_abs.robots import get_robot
 
     sized = get_robot(args.robot).arena_bytes
     rows = {"sized": measure(args.robot, args.worlds, "sized"), "mujoco": measure(args.robot, args.worlds, "mujoco")}

@@ -29,6 +29,11 @@ import numpy as np
 import torch
 import yaml
 
+from torchrl_abs.mjcf import missing_meshes, missing_meshes_error
+from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.robots import get_robot
+from torchrl_abs.robots.unitree import GET_IT, UNITREE_ROBOTS, register_unitree, unitree_paths
+
 
 def deploy_loop(xml: str, config_path: str, policy_path: str, seconds: float = 20.0, min_height: float = 0.6) -> dict:
     """upstream's loop on ``xml`` for ``seconds``: distance walked by the base (m) until it fell or
@@ -95,10 +100,6 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--missing-meshes", default="error", choices=("error", "drop"), help="see de_attack.py")
     p.add_argument("--seconds", type=float, default=20.0, help="walk length (default: 20)")
     args = p.parse_args(argv)
-    from torchrl_abs.mjcf import missing_meshes, missing_meshes_error
-    from torchrl_abs.morphology import BodyShapeSpace
-    from torchrl_abs.robots import get_robot
-    from torchrl_abs.unitree import GET_IT, UNITREE_ROBOTS, register_unitree, unitree_paths
 
     result = None
     if args.result:

@@ -8,14 +8,14 @@
 The run folder gets: config.json, checkpoint.pt (every --checkpoint-every iterations),
 history.csv and curve.png (training and evaluation returns), TorchRL logger output under
 logs/, and at the end policy.pt: one file that ``torchrl_abs.load_policy(path)`` loads.
-A thin command line over :func:`torchrl_abs.training.train_ppo`.
+A thin command line over :func:`torchrl_abs.training.train` (:mod:`torchrl_abs.cli.train`).
 """
 
 from __future__ import annotations
 
 import sys
 
-from torchrl_abs.training import main
+from torchrl_abs.cli.train import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -13,7 +13,7 @@ import sys
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; must precede importing mujoco
 
-from torchrl_abs.sweep import main
+from torchrl_abs.cli.sweep import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 import torch
 
-from torchrl_abs.adapters import (
+from torchrl_abs.evaluation import Evaluator
+from torchrl_abs.policies import load_policy, shipped_policies
+from torchrl_abs.policies.adapters import (
     ActorAdapter,
     CallableAdapter,
     ModuleAdapter,
@@ -14,8 +16,6 @@ from torchrl_abs.adapters import (
     as_policy,
     export_torchscript,
 )
-from torchrl_abs.evaluation import Evaluator
-from torchrl_abs.policies import load_policy, shipped_policies
 
 OBS = torch.randn(32, 17, generator=torch.Generator().manual_seed(0)) * 2
 
@@ -42,7 +42,7 @@ def test_a_torchrl_probabilistic_actor_draws_its_noise_from_the_episode():
 
 def test_project_actors_act_row_by_row_whatever_the_batch():
     """The Humanoid's actor: each row's actions are the same bits alone, in any batch, chunked or not."""
-    from torchrl_abs.adapters import _rowwise_linear
+    from torchrl_abs.policies.adapters import _rowwise_linear
 
     actor = ActorAdapter(load_policy("humanoid"))
     gen = torch.Generator().manual_seed(3)

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import torch
 
+from torchrl_abs.attack import preflight
 from torchrl_abs.policies import PolicySpec, load_policy_file, make_actor, policy_digest, save_policy, shipped_policies
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -215,7 +216,7 @@ def test_shipped_policies_are_addressed_by_name(tmp_path):
     for name, path in shipped_policies().items():
         robot = load_policy_file(path)["robot"]
         args = recipe.make_parser().parse_args(["--robot", robot, "--policy", name, "--no-render"])
-        cfg = recipe.config_from_args(args).resolved()
+        cfg = preflight(recipe.config_from_args(args)).config
         assert cfg.policy == name and cfg.policy_sha256 == policy_digest(path)
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from torchrl_abs.attack import Archive, AttackConfig, AttackResult, run_attack, select_heldout
+from torchrl_abs.attack import Archive, AttackConfig, AttackResult, preflight, run_attack, select_heldout
 from torchrl_abs.evolution import DifferentialEvolution
 from torchrl_abs.io import RunFolder
 
@@ -48,9 +48,11 @@ def test_run_attack_without_a_folder_writes_nothing(policy_file, tmp_path, monke
 
 
 def test_config_is_validated_in_one_place(policy_file):
-    cfg = AttackConfig(policy=str(policy_file), render=False).resolved()
+    cfg = preflight(AttackConfig(policy=str(policy_file), render=False)).config
     assert (cfg.pop_size, cfg.generations, cfg.episodes, cfg.repeats) == (8, 10, 8, 10)
     assert cfg.select_top == 4 and cfg.select_episodes == 16 and len(cfg.policy_sha256) == 64
+    pure = AttackConfig(policy=str(policy_file), render=False).resolved()  # reads no file: no digest
+    assert pure.policy_sha256 is None and pure.replace(policy=cfg.policy, policy_sha256=cfg.policy_sha256) == cfg
     paper = AttackConfig(robot="walker2d", policy=str(policy_file), preset="paper", render=False).resolved()
     assert (paper.pop_size, paper.generations, paper.episodes, paper.repeats) == (14, 100, 50, 100)
     for bad, message in [
@@ -174,13 +176,13 @@ def test_a_moved_policy_file_is_the_same_policy(policy_file, tmp_path):
         shutil.copy(policy_file, p)
     out = tmp_path / "run"
     cfg = AttackConfig(policy=str(first), **TINY)
-    RunFolder(out, "attack").create(cfg.resolved().to_dict())  # killed before its first checkpoint
+    RunFolder(out, "attack").create(preflight(cfg).config.to_dict())  # killed before its first checkpoint
     first.unlink()
     result = run_attack(cfg.replace(policy=str(moved)), out=out, resume=True)
     assert result.policy_sha256 == policy_digest(moved) and (out / "result.json").is_file()
-    check_finished_runs({str(out): cfg.replace(policy=str(moved)).resolved()})  # reused, no error
+    check_finished_runs({str(out): preflight(cfg.replace(policy=str(moved))).config})  # reused, no error
     with pytest.raises(ValueError, match="generations: 2 -> 3"):
-        check_finished_runs({str(out): cfg.replace(policy=str(moved), generations=3).resolved()})
+        check_finished_runs({str(out): preflight(cfg.replace(policy=str(moved), generations=3)).config})
 
 
 def test_an_attack_can_start_from_known_bodies(policy_file, tmp_path, capsys, monkeypatch):
@@ -205,7 +207,7 @@ def test_an_attack_can_start_from_known_bodies(policy_file, tmp_path, capsys, mo
             return cand
 
     monkeypatch.setattr(evo, "DifferentialEvolution", Spy)  # what make_optimizer builds
-    run_attack(cfg.resolved(), out=tmp_path / "second")
+    run_attack(preflight(cfg).config, out=tmp_path / "second")
     assert seen[0][0].tolist() == known  # the first candidate of the initial population
     recorded = json.loads((tmp_path / "second" / "config.json").read_text())
     assert recorded["init_bodies"] == [known]
@@ -284,7 +286,7 @@ def test_a_run_stopped_before_its_first_checkpoint_can_start_again(policy_file, 
     """run.json and config.json only (it died in its first generation): a rerun or a resume starts it anew."""
     out = tmp_path / "run"
     cfg = AttackConfig(policy=str(policy_file), **TINY)
-    RunFolder(out, "attack").create(cfg.resolved().to_dict())
+    RunFolder(out, "attack").create(preflight(cfg).config.to_dict())
     assert RunFolder(out, "attack").restartable()
     run_attack(cfg, out=out, resume=True)  # resume: from scratch, with the recorded config
     assert (out / "result.json").is_file() and not RunFolder(out, "attack").restartable()

@@ -7,8 +7,7 @@ import sys
 
 import pytest
 
-from torchrl_abs import robots
-from torchrl_abs.robots import Robot, register_robot
+from torchrl_abs.robots import Robot, register_robot, registry
 
 TINYBOT = """
 <mujoco model="tinybot">
@@ -55,14 +54,14 @@ def tinybots(tmp_path, monkeypatch):
     (tmp_path / "tinybots.py").write_text(MODULE)
     monkeypatch.syspath_prepend(str(tmp_path))
     yield tmp_path
-    robots._REGISTRY.pop("tinybot", None)
-    robots._LOADED_MODULES.discard("tinybots")
+    registry._REGISTRY.pop("tinybot", None)
+    registry._LOADED_MODULES.discard("tinybots")
     sys.modules.pop("tinybots", None)
 
 
 def test_a_registered_robot_trains_evaluates_and_is_attacked_through_the_recipes(tinybots, capsys):
-    from torchrl_abs import training
     from torchrl_abs.cli import attack, evaluate
+    from torchrl_abs.cli import train as training
 
     ppo = tinybots / "ppo"
     argv = ["--register", "tinybots", "--robot", "tinybot", "--total-frames", "256", "--num-worlds", "4"]
@@ -75,13 +74,13 @@ def test_a_registered_robot_trains_evaluates_and_is_attacked_through_the_recipes
     assert "tinybot" in capsys.readouterr().out
     # in a new process (the robot not registered): the messages name the module the run recorded,
     # and --resume loads it itself
-    robots._REGISTRY.pop("tinybot", None)
-    robots._LOADED_MODULES.discard("tinybots")
+    registry._REGISTRY.pop("tinybot", None)
+    registry._LOADED_MODULES.discard("tinybots")
     sys.modules.pop("tinybots", None)
     assert evaluate.main(["--policy", str(policy), "--episodes", "2"]) == 2
     assert "pass --register tinybots (the modules its training run registered robots with)" in capsys.readouterr().err
     assert training.main(["--out", str(ppo), "--resume", "--total-frames", "512"]) == 0
-    assert "tinybot" in robots.simulated_robots()
+    assert "tinybot" in registry.simulated_robots()
     out = tinybots / "attack"
     argv = ["--register", "tinybots", "--robot", "tinybot", "--policy", str(policy), "--pop-size", "4"]
     argv += ["--generations", "1", "--episodes", "2", "--repeats", "2", "--max-episode-steps", "40"]
@@ -128,9 +127,9 @@ def test_registration_errors_name_the_robot_and_the_file(tmp_path):
     for robot, message in cases:
         with pytest.raises(ValueError, match=pytest.importorskip("re").escape(message)):
             register_robot(robot)
-        assert robot.name not in robots.robot_names()
+        assert robot.name not in registry.robot_names()
     with pytest.raises(ValueError, match="already registered"):
-        register_robot(robots.get_robot("walker2d"))
+        register_robot(registry.get_robot("walker2d"))
     # a robot's own arena size reaches every world's model
     from torchrl_abs.morphology.body import BodyModel
 

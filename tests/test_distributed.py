@@ -30,7 +30,7 @@ def _recipe():
 
 
 def test_ray_evaluation_equals_local(ray_local, policy_file):
-    from torchrl_abs.distributed import RayEvaluator
+    from torchrl_abs.evaluation import RayEvaluator
 
     kwargs = dict(attack="length", eps=0.1, num_worlds=8, max_episode_steps=80)
     deltas = np.random.default_rng(0).uniform(-0.1, 0.1, size=(5, 7))
@@ -54,7 +54,7 @@ class _DiesMidGeneration:
 
 
 def test_dead_actor_is_replaced_and_the_result_unchanged(ray_local, policy_file):
-    from torchrl_abs.distributed import RayEvaluator
+    from torchrl_abs.evaluation import RayEvaluator
 
     kwargs = dict(attack="length", eps=0.1, num_worlds=4, max_episode_steps=100)
     deltas = np.random.default_rng(2).uniform(-0.1, 0.1, size=(4, 7))
@@ -72,7 +72,7 @@ def test_dead_actor_is_replaced_and_the_result_unchanged(ray_local, policy_file)
 
 
 def test_actor_killed_by_ray_kill_mid_call(ray_local, policy_file):
-    from torchrl_abs.distributed import RayEvaluator
+    from torchrl_abs.evaluation import RayEvaluator
 
     kwargs = dict(attack="length", eps=0.1, num_worlds=2, max_episode_steps=50)
     ev = RayEvaluator("walker2d", policy_file, num_actors=1, **kwargs)
@@ -102,7 +102,7 @@ def test_attack_with_ray_backend_equals_local(ray_local, policy_file, tmp_path):
 
 
 def test_ray_backend_without_ray_is_refused(policy_file, tmp_path, capsys, monkeypatch):
-    import torchrl_abs.distributed as dist
+    import torchrl_abs.attack.checks as dist  # where the preflight finds require_ray
 
     def missing():
         raise ImportError("the Ray backend needs Ray: pip install -e '.[ray]'")

@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 import torch
 
+pytestmark = pytest.mark.slow  # a simulated multi-node cluster per test, about 35 s: .ci/run runs this tier too
+
 ray = pytest.importorskip("ray")
 
 from torchrl_abs.attack import AttackConfig, run_attack  # noqa: E402
-from torchrl_abs.distributed import RayEvaluator  # noqa: E402
-from torchrl_abs.evaluation import Evaluator  # noqa: E402
+from torchrl_abs.evaluation import Evaluator, RayEvaluator  # noqa: E402
 from torchrl_abs.policies import load_policy  # noqa: E402
 
 
@@ -34,7 +35,7 @@ def cluster():
 
 
 def test_generation_completes_after_a_node_is_lost_with_the_local_result(cluster, policy_file):
-    from torchrl_abs.distributed import RayEvaluator
+    from torchrl_abs.evaluation import RayEvaluator
 
     c, workers = cluster
     kwargs = dict(attack="length", eps=0.1, num_worlds=4, max_episode_steps=400, terminate_when_unhealthy=False)

@@ -37,6 +37,13 @@ def test_the_readme_has_code_blocks():
     assert len(BLOCKS) >= 5
 
 
+def test_every_docs_block_is_python():
+    """The fast tier's check of the blocks the slow tier runs: each one compiles."""
+    for where, code in BLOCKS:
+        compile(code, where, "exec")
+
+
+@pytest.mark.slow  # end to end, one interpreter each: .ci/run runs this tier too
 @pytest.mark.parametrize(("line", "code"), BLOCKS, ids=[where for where, _ in BLOCKS])
 def test_docs_block_runs_as_pasted(tmp_path, line, code, request):
     script = tmp_path / "snippet.py"
@@ -62,18 +69,17 @@ def _help(main) -> str:
 
 
 def test_every_recipe_help_shows_real_defaults():
-    from torchrl_abs import sweep, training
-    from torchrl_abs.cli import attack, evaluate, robustness
+    from torchrl_abs.cli import attack, evaluate, robustness, sweep
+    from torchrl_abs.cli import train as training
 
     for main in (attack.main, evaluate.main, training.main, sweep.main, robustness.main):
         text = _help(main)
         assert "default: None" not in text and "(default: None" not in text, main.__module__
     import argparse
 
-    from torchrl_abs import ppo
     from torchrl_abs.cli import attack as attack_cli
 
-    for module in (attack_cli, evaluate, ppo, sweep, robustness):  # every optional option says its default
+    for module in (attack_cli, evaluate, training, sweep, robustness):  # every optional option says its default
         for action in module.make_parser()._actions:
             if action.option_strings and not action.required and not isinstance(action, argparse._HelpAction):
                 assert "default" in (action.help or ""), (module.__name__, action.option_strings)
@@ -121,13 +127,12 @@ def test_every_documented_command_parses():
     import io
     import shlex
 
-    from torchrl_abs import ppo, sweep
-    from torchrl_abs.cli import attack, evaluate, robustness
+    from torchrl_abs.cli import attack, evaluate, robustness, sweep, train
 
     parsers = {
         "de_attack.py": attack.make_parser,
         "evaluate.py": evaluate.make_parser,
-        "ppo_train.py": ppo.make_parser,
+        "ppo_train.py": train.make_parser,
         "robustness.py": robustness.make_parser,
         "sweep.py": sweep.make_parser,
     }

@@ -157,7 +157,7 @@ def _attack(*extra):
 
 
 def _train(*extra):
-    from torchrl_abs import training
+    from torchrl_abs.cli import train as training
 
     return training.main, [
         "--total-frames",
@@ -179,7 +179,7 @@ def _evaluate(*extra):
 
 
 def _sweep(*extra):
-    from torchrl_abs import sweep
+    from torchrl_abs.cli import sweep
 
     return sweep.main, ["--no-render", "--eps", "0", "0.05", "--generations", "1", *extra]
 
@@ -217,7 +217,7 @@ def test_bad_input_is_refused_before_anything_is_written(tmp_path, capsys, recip
 
 
 def test_a_corrupt_training_checkpoint_names_the_file(tmp_path, capsys):
-    from torchrl_abs import training
+    from torchrl_abs.cli import train as training
     from torchrl_abs.io import RunFolder
 
     out = tmp_path / "ppo"
@@ -253,13 +253,13 @@ def _tiny_attack_config(policy_file, **kw):
 def test_a_second_run_on_a_folder_in_use_writes_nothing(policy_file, tmp_path):
     """The first run holds the folder's lock before it writes its config: a second run with other
     settings on the same out is refused and the first run's config.json stays as it was."""
-    from torchrl_abs.attack import run_attack
+    from torchrl_abs.attack import preflight, run_attack
     from torchrl_abs.io import RunFolder
 
     out = tmp_path / "run"
     first = RunFolder(out, "attack")
     with first.lock():  # the first run, created and working, before its first checkpoint
-        first.create(_tiny_attack_config(policy_file, seed=3).resolved().to_dict())
+        first.create(preflight(_tiny_attack_config(policy_file, seed=3)).config.to_dict())
         before = {p.name: p.read_bytes() for p in out.iterdir() if p.name != ".lock"}
         with pytest.raises(ValueError, match="is in use by process"):
             run_attack(_tiny_attack_config(policy_file, seed=5), out=out)
@@ -331,7 +331,7 @@ def test_parallel_workers_are_bounded_and_die_with_their_parent(tmp_path):
     script = tmp_path / "parent.py"
     script.write_text(
         "import time\n"
-        "from torchrl_abs.gym_evaluation import GymEvaluator\n"
+        "from torchrl_abs.evaluation import GymEvaluator\n"
         "from torchrl_abs.policies import load_policy\n"
         "if __name__ == '__main__':\n"
         "    ev = GymEvaluator('walker2d', load_policy('walker2d'), workers=256, parallel=True, max_processes=2,\n"
@@ -366,12 +366,12 @@ def test_parallel_workers_are_bounded_and_die_with_their_parent(tmp_path):
 
 
 def test_parallel_workers_count_in_the_memory_check(monkeypatch):
-    from torchrl_abs import evaluation, gym_evaluation
+    from torchrl_abs.evaluation import base, check_worker_memory, max_workers
 
-    monkeypatch.setattr(evaluation, "available_memory", lambda: 2**30)
+    monkeypatch.setattr(base, "available_memory", lambda: 2**30)  # where the memory checks read it
     with pytest.raises(ValueError, match=r"worlds: 8 worker processes need about 1\.2 GiB, more than 80% of the"):
-        gym_evaluation.check_worker_memory(8)
-    assert gym_evaluation.max_workers() >= 1
+        check_worker_memory(8)
+    assert max_workers() >= 1
 
 
 @pytest.mark.parametrize("bound", [True, False])
@@ -387,7 +387,7 @@ def test_a_worker_bound_to_its_parent_dies_with_it(tmp_path, bound):
     script = tmp_path / "parent.py"
     script.write_text(
         "import multiprocessing, signal, time\n"
-        "from torchrl_abs.gym_evaluation import die_with_parent\n"
+        "from torchrl_abs.evaluation.gym import die_with_parent\n"
         "def work(bound):\n"
         "    signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
         "    if bound:\n"
@@ -463,11 +463,11 @@ def test_type_errors_become_messages_naming_the_argument(policy_file):
 
 
 def test_the_memory_check_says_what_it_compares_with(monkeypatch):
-    from torchrl_abs import evaluation
+    from torchrl_abs.evaluation import base
 
-    monkeypatch.setattr(evaluation, "available_memory", lambda: 2**30)
+    monkeypatch.setattr(base, "available_memory", lambda: 2**30)
     with pytest.raises(ValueError, match=r"more than 80% of the 1\.0 GiB this machine has available"):
-        evaluation.check_memory(100_000, 1000, 6)
+        base.check_memory(100_000, 1000, 6)
 
 
 def test_the_library_renders_headless_without_mujoco_gl(tmp_path):
@@ -480,9 +480,9 @@ def test_the_library_renders_headless_without_mujoco_gl(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "PYOPENGL_PLATFORM")}
     code = (
         "import os\n"
-        "from torchrl_abs.attack import AttackConfig\n"
+        "from torchrl_abs.attack import AttackConfig, preflight\n"
         "print(os.environ['MUJOCO_GL'])\n"
-        "AttackConfig(robot='walker2d', generations=2).resolved()  # render=True: the rendering check\n"
+        "preflight(AttackConfig(robot='walker2d', generations=2))  # render=True: the rendering check\n"
         "from torchrl_abs.viz import check_rendering\n"
         "check_rendering()\n"
     )
@@ -500,7 +500,7 @@ def test_an_unknown_robot_is_named_before_the_policy_is_blamed(capsys):
 
 
 def test_the_command_lists_robots_and_policies_and_runs_the_recipes(capsys):
-    from torchrl_abs.__main__ import main
+    from torchrl_abs.cli.main import main
 
     assert main(["robots"]) == 0
     out = capsys.readouterr().out
@@ -515,13 +515,12 @@ def test_the_command_lists_robots_and_policies_and_runs_the_recipes(capsys):
 def test_resume_hints_work_from_any_folder(policy_file, tmp_path, capsys, monkeypatch):
     import os
 
-    from torchrl_abs.attack import run as run_module
     from torchrl_abs.cli import attack
 
     def interrupt(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(run_module, "run_attack", interrupt)
+    monkeypatch.setattr(attack, "run_attack", interrupt)  # where the command line finds it
     monkeypatch.chdir(tmp_path)
     assert attack.main(["--policy", str(policy_file), "--no-render", "--out", "rel/run"]) == 130
     err = capsys.readouterr().err

@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from torchrl_abs.attack import AttackConfig, run_attack
-from torchrl_abs.evaluation import Evaluator
-from torchrl_abs.gym_evaluation import GymEvaluator
+from torchrl_abs.attack import AttackConfig, preflight, run_attack
+from torchrl_abs.evaluation import Evaluator, GymEvaluator
 from torchrl_abs.policies import load_policy
 
 
@@ -47,4 +46,4 @@ def test_an_attack_on_serial_env_workers_gives_the_batched_result(policy_file):
 )
 def test_env_settings_are_checked(policy_file, settings, message):
     with pytest.raises(ValueError, match=message):
-        AttackConfig(render=False, **settings).resolved(check_policy=False)
+        preflight(AttackConfig(render=False, **settings), policy=False)

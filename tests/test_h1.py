@@ -9,11 +9,11 @@ import pytest
 import torch
 from upstream_deploy import upstream_loop
 
-from torchrl_abs.adapters import load_torchscript
 from torchrl_abs.envs import MultiBodyEnv
 from torchrl_abs.morphology import BodyShapeSpace
 from torchrl_abs.morphology.links import scale_inertial
-from torchrl_abs.unitree import h1_paths, h1_task_settings, register_h1
+from torchrl_abs.policies.adapters import load_torchscript
+from torchrl_abs.robots.unitree import h1_paths, h1_task_settings, register_h1
 
 
 @pytest.fixture(scope="module")
@@ -108,6 +108,7 @@ def test_mass_rule_on_the_h1_thigh_mesh(h1, mode):
     )  # MuJoCo's eigen solver's precision
 
 
+@pytest.mark.slow  # the recipe end to end on the H1 (about 10 s)
 def test_a_tiny_attack_on_h1_end_to_end(h1, unitree_root, tmp_path, capsys):
     """The recipe's attack on the H1 with its TorchScript policy, by asset folder: a result with the
     links' table, the adversarial MJCF and the pictures."""
@@ -135,14 +136,14 @@ def test_a_tiny_attack_on_h1_end_to_end(h1, unitree_root, tmp_path, capsys):
 
 
 def test_h1_needs_its_asset_folder(monkeypatch):
-    from torchrl_abs.attack import AttackConfig
+    from torchrl_abs.attack import AttackConfig, preflight
     from torchrl_abs.robots import provide_robot
 
     monkeypatch.delenv("UNITREE_RL_GYM", raising=False)
     with pytest.raises(ValueError, match=r"git clone https://github\.com/unitreerobotics/unitree_rl_gym"):
         provide_robot("h1")
     with pytest.raises(ValueError, match=r"asset_root .* has no resources/robots/h1/scene.xml"):
-        AttackConfig(robot="h1", asset_root=".").resolved(check_policy=False)
+        preflight(AttackConfig(robot="h1", asset_root="."), policy=False)
     with pytest.raises(ValueError, match=r"asset_root is for the robots \['g1', 'h1', 'h1-2'\], not 'walker2d'"):
         provide_robot("walker2d", "/somewhere")
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from torchrl_abs.morphology import BodyShapeSpace
-from torchrl_abs.morphology.body import clearance
+from torchrl_abs.morphology.base import clearance
 from torchrl_abs.morphology.links import LinkBodyModel, scale_inertial
 from torchrl_abs.robots import Link, Robot
 

@@ -21,7 +21,7 @@ from torchrl_abs.policies import (
     save_policy,
     shipped_policies,
 )
-from torchrl_abs.ppo import PPOConfig, ReturnScaler
+from torchrl_abs.training import PPOConfig, ReturnScaler
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TINY = [
@@ -51,7 +51,7 @@ TINY = [
 
 
 def _recipe():
-    from torchrl_abs import training
+    from torchrl_abs.cli import train as training
 
     return training
 
@@ -178,7 +178,7 @@ def test_recipe_runs_end_to_end_and_resumes(tmp_path):
     for name in ("config.json", "checkpoint.pt", "history.csv", "curve.png", "policy.pt", "results.json"):
         assert os.path.isfile(os.path.join(out, name)), name
     policy = load_policy(os.path.join(out, "policy.pt"), robot="walker2d")
-    assert policy.results["frames"] == 2048 and policy.config["num_worlds"] == 8
+    assert policy.results["frames"] == 2048 and policy.config["env"]["num_worlds"] == 8
     with open(os.path.join(out, "config.json")) as f:
         assert json.load(f)["robot"] == "walker2d"
     # the same folder again without --resume is refused; with --resume it extends the run
@@ -190,9 +190,9 @@ def test_recipe_runs_end_to_end_and_resumes(tmp_path):
 
 
 def test_log_std_cap_is_annealed_and_holds_after_every_update(tmp_path):
-    cfg = PPOConfig(total_frames=4096, num_worlds=8, rollout_steps=64, minibatch_size=256, final_log_std=-2.0)
+    cfg = PPOConfig.from_flat(total_frames=4096, num_worlds=8, rollout_steps=64, minibatch_size=256, final_log_std=-2.0)
     assert cfg.iterations == 8
-    assert cfg.log_std_bound(0) == cfg.init_log_std == -0.5
+    assert cfg.log_std_bound(0) == cfg.ppo.init_log_std == -0.5
     assert cfg.log_std_bound(4) == pytest.approx(-1.25) and cfg.log_std_bound(8) == cfg.log_std_bound(99) == -2.0
     assert PPOConfig().log_std_bound(3) is None
     recipe = _recipe()
@@ -230,17 +230,25 @@ def test_resume_lowers_the_cap_of_a_finished_run_and_records_it(tmp_path):
     assert load_policy(os.path.join(out, "policy.pt")).results["resumes"] == after.results["resumes"]
 
 
-@pytest.mark.parametrize(("env", "workers"), [("gym", 1), ("parallel", 2)])
-def test_recipe_trains_on_torchrl_gym_and_parallel_envs(tmp_path, env, workers):
+@pytest.mark.parametrize(
+    ("env", "workers"), [("serial", 1), ("serial", 2), pytest.param("parallel", 2, marks=pytest.mark.slow)]
+)
+def test_recipe_trains_on_torchrl_serial_and_parallel_envs(tmp_path, env, workers):
     recipe = _recipe()
     out = str(tmp_path / env)
     argv = ["--env", env, "--num-worlds", str(workers), "--rollout-steps", "256", "--total-frames", "1024"]
     assert recipe.main([*TINY, *argv, "--out", out]) == 0
     policy = load_policy(os.path.join(out, "policy.pt"), robot="walker2d")
-    assert policy.config["env"] == env and policy.results["frames"] == 1024
+    assert policy.config["env"]["kind"] == env and policy.results["frames"] == 1024
     ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
     assert len(ckpt["history"]) == 1024 // (workers * 256)
     assert any("train/episode_return" in row for row in ckpt["history"])  # 50-step episodes ended
+
+
+def test_the_env_name_before_0_2_reads_as_one_serial_world():
+    """A config written when one GymEnv was env 'gym' (and num_worlds was ignored) resumes as it ran."""
+    cfg = PPOConfig.from_flat(robot="walker2d", env="gym", num_worlds=8, minibatch_size=64).validate()
+    assert (cfg.env.kind, cfg.env.num_worlds, cfg.frames_per_batch) == ("serial", 1, cfg.ppo.rollout_steps)
 
 
 @pytest.mark.parametrize(
@@ -248,7 +256,7 @@ def test_recipe_trains_on_torchrl_gym_and_parallel_envs(tmp_path, env, workers):
     [
         (["--robot", "quadcopter"], "robot must be one of"),
         (["--env", "envpool"], "argument --env: invalid choice: 'envpool'"),
-        (["--robot", "dmc-walker", "--env", "gym"], "trains with env 'batched'"),
+        (["--robot", "dmc-walker", "--env", "serial"], "trains with env 'batched'"),
         (["--preset", "fast"], "argument --preset: invalid choice: 'fast'"),
         (["--num-worlds", "2", "--rollout-steps", "8", "--minibatch-size", "64"], "minibatch_size"),
         (["--lr", "2"], "lr must be in"),
@@ -283,7 +291,7 @@ def test_training_refuses_a_folder_that_is_not_its_own(tmp_path, capsys):
     assert sorted(os.listdir(attack)) == ["config.json", "state.pt"]
 
 
-@pytest.mark.parametrize("env", ["batched", "parallel"])
+@pytest.mark.parametrize("env", ["batched", pytest.param("parallel", marks=pytest.mark.slow)])
 def test_ctrl_c_saves_a_checkpoint_and_prints_the_resume_command(tmp_path, env):
     """Ctrl-C as a terminal sends it: SIGINT to the whole process group (ParallelEnv workers included)."""
     import signal
@@ -316,10 +324,10 @@ def test_ctrl_c_saves_a_checkpoint_and_prints_the_resume_command(tmp_path, env):
 
 
 def test_paper_preset_has_the_paper_values():
-    from torchrl_abs.ppo import config_from_args, make_parser
+    from torchrl_abs.cli.train import config_from_args, make_parser
 
     cfg = config_from_args(make_parser().parse_args(["--robot", "ant", "--preset", "paper"]))
-    assert (cfg.lr, cfg.epochs, cfg.clip_epsilon, cfg.minibatch_size, cfg.frames_per_batch) == (
+    assert (cfg.ppo.lr, cfg.ppo.epochs, cfg.ppo.clip_epsilon, cfg.ppo.minibatch_size, cfg.frames_per_batch) == (
         3e-5,
         10,
         0.1,

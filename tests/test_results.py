@@ -10,7 +10,7 @@ import os
 import pytest
 
 from torchrl_abs.attack import AttackConfig, run_attack
-from torchrl_abs.unitree import UNITREE_ROBOTS
+from torchrl_abs.robots.unitree import UNITREE_ROBOTS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RESULTS = os.path.join(ROOT, "results")

@@ -12,11 +12,12 @@ from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.envs import TransformedEnv
 
-from torchrl_abs import training
+from torchrl_abs import seeds, training
+from torchrl_abs.cli import train as train_cli
 from torchrl_abs.envs import MultiBodyEnv
 from torchrl_abs.policies import load_policy
-from torchrl_abs.ppo import PPOConfig
 from torchrl_abs.robust import BodyArchive, BodyRandomization, BodySampler, box_vertices, sweep_vertices
+from torchrl_abs.training import PPOConfig
 
 # a tiny training run: 512 frames per iteration, 50-step episodes
 TINY = ["--robot", "walker2d", "--total-frames", "2048", "--num-worlds", "8", "--rollout-steps", "64"]
@@ -96,7 +97,7 @@ def test_transform_gives_reset_worlds_new_bodies_and_keeps_the_others():
 
 def test_collector_episodes_run_on_different_bodies():
     """A whole collection, as the trainer runs it: every episode's delta is recorded in the batch."""
-    cfg = PPOConfig(robot="walker2d", num_worlds=4, minibatch_size=256, morph="uniform", max_episode_steps=10)
+    cfg = PPOConfig.from_flat(robot="walker2d", num_worlds=4, minibatch_size=256, morph="uniform", max_episode_steps=10)
     cfg.validate()
     sampler = training.make_sampler(cfg)
     env = training.make_train_env(cfg, {"num_threads": 1, "max_episode_steps": 10}, sampler)
@@ -115,9 +116,9 @@ def test_collector_episodes_run_on_different_bodies():
 
 def test_uniform_training_through_the_recipe(tmp_path):
     out = str(tmp_path / "run")
-    assert training.main([*TINY, "--morph", "uniform", "--morph-eps", "0.03", "--out", out]) == 0
+    assert train_cli.main([*TINY, "--morph", "uniform", "--morph-eps", "0.03", "--out", out]) == 0
     policy = load_policy(os.path.join(out, "policy.pt"))
-    assert policy.config["morph"] == "uniform" and policy.config["morph_eps"] == 0.03
+    assert policy.config["morph"]["mode"] == "uniform" and policy.config["morph"]["eps"] == 0.03
     ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
     assert ckpt["morph"]["drawn"] > 8 and ckpt["morph"]["archive"] is None
     assert ckpt["history"][-1]["morph/bodies_drawn"] == ckpt["morph"]["drawn"]
@@ -138,20 +139,20 @@ def test_vertex_training_through_the_recipe(tmp_path):
 
     try:
         MultiBodyEnv._reset = spy
-        assert training.main(argv) == 0
+        assert train_cli.main(argv) == 0
     finally:
         MultiBodyEnv._reset = original
     deltas = torch.cat([d.reshape(-1, 7) for d in seen])
     assert len(deltas) >= 8 and torch.allclose(deltas.abs(), torch.full_like(deltas, 0.05))
     ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
     assert ckpt["morph"]["at_vertices"] == ckpt["morph"]["drawn"] > 0
-    assert load_policy(os.path.join(out, "policy.pt")).config["morph_vertices"] == 1
+    assert load_policy(os.path.join(out, "policy.pt")).config["morph"]["vertices"] == 1
 
 
 def test_adversarial_training_fills_the_archive_and_resumes_it(tmp_path):
     out = str(tmp_path / "run")
     argv = [*TINY, *ADVERSARIAL, "--total-frames", "1024", "--out", out]  # 2 iterations of 512 frames
-    assert training.main(argv) == 0
+    assert train_cli.main(argv) == 0
     ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
     archive = ckpt["morph"]["archive"]["entries"]
     assert [e["iteration"] for e in archive] == [1, 2]  # one attack per iteration, its body kept
@@ -161,19 +162,19 @@ def test_adversarial_training_fills_the_archive_and_resumes_it(tmp_path):
     assert rows[-1]["morph/archive_size"] == 2 and rows[-1]["morph/attack_return"] == archive[1]["fitness"]
     assert rows[-1]["morph/from_archive"] > 0  # share 1.0: resets after the first attack draw from it
     # resume: the archive and the sampler continue from the checkpoint, the schedule goes on
-    assert training.main(["--out", out, "--resume", "--total-frames", "1536"]) == 0
+    assert train_cli.main(["--out", out, "--resume", "--total-frames", "1536"]) == 0
     resumed = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
     entries = resumed["morph"]["archive"]["entries"]
     assert entries[:2] == archive and [e["iteration"] for e in entries] == [1, 2, 3]
     # cumulative counts: the resumed collector's first reset alone draws 8 bodies more
     assert resumed["morph"]["drawn"] >= ckpt["morph"]["drawn"] + 8
-    assert load_policy(os.path.join(out, "policy.pt")).config["morph"] == "adversarial"
+    assert load_policy(os.path.join(out, "policy.pt")).config["morph"]["mode"] == "adversarial"
 
 
 def test_adversarial_attacks_can_start_from_the_archive(tmp_path, monkeypatch):
     """--morph-seed K: every attack after the first has the K archived bodies with the lowest
     attacked return in DE's initial population."""
-    import torchrl_abs.attack as attack
+    import torchrl_abs.training.adversary as attack  # where the in-training adversary finds run_attack
 
     seen, original = [], attack.run_attack
 
@@ -186,13 +187,13 @@ def test_adversarial_attacks_can_start_from_the_archive(tmp_path, monkeypatch):
     monkeypatch.setattr(attack, "run_attack", spy)
     out = str(tmp_path / "run")
     argv = [*TINY, *ADVERSARIAL, "--morph-seed", "2", "--morph-init", "vertices", "--total-frames", "1536"]
-    assert training.main([*argv, "--out", out]) == 0  # 3 attacks
+    assert train_cli.main([*argv, "--out", out]) == 0  # 3 attacks
     assert inits == ["vertices"] * 3
     entries = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)["morph"]["archive"]["entries"]
     assert len(seen) == 3 and seen[0] == () and seen[1] == (tuple(entries[0]["delta"]),)
     first, second = sorted(entries[:2], key=lambda e: e["fitness"])
     assert seen[2] == (tuple(first["delta"]), tuple(second["delta"]))
-    assert load_policy(os.path.join(out, "policy.pt")).config["morph_seed"] == 2
+    assert load_policy(os.path.join(out, "policy.pt")).config["morph"]["seed"] == 2
 
 
 def test_archive_refreshes_a_body_found_again():
@@ -230,7 +231,7 @@ def test_sweep_vertices_runs_every_vertex_on_common_seeds():
 def test_vertex_sweep_training_keeps_the_worst_vertices(tmp_path, monkeypatch):
     """--morph-optimizer vertices: every sweep runs all 128 vertices of Walker2d's length box on its
     own seeds, and its --morph-top worst join the archive, worst last; resume continues the sweeps."""
-    import torchrl_abs.robust as robust
+    import torchrl_abs.training.adversary as robust  # where the adversary finds sweep_vertices
 
     sweeps, original = [], robust.sweep_vertices
 
@@ -242,10 +243,10 @@ def test_vertex_sweep_training_keeps_the_worst_vertices(tmp_path, monkeypatch):
     monkeypatch.setattr(robust, "sweep_vertices", spy)
     out = str(tmp_path / "run")
     argv = [*TINY, *ADVERSARIAL, "--morph-optimizer", "vertices", "--morph-top", "3", "--morph-archive", "8"]
-    assert training.main([*argv, "--total-frames", "1024", "--out", out]) == 0  # 2 sweeps
+    assert train_cli.main([*argv, "--total-frames", "1024", "--out", out]) == 0  # 2 sweeps
     ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
     entries = ckpt["morph"]["archive"]["entries"]
-    assert [s[0] for s in sweeps] == [training.VERTEX_SWEEP_SEED + 1, training.VERTEX_SWEEP_SEED + 2]
+    assert [s[0] for s in sweeps] == [seeds.VERTEX_SWEEP_SEED + 1, seeds.VERTEX_SWEEP_SEED + 2]
     held = {}
     for iteration, (_, signs, returns) in enumerate(sweeps, start=1):
         worst = np.argsort(returns, kind="stable")[:3][::-1]
@@ -257,10 +258,10 @@ def test_vertex_sweep_training_keeps_the_worst_vertices(tmp_path, monkeypatch):
     assert [(tuple(e["delta"]), (e["fitness"], e["iteration"])) for e in entries] == list(held.items())[-8:]
     assert all(np.allclose(np.abs(e["delta"]), 0.05) for e in entries)
     assert ckpt["history"][-1]["morph/from_archive"] > 0
-    assert training.main(["--out", out, "--resume", "--total-frames", "1536"]) == 0
-    assert [s[0] for s in sweeps][-1] == training.VERTEX_SWEEP_SEED + 3
+    assert train_cli.main(["--out", out, "--resume", "--total-frames", "1536"]) == 0
+    assert [s[0] for s in sweeps][-1] == seeds.VERTEX_SWEEP_SEED + 3
     config = load_policy(os.path.join(out, "policy.pt")).config
-    assert config["morph_optimizer"] == "vertices" and config["morph_top"] == 3
+    assert config["morph"]["optimizer"] == "vertices" and config["morph"]["top"] == 3
 
 
 def test_mirror_puts_each_found_body_and_its_mirror_image_in_the_archive(tmp_path):
@@ -268,14 +269,14 @@ def test_mirror_puts_each_found_body_and_its_mirror_image_in_the_archive(tmp_pat
     right and left parts swapped (walker2d: torso, right thigh/leg/foot, left thigh/leg/foot)."""
     out = str(tmp_path / "run")
     argv = [*TINY, *ADVERSARIAL, "--morph-mirror", "true", "--total-frames", "1024", "--out", out]
-    assert training.main(argv) == 0
+    assert train_cli.main(argv) == 0
     entries = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)["morph"]["archive"]["entries"]
     assert [e["iteration"] for e in entries] == [1, 1, 2, 2]
     for found, mirror in (entries[0:2], entries[2:4]):
         d = found["delta"]
         assert mirror["delta"] == [d[0], d[4], d[5], d[6], d[1], d[2], d[3]]
         assert mirror["fitness"] == found["fitness"] and mirror["delta"] != d
-    assert load_policy(os.path.join(out, "policy.pt")).config["morph_mirror"] is True
+    assert load_policy(os.path.join(out, "policy.pt")).config["morph"]["mirror"] is True
 
 
 def _attack_result(path, delta, attacked, robot="walker2d", attack="length"):
@@ -290,7 +291,7 @@ def _attack_result(path, delta, attacked, robot="walker2d", attack="length"):
 def test_archive_can_start_from_known_bodies(tmp_path, monkeypatch, capsys):
     """--morph-init-body: bodies of earlier attacks start the archive (iteration -1), the first
     attack starts from them with --morph-seed, and the config records them (delta, fitness, file)."""
-    import torchrl_abs.attack as attack
+    import torchrl_abs.training.adversary as attack  # where the in-training adversary finds run_attack
 
     seen, original = [], attack.run_attack
 
@@ -303,17 +304,17 @@ def test_archive_can_start_from_known_bodies(tmp_path, monkeypatch, capsys):
     strong = _attack_result(tmp_path / "strong", [-0.05, 0.05, 0.0, 0.02, -0.03, 0.04, 0.05], 400.0)
     out = str(tmp_path / "run")
     argv = [*TINY, *ADVERSARIAL, "--morph-seed", "2", "--total-frames", "512", "--out", out]
-    assert training.main([*argv, "--morph-init-body", weak, os.path.join(strong, "result.json")]) == 0
+    assert train_cli.main([*argv, "--morph-init-body", weak, os.path.join(strong, "result.json")]) == 0
     entries = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)["morph"]["archive"]["entries"]
     assert [e["iteration"] for e in entries] == [-1, -1, 1]
     assert entries[0]["delta"] == [0.01] * 7 and entries[1]["fitness"] == 400.0
     assert seen == [(tuple(entries[1]["delta"]), tuple(entries[0]["delta"]))]  # the strongest first
-    recorded = load_policy(os.path.join(out, "policy.pt")).config["morph_init_bodies"]
+    recorded = load_policy(os.path.join(out, "policy.pt")).config["morph"]["init_bodies"]
     assert [b["source"] for b in recorded] == [os.path.join(weak, "result.json"), os.path.join(strong, "result.json")]
     # with --morph-mirror true each known body enters the archive with its mirror image
     mirrored_out = str(tmp_path / "mirrored")
     argv = [*TINY, *ADVERSARIAL, "--morph-mirror", "true", "--total-frames", "512", "--out", mirrored_out]
-    assert training.main([*argv, "--morph-init-body", strong]) == 0
+    assert train_cli.main([*argv, "--morph-init-body", strong]) == 0
     entries = torch.load(os.path.join(mirrored_out, "checkpoint.pt"), weights_only=True)["morph"]["archive"]["entries"]
     assert [e["iteration"] for e in entries] == [-1, -1, 1, 1]
     assert entries[1]["delta"] == [-0.05, -0.03, 0.04, 0.05, 0.05, 0.0, 0.02] and entries[1]["fitness"] == 400.0
@@ -328,17 +329,17 @@ def test_archive_can_start_from_known_bodies(tmp_path, monkeypatch, capsys):
         ([*ADVERSARIAL, "--morph-init-body", str(tmp_path)], "is not an attack's result.json"),
         (["--morph", "uniform", "--morph-init-body", weak], "start the archive of morph 'adversarial', not 'uniform'"),
     ):
-        assert training.main([*TINY, *bad, "--out", str(tmp_path / "x")]) == 2
+        assert train_cli.main([*TINY, *bad, "--out", str(tmp_path / "x")]) == 2
         assert message in capsys.readouterr().err
         assert not os.path.exists(tmp_path / "x")
 
 
 def test_init_from_starts_from_another_runs_weights(tmp_path, capsys):
     src, out = str(tmp_path / "src"), str(tmp_path / "fine")
-    assert training.main([*TINY, "--total-frames", "512", "--out", src]) == 0
+    assert train_cli.main([*TINY, "--total-frames", "512", "--out", src]) == 0
     # a near-zero learning rate: the fine-tuned weights are the source's (a fresh init is not)
     argv = [*TINY, "--total-frames", "512", "--morph", "uniform", "--lr", "1e-12", "--seed", "7"]
-    assert training.main([*argv, "--init-from", src, "--out", out]) == 0
+    assert train_cli.main([*argv, "--init-from", src, "--out", out]) == 0
     a = torch.load(os.path.join(src, "checkpoint.pt"), weights_only=True)
     b = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
     # the network and the log std (the normaliser's loc/var/count go on updating)
@@ -357,7 +358,7 @@ def test_init_from_starts_from_another_runs_weights(tmp_path, capsys):
     assert load_policy(os.path.join(out, "policy.pt")).config["init_from"] == src
     # a fresh run with another seed starts elsewhere
     fresh = str(tmp_path / "fresh")
-    assert training.main([*argv, "--out", fresh]) == 0
+    assert train_cli.main([*argv, "--out", fresh]) == 0
     c = torch.load(os.path.join(fresh, "checkpoint.pt"), weights_only=True)
     assert not torch.allclose(c["actor"][weights[0]], a["actor"][weights[0]])
     # a network or robot that does not match is refused before anything is written
@@ -365,12 +366,12 @@ def test_init_from_starts_from_another_runs_weights(tmp_path, capsys):
         (["--hidden", "32", "32"], "was trained with hidden [64, 64]; this run has [32, 32]"),
         (["--robot", "hopper"], "was trained with robot 'walker2d'; this run has 'hopper'"),
     ):
-        assert training.main([*TINY, *bad, "--init-from", src, "--out", str(tmp_path / "x")]) == 2
+        assert train_cli.main([*TINY, *bad, "--init-from", src, "--out", str(tmp_path / "x")]) == 2
         assert message in capsys.readouterr().err
         assert not os.path.exists(tmp_path / "x")
-    assert training.main([*TINY, "--init-from", str(tmp_path / "none"), "--out", str(tmp_path / "x")]) == 2
+    assert train_cli.main([*TINY, "--init-from", str(tmp_path / "none"), "--out", str(tmp_path / "x")]) == 2
     assert "is not a training run folder (no such folder)" in capsys.readouterr().err
-    assert training.main([*TINY, "--init-from", out, "--out", out]) == 2
+    assert train_cli.main([*TINY, "--init-from", out, "--out", out]) == 2
     assert "this run's own folder" in capsys.readouterr().err
 
 
@@ -401,7 +402,7 @@ def test_init_from_starts_from_another_runs_weights(tmp_path, capsys):
     ],
 )
 def test_bad_morph_settings_are_rejected(argv, message, capsys, tmp_path):
-    assert training.main([*argv, "--out", str(tmp_path / "x")]) == 2
+    assert train_cli.main([*argv, "--out", str(tmp_path / "x")]) == 2
     assert message in capsys.readouterr().err
     assert not os.path.exists(tmp_path / "x")
 
@@ -568,7 +569,7 @@ def test_observe_body_training_and_the_checks_that_follow(tmp_path, capsys):
 
     out = str(tmp_path / "run")
     argv = [*TINY, "--total-frames", "1024", "--morph", "uniform", "--observe-body", "true", "--out", out]
-    assert training.main(argv) == 0
+    assert train_cli.main(argv) == 0
     path = os.path.join(out, "policy.pt")
     policy = load_policy(path)
     assert policy.policy_spec.body_observation == ("length", 0.05) and policy.policy_spec.obs_dim == 24
@@ -598,9 +599,9 @@ def test_a_blind_run_fine_tunes_into_one_that_observes_its_body(tmp_path, capsys
     """--init-from a run without --observe-body: the body inputs are added with no effect, so the
     widened policy acts as the source did, on any body, until training moves them."""
     src, out = str(tmp_path / "src"), str(tmp_path / "fine")
-    assert training.main([*TINY, "--total-frames", "512", "--out", src]) == 0
+    assert train_cli.main([*TINY, "--total-frames", "512", "--out", src]) == 0
     argv = [*TINY, "--total-frames", "512", "--morph", "uniform", "--observe-body", "true", "--lr", "1e-12"]
-    assert training.main([*argv, "--init-from", src, "--out", out]) == 0
+    assert train_cli.main([*argv, "--init-from", src, "--out", out]) == 0
     a = torch.load(os.path.join(src, "checkpoint.pt"), weights_only=True)["actor"]
     b = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)["actor"]
     first = next(k for k in a if k.endswith("net.0.weight"))
@@ -625,13 +626,13 @@ def test_a_blind_run_fine_tunes_into_one_that_observes_its_body(tmp_path, capsys
         training.widen_inputs(blind.state_dict(), seeing.state_dict(), 3, "actor")
     # the reverse (a body-observing run into a blind one) is refused before anything is written
     bad = str(tmp_path / "blind")
-    assert training.main([*TINY, "--morph", "uniform", "--init-from", out, "--out", bad]) == 2
+    assert train_cli.main([*TINY, "--morph", "uniform", "--init-from", out, "--out", bad]) == 2
     assert "was trained with observe_body True; this run has False" in capsys.readouterr().err
     assert not os.path.exists(bad)
 
 
 def test_observe_body_needs_randomised_bodies(tmp_path, capsys):
-    assert training.main(["--observe-body", "true", "--out", str(tmp_path / "x")]) == 2
+    assert train_cli.main(["--observe-body", "true", "--out", str(tmp_path / "x")]) == 2
     assert "observe_body: with morph 'none'" in capsys.readouterr().err
 
 
@@ -664,7 +665,7 @@ def test_adversarial_training_attacks_a_body_observing_policy(tmp_path):
     """The in-training attack shows the policy its bodies, as the training env does."""
     out = str(tmp_path / "run")
     argv = [*TINY, *ADVERSARIAL, "--observe-body", "true", "--total-frames", "1024", "--out", out]
-    assert training.main(argv) == 0
+    assert train_cli.main(argv) == 0
     ckpt = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=True)
     assert [e["iteration"] for e in ckpt["morph"]["archive"]["entries"]] == [1, 2]
     assert load_policy(os.path.join(out, "policy.pt")).policy_spec.body_observation == ("length", 0.05)

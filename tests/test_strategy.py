@@ -12,9 +12,10 @@ from tensordict import TensorDict
 
 from torchrl_abs.attack import AttackConfig, run_attack
 from torchrl_abs.attack.vertices import box_vertices, structured_vertices, vertex_sample
-from torchrl_abs.certificate import CERTIFICATE_SEED_BASE, certify, failure_lower_bound, failure_upper_bound
+from torchrl_abs.certificate import certify, failure_lower_bound, failure_upper_bound
 from torchrl_abs.morphology import BodyShapeSpace
 from torchrl_abs.morphology.diagnostics import paired_parts
+from torchrl_abs.seeds import CERTIFICATE_SEED_BASE
 
 EPS = 0.05
 #: the synthetic worst corner of the Walker2d length box (torso, right thigh/leg/foot, left thigh/leg/foot)

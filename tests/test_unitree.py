@@ -22,12 +22,12 @@ import pytest
 import torch
 from upstream_deploy import upstream_loop
 
-from torchrl_abs.adapters import load_torchscript
 from torchrl_abs.envs import MultiBodyEnv
 from torchrl_abs.mjcf import missing_meshes
 from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.policies.adapters import load_torchscript
 from torchrl_abs.robots import get_robot
-from torchrl_abs.unitree import UNITREE_ROBOTS, register_unitree, unitree_paths, unitree_task_settings
+from torchrl_abs.robots.unitree import UNITREE_ROBOTS, register_unitree, unitree_paths, unitree_task_settings
 
 ROBOTS = ("h1", "h1-2", "g1")
 #: per robot: joints, nominal thigh and shin lengths (m), base height (m)

@@ -126,7 +126,7 @@ def test_com_shift_follows_a_heavier_part():
 
 
 def test_sweep_reuses_finished_runs_only_when_their_settings_match(tmp_path, monkeypatch, capsys):
-    from torchrl_abs import sweep
+    from torchrl_abs.cli import sweep
 
     pspec = PolicySpec(17, 6, (-1.0,) * 6, (1.0,) * 6)
     torch.manual_seed(0)

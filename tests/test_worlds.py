@@ -177,8 +177,8 @@ def test_builtin_robots_use_a_small_fraction_of_their_arena(robot):
     """The built-in robots' worlds get 1 MiB of arena instead of MuJoCo's 6-15 MB default: a body
     at the edge of a 10% attack flailing with random full-scale controls until it lies on the floor
     (the most contacts these tasks see) uses a small part of it."""
-    from torchrl_abs.morphology.body import body_model
-    from torchrl_abs.robots import BUILTIN_ARENA_BYTES
+    from torchrl_abs.morphology import body_model
+    from torchrl_abs.robots.builtin import BUILTIN_ARENA_BYTES
 
     space = BodyShapeSpace(robot, "both", eps=0.1)
     model = space.apply(np.full(space.dim, 0.1))

@@ -18,8 +18,7 @@ if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY") and "mujoco" 
 
 from torchrl_abs.morphology import ATTACKS, BodyShapeSpace, Part, body_model
 from torchrl_abs.robots import Robot, get_robot, register_robot, robot_names
-
-__version__ = "0.1.0"
+from torchrl_abs.version import __version__
 
 _LAZY = {
     "load_policy": "torchrl_abs.policies",
@@ -48,6 +47,7 @@ __all__ = [
     "Part",
     "RandomSearch",
     "Robot",
+    "__version__",
     "body_model",
     "get_robot",
     "load_policy",

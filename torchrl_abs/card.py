@@ -18,6 +18,8 @@ from __future__ import annotations
 import os
 
 from torchrl_abs.io import atomic_write, write_json
+from torchrl_abs.report import pyplot, save_figure
+from torchrl_abs.viz import check_rendering, compare_bodies
 
 __all__ = ["body_picture", "card_markdown", "plot_card", "write_card"]
 
@@ -25,7 +27,6 @@ __all__ = ["body_picture", "card_markdown", "plot_card", "write_card"]
 def body_picture(space, delta, path: str) -> tuple[str | None, str | None]:
     """``(path, None)``: the nominal body beside ``delta``, colour-coded (as an attack's body.png),
     written to ``path``; ``(None, why)`` and nothing written where MuJoCo cannot render offscreen."""
-    from torchrl_abs.viz import check_rendering, compare_bodies
 
     try:
         check_rendering()
@@ -38,7 +39,6 @@ def body_picture(space, delta, path: str) -> tuple[str | None, str | None]:
 def plot_card(path: str, card: dict) -> None:
     """The certificate's distribution of body returns, with the clean return, the threshold, the
     fresh attack, the worst vertex and the strongest body marked."""
-    from torchrl_abs.report import pyplot, save_figure
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 3.8))

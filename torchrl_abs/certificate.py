@@ -25,6 +25,8 @@ import math
 import numpy as np
 import torch
 
+from torchrl_abs.seeds import CERTIFICATE_SEED_BASE, CERTIFICATE_SEED_STRIDE
+
 __all__ = [
     "CERTIFICATE_SEED_BASE",
     "DEFAULT_BODIES",
@@ -35,10 +37,6 @@ __all__ = [
 
 #: N by default: with no failure among 299 bodies, at least 99% of the box passes at 95% confidence
 DEFAULT_BODIES = 299
-#: episode seeds of the certificate (body i, episode j: base + seed x 10^7 + i x M + j): apart from
-#: the search's (10^6 ...), the final evaluation's (10^9 ...) and the held-out selection's (2 x 10^9 ...)
-CERTIFICATE_SEED_BASE = 3_000_000_000
-CERTIFICATE_SEED_STRIDE = 10_000_000
 
 
 def _binom_cdf(k: int, n: int, p: float) -> float:

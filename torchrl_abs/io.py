@@ -18,6 +18,8 @@ import subprocess
 import tempfile
 from typing import Any
 
+from torchrl_abs.version import __version__
+
 __all__ = ["RunFolder", "atomic_write", "provenance", "write_json"]
 
 RUN_FILE = "run.json"
@@ -96,8 +98,6 @@ def read_attack_result(path: str, robot: str, attack: str, flag: str, take, hint
 
 def provenance() -> dict:
     """The project version and, from a git checkout, its commit and whether the tree was dirty."""
-    from torchrl_abs import __version__
-
     info: dict[str, Any] = {"version": __version__, "git_commit": None, "git_dirty": None}
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     if not os.path.exists(os.path.join(root, ".git")):
@@ -184,8 +184,6 @@ class RunFolder:
         """
         self.check_new()
         os.makedirs(self.root, exist_ok=True)
-        from torchrl_abs import __version__
-
         write_json(self.path(RUN_FILE), {"kind": self.kind, "created_by": provenance(), "version": __version__})
         write_json(self.path("config.json"), config)
 
@@ -210,35 +208,6 @@ class RunFolder:
         if not isinstance(config, dict):
             raise ValueError(f"{path} is corrupt (not a JSON object); start the run anew in another out")
         return config
-
-    # ------------------------------------------------------------------ checkpoints
-    def save_state(self, name: str, payload: dict) -> None:
-        """A checkpoint, written whole or not at all (the previous one stays if writing fails)."""
-        import io
-
-        import torch
-
-        buffer = io.BytesIO()
-        torch.save(payload, buffer)
-        atomic_write(self.path(name), buffer.getvalue())
-
-    def load_state(self, name: str) -> dict:
-        """A checkpoint written by :meth:`save_state` (``weights_only``: no code is unpickled)."""
-        import torch
-
-        path = self.path(name)
-        if not os.path.isfile(path):
-            raise ValueError(f"{self.root} is not a resumable {self.kind} run (no {name})")
-        try:
-            state = torch.load(path, map_location="cpu", weights_only=True)
-        except Exception as e:
-            raise ValueError(
-                f"checkpoint {path} is corrupt or unreadable ({type(e).__name__}): the run cannot be resumed; "
-                "start it anew in another out"
-            ) from None
-        if not isinstance(state, dict):
-            raise ValueError(f"checkpoint {path} is corrupt (not a checkpoint); start the run anew in another out")
-        return state
 
     # ------------------------------------------------------------------ lock
     @contextlib.contextmanager

@@ -15,6 +15,8 @@ import os
 
 import mujoco
 
+from torchrl_abs.choices import MISSING_MESHES
+
 __all__ = [
     "MISSING_MESHES",
     "drop_missing_meshes",
@@ -26,7 +28,6 @@ __all__ = [
 
 #: what to do with a mesh file that is absent or empty: ``error`` (default) names it and stops;
 #: ``drop`` removes the geoms that use it (and the mesh), recorded in the run's config and result
-MISSING_MESHES = ("error", "drop")
 
 
 def mesh_files(spec: mujoco.MjSpec) -> dict[str, str]:

@@ -24,10 +24,10 @@ __all__ = [
 
 def pyplot():
     """matplotlib's pyplot on the file-only Agg backend (no display needed): the one plotting setup."""
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 (plotting: the Agg backend is chosen before pyplot is imported)
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 (plotting, after the backend)
 
     return plt
 

@@ -6,8 +6,9 @@ Training worlds get a body at every reset, drawn by a :class:`BodySampler`:
   ``morph_vertices`` a share of these draws is a random vertex of the box instead (every part at
   ``+-eps``: the corners where the attacks find their bodies, which uniform draws in D dimensions
   almost never reach);
-- ``adversarial``: every ``morph_every`` iterations a small attack (:func:`torchrl_abs.attack.run_attack`,
-  DE or CMA-ES) against the current policy finds the body that hurts it most; or, with
+- ``adversarial``: every ``morph_every`` iterations the in-training adversary
+  (:mod:`torchrl_abs.training.adversary`: a small attack, DE or CMA-ES) against the current
+  policy finds the body that hurts it most; or, with
   ``morph_optimizer="vertices"``, :func:`sweep_vertices` runs every vertex of the box and the
   ``morph_top`` worst are kept. The bodies found are kept in a :class:`BodyArchive` (the most
   recent ``morph_archive``), and a reset draws from the archive with probability ``morph_share``,
@@ -41,21 +42,18 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import Transform
 
 from torchrl_abs.attack.vertices import MAX_VERTICES, box_vertices
+from torchrl_abs.envs import MultiBodyEnv
+from torchrl_abs.keys import DELTA_KEY
+from torchrl_abs.morphology.diagnostics import mirrored
 
 __all__ = [
     "MAX_VERTICES",
-    "MORPHS",
     "BodyArchive",
     "BodyRandomization",
     "BodySampler",
-    "attack_config",
     "box_vertices",
     "sweep_vertices",
 ]
-
-#: the values of ``--morph``
-MORPHS = ("none", "uniform", "adversarial")
-DELTA_KEY = ("morph", "delta")
 
 
 def sweep_vertices(evaluator, eps: float, episodes: int, seed: int, progress=None) -> tuple[np.ndarray, np.ndarray]:
@@ -88,8 +86,6 @@ class BodyArchive:
     def add(self, delta, fitness: float, iteration: int) -> None:
         deltas = [[float(x) for x in np.asarray(delta, float)]]
         if self.mirror_names is not None:  # the image is not evaluated: it carries the body's fitness
-            from torchrl_abs.morphology.diagnostics import mirrored
-
             deltas.append(mirrored(self.mirror_names, deltas[0]))
         for d in deltas:
             self.entries = [e for e in self.entries if e["delta"] != d]
@@ -187,8 +183,6 @@ class BodyRandomization(Transform):
         self.sampler = sampler
 
     def _base(self):
-        from torchrl_abs.envs import MultiBodyEnv
-
         base = self.parent.base_env
         if not isinstance(base, MultiBodyEnv):
             raise ValueError(f"BodyRandomization needs a MultiBodyEnv as base env, got {type(base).__name__}")
@@ -218,34 +212,3 @@ class BodyRandomization(Transform):
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         return next_tensordict
-
-
-def attack_config(cfg, index: int, init_bodies=()):
-    """The :class:`~torchrl_abs.attack.AttackConfig` of the ``index``-th attack of an adversarial
-    training run (``cfg``: its :class:`~torchrl_abs.ppo.PPOConfig`): the ``morph_*`` budget, one
-    final repeat, no held-out selection, no pictures; its own seed per attack; ``init_bodies``
-    (archived bodies, ``morph_seed``) in DE's initial population. Algorithm 1 alone
-    (``strategy="paper"``), as the runs trained with it: the corners come from
-    ``morph_optimizer="vertices"`` and ``morph_vertices``."""
-    from torchrl_abs.attack import AttackConfig
-    from torchrl_abs.attack.config import MAX_SEED
-
-    return AttackConfig(
-        robot=cfg.robot,
-        attack=cfg.morph_attack,
-        eps=cfg.morph_eps,
-        optimizer=cfg.morph_optimizer,
-        strategy="paper",
-        init=cfg.morph_init,
-        pop_size=cfg.morph_pop_size,
-        generations=cfg.morph_generations,
-        episodes=cfg.morph_episodes,
-        repeats=1,
-        select_top=0,
-        worlds=max(4, min(256, cfg.morph_pop_size * cfg.morph_episodes)),
-        threads=cfg.threads,
-        max_episode_steps=cfg.max_episode_steps,
-        seed=(cfg.seed * 1009 + index) % (MAX_SEED + 1),
-        init_bodies=tuple(tuple(float(x) for x in b) for b in init_bodies),
-        render=False,
-    )

@@ -1,7 +1,11 @@
 """The paper's epsilon sweep: attacks at eps in {0, 0.01, 0.05, 0.1} x {length, thickness}.
 
-    python recipes/sweep.py --robot walker2d                     # quick attacks, out: runs/sweep-walker2d
-    python recipes/sweep.py --robot walker2d --preset paper --out runs/sweep-w
+    >>> from torchrl_abs.attack import AttackConfig, preflight
+    >>> from torchrl_abs.sweep import run_sweep
+    >>> rows = run_sweep(AttackConfig(robot="walker2d"), "runs/sweep-walker2d",  # doctest: +SKIP
+    ...                  eps_values=[0, 0.05], attacks=["length"])
+
+Its command line is ``recipes/sweep.py`` (:mod:`torchrl_abs.cli.sweep`).
 
 Each (attack, eps > 0) is one :func:`~torchrl_abs.attack.run_attack` run in
 OUT/<attack>-eps<eps>: a finished run (result.json) is reused only when its recorded settings
@@ -16,49 +20,20 @@ policy and seed (paper Figs. 3c, 5c, 7c).
 
 from __future__ import annotations
 
-import argparse
 import os
 
 import numpy as np
 
-from torchrl_abs.attack import AttackConfig
+from torchrl_abs.attack import AttackConfig, preflight
 from torchrl_abs.attack.run import check_finished_runs, run_or_reuse
 from torchrl_abs.io import RunFolder
+from torchrl_abs.policies import load_policy
 from torchrl_abs.report import pyplot, save_figure, write_csv
+from torchrl_abs.viz import check_rendering, filmstrip, record_episode, write_video
 
-__all__ = ["main", "make_parser", "plot_sweep", "run_sweep"]
+__all__ = ["SWEEP_KIND", "plot_sweep", "render_comparison", "run_sweep"]
 
 SWEEP_KIND = "sweep"
-
-
-def make_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="sweep.py",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="Every other option is passed to each attack (see de_attack.py --help).",
-    )
-    p.add_argument("--robot", default="walker2d", help="registered robot with a task (default: walker2d)")
-    p.add_argument(
-        "--eps",
-        type=float,
-        nargs="+",
-        default=[0.0, 0.01, 0.05, 0.1],
-        help="attack strengths (default: 0 0.01 0.05 0.1)",
-    )
-    p.add_argument(
-        "--attacks",
-        nargs="+",
-        default=["length", "thickness"],
-        choices=["length", "thickness", "both"],
-        help="attack kinds (default: length thickness)",
-    )
-    p.add_argument("--out", default=None, help="sweep folder (default: runs/sweep-<robot>)")
-    p.add_argument(
-        "--no-render", action="store_true", help="skip the comparison animation and filmstrip (default: drawn)"
-    )
-    p.add_argument("--render-steps", type=int, default=300, help="env steps of the animation (default: 300)")
-    return p
 
 
 def run_sweep(
@@ -74,7 +49,10 @@ def run_sweep(
     strengths = sorted({e for e in eps_values if e > 0})
     if not strengths:
         raise ValueError("eps: no value > 0 to attack")
-    requests = {(a, e): base.replace(attack=a, eps=e, render=False).resolved() for a in attacks for e in strengths}
+    # every attack checked (policy, memory, ...) before anything is written
+    requests = {
+        (a, e): preflight(base.replace(attack=a, eps=e, render=False)).config for a in attacks for e in strengths
+    }
     folder = RunFolder(out, SWEEP_KIND)
     new = folder.is_empty()
     if not new and folder.recorded_kind() != SWEEP_KIND:
@@ -138,9 +116,6 @@ def plot_sweep(path, rows, attacks, eps_values, robot) -> None:
 
 
 def render_comparison(out, robot, results, attacks, strengths, steps) -> None:
-    from torchrl_abs.policies import load_policy
-    from torchrl_abs.viz import check_rendering, filmstrip, record_episode, write_video
-
     check_rendering()
     eps = 0.05 if 0.05 in strengths else max(strengths)
     rows, labels = [], []
@@ -156,34 +131,3 @@ def render_comparison(out, robot, results, attacks, strengths, steps) -> None:
     filmstrip(rows, labels, os.path.join(out, "filmstrip.png"), steps_per_frame=every)
     stacked = [np.concatenate(frames, axis=0) for frames in zip(*rows, strict=True)]
     write_video(stacked, os.path.join(out, "walk.mp4"), fps=20)
-
-
-def main(argv: list[str] | None = None) -> int:
-    from torchrl_abs.cli import guarded, parse
-    from torchrl_abs.cli.attack import config_from_args
-    from torchrl_abs.cli.attack import make_parser as attack_parser
-
-    parsed = parse(make_parser(), argv, known=True)
-    if isinstance(parsed, int):
-        return parsed
-    args, passthrough = parsed
-
-    def work() -> int:
-        attack_args = attack_parser().parse_args(passthrough)
-        if any(k in vars(attack_args) for k in ("out", "resume", "attack", "eps", "robot")):
-            raise ValueError("--out, --resume, --attack, --eps and --robot are the sweep's own options")
-        base = config_from_args(attack_args).replace(robot=args.robot)
-        out = args.out or os.path.join("runs", f"sweep-{args.robot}")
-        rows = run_sweep(
-            base,
-            out,
-            eps_values=args.eps,
-            attacks=args.attacks,
-            render=not args.no_render,
-            render_steps=args.render_steps,
-            progress=True,
-        )
-        print(f"sweep of {args.robot}: {len(rows)} rows -> {out}/sweep.csv, sweep.png")
-        return 0
-
-    return guarded(work, interrupted="rerun the same command to resume the sweep")

@@ -18,6 +18,11 @@ import os
 
 import mujoco
 import numpy as np
+import torch
+
+from torchrl_abs.evaluation import Evaluator
+from torchrl_abs.report import pyplot, save_figure
+from torchrl_abs.seeds import FINAL_SEED_BASE
 
 __all__ = [
     "GL_HELP",
@@ -123,9 +128,7 @@ def side_by_side(
     ``legend_eps``: add the colour scale of :func:`colour_body` under the images (red: shorter or
     thinner, grey: unchanged, blue: longer or thicker; full colour at ``|delta| = eps``).
     """
-    from matplotlib.colors import LinearSegmentedColormap
-
-    from torchrl_abs.report import pyplot, save_figure
+    from matplotlib.colors import LinearSegmentedColormap  # noqa: PLC0415 (plotting, after report.pyplot)
 
     plt = pyplot()
     extra = 0.9 if legend_eps else 0.0
@@ -163,7 +166,6 @@ def filmstrip(
     rows: list[list[np.ndarray]], labels: list[str], path: str, *, frames: int = 8, steps_per_frame: int = 1
 ) -> np.ndarray:
     """Evenly spaced frames of each animation, one row per animation (paper Figs. 3c, 5c, 7c)."""
-    from torchrl_abs.report import pyplot, save_figure
 
     plt = pyplot()
 
@@ -189,7 +191,7 @@ def filmstrip(
 
 def write_video(frames: list[np.ndarray], path: str, fps: int = 30) -> str:
     """MP4 (needs imageio-ffmpeg) or GIF, chosen by the file extension."""
-    import imageio.v2 as imageio
+    import imageio.v2 as imageio  # noqa: PLC0415 (rendering: video files only)
 
     if path.endswith(".gif"):
         imageio.mimsave(path, frames, duration=1000 / fps, loop=0)
@@ -261,9 +263,6 @@ def record_episode(
     None) and ``info["return"]`` (return up to that step or the end). ``progress(done, total)``
     is called with the steps simulated.
     """
-    import torch
-
-    from torchrl_abs.evaluation import Evaluator
 
     ev = Evaluator(
         robot,
@@ -327,7 +326,6 @@ def render_attack(out: str, space, policy, delta, *, steps: int = 300, seed: int
 
     ``progress(done, total)`` counts the simulated steps of both episodes.
     """
-    from torchrl_abs.attack.config import FINAL_SEED_BASE
 
     seed = FINAL_SEED_BASE if seed is None else seed
     eps, attack = space.eps, space.attack

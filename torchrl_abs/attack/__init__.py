@@ -8,18 +8,14 @@ Five lines run the paper's attack on the shipped Walker2d policy::
     >>> print(f"{result.reduction_percent:.1f}% reduction")                   # doctest: +SKIP
     >>> print(result.delta_best_percent)                                       # doctest: +SKIP
 
-:class:`AttackConfig` holds and checks every setting, :func:`run_attack` searches, selects the
+:class:`AttackConfig` holds and checks every setting, :func:`preflight` checks it against this
+machine (files, memory, the policy, OpenGL) before anything is written, :func:`run_attack` searches, selects the
 reported body on held-out seeds, evaluates it (Eq. 9) and writes the run folder;
 :func:`final_evaluation` is the Eq. 9 evaluation on its own.
 """
 
-from torchrl_abs.attack.config import (
-    FINAL_SEED_BASE,
-    PRESETS,
-    SEARCH_SEED_BASE,
-    VALIDATION_SEED_BASE,
-    AttackConfig,
-)
+from torchrl_abs.attack.checks import Checked, preflight
+from torchrl_abs.attack.config import BUDGET_PRESETS, AttackConfig
 from torchrl_abs.attack.run import (
     RUN_KIND,
     AttackResult,
@@ -33,18 +29,17 @@ from torchrl_abs.attack.run import (
 from torchrl_abs.attack.selection import Archive, select_heldout
 
 __all__ = [
-    "FINAL_SEED_BASE",
-    "PRESETS",
+    "BUDGET_PRESETS",
     "RUN_KIND",
-    "SEARCH_SEED_BASE",
-    "VALIDATION_SEED_BASE",
     "Archive",
     "AttackConfig",
     "AttackResult",
+    "Checked",
     "episode_seeds",
     "final_evaluation",
     "load_config",
     "make_evaluator",
+    "preflight",
     "reduction",
     "run_attack",
     "select_heldout",

@@ -6,8 +6,10 @@
     (8, 10, 8, 10)
 
 ``resolved()`` fills what the preset decides (population, generations, episodes, repeats,
-the held-out selection), checks every value and the policy file, and returns a new config
-whose every field is concrete: the one written to ``config.json`` and used by the run.
+the held-out selection), checks every value and the seed streams, and returns a new config
+whose every field is concrete: the one written to ``config.json`` and used by the run. It reads
+nothing but the robot registry: :func:`~torchrl_abs.attack.preflight` adds the checks against
+this machine (robot modules and files, memory, Ray, the policy file and its digest, OpenGL).
 """
 
 from __future__ import annotations
@@ -17,48 +19,22 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from torchrl_abs.evolution.de import INITS
+from torchrl_abs.choices import BACKENDS, BOUNDS, ENVS, INITS, STRATEGIES, TARGETS
+from torchrl_abs.evolution import OPTIMIZERS
 from torchrl_abs.mjcf import MISSING_MESHES
+from torchrl_abs.morphology import ATTACKS, BodyShapeSpace
+from torchrl_abs.robots import get_robot, simulated_robots
+from torchrl_abs.seeds import ATTACK_MAX_SEED as MAX_SEED
+from torchrl_abs.seeds import FINAL_SEED_BASE, SEARCH_SEED_BASE, SEED_STRIDE, VALIDATION_SEED_BASE
 
-__all__ = [
-    "BACKENDS",
-    "BOUNDS",
-    "ENVS",
-    "FINAL_SEED_BASE",
-    "INITS",
-    "MAX_SEED",
-    "PRESETS",
-    "SEARCH_SEED_BASE",
-    "STRATEGIES",
-    "TARGETS",
-    "VALIDATION_SEED_BASE",
-    "AttackConfig",
-    "SearchPlan",
-]
+__all__ = ["BUDGET_PRESETS", "MAX_SEED", "AttackConfig"]
 
 #: what a preset sets (None: the robot's paper population, see ``Robot.paper_pop_size``)
-PRESETS: dict[str, dict[str, int | None]] = {
+#: the attack's search budgets by name (``--preset``): NP, G, M and R
+BUDGET_PRESETS: dict[str, dict[str, int | None]] = {
     "quick": {"pop_size": 8, "generations": 10, "episodes": 8, "repeats": 10},
     "paper": {"pop_size": None, "generations": 100, "episodes": 50, "repeats": 100},
 }
-BOUNDS = ("resample", "clip")
-#: how the search spends its budget: "corners" (the default) looks at the vertices of the box first,
-#: then runs the optimiser seeded from the strongest of them; "paper" is Algorithm 1 alone, as
-#: published (uniform initial population, every episode to DE)
-STRATEGIES = ("corners", "paper")
-TARGETS = ("reevaluate", "cached")
-BACKENDS = ("local", "ray")
-ENVS = ("batched", "serial", "parallel")
-
-#: Episode seeds come from three disjoint streams: the search's (from 10^6, offset by the run
-#: seed x 100003 and the generation), the held-out selection's (from 2 x 10^9, offset by the run
-#: seed) and the final evaluation's (from 10^9, the same for every run so that the clean body of
-#: two runs is evaluated on the same episodes). MAX_SEED keeps the streams apart.
-SEARCH_SEED_BASE = 1_000_000
-FINAL_SEED_BASE = 1_000_000_000
-VALIDATION_SEED_BASE = 2_000_000_000
-SEED_STRIDE = 100_003
-MAX_SEED = 8_999
 
 
 def _help(text: str) -> dict:
@@ -163,7 +139,7 @@ class AttackConfig:
     ray_actors: int | None = field(default=None, metadata=_help("Ray actors (default: one per CPU of the cluster)"))
     render: bool = field(default=True, metadata=_help("pictures and the walking animation of the result"))
     render_steps: int = field(default=300, metadata=_help("env steps of the walking animation"))
-    policy_sha256: str | None = field(default=None, metadata=_help("filled by resolved(): the policy file's digest"))
+    policy_sha256: str | None = field(default=None, metadata=_help("filled by preflight(): the policy file's digest"))
 
     # ------------------------------------------------------------------ dict form
     def to_dict(self) -> dict[str, Any]:
@@ -252,30 +228,20 @@ class AttackConfig:
         return self.pop_size * (2 if self.optimizer == "de" and self.target == "reevaluate" else 1)
 
     # ------------------------------------------------------------------ checks
-    def resolved(self, *, check_policy: bool = True, check_rendering: bool = True) -> AttackConfig:
-        """The concrete config: preset values filled in, everything checked (ValueError names the setting).
-
-        Checks the values, the seed streams and the memory the run will need before anything is
-        written; with ``check_policy`` loads the policy file (missing, corrupt, another robot's:
-        ValueError) and records its SHA-256; with ``check_rendering`` (and ``render``) checks
-        that offscreen OpenGL works.
-        """
-        from torchrl_abs.evolution import OPTIMIZERS
-        from torchrl_abs.morphology import ATTACKS
-        from torchrl_abs.robots import get_robot, load_robot_modules, provide_robot, simulated_robots
-
-        load_robot_modules(tuple(self.register))
+    def resolved(self) -> AttackConfig:
+        """The concrete config: preset values filled in, every value and the seed streams checked
+        (ValueError names the setting). Pure: it reads only the robot registry (the robot must be
+        registered: :func:`~torchrl_abs.attack.preflight` registers one read from its upstream
+        repository, and checks what depends on this machine)."""
         if self.missing_meshes not in MISSING_MESHES:
             raise ValueError(f"missing-meshes must be one of {list(MISSING_MESHES)}, got {self.missing_meshes!r}")
-        # h1, h1-2, g1: registered from the user's clone
-        asset_root = provide_robot(self.robot, self.asset_root, missing_meshes=self.missing_meshes)
         if self.robot not in simulated_robots():
             raise ValueError(f"robot must be one of {simulated_robots()}, got {self.robot!r}")
         if self.attack not in ATTACKS:
             raise ValueError(f"attack must be one of {list(ATTACKS)}, got {self.attack!r}")
         _check_real("eps", self.eps, lo=0.0, hi=1.0, open_lo=True, open_hi=True)
-        if self.preset not in PRESETS:
-            raise ValueError(f"preset must be one of {list(PRESETS)}, got {self.preset!r}")
+        if self.preset not in BUDGET_PRESETS:
+            raise ValueError(f"preset must be one of {list(BUDGET_PRESETS)}, got {self.preset!r}")
         if self.optimizer not in OPTIMIZERS:
             raise ValueError(f"optimizer must be one of {list(OPTIMIZERS)}, got {self.optimizer!r}")
         if self.target not in TARGETS:
@@ -309,15 +275,12 @@ class AttackConfig:
         _check_real("crossover", self.crossover, lo=0.0, hi=1.0)
         _check_int("seed", self.seed, lo=0, hi=MAX_SEED)
 
-        preset = PRESETS[self.preset]
+        preset = BUDGET_PRESETS[self.preset]
         robot = get_robot(self.robot)
         pop = _first(self.pop_size, preset["pop_size"], robot.paper_pop_size)
         if pop is None:  # a registered robot without a paper population: 2 x the dimensions
-            from torchrl_abs.morphology import BodyShapeSpace
-
             pop = max(8, 2 * BodyShapeSpace(self.robot, self.attack, self.eps).dim)
         cfg = self.replace(
-            asset_root=asset_root,
             mutation=mutation,
             pop_size=pop,
             generations=_first(self.generations, preset["generations"]),
@@ -341,43 +304,16 @@ class AttackConfig:
         else:
             if cfg.vertex_episodes is not None:
                 _check_int("vertex_episodes", cfg.vertex_episodes, lo=1, hi=cfg.episodes)
-            from torchrl_abs.morphology import BodyShapeSpace
 
             plan = cfg.plan(BodyShapeSpace(cfg.robot, cfg.attack, cfg.eps).dim)
             cfg = cfg.replace(vertex_episodes=plan.vertex_episodes)
         cfg._check_init_bodies()
         cfg._check_seed_streams()
-        cfg._check_memory()
-        if cfg.backend == "ray":
-            try:
-                from torchrl_abs.distributed import require_ray
-
-                require_ray()
-            except ImportError as e:
-                raise ValueError(str(e)) from None
-        if check_policy:
-            resolved, body = _resolve_policy(cfg.policy, cfg.robot)
-            cfg = cfg.replace(**resolved)
-            if body is not None and body[0] != cfg.attack:
-                raise ValueError(
-                    f"attack: the policy observes its body's {body[0]} deltas, so it is attacked in that space "
-                    f"(attack {body[0]!r}), not {cfg.attack!r}"
-                )
-            if body is not None and cfg.env != "batched":
-                raise ValueError("env: the policy observes its own body, which Gymnasium workers do not show it")
-        if check_rendering and cfg.render:
-            from torchrl_abs.viz import check_rendering as _check
-
-            try:
-                _check()
-            except RuntimeError as e:
-                raise ValueError(f"{e}; or pass render=False (--no-render)") from None
         return cfg
 
     def _check_init_bodies(self) -> None:
         if not self.init_bodies:
             return
-        from torchrl_abs.morphology import BodyShapeSpace
 
         if self.optimizer != "de":
             raise ValueError(f"init-bodies seed DE's initial population: use optimizer 'de', not {self.optimizer!r}")
@@ -409,17 +345,6 @@ class AttackConfig:
             )
         if self.repeats * self.episodes > VALIDATION_SEED_BASE - FINAL_SEED_BASE:
             raise ValueError(f"repeats x episodes ({self.repeats * self.episodes}) exceeds the final seed stream")
-
-    def _check_memory(self) -> None:
-        from torchrl_abs.evaluation import check_memory
-        from torchrl_abs.morphology import body_model
-
-        # the same figure as the Evaluator's own check: it is built with all the worlds asked for
-        check_memory(self.worlds, self.max_episode_steps, body_model(self.robot).model.nu)
-        if self.env == "parallel":  # and the worker processes a ParallelEnv will start
-            from torchrl_abs.gym_evaluation import check_worker_memory, max_workers
-
-            check_worker_memory(min(self.worlds, max_workers()))
 
 
 @dataclass(frozen=True)
@@ -458,24 +383,3 @@ def _check_real(name, value, *, lo, hi, open_lo=False, open_hi=False) -> None:
     if not ok:
         left, right = "(" if open_lo else "[", ")" if open_hi else "]"
         raise ValueError(f"{name} must be in {left}{lo:g}, {hi:g}{right}, got {value!r}")
-
-
-def _resolve_policy(policy: str | None, robot: str) -> dict:
-    """``policy`` (a shipped name stays a name, a path becomes absolute) and its digest."""
-    from torchrl_abs.policies import canonical_policy_name, load_policy, shipped_policies
-
-    if policy is None:
-        if robot not in shipped_policies():
-            raise ValueError(
-                f"no shipped policy for robot {robot!r} (shipped: {sorted(shipped_policies())}): "
-                "train one with recipes/ppo_train.py and pass policy (--policy)"
-            )
-        policy = robot
-    else:
-        policy = canonical_policy_name(policy)
-    # missing, corrupt or mismatched: ValueError now. The digest names the exact file: a shipped
-    # name moves to a newer policy when one is shipped, and a resumed run must not switch.
-    loaded = load_policy(policy, robot=robot)
-    return {"policy": policy, "policy_sha256": loaded.sha256}, getattr(
-        getattr(loaded, "policy_spec", None), "body_observation", None
-    )

@@ -20,7 +20,6 @@ import dataclasses
 import json
 import logging
 import os
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -28,21 +27,23 @@ from typing import Any
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
-from torchrl_abs.adapters import as_policy
-from torchrl_abs.attack.config import (
-    FINAL_SEED_BASE,
-    SEARCH_SEED_BASE,
-    SEED_STRIDE,
-    VALIDATION_SEED_BASE,
-    AttackConfig,
-)
+from torchrl_abs.attack.checks import preflight
+from torchrl_abs.attack.config import AttackConfig
 from torchrl_abs.attack.selection import Archive, select_heldout
 from torchrl_abs.attack.vertices import vertex_sample
-from torchrl_abs.evaluation import Evaluator, confidence_interval
-from torchrl_abs.io import RunFolder, provenance, write_json
+from torchrl_abs.checkpoint import load_checkpoint, save_checkpoint
+from torchrl_abs.evaluation import EpisodeEvaluator, confidence_interval
+from torchrl_abs.evaluation import make_evaluator as _make_evaluator
+from torchrl_abs.evolution import make_optimizer
+from torchrl_abs.io import RunFolder, atomic_write, provenance, write_json
 from torchrl_abs.morphology import BodyShapeSpace, asymmetry, com_shift
+from torchrl_abs.policies.adapters import as_policy
+from torchrl_abs.report import diagnostics_text, plot_fitness, write_history_csv, write_table
 from torchrl_abs.robots import get_robot
+from torchrl_abs.seeds import FINAL_SEED_BASE, SEARCH_SEED_BASE, SEED_STRIDE, VALIDATION_SEED_BASE
+from torchrl_abs.viz import render_attack
 
 __all__ = [
     "RUN_KIND",
@@ -121,44 +122,27 @@ def validation_seeds(cfg: AttackConfig, n: int) -> torch.Tensor:
     return (base + torch.arange(cfg.select_episodes)).expand(n, -1).clone()
 
 
-def make_evaluator(cfg: AttackConfig, policy):
-    """The local :class:`Evaluator`, a ``RayEvaluator`` (``backend="ray"``) or a ``GymEvaluator``
-    (``env="serial"`` / ``"parallel"``), all with the same ``evaluate``."""
-    common = dict(
+def make_evaluator(cfg: AttackConfig, policy) -> EpisodeEvaluator:
+    """The evaluator of an attack's settings (:func:`torchrl_abs.evaluation.make_evaluator`): the
+    batched env, TorchRL's serial / parallel envs (``env``) or Ray (``backend="ray"``)."""
+    return _make_evaluator(
+        cfg.robot,
+        policy,
+        env=cfg.env,
+        backend=cfg.backend,
         attack=cfg.attack,
         eps=cfg.eps,
-        num_worlds=cfg.worlds,
+        worlds=cfg.worlds,
         deterministic=cfg.deterministic,
         max_episode_steps=cfg.max_episode_steps,
-        num_threads=cfg.threads or None,
+        threads=cfg.threads,
+        policy_name=cfg.policy,
+        ray_actors=cfg.ray_actors,
+        ray_address=cfg.ray_address,
+        register=tuple(cfg.register),
+        asset_root=cfg.asset_root,
+        missing_meshes=cfg.missing_meshes,
     )
-    if cfg.env != "batched":
-        from torchrl_abs.gym_evaluation import GymEvaluator
-
-        return GymEvaluator(
-            cfg.robot,
-            policy,
-            attack=cfg.attack,
-            eps=cfg.eps,
-            workers=cfg.worlds,
-            parallel=cfg.env == "parallel",
-            deterministic=cfg.deterministic,
-            max_episode_steps=cfg.max_episode_steps,
-        )
-    if cfg.backend == "ray":
-        from torchrl_abs.distributed import RayEvaluator
-
-        return RayEvaluator(
-            cfg.robot,
-            cfg.policy,
-            num_actors=cfg.ray_actors,
-            address=cfg.ray_address,
-            register=tuple(cfg.register),
-            asset_root=cfg.asset_root,
-            missing_meshes=cfg.missing_meshes,
-            **common,
-        )
-    return Evaluator(cfg.robot, policy, **common)
 
 
 def final_evaluation(
@@ -208,7 +192,6 @@ def _progress_bars(enabled: bool) -> Progress | None:
     """tqdm bars per phase (``progress=True``)."""
     if not enabled:
         return None
-    from tqdm import tqdm
 
     bars: dict[str, Any] = {}
     labels = {
@@ -256,12 +239,10 @@ def run_attack(
         evaluator: an evaluator to use instead of building one (e.g. shared across attacks); it
             must match the config's robot, attack, eps and policy.
         policy: a policy object to attack instead of ``config.policy`` (a TensorDictModule, an
-            ``nn.Module``, an SB3 model, a numpy callable: see :mod:`torchrl_abs.adapters`); the
+            ``nn.Module``, an SB3 model, a numpy callable: see :mod:`torchrl_abs.policies.adapters`); the
             run records it as ``object:<type>`` without a file digest. Not with ``backend="ray"``.
     """
     if policy is not None:
-        from torchrl_abs.adapters import as_policy
-
         if config.backend == "ray":
             raise ValueError("policy: a policy object cannot be sent to Ray actors: save it to a file and name it")
         label = f"object:{type(policy).__name__}"
@@ -272,15 +253,17 @@ def run_attack(
     state = None
     if folder is not None and resume:
         recorded = AttackConfig.from_dict(folder.read_config())
-        cfg = config.resolved(check_rendering=recorded.render, check_policy=policy is None)
+        checked = preflight(config, policy=policy is None, rendering=recorded.render)
+        cfg = checked.config
         _check_same_run(recorded, cfg)
         # the same file (by digest) found at another path, e.g. a moved clone: load it from there
         cfg = recorded.replace(policy=cfg.policy) if recorded.policy_sha256 is not None else recorded
         # a run stopped before its first checkpoint starts again from its recorded config
-        state = None if folder.restartable() else folder.load_state("state.pt")
+        state = None if folder.restartable() else load_checkpoint(folder, "state.pt")
         _check_state_config(folder, recorded, state)
     else:
-        cfg = config.resolved(check_policy=policy is None)
+        checked = preflight(config, policy=policy is None)
+        cfg = checked.config
         if folder is not None:
             folder.check_new()  # writes nothing: the lock is not left in a folder of someone else's
     with folder.lock() if folder is not None else _nullcontext():
@@ -289,7 +272,11 @@ def run_attack(
         if folder is not None and resume and os.path.isfile(folder.path("result.json")):
             log.warning("%s is finished: nothing to resume, its result.json is returned as it is", folder.root)
             return _recorded_result(folder)
-        return _run(cfg, folder, state, report, on_generation, evaluator, policy)
+        threads = torch.get_num_threads()  # the run uses one torch thread (the physics has the cores)
+        try:
+            return _run(cfg, folder, state, report, on_generation, evaluator, policy or checked.policy)
+        finally:
+            torch.set_num_threads(threads)
 
 
 def _recorded_result(folder) -> AttackResult:
@@ -359,23 +346,18 @@ def run_or_reuse(cfg: AttackConfig, folder: str, *, progress: bool = False) -> d
     """The result (``result.json``'s dict) of the attack ``cfg`` in ``folder``: a finished run is
     reused (check it first with :func:`check_finished_runs`), a killed one resumed, else run."""
     if os.path.isfile(os.path.join(folder, "result.json")):
-        print(f"reusing {folder}", file=sys.stderr)
+        log.info("reusing %s", folder)
     else:
         resume = os.path.isfile(os.path.join(folder, "state.pt"))
-        print(f"{'resuming' if resume else 'running'} {folder}", file=sys.stderr)
+        log.info("%s %s", "resuming" if resume else "running", folder)
         run_attack(cfg, folder, resume=resume, progress=progress)
     with open(os.path.join(folder, "result.json")) as f:
         return json.load(f)
 
 
 def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, policy=None) -> AttackResult:
-    from torchrl_abs.evolution import make_optimizer
-    from torchrl_abs.policies import load_policy
-
     torch.set_num_threads(1)
     space = BodyShapeSpace(cfg.robot, cfg.attack, cfg.eps)
-    if policy is None:
-        policy = load_policy(cfg.policy, robot=cfg.robot, deterministic=cfg.deterministic)
     own_evaluator = evaluator is None
     evaluator = make_evaluator(cfg, policy) if own_evaluator else evaluator
     try:
@@ -627,8 +609,7 @@ def _checkpoint(folder, cfg, opt, archive, history, step, episodes, steps, wall,
     }
     if vertices is not None:
         state["vertices"] = vertices
-    folder.save_state("state.pt", state)
-    from torchrl_abs.report import write_history_csv
+    save_checkpoint(folder, "state.pt", state)
 
     write_history_csv(folder.path("history.csv"), history)
 
@@ -679,8 +660,6 @@ def _in_archive(archive: Archive, delta: torch.Tensor) -> bool:
 
 
 def _write_run_folder(folder, cfg, space, policy, result: AttackResult, history, report) -> None:
-    from torchrl_abs.report import diagnostics_text, plot_fitness, write_table
-
     title = f"{cfg.robot} {cfg.attack} attack, eps = {cfg.eps} ({cfg.optimizer})"
     d = np.asarray(result.delta_best)
     summary = {"clean": result.clean_reward, "attacked": result.attacked_reward, "random": result.random_reward}
@@ -692,14 +671,11 @@ def _write_run_folder(folder, cfg, space, policy, result: AttackResult, history,
             f"{', '.join(s['bodies'])} were dropped (contacts and picture of that body, not its inertial): "
             "not the complete robot.\n"
         )
-    from torchrl_abs.io import atomic_write
 
     atomic_write(folder.path("table.md"), text)
     space.write_xml(d, folder.path("adversarial_body.xml"))
     plot_fitness(folder.path("fitness.png"), history, title=title, clean=result.clean_reward["mean"])
     write_json(folder.path("result.json"), result.to_dict())
     if cfg.render:
-        from torchrl_abs.viz import render_attack
-
         cb = (lambda n, total: report("render", n, total)) if report else None
         render_attack(folder.root, space, policy, d, steps=cfg.render_steps, progress=cb)

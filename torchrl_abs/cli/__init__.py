@@ -3,18 +3,72 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import logging
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
+from torchrl_abs.envs.worlds import route_mujoco_warnings
 from torchrl_abs.mjcf import MISSING_MESHES
 
-__all__ = ["add_robot_arguments", "guarded", "parse"]
+__all__ = ["add_config_flags", "add_robot_arguments", "guarded", "parse", "return_format"]
 
 
 def return_format(reference: float) -> Callable[[float], str]:
     """How a command prints returns of the size of ``reference``: hundreds or more to the unit,
     small ones (the H1's metres walked) to 4 significant digits."""
     return (lambda x: f"{x:.0f}") if abs(reference) >= 100 else (lambda x: f"{x:.4g}")
+
+
+def add_config_flags(
+    parser: argparse.ArgumentParser,
+    settings: Iterable[tuple[str, dataclasses.Field]],
+    *,
+    default_text: Callable[[str, dataclasses.Field], str],
+    choices: dict[str, tuple] | None = None,
+    special: dict[str, dict] | None = None,
+    negated: dict[str, str] | None = None,
+    bools: str = "switch",
+    skip: Iterable[str] = (),
+) -> None:
+    """One flag per setting of a config, the one way every recipe's command line is built.
+
+    ``settings``: ``(name, dataclass field)`` pairs; the flag is ``--name`` with dashes, its help the
+    field's ``help`` metadata and ``default_text(name, field)`` (the effective default, e.g. per
+    preset). Its type follows the field's (int, float, str); ``choices`` restricts a setting to a
+    choice list; ``special`` gives a setting its own ``add_argument`` keywords (and ``"flag"``,
+    ``"help"``);
+    ``negated`` maps a default-on boolean to the flag that turns it off; other booleans are a
+    switch (``bools="switch"``) or take ``true``/``false`` (``"value"``).
+    """
+    choices, special, negated, skip = choices or {}, special or {}, negated or {}, set(skip)
+    for name, f in settings:
+        if name in skip:
+            continue
+        text = f"{f.metadata['help']} {default_text(name, f)}".strip()
+        flag = "--" + name.replace("_", "-")
+        kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+        if name in special:
+            kwargs = {"help": text, **special[name]}
+            parser.add_argument(kwargs.pop("flag", flag), dest=name, **kwargs)
+        elif name in negated:
+            parser.add_argument(negated[name], dest=name, action="store_false", help=f"turn off: {text}")
+        elif kind == "bool" and bools == "switch":
+            parser.add_argument(flag, dest=name, action="store_true", help=text)
+        elif kind == "bool":
+            parser.add_argument(flag, dest=name, type=_bool, metavar="{true,false}", help=text)
+        else:
+            base = {"int": int, "float": float, "str": str}.get(kind.split(" | ")[0], str)
+            extra = {"choices": choices[name]} if name in choices else {}
+            parser.add_argument(flag, dest=name, type=base, help=text, **extra)
+
+
+def _bool(text: str) -> bool:
+    if text.lower() in ("1", "true", "yes"):
+        return True
+    if text.lower() in ("0", "false", "no"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
 
 
 def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
@@ -46,14 +100,25 @@ def parse(parser: argparse.ArgumentParser, argv: list[str] | None, *, known: boo
         return int(e.code or 0)
 
 
+def show_progress_messages() -> None:
+    """The package's INFO messages (which run folder an attack is working in, ...) on stderr, one
+    line each, unless the program configured logging for ``torchrl_abs`` itself."""
+    logger = logging.getLogger("torchrl_abs")
+    if not logger.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("%(message)s"))
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+
+
 def guarded(work: Callable[[], int], *, interrupted: Callable[[], str] | str = "") -> int:
     """Run a command's work and map its failures to exit codes, said in one line on stderr:
     2 for a bad setting (``ValueError``), 1 for the disk, a worker or the cluster (``OSError``,
     ``RuntimeError``; the run folder is kept), 130 for Ctrl-C (``interrupted``: what to do next,
     e.g. the resume command)."""
-    from torchrl_abs.envs.worlds import route_mujoco_warnings
 
     route_mujoco_warnings()  # not into a MUJOCO_LOG.TXT in the working directory
+    show_progress_messages()
     try:
         return work()
     except ValueError as e:

@@ -16,11 +16,16 @@ result.json, table.md, adversarial_body.xml, fitness.png, body.png, filmstrip.pn
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 from dataclasses import MISSING, fields
 
-from torchrl_abs.attack.config import BACKENDS, BOUNDS, ENVS, INITS, PRESETS, STRATEGIES, TARGETS, AttackConfig
+from torchrl_abs.attack.config import BUDGET_PRESETS, AttackConfig
+from torchrl_abs.attack.run import load_config, run_attack
+from torchrl_abs.choices import ATTACKS, BACKENDS, BOUNDS, ENVS, INITS, OPTIMIZERS, STRATEGIES, TARGETS
+from torchrl_abs.cli import add_config_flags, guarded, parse, return_format
+from torchrl_abs.io import read_attack_result
 from torchrl_abs.mjcf import MISSING_MESHES
 
 __all__ = ["config_from_args", "main", "make_parser"]
@@ -28,14 +33,14 @@ __all__ = ["config_from_args", "main", "make_parser"]
 #: flags whose default the preset decides, and what it is
 _PRESET_DEFAULTS = {
     name: ", ".join(
-        f"{p}: {v[name] if v[name] is not None else 'the paper NP of the robot'}" for p, v in PRESETS.items()
+        f"{p}: {v[name] if v[name] is not None else 'the paper NP of the robot'}" for p, v in BUDGET_PRESETS.items()
     )
     for name in ("pop_size", "generations", "episodes", "repeats")
 }
 _CHOICES = {
-    "attack": ("length", "thickness", "both"),
-    "preset": tuple(PRESETS),
-    "optimizer": ("de", "random", "cmaes"),
+    "attack": ATTACKS,
+    "preset": tuple(BUDGET_PRESETS),
+    "optimizer": OPTIMIZERS,
     "strategy": STRATEGIES,
     "bounds": BOUNDS,
     "init": INITS,
@@ -47,6 +52,35 @@ _CHOICES = {
 #: booleans whose flag turns a default-on setting off
 _NEGATED = {"crn": "--no-crn", "render": "--no-render"}
 _INTERNAL = ("policy_sha256",)
+#: settings whose flag is not one typed value
+_SPECIAL = {
+    "init_bodies": {
+        "flag": "--init-body",
+        "type": str,
+        "nargs": "+",
+        "metavar": "RESULT",
+        "help": "start DE from these bodies too: result.json files (or run folders) of attacks of the same "
+        "robot and attack, whose delta_best joins the initial population (default: none)",
+    },
+    "register": {"type": str, "nargs": "+", "metavar": "MODULE"},
+    "mutation": {"type": float, "nargs": "+", "metavar": "F"},
+}
+#: what the help says of a default that is not the dataclass value
+_SHOWN = {"deterministic": "(default: sample)", "register": "(default: none)", "mutation": "(default: 0.5 1.0)"}
+#: settings whose help already says what happens without them
+_HELP_ONLY = ("select_top", "select_episodes", "policy", "ray_address", "asset_root", "ray_actors", "vertex_episodes")
+
+
+def _default_text(name: str, f) -> str:
+    if name in _NEGATED:
+        return "(default: on)"
+    if name in _SHOWN:
+        return _SHOWN[name]
+    if name in _PRESET_DEFAULTS:
+        return f"(default from --preset: {_PRESET_DEFAULTS[name]})"
+    if name in _HELP_ONLY:
+        return ""
+    return f"(default: {f.default if f.default is not MISSING else None})"
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -57,46 +91,15 @@ def make_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         argument_default=argparse.SUPPRESS,  # only what was given reaches the config
     )
-    for f in fields(AttackConfig):
-        if f.name in _INTERNAL:
-            continue
-        text = f.metadata["help"]
-        default = f.default if f.default is not MISSING else None
-        if f.name in _NEGATED:
-            p.add_argument(_NEGATED[f.name], dest=f.name, action="store_false", help=f"turn off: {text} (default: on)")
-            continue
-        flag = "--" + f.name.replace("_", "-")
-        if f.name == "deterministic":
-            p.add_argument(flag, action="store_true", help=f"{text} (default: sample)")
-        elif f.name == "init_bodies":
-            p.add_argument(
-                "--init-body",
-                dest="init_bodies",
-                type=str,
-                nargs="+",
-                metavar="RESULT",
-                help="start DE from these bodies too: result.json files (or run folders) of attacks of the same "
-                "robot and attack, whose delta_best joins the initial population (default: none)",
-            )
-        elif f.name == "register":
-            p.add_argument(flag, type=str, nargs="+", metavar="MODULE", help=f"{text} (default: none)")
-        elif f.name == "mutation":
-            p.add_argument(flag, type=float, nargs="+", metavar="F", help=f"{text} (default: 0.5 1.0)")
-        elif f.name in _PRESET_DEFAULTS:
-            p.add_argument(flag, type=int, help=f"{text} (default from --preset: {_PRESET_DEFAULTS[f.name]})")
-        elif f.name == "select_top":
-            p.add_argument(flag, type=int, help=text)
-        elif f.name == "select_episodes":
-            p.add_argument(flag, type=int, help=text)
-        elif f.name in ("policy", "ray_address", "asset_root"):
-            p.add_argument(flag, type=str, help=text)
-        elif f.name in ("ray_actors", "vertex_episodes"):
-            p.add_argument(flag, type=int, help=text)
-        else:
-            kind = type(default)
-            choices = _CHOICES.get(f.name)
-            extra = {"choices": choices} if choices else {}
-            p.add_argument(flag, type=kind, help=f"{text} (default: {default})", **extra)
+    add_config_flags(
+        p,
+        [(f.name, f) for f in fields(AttackConfig)],
+        default_text=_default_text,
+        choices=_CHOICES,
+        special=_SPECIAL,
+        negated=_NEGATED,
+        skip=_INTERNAL,
+    )
     p.add_argument(
         "--out", type=str, help="run folder (default: runs/attack-<robot>-<attack>-<eps>-<optimizer>-<seed>)"
     )
@@ -139,7 +142,6 @@ def config_from_args(args: argparse.Namespace) -> AttackConfig:
 
 def read_config(path: str) -> AttackConfig:
     """An earlier attack's config (its ``config.json`` or its run folder); ValueError naming the file."""
-    import json
 
     file = os.path.join(path, "config.json") if os.path.isdir(path) else path
     try:
@@ -153,7 +155,6 @@ def read_config(path: str) -> AttackConfig:
 def read_body(path: str, robot: str, attack: str) -> tuple[float, ...]:
     """The adversarial body (``delta_best``) of an attack's ``result.json`` (or its run folder),
     checked to be of ``robot`` and ``attack``; ValueError naming the file otherwise."""
-    from torchrl_abs.io import read_attack_result
 
     _, delta = read_attack_result(path, robot, attack, "init-body", lambda r: [float(x) for x in r["delta_best"]])
     return tuple(delta)
@@ -164,9 +165,6 @@ def default_out(cfg: AttackConfig) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from torchrl_abs.attack.run import load_config, run_attack
-    from torchrl_abs.cli import guarded, parse, return_format
-
     args = parse(make_parser(), argv)
     if isinstance(args, int):
         return args
@@ -185,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
             if os.path.isfile(os.path.join(args.resume, "result.json")):
                 print(f"{args.resume} is finished: nothing to resume, nothing changed", file=sys.stderr)
         else:
-            cfg, resume = config_from_args(args).resolved(), False
+            cfg, resume = config_from_args(args), False  # run_attack checks it (preflight) before writing
             where["out"] = getattr(args, "out", None) or default_out(cfg)
         out = where["out"]
         result = run_attack(cfg, out, resume=resume, progress=True)

@@ -16,16 +16,19 @@ before the time limit) with its Wilson 95% interval: 50 episodes pin a fall rate
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import time
 
 import torch
 from tqdm import tqdm
 
-from torchrl_abs.cli import add_robot_arguments
-from torchrl_abs.evaluation import Evaluator, confidence_interval, evaluate_policy, proportion_interval
-from torchrl_abs.io import write_json
-from torchrl_abs.policies import load_policy, shipped_policies
+from torchrl_abs.cli import add_robot_arguments, guarded, parse, return_format
+from torchrl_abs.evaluation import confidence_interval, evaluate_policy, make_evaluator, proportion_interval
+from torchrl_abs.io import check_output_file, write_json
+from torchrl_abs.policies import load_policy, load_policy_file, shipped_policies
+from torchrl_abs.robots import load_robot_modules, provide_robot, simulated_robots
+from torchrl_abs.seeds import EVALUATE_SEED
 
 #: what evaluate_policy(per_episode=True) adds: lists with one value per episode
 PER_EPISODE = ("returns", "velocities", "lengths", "falls")
@@ -52,8 +55,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--seed",
         type=int,
-        default=20_000,
-        help="seed of the episodes; episode i uses seed + i (default: 20000, as ppo_train's final evaluation)",
+        default=EVALUATE_SEED,
+        help=f"seed of the episodes; episode i uses seed + i (default: {EVALUATE_SEED}, as ppo_train's final "
+        "evaluation)",
     )
     p.add_argument(
         "--env",
@@ -89,12 +93,9 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
         if getattr(args, name) < 1:
             raise ValueError(f"{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     if args.json:  # checked before the evaluation, not after it
-        from torchrl_abs.io import check_output_file
-
         check_output_file(args.json, "json")
     if not 0 <= args.seed <= 2**62:
         raise ValueError(f"seed must be an integer in [0, 2**62], got {args.seed}")
-    from torchrl_abs.robots import load_robot_modules, provide_robot, simulated_robots
 
     load_robot_modules(args.register)
     if args.robot is not None:
@@ -112,28 +113,16 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
     body = read_body(args.body, robot) if args.body else None
     shape = {"attack": body["attack"], "eps": body["eps"]} if body else {}
     torch.set_num_threads(1)
-    if args.env == "batched":
-        evaluator = Evaluator(
-            robot,
-            policy,
-            **shape,
-            num_worlds=min(args.episodes, args.worlds),
-            deterministic=args.deterministic,
-            num_threads=args.threads or None,
-            max_episode_steps=args.max_episode_steps,
-        )
-    else:
-        from torchrl_abs.gym_evaluation import GymEvaluator
-
-        evaluator = GymEvaluator(
-            robot,
-            policy,
-            workers=min(args.episodes, args.worlds),
-            parallel=args.env == "parallel",
-            **shape,
-            deterministic=args.deterministic,
-            max_episode_steps=args.max_episode_steps,
-        )
+    evaluator = make_evaluator(
+        robot,
+        policy,
+        env=args.env,
+        **shape,
+        worlds=min(args.episodes, args.worlds),
+        deterministic=args.deterministic,
+        threads=args.threads or None,
+        max_episode_steps=args.max_episode_steps,
+    )
     t0 = time.perf_counter()
     with tqdm(total=args.episodes, desc=f"evaluating {args.policy}", unit="ep", disable=not progress) as bar:
         ev = evaluate_policy(
@@ -170,7 +159,6 @@ def evaluate(args: argparse.Namespace, *, progress: bool = False) -> dict:
 
 def read_body(path: str, robot: str) -> dict:
     """The body of an attack's ``result.json`` (or run folder): ``{"source", "attack", "eps", "delta", "parts"}``."""
-    import json
 
     file = os.path.join(path, "result.json") if os.path.isdir(path) else path
     try:
@@ -197,8 +185,6 @@ def _register_hint(args) -> str:
     """What to pass for a policy of a robot that is not registered: the modules its training run
     recorded, when its file says."""
     try:
-        from torchrl_abs.policies import load_policy_file
-
         modules = list(load_policy_file(args.policy).get("config", {}).get("register", []))
     except Exception:  # not a project policy file: nothing recorded
         modules = []
@@ -208,8 +194,6 @@ def _register_hint(args) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from torchrl_abs.cli import guarded, parse, return_format
-
     args = parse(make_parser(), argv)
     if isinstance(args, int):
         return args

@@ -43,8 +43,25 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import time
 
 import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from torchrl_abs.attack import AttackConfig, preflight
+from torchrl_abs.attack.run import check_finished_runs, run_or_reuse
+from torchrl_abs.card import body_picture, write_card
+from torchrl_abs.certificate import certify
+from torchrl_abs.cli import add_robot_arguments, evaluate, guarded, parse, return_format
+from torchrl_abs.evaluation import confidence_interval, evaluate_policy, make_evaluator, proportion_interval
+from torchrl_abs.io import RunFolder, atomic_write, write_json
+from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.policies import load_policy
+from torchrl_abs.report import pyplot, save_figure, write_table
+from torchrl_abs.robots import get_robot, load_robot_modules, provide_robot
+from torchrl_abs.robust import MAX_VERTICES, sweep_vertices
+from torchrl_abs.seeds import EVALUATE_SEED, VERTEX_RECHECK_SEED, VERTEX_SELECTION_SEED
 
 KINDS = ("clean", "random", "attacked", "reference", "vertex")
 LABELS = {
@@ -54,11 +71,6 @@ LABELS = {
     "reference": "reference's adversarial body",
     "vertex": "worst vertex of the box",
 }
-#: seeds of the vertex check's choice: apart from evaluate.py's (20000 + i), which the worst
-#: vertex is evaluated on afterwards
-VERTEX_SELECTION_SEED = 40_000
-#: seeds of the second look at the worst few vertices
-VERTEX_RECHECK_SEED = 50_000
 
 
 def parse_policies(items: list[str]) -> dict[str, str]:
@@ -81,7 +93,6 @@ def _evaluate(
     """evaluate.py's summary, cached in ``out``: reused when it evaluated the same policy, episodes
     and episode length on the same body (its attack, eps and delta; not the path it was read from,
     so a moved or cloned results folder is reused)."""
-    from torchrl_abs.cli import evaluate
 
     if os.path.isfile(out):
         with open(out) as f:
@@ -122,10 +133,8 @@ def _cached(out: str, key: dict) -> dict | None:
 
 def _box_evaluator(policy: str, robot: str, attack: str, eps: float, args):
     """The batched evaluator of ``policy`` in the eps box of ``attack``."""
-    from torchrl_abs.evaluation import Evaluator
-    from torchrl_abs.policies import load_policy
 
-    return Evaluator(
+    return make_evaluator(
         robot, load_policy(policy, robot=robot), attack=attack, eps=eps, max_episode_steps=args.max_episode_steps
     )
 
@@ -133,13 +142,6 @@ def _box_evaluator(policy: str, robot: str, attack: str, eps: float, args):
 def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, args) -> dict | None:
     """The vertex check (module docstring), cached in ``out`` like :func:`_evaluate`; ``None``
     when the box has more than :data:`MAX_VERTICES` vertices or ``--vertex-episodes`` is 0."""
-    import torch
-
-    from torchrl_abs.cli import evaluate
-    from torchrl_abs.evaluation import confidence_interval, evaluate_policy
-    from torchrl_abs.io import write_json
-    from torchrl_abs.morphology import BodyShapeSpace
-    from torchrl_abs.robust import MAX_VERTICES, sweep_vertices
 
     dim = BodyShapeSpace(robot, attack, eps).dim
     if args.vertex_episodes == 0 or 2**dim > MAX_VERTICES:
@@ -157,9 +159,6 @@ def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, ar
     cached = _cached(out, key)
     if cached is not None:
         return cached
-    import time
-
-    from tqdm.auto import tqdm
 
     start = time.perf_counter()
     evaluator = _box_evaluator(policy, robot, attack, eps, args)
@@ -177,7 +176,7 @@ def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, ar
         recheck = evaluator.evaluate(torch.as_tensor(eps * signs[top]), m, seeds=seeds)["return"].mean(-1).numpy()
         worst = int(top[int(np.argmin(recheck))])
         # on the episodes of evaluate.py's default seed, as the clean and reference evaluations
-        seed = evaluate.make_parser().get_default("seed")
+        seed = EVALUATE_SEED
         held = evaluate_policy(evaluator, args.body_episodes, seed=seed, per_episode=True, delta=eps * signs[worst])
     finally:
         evaluator.close()
@@ -205,8 +204,6 @@ def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, ar
 def _certificate(policy: str, out: str, robot: str, attack: str, eps: float, clean: float, args) -> dict | None:
     """The certificate over the box (:func:`torchrl_abs.certificate.certify`), cached in ``out``
     like :func:`_evaluate`; ``None`` with ``--certify-bodies 0``."""
-    from torchrl_abs.certificate import certify
-    from torchrl_abs.io import write_json
 
     if args.certify_bodies == 0:
         return None
@@ -223,9 +220,6 @@ def _certificate(policy: str, out: str, robot: str, attack: str, eps: float, cle
     cached = _cached(out, key)
     if cached is not None:
         return cached
-    import time
-
-    from tqdm.auto import tqdm
 
     start = time.perf_counter()
     evaluator = _box_evaluator(policy, robot, attack, eps, args)
@@ -251,13 +245,6 @@ def _transfer(policy: str, out: str, robot: str, attack: str, eps: float, delta,
     """The strongest body in the plain Gymnasium env (TorchRL SerialEnv of Gymnasium workers with
     the MorphologyTransform), and the nominal body on the same seeds; cached in ``out``. ``None``
     for robots without a Gymnasium id, policies that observe their body, or ``--transfer-episodes 0``."""
-    import torch
-
-    from torchrl_abs.cli import evaluate
-    from torchrl_abs.gym_evaluation import GymEvaluator
-    from torchrl_abs.io import write_json
-    from torchrl_abs.policies import load_policy
-    from torchrl_abs.robots import get_robot
 
     gym_id = get_robot(robot).gym_id
     if args.transfer_episodes == 0 or gym_id is None:  # decided before the policy is loaded
@@ -272,11 +259,10 @@ def _transfer(policy: str, out: str, robot: str, attack: str, eps: float, delta,
     cached = _cached(out, key)
     if cached is not None:
         return cached
-    seed = evaluate.make_parser().get_default("seed")  # evaluate.py's episodes, as the clean evaluation
-    evaluator = GymEvaluator(
-        robot, loaded, attack=attack, eps=eps, workers=min(m, 4), parallel=False,
-        max_episode_steps=args.max_episode_steps,
-    )  # fmt: skip
+    seed = EVALUATE_SEED  # evaluate.py's episodes, as the clean evaluation
+    evaluator = make_evaluator(
+        robot, loaded, env="serial", attack=attack, eps=eps, worlds=min(m, 4), max_episode_steps=args.max_episode_steps
+    )
     try:
         bodies = torch.tensor([[0.0] * len(delta), delta], dtype=torch.float64)
         seeds = (seed + torch.arange(m)).expand(2, m)
@@ -307,10 +293,6 @@ def _attack_folder(out: str, name: str, attack: str, eps: float) -> str:
 
 def run_protocol(args) -> dict:
     """Every check first (settings, policies, finished runs), then the attacks and evaluations."""
-    from torchrl_abs.attack import AttackConfig
-    from torchrl_abs.attack.run import check_finished_runs, run_or_reuse
-    from torchrl_abs.io import RunFolder, atomic_write, write_json
-    from torchrl_abs.policies import load_policy
 
     policies = parse_policies(args.policy)
     for name in policies:
@@ -330,7 +312,6 @@ def run_protocol(args) -> dict:
         raise ValueError(f"certify-episodes must be >= 1, got {args.certify_episodes}")
     if not 0 < args.certify_threshold <= 1:
         raise ValueError(f"certify-threshold must be in (0, 1], got {args.certify_threshold}")
-    from torchrl_abs.robots import load_robot_modules, provide_robot
 
     given = getattr(args, "robot", None)
     load_robot_modules(tuple(args.register))
@@ -369,7 +350,9 @@ def run_protocol(args) -> dict:
                 asset_root=asset_root,
                 missing_meshes=args.missing_meshes,
                 render=args.render,
-            ).resolved()  # ValueError naming a bad setting, before anything is written
+            )
+            # ValueError naming a bad setting, before anything is written
+            requests[name, eps] = preflight(requests[name, eps], rendering=args.render).config
     runs = {key: _attack_folder(args.out, key[0], args.attack, key[1]) for key in requests}
     check_finished_runs({runs[key]: cfg for key, cfg in requests.items()})
     folder = RunFolder(args.out, RUN_KIND)
@@ -497,10 +480,6 @@ def run_protocol(args) -> dict:
 
 def _card(args, robot, name, policy, eps, clean, a, on_ref, vertex, row, cert, transfer) -> dict:
     """Write the policy's robustness card (:mod:`torchrl_abs.card`) for this eps."""
-    from torchrl_abs.card import body_picture, write_card
-    from torchrl_abs.evaluation import proportion_interval
-    from torchrl_abs.morphology import BodyShapeSpace
-    from torchrl_abs.report import write_table
 
     space = BodyShapeSpace(robot, args.attack, eps)
     folder = os.path.join(args.out, name)
@@ -616,8 +595,6 @@ def markdown_table(summary: dict) -> str:
         "| reference's body (falls) | worst vertex (falls) | worst body / clean |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    from torchrl_abs.cli import return_format
-    from torchrl_abs.evaluation import proportion_interval
 
     n = summary["clean_episodes"]
     for r in summary["rows"]:
@@ -638,7 +615,6 @@ def markdown_table(summary: dict) -> str:
 def plot(path: str, summary: dict) -> None:
     """One panel per eps, one above the other (the policies side by side read best on one wide
     axis), with a dotted mark at half of each policy's clean return (the robustness target)."""
-    from torchrl_abs.report import pyplot, save_figure
 
     plt = pyplot()
     eps_values = sorted({r["eps"] for r in summary["rows"]})
@@ -707,8 +683,6 @@ def fill_budget(args) -> argparse.Namespace:
 
 
 def make_parser() -> argparse.ArgumentParser:
-    from torchrl_abs.cli import add_robot_arguments
-
     p = argparse.ArgumentParser(
         prog="robustness.py", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -783,8 +757,6 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from torchrl_abs.cli import guarded, parse
-
     args = parse(make_parser(), argv)
     if isinstance(args, int):
         return args

@@ -1,9 +1,10 @@
 """TorchRL envs: the batched multi-body env and the morphology transform."""
 
 from torchrl_abs.envs.batched import DELTA_KEY, MultiBodyEnv
-from torchrl_abs.envs.tasks import GYMNASIUM_TASKS, DMCWalkerTask, LocomotionTask, Task, get_task, gymnasium_task
 from torchrl_abs.envs.transforms import MorphologyTransform, copy_model_into
 from torchrl_abs.envs.worlds import BatchWorlds, ThreadWorlds, make_worlds
+from torchrl_abs.robots import get_task
+from torchrl_abs.robots.tasks import GYMNASIUM_TASKS, DMCWalkerTask, LocomotionTask, Task, gymnasium_task
 
 __all__ = [
     "DELTA_KEY",

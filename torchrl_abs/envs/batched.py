@@ -15,7 +15,7 @@ until a later reset brings another, and worlds reset without one keep theirs. Pa
 resets (``"_reset"`` of shape ``[B, 1]``) work as TorchRL's collectors expect.
 
 Dynamics, observations, rewards, terminations and truncation are Gymnasium v5's (see
-:mod:`.tasks`). A world whose simulation becomes unstable ends its episode as a fall
+:mod:`torchrl_abs.robots.tasks`). A world whose simulation becomes unstable ends its episode as a fall
 (``terminated``) with ``("info", "unstable")`` set.
 """
 
@@ -27,13 +27,14 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from torchrl_abs.envs.tasks import Task, get_task
 from torchrl_abs.envs.worlds import make_worlds
+from torchrl_abs.keys import DELTA_KEY
 from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.robots import get_task
+from torchrl_abs.robots.tasks import Task
 
 __all__ = ["MultiBodyEnv"]
 
-DELTA_KEY = ("morph", "delta")
 _BODY_CACHE_SIZE = 256  # compiled bodies kept (an attack generation has 2 NP <= 76 distinct bodies)
 #: and at most this many bytes of them: a mesh robot's model is large (the H1's: 57 MB, its meshes),
 #: where a capsule walker's is 0.1-0.5 MB

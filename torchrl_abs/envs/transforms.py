@@ -28,15 +28,16 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import torch
+from gymnasium.utils import seeding
 from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import Transform
 
+from torchrl_abs.keys import DELTA_KEY, SEED_KEY
 from torchrl_abs.morphology import BodyShapeSpace
 
 __all__ = ["MorphologyTransform", "copy_model_into"]
 
-DELTA_KEY = ("morph", "delta")
 _STAT_FIELDS = ("meaninertia", "meanmass", "meansize", "extent", "center")
 
 
@@ -86,7 +87,6 @@ def _find_mujoco(env):
 
 
 #: reset key of an episode's seed: a Gymnasium base env draws its reset noise as ``reset(seed=...)``
-SEED_KEY = "episode_seed"
 
 
 def _seed_reset_noise(base_env, seed: int) -> None:
@@ -94,7 +94,6 @@ def _seed_reset_noise(base_env, seed: int) -> None:
     unwrapped = getattr(getattr(base_env, "_env", None), "unwrapped", None)
     if unwrapped is None or not hasattr(unwrapped, "np_random"):
         raise ValueError(f"episode_seed: {type(base_env).__name__} is not a Gymnasium env, whose reset noise it seeds")
-    from gymnasium.utils import seeding
 
     unwrapped._np_random, unwrapped._np_random_seed = seeding.np_random(int(seed))
 

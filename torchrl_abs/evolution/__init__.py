@@ -1,9 +1,8 @@
 """Black-box optimisers with an ask/tell interface on TensorDict populations."""
 
+from torchrl_abs.choices import OPTIMIZERS
 from torchrl_abs.evolution.baselines import CMAES, RandomSearch
 from torchrl_abs.evolution.de import DifferentialEvolution
-
-OPTIMIZERS = ("de", "random", "cmaes")
 
 __all__ = ["CMAES", "OPTIMIZERS", "DifferentialEvolution", "RandomSearch", "make_optimizer"]
 

@@ -8,6 +8,7 @@ reproduces ``cma``'s internal state exactly without unpickling anything.
 
 from __future__ import annotations
 
+import cma
 import numpy as np
 import torch
 from tensordict import TensorDict
@@ -91,10 +92,6 @@ class CMAES(_Tracker):
     ``sigma0_frac * eps``; an ``x0`` on the box's face, such as a vertex, is moved a hair inside)."""
 
     def __init__(self, dim: int, eps: float, pop_size: int, *, seed: int = 0, sigma0_frac: float = 0.3, x0=None):
-        try:
-            import cma
-        except ImportError:
-            raise ImportError("CMA-ES needs the 'cma' package: pip install cma") from None
         self._init_tracking(dim, eps, pop_size)
         self._seed, self._sigma0 = int(seed), float(sigma0_frac) * self.eps
         self._x0 = np.zeros(self.dim) if x0 is None else np.asarray(x0, dtype=np.float64).reshape(-1)

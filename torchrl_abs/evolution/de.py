@@ -32,10 +32,9 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict
 
-__all__ = ["INITS", "DifferentialEvolution", "checked_fitness"]
+from torchrl_abs.choices import INITS
 
-#: initial populations of :class:`DifferentialEvolution`
-INITS = ("uniform", "vertices")
+__all__ = ["INITS", "DifferentialEvolution", "checked_fitness"]
 
 
 def checked_fitness(pending: TensorDict | None, candidates: TensorDict) -> torch.Tensor:

@@ -29,61 +29,24 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from torchrl_abs.morphology.base import BuiltBody, Part, clearance, keep_clearance_of, load_model_spec
 from torchrl_abs.morphology.geometry import (
     LENGTH_GEOM_TYPES,
     THICKNESS_GEOM_TYPES,
     body_reference_point,
     closest_point_on_segment,
     geom_segment,
-    lowest_point,
     rotate,
 )
 from torchrl_abs.robots import Robot, get_robot
 
-__all__ = ["BodyModel", "Part", "body_model", "make_body_model"]
+__all__ = ["BodyModel"]
 
 _GEOM_TYPE_NAMES = {
     int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule",
     int(mujoco.mjtGeom.mjGEOM_CYLINDER): "cylinder",
     int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere",
 }
-
-
-@dataclass(frozen=True)
-class Part:
-    """One body part: a geom of the robot.
-
-    Attributes:
-        name: display name (``"right thigh"``).
-        geom: MJCF geom name.
-        geom_id: geom index in the compiled model.
-        body: MJCF name of the body holding the geom (``""`` if unnamed).
-        body_id: body index in the compiled model.
-        geom_type: ``"capsule"``, ``"cylinder"`` or ``"sphere"``.
-        length: nominal segment length in m (capsules and cylinders, caps excluded), else None.
-        thickness: nominal radius in m.
-        geom_ids: every geom of the part when it has several (a mesh link's visual and collision
-            meshes, :mod:`~torchrl_abs.morphology.links`); empty: just ``geom_id``.
-    """
-
-    name: str
-    geom: str
-    geom_id: int
-    body: str
-    body_id: int
-    geom_type: str
-    length: float | None
-    thickness: float
-    geom_ids: tuple[int, ...] = ()
-
-    @property
-    def has_length(self) -> bool:
-        return self.length is not None
-
-    @property
-    def all_geoms(self) -> tuple[int, ...]:
-        """The geom ids that make up the part (what a picture colours)."""
-        return self.geom_ids or (self.geom_id,)
 
 
 @dataclass(frozen=True)
@@ -104,36 +67,6 @@ class _Attachment:
     shift: np.ndarray  # (3,) displacement in the parent body's frame per unit delta
 
 
-@dataclass(frozen=True)
-class BuiltBody:
-    """The result of :meth:`BodyModel.build`.
-
-    Attributes:
-        spec: the edited spec (already compiled into ``model``).
-        model: the compiled model.
-        root_shift: vertical shift (m) applied to the root to keep the nominal clearance.
-    """
-
-    spec: mujoco.MjSpec
-    model: mujoco.MjModel
-    root_shift: float
-
-    def healthy_z_range(self, nominal: tuple[float, float], *, follow_body: bool = False) -> tuple[float, float]:
-        """The healthy-height window of a task for this body.
-
-        Gymnasium's tasks end an episode when the root height leaves a fixed window
-        (Walker2d (0.8, 2.0), Humanoid (1.0, 2.0), Ant (0.2, 1.0)). With ``follow_body=False``
-        (the default, as in Gymnasium and the paper) the window stays fixed: at eps <= 0.1
-        the root moves by at most a few centimetres. With ``follow_body=True`` the window
-        moves with the root shift, so a much longer or shorter body is judged by its own
-        standing height.
-        """
-        lo, hi = nominal
-        if follow_body:
-            return (lo + self.root_shift, hi + self.root_shift)
-        return (lo, hi)
-
-
 class BodyModel:
     """The parts of one robot and the edit that rescales them. Attack- and eps-agnostic.
 
@@ -142,11 +75,7 @@ class BodyModel:
 
     def __init__(self, robot: str | Robot):
         self.robot = get_robot(robot)
-        self.xml_path = self.robot.resolve_xml_path()
-        self._spec = self.robot.load_spec()  # never edited
-        if self.robot.arena_bytes is not None:  # every world's MjData arena (see Robot.arena_bytes)
-            self._spec.memory = int(self.robot.arena_bytes)
-            self._spec.nstack = -1  # the older way to size it (HalfCheetah's MJCF): one of the two
+        self.xml_path, self._spec = load_model_spec(self.robot)  # the spec is never edited
         self.model = self._spec.copy().compile()
         self._check_supported()
         self.parts = self._find_parts()
@@ -337,50 +266,3 @@ class BodyModel:
         lengths = np.array([2.0 * model.geom_size[p.geom_id, 1] for p in self.length_parts])
         thick = np.array([model.geom_size[p.geom_id, 0] for p in self.thickness_parts])
         return lengths, thick
-
-
-def clearance(model: mujoco.MjModel) -> float:
-    """Height (m) of the lowest collidable point of ``model`` at ``qpos0``."""
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
-    return lowest_point(model, data)
-
-
-def keep_clearance_of(spec, model, roots, nominal: float, fix=None) -> tuple[mujoco.MjModel, float]:
-    """Raise or lower the root bodies ``roots`` of an edited ``spec`` (compiled into ``model``) so that
-    its lowest point keeps the ``nominal`` clearance; ``fix(spec)`` runs after the shift, before the
-    spec is compiled again. Returns the model and the shift (m)."""
-    shift = nominal - clearance(model)
-    if shift == 0.0:
-        return model, 0.0
-    for b in roots:
-        pos = np.array(spec.bodies[b].pos)
-        pos[2] += shift
-        spec.bodies[b].pos = pos
-    if fix is not None:
-        fix(spec)
-    return spec.compile(), float(shift)
-
-
-_CACHE: dict[str, BodyModel] = {}
-
-
-def make_body_model(robot: str | Robot):
-    """A new body-shape model of a robot: :class:`~torchrl_abs.morphology.links.LinkBodyModel` for
-    a robot made of mesh links (``Robot.links``), else :class:`BodyModel` (capsule parts)."""
-    robot = get_robot(robot)
-    if robot.links:
-        from torchrl_abs.morphology.links import LinkBodyModel
-
-        return LinkBodyModel(robot)
-    return BodyModel(robot)
-
-
-def body_model(robot: str | Robot) -> BodyModel:
-    """The body-shape model of a robot (:func:`make_body_model`), cached per robot (read-only:
-    share it freely)."""
-    robot = get_robot(robot)
-    cached = _CACHE.get(robot.name)
-    if cached is None or cached.robot is not robot:
-        cached = _CACHE[robot.name] = make_body_model(robot)
-    return cached

@@ -10,11 +10,14 @@ shortest decimal that round-trips the compiled double (Python's ``repr``).
 
 from __future__ import annotations
 
+import os
+import shutil
 import xml.etree.ElementTree as ET
 
 import mujoco
 import numpy as np
 
+from torchrl_abs.io import atomic_write
 from torchrl_abs.mjcf import mesh_files
 
 __all__ = ["mesh_files", "spec_to_xml", "write_model"]
@@ -105,10 +108,6 @@ def write_model(spec: mujoco.MjSpec, model: mujoco.MjModel, path: str, *, assets
     """Write :func:`spec_to_xml` to ``path`` as a scene that loads on its own with
     ``mujoco.MjModel.from_xml_path``: the mesh files it reads are copied into the folder ``assets``
     beside it (the MJCF's ``meshdir`` points there). Each file is written whole or not at all."""
-    import os
-    import shutil
-
-    from torchrl_abs.io import atomic_write
 
     text = spec_to_xml(spec, model)
     files = mesh_files(spec)

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from torchrl_abs.morphology.body import BuiltBody, Part, clearance, keep_clearance_of
+from torchrl_abs.morphology.base import BuiltBody, Part, clearance, keep_clearance_of, load_model_spec
 from torchrl_abs.morphology.geometry import body_reference_point, rotate
 from torchrl_abs.robots import Link, Robot, get_robot
 
@@ -132,7 +132,8 @@ class _LinkInfo:
 class LinkBodyModel:
     """The links of a mesh robot (``Robot.links``) and the edit that rescales them.
 
-    Same interface as :class:`~torchrl_abs.morphology.BodyModel`: ``parts``, ``length_parts``,
+    Implements :class:`~torchrl_abs.morphology.base.ShapeModel`, as :class:`~torchrl_abs.morphology.BodyModel`
+    does: ``parts``, ``length_parts``,
     ``thickness_parts``, :meth:`build`, :meth:`measure`, :meth:`nominal_spec`. Use
     :func:`~torchrl_abs.morphology.body_model`, which picks this model for robots with links.
     """
@@ -141,11 +142,7 @@ class LinkBodyModel:
         self.robot = get_robot(robot)
         if not self.robot.links:
             raise ValueError(f"robot {self.robot.name!r} has no links (Robot.links) for a mesh-link body model")
-        self.xml_path = self.robot.resolve_xml_path()
-        self._spec = self.robot.load_spec()  # never edited after __init__
-        if self.robot.arena_bytes is not None:
-            self._spec.memory = int(self.robot.arena_bytes)
-            self._spec.nstack = -1
+        self.xml_path, self._spec = load_model_spec(self.robot)  # never edited after __init__
         self.model = self._spec.copy().compile()
         self._mesh_cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # see _mesh_data
         self._links = self._find_links()

@@ -18,14 +18,15 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from torchrl_abs.morphology.body import BodyModel, BuiltBody, Part, body_model
-from torchrl_abs.morphology.export import spec_to_xml
+from torchrl_abs.choices import ATTACKS
+from torchrl_abs.morphology.base import BuiltBody, Part, ShapeModel
+from torchrl_abs.morphology.export import spec_to_xml, write_model
+from torchrl_abs.morphology.models import body_model
 from torchrl_abs.robots import Robot
 
 __all__ = ["ATTACKS", "BodyShapeSpace"]
 
 #: the attack kinds: which attribute of the parts ``delta`` scales.
-ATTACKS = ("length", "thickness", "both")
 
 
 class BodyShapeSpace:
@@ -53,7 +54,7 @@ class BodyShapeSpace:
             raise ValueError(f"attack must be one of {list(ATTACKS)}, got {attack!r}")
         if isinstance(eps, bool) or not isinstance(eps, (int, float, np.floating)) or not (0.0 < float(eps) < 1.0):
             raise ValueError(f"eps must be a number in (0, 1), got {eps!r}")
-        self.body: BodyModel = body_model(robot)
+        self.body: ShapeModel = body_model(robot)
         self.robot = self.body.robot
         self.attack = attack
         self.eps = float(eps)
@@ -149,8 +150,6 @@ class BodyShapeSpace:
         """Write :meth:`to_xml` to ``path`` (loadable by ``gymnasium.make(..., xml_file=path)``). A
         robot with mesh files (the H1) gets them copied into ``meshes/`` beside ``path``, so that the
         file loads on its own with ``mujoco.MjModel.from_xml_path``."""
-        from torchrl_abs.morphology.export import write_model
-
         built = self.build(delta)  # validates delta before anything is written
         return write_model(built.spec, built.model, os.fspath(path))
 

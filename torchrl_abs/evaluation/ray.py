@@ -1,6 +1,6 @@
 """Evaluate attack candidates on a Ray cluster, with the local Evaluator's interface.
 
-    >>> from torchrl_abs.distributed import RayEvaluator
+    >>> from torchrl_abs.evaluation import RayEvaluator
     >>> ev = RayEvaluator("walker2d", "path/to/policy.pt", num_actors=8, address="auto")  # doctest: +SKIP
     >>> out = ev.evaluate(deltas, episodes=50, seeds=seeds)    # TensorDict [N, M], as Evaluator  # doctest: +SKIP
 
@@ -20,19 +20,24 @@ Ray is optional: ``pip install -e ".[ray]"``.
 from __future__ import annotations
 
 import contextlib
+import os
 
 import numpy as np
 import torch
 from tensordict import TensorDict
 
-__all__ = ["RayEvaluator", "require_ray"]
+from torchrl_abs.evaluation.base import EPISODE_FIELDS
+from torchrl_abs.evaluation.batched import Evaluator
+from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.policies import load_policy
+from torchrl_abs.robots import load_robot_modules, provide_robot
 
-FIELDS = ("return", "length", "fell", "unstable", "x_velocity")
+__all__ = ["RayEvaluator", "require_ray"]
 
 
 def require_ray():
     try:
-        import ray
+        import ray  # noqa: PLC0415 (optional extra: pip install ray)
     except ImportError:
         raise ImportError("the Ray backend needs Ray: pip install -e '.[ray]' (or pip install 'ray>=2.9')") from None
     return ray
@@ -54,31 +59,24 @@ class _EvalWorker:
         asset_root: str | None = None,
         missing_meshes: str = "error",
     ):
-        import torch as _torch
-
-        from torchrl_abs.evaluation import Evaluator
-        from torchrl_abs.policies import load_policy
-        from torchrl_abs.robots import load_robot_modules, provide_robot
 
         load_robot_modules(register)  # robots registered by the user's modules exist here too
         provide_robot(robot, asset_root, missing_meshes=missing_meshes)  # and robots read from the user's clone
-        _torch.set_num_threads(1)
+        torch.set_num_threads(1)
         deterministic = kwargs.get("deterministic", False)
         self.evaluator = Evaluator(robot, load_policy(policy, robot=robot, deterministic=deterministic), **kwargs)
 
     def evaluate(self, deltas: np.ndarray, episodes: int, seeds: np.ndarray) -> tuple[dict, int]:
         before = self.evaluator.steps_simulated
         out = self.evaluator.evaluate(deltas, episodes, seeds=torch.as_tensor(seeds))
-        return {k: out[k].numpy() for k in FIELDS}, self.evaluator.steps_simulated - before
+        return {k: out[k].numpy() for k in EPISODE_FIELDS}, self.evaluator.steps_simulated - before
 
     def pid(self) -> int:
-        import os
-
         return os.getpid()
 
     def node_id(self) -> str:
         """The Ray node this actor runs on (hex id)."""
-        import ray
+        import ray  # noqa: PLC0415 (optional extra: pip install ray)
 
         return ray.get_runtime_context().get_node_id()
 
@@ -121,6 +119,7 @@ class RayEvaluator:
                 init["include_dashboard"] = False
             ray.init(**init)
         self._ray = ray
+        self.space = BodyShapeSpace(robot, evaluator_kwargs.get("attack", "length"), evaluator_kwargs.get("eps", 0.05))
         if num_actors is None:
             num_actors = max(1, min(64, int(ray.cluster_resources().get("CPU", 1) // cpus_per_actor)))
         if num_actors < 1:
@@ -184,7 +183,7 @@ class RayEvaluator:
 
         ``progress(episodes_done)`` is called as each actor's share comes back.
         """
-        deltas = np.asarray(deltas.numpy() if hasattr(deltas, "numpy") else deltas, dtype=np.float64)
+        deltas = np.asarray(self.space.validate(deltas.numpy() if hasattr(deltas, "numpy") else deltas, batch=True))
         N, M = deltas.shape[0], int(episodes)
         if M < 1:
             raise ValueError(f"episodes must be >= 1, got {episodes}")
@@ -213,5 +212,11 @@ class RayEvaluator:
             self.steps_simulated += steps
             if progress is not None:
                 progress(sum(len(shares[j]) for j in results) * M)
-        out = {f: torch.as_tensor(np.concatenate([results[k][f] for k in range(len(shares))])) for f in FIELDS}
+        out = {f: torch.as_tensor(np.concatenate([results[k][f] for k in range(len(shares))])) for f in EPISODE_FIELDS}
         return TensorDict(out, batch_size=[N, M])
+
+    def __enter__(self) -> RayEvaluator:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,12 +1,12 @@
 """Unitree's humanoids and their pretrained policies (``github.com/unitreerobotics/unitree_rl_gym``),
 read from a user's clone of that repository: nothing of it ships with this package.
 
-    >>> from torchrl_abs.unitree import register_unitree
+    >>> from torchrl_abs.robots.unitree import register_unitree
     >>> robot = register_unitree("/path/to/unitree_rl_gym", "g1")  # doctest: +SKIP
     >>> # then: MultiBodyEnv("g1", ...), de_attack.py --robot g1 --policy torchscript:...motion.pt
 
 Three robots, each registered with upstream's MJCF (mesh links, explicit inertials, the floor), a
-:class:`~torchrl_abs.envs.tasks.PDTask` built from upstream's deploy config
+:class:`~torchrl_abs.robots.tasks.PDTask` built from upstream's deploy config
 (``deploy/deploy_mujoco/configs/<robot>.yaml``: gains, default angles, scales, control rate,
 command) and the links the body-shape attack rescales, both thighs and both shins:
 
@@ -32,9 +32,9 @@ from dataclasses import dataclass
 
 import yaml
 
-from torchrl_abs.envs.tasks import PDTask
 from torchrl_abs.mjcf import MISSING_MESHES
-from torchrl_abs.robots import Link, Robot, get_robot, register_robot
+from torchrl_abs.robots.registry import Link, Robot, get_robot, register_robot
+from torchrl_abs.robots.tasks import PDTask
 
 __all__ = [
     "GET_IT",
@@ -130,7 +130,7 @@ def unitree_paths(asset_root: str | os.PathLike, robot: str = "h1") -> dict[str,
 
 
 def unitree_task_settings(config_path: str | os.PathLike) -> dict:
-    """The :class:`~torchrl_abs.envs.tasks.PDTask` settings of upstream's deploy yaml."""
+    """The :class:`~torchrl_abs.robots.tasks.PDTask` settings of upstream's deploy yaml."""
     with open(config_path) as f:
         c = yaml.safe_load(f)
     try:

@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
+from dm_control.utils import rewards
 
-__all__ = ["GYMNASIUM_TASKS", "DMCWalkerTask", "LocomotionTask", "PDTask", "Task", "get_task", "gymnasium_task"]
+__all__ = ["GYMNASIUM_TASKS", "DMCWalkerTask", "LocomotionTask", "PDTask", "Task", "gymnasium_task"]
 
 
 @dataclass
@@ -344,8 +345,6 @@ class DMCWalkerTask(Task):
         return np.ones(len(s["qpos"]), dtype=bool)
 
     def reward(self, s, action, velocity, healthy):
-        from dm_control.utils import rewards
-
         n = len(s["qpos"])
         height = s["xpos"][:, 1, 2]
         upright_zz = s["xmat"].reshape(n, -1, 9)[:, 1, 8]
@@ -526,13 +525,3 @@ class PDTask(Task):
         qpos = init_qpos.copy()
         qpos[:, 7:] += rng.uniform(-sc, sc, size=(n, model.nq - 7))
         return qpos, rng.uniform(-sc, sc, size=(n, model.nv))
-
-
-def get_task(robot, **overrides) -> Task:
-    """The task of a registered robot (its :attr:`Robot.task`), with keyword overrides of its constants."""
-    from torchrl_abs.robots import get_robot, simulated_robots
-
-    entry = get_robot(robot)
-    if entry.task is None:
-        raise ValueError(f"robot must be one of {simulated_robots()} for the batched env, got {entry.name!r}")
-    return entry.make_task(**overrides)

@@ -31,13 +31,21 @@ runs to that rounding, not bit for bit.
 from __future__ import annotations
 
 import hashlib
+import io
+import json
 import os
 import warnings
+import zipfile
 from collections.abc import Callable
 
 import numpy as np
 import torch
 from tensordict import TensorDict
+from tensordict.nn import TensorDictModuleBase
+
+from torchrl_abs.io import atomic_write
+from torchrl_abs.policies.actor import LOG_STD_RANGE, GaussianHead
+from torchrl_abs.policies.sb3_files import read_sb3_model, read_vecnormalize
 
 __all__ = [
     "ActorAdapter",
@@ -52,8 +60,6 @@ __all__ = [
     "load_sb3",
     "load_torchscript",
 ]
-
-NOISE_KINDS = ("episode", "own", "none")
 
 
 def file_digest(*paths: str) -> str:
@@ -395,9 +401,6 @@ class _MeanAction(torch.nn.Module):
 
 def export_torchscript(actor, path: str) -> str:
     """Write the deterministic action of a project policy (``load_policy(...)``) as a TorchScript file."""
-    import io
-
-    from torchrl_abs.io import atomic_write
 
     module = _MeanAction(actor).eval()
     example = torch.zeros(1, actor.policy_spec.obs_dim)
@@ -433,7 +436,7 @@ def load_sb3(
 ) -> SB3Adapter:
     """A Stable-Baselines3 model file (``model.save``), with its ``VecNormalize`` statistics file.
 
-    By default neither file runs code (:mod:`torchrl_abs.sb3_files`: the policy is built from the
+    By default neither file runs code (:mod:`torchrl_abs.policies.sb3_files`: the policy is built from the
     model's description and its weights read with ``weights_only``; the statistics through an
     unpickler that admits numpy's arrays only). ``trust=True`` (``sb3:PATH?trust=1``) reads them
     with SB3's own loaders, which unpickle parts of the files: only for files you trust (a model
@@ -441,16 +444,14 @@ def load_sb3(
     "torchrl-abs[sb3]"``.
     """
     try:
-        import stable_baselines3 as sb3
+        import stable_baselines3 as sb3  # noqa: PLC0415 (optional extra: only with trust=1)
     except ImportError:
         raise ValueError("sb3: policies need Stable-Baselines3: pip install -e '.[sb3]'") from None
     if not os.path.isfile(path):
         raise ValueError(f"SB3 model not found: {path}")
-    import zipfile
 
     if not zipfile.is_zipfile(path):
         raise ValueError(f"{path} is not a Stable-Baselines3 model (.zip)")
-    import json
 
     with zipfile.ZipFile(path) as z:
         try:
@@ -480,15 +481,12 @@ def load_sb3(
                 f"{path}: Stable-Baselines3 cannot load it as {algo}: {type(e).__name__}: {str(e)[:200]}"
             ) from None
     else:
-        from torchrl_abs.sb3_files import read_sb3_model
-
         model = read_sb3_model(path, algo, data)
     normalize = None
     files = [path]
     if vecnormalize:
         if not os.path.isfile(vecnormalize):
             raise ValueError(f"VecNormalize statistics not found: {vecnormalize}")
-        from torchrl_abs.sb3_files import read_vecnormalize
 
         stats = read_vecnormalize(vecnormalize, trust=trust)
         if stats is not None:
@@ -512,7 +510,6 @@ def load_sb3(
 
 def as_policy(policy, *, deterministic: bool = False) -> PolicyAdapter:
     """Wrap ``policy`` (any of the kinds of the module docstring) in its adapter."""
-    from tensordict.nn import TensorDictModuleBase
 
     if isinstance(policy, PolicyAdapter):
         return policy
@@ -535,11 +532,9 @@ def as_policy(policy, *, deterministic: bool = False) -> PolicyAdapter:
 
 
 def _is_project_actor(policy) -> bool:
-    from torchrl_abs.policies import _GaussianHead
-
     module = getattr(policy, "module", None)
     try:
-        return isinstance(module[0].module[1], _GaussianHead)
+        return isinstance(module[0].module[1], GaussianHead)
     except (TypeError, IndexError, AttributeError, KeyError):
         return False
 
@@ -558,7 +553,7 @@ def _rowwise(module: torch.nn.Module, x: torch.Tensor):
         return x
     if hasattr(module, "net") and hasattr(module, "log_std"):  # the policy's Gaussian head
         loc = _rowwise(module.net, x)
-        return loc, module.log_std.clamp(-5.0, 2.0).exp().expand_as(loc)
+        return loc, module.log_std.clamp(*LOG_STD_RANGE).exp().expand_as(loc)
     children = list(module.children())
     if not children:  # elementwise layers: activations, the observation normaliser
         return module(x)

@@ -19,12 +19,15 @@ way; ``sb3:PATH?trust=1`` asks for SB3's own loader instead (only for files you 
 from __future__ import annotations
 
 import ast
+import importlib
 import io
 import json
 import pickle
 import zipfile
 
+import gymnasium
 import numpy as np
+import torch
 
 __all__ = ["SafeSB3Model", "read_sb3_model", "read_vecnormalize"]
 
@@ -56,7 +59,7 @@ TRUST_HINT = "or, for a file you trust, load it with SB3's own loader: sb3:PATH?
 
 
 class SafeSB3Model:
-    """What :class:`~torchrl_abs.adapters.SB3Adapter` reads of an SB3 model: the algorithm, its
+    """What :class:`~torchrl_abs.policies.adapters.SB3Adapter` reads of an SB3 model: the algorithm, its
     policy (an SB3 policy module with the file's weights) and spaces."""
 
     def __init__(self, algo: str, policy, observation_space, action_space, use_sde: bool):
@@ -76,8 +79,6 @@ def _array(text, dtype: str, path: str, what: str) -> np.ndarray:
 
 
 def _box(entry, path: str, name: str):
-    import gymnasium
-
     if not isinstance(entry, dict) or entry.get(":type:") != "<class 'gymnasium.spaces.box.Box'>":
         kind = entry.get(":type:") if isinstance(entry, dict) else type(entry).__name__
         raise ValueError(f"{path}: {name} is {kind}, not a gymnasium Box; {TRUST_HINT}")
@@ -96,8 +97,6 @@ def _box(entry, path: str, name: str):
 
 
 def _policy_kwargs(entry, path: str) -> dict:
-    import torch
-
     if entry is None:
         return {}
     if not isinstance(entry, dict):
@@ -129,9 +128,6 @@ def _policy_kwargs(entry, path: str) -> dict:
 def read_sb3_model(path: str, algo: str, data: dict) -> SafeSB3Model:
     """The SB3 model of ``path`` (a ``model.save`` zip whose ``data`` is ``data``), its policy
     built from the description and loaded with ``weights_only`` (ValueError naming the problem)."""
-    import importlib
-
-    import torch
 
     policy_class = data.get("policy_class") or {}
     init = str(policy_class.get("__init__", "")) if isinstance(policy_class, dict) else ""

@@ -1,4 +1,4 @@
-"""The robot registry: everything the package knows about a robot, in one place.
+"""The robot registry: everything the package knows about a robot, in one place (data only).
 
 A robot is an MJCF file read as it is installed (Gymnasium's and dm_control's files are
 read, never modified), the locomotion task its worlds run (observation, reward, termination),
@@ -6,7 +6,8 @@ the Gymnasium id of that task when there is one, the paper's DE population size,
 of display names for its geoms so that reports use the names of the paper's tables ("right
 thigh", "left back foot", ...). Which parts exist, their lengths and thicknesses are derived
 from the MJCF itself by :mod:`torchrl_abs.morphology`; nothing here is a hand-typed
-coordinate. The batched env, training, the attack and the benchmarks all read this registry.
+coordinate. The body-shape models, the batched env, training, the attack and the benchmarks all
+read this registry; it imports none of them.
 
 Adding a robot::
 
@@ -16,16 +17,23 @@ Adding a robot::
 
 from __future__ import annotations
 
+import importlib
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from importlib.metadata import entry_points
+
+import mujoco
 
 from torchrl_abs.mjcf import MISSING_MESHES, drop_missing_meshes, missing_meshes, missing_meshes_error, stand_in_record
 
 __all__ = [
+    "PROVIDED_ROBOTS",
+    "ROBOT_CHECKS",
     "Link",
     "Robot",
     "get_robot",
+    "get_task",
     "load_robot_modules",
     "provide_robot",
     "register_robot",
@@ -33,40 +41,6 @@ __all__ = [
     "simulated_robots",
     "validate_robot",
 ]
-
-
-def _gymnasium_asset(filename: str) -> Callable[[], str]:
-    def path() -> str:
-        import gymnasium
-
-        return os.path.join(os.path.dirname(gymnasium.__file__), "envs", "mujoco", "assets", filename)
-
-    return path
-
-
-def _task(name: str) -> Callable[..., object]:
-    """A lazy factory of a task of :mod:`torchrl_abs.envs.tasks`: a Gymnasium id of its
-    ``GYMNASIUM_TASKS`` or a task class name (that module imports the morphology, which imports
-    this registry, so it is imported when the task is made)."""
-
-    def make(**overrides):
-        from torchrl_abs.envs import tasks
-
-        if name in tasks.GYMNASIUM_TASKS:
-            return tasks.gymnasium_task(name, **overrides)
-        return getattr(tasks, name)(**overrides)
-
-    make.__qualname__ = name
-    return make
-
-
-def _dm_control_suite_asset(filename: str) -> Callable[[], str]:
-    def path() -> str:
-        import dm_control.suite
-
-        return os.path.join(os.path.dirname(dm_control.suite.__file__), filename)
-
-    return path
 
 
 @dataclass(frozen=True)
@@ -158,8 +132,6 @@ class Robot:
     def load_spec(self):
         """The robot's MJCF as a fresh ``mujoco.MjSpec``, with the stand-in for missing mesh files when
         ``missing_meshes="drop"`` (ValueError naming every missing file otherwise)."""
-        import mujoco
-
         path = self.resolve_xml_path()
         spec = mujoco.MjSpec.from_file(path)
         missing = missing_meshes(spec)
@@ -174,141 +146,13 @@ class Robot:
         empty for the complete robot."""
         if self.missing_meshes != "drop":
             return []
-        import mujoco
-
         return stand_in_record(missing_meshes(mujoco.MjSpec.from_file(self.resolve_xml_path())))
 
     def display_name(self, geom_name: str) -> str:
         return self.part_names.get(geom_name, geom_name.replace("_", " "))
 
 
-#: the arena of the built-in robots' worlds: their tasks use 5-45 KB of it (measured by tests/test_worlds.py
-#: on falling bodies at the edge of a 10% attack); MuJoCo's default would reserve 6-15 MB per world
-BUILTIN_ARENA_BYTES = 1 << 20
-
-# Gymnasium's Walker2d names its first leg "thigh/leg/foot" and the second "*_left"; the
-# paper (Table I) calls the first one the right leg.
-WALKER2D = Robot(
-    name="walker2d",
-    xml_path=_gymnasium_asset("walker2d_v5.xml"),
-    gym_id="Walker2d-v5",
-    task=_task("Walker2d-v5"),
-    paper_pop_size=14,
-    part_names={
-        "torso_geom": "torso",
-        "thigh_geom": "right thigh",
-        "leg_geom": "right leg",
-        "foot_geom": "right foot",
-        "thigh_left_geom": "left thigh",
-        "leg_left_geom": "left leg",
-        "foot_left_geom": "left foot",
-    },
-    arena_bytes=BUILTIN_ARENA_BYTES,
-)
-
-# The paper's Table II follows Gymnasium's body names front_left_leg, front_right_leg,
-# back_leg, right_back_leg (in this order). Geometrically (x forward, y left) these hips sit
-# front-left, back-left, back-right and front-right: see the README.
-ANT = Robot(
-    name="ant",
-    xml_path=_gymnasium_asset("ant.xml"),
-    gym_id="Ant-v5",
-    task=_task("Ant-v5"),
-    paper_pop_size=26,
-    part_names={
-        "torso_geom": "torso",
-        "aux_1_geom": "left front thigh",
-        "left_leg_geom": "left front leg",
-        "left_ankle_geom": "left front foot",
-        "aux_2_geom": "right front thigh",
-        "right_leg_geom": "right front leg",
-        "right_ankle_geom": "right front foot",
-        "aux_3_geom": "left back thigh",
-        "back_leg_geom": "left back leg",
-        "third_ankle_geom": "left back foot",
-        "aux_4_geom": "right back thigh",
-        "rightback_leg_geom": "right back leg",
-        "fourth_ankle_geom": "right back foot",
-    },
-    arena_bytes=BUILTIN_ARENA_BYTES,
-)
-
-HUMANOID = Robot(
-    name="humanoid",
-    xml_path=_gymnasium_asset("humanoid.xml"),
-    gym_id="Humanoid-v5",
-    task=_task("Humanoid-v5"),
-    paper_pop_size=38,
-    part_names={
-        "torso1": "torso",
-        "head": "head",
-        "uwaist": "upper waist",
-        "lwaist": "lower waist",
-        "butt": "pelvis",
-        "right_thigh1": "right thigh",
-        "right_shin1": "right leg",
-        "right_foot": "right foot",
-        "left_thigh1": "left thigh",
-        "left_shin1": "left leg",
-        "left_foot": "left foot",
-        "right_uarm1": "right upper arm",
-        "right_larm": "right lower arm",
-        "right_hand": "right hand",
-        "left_uarm1": "left upper arm",
-        "left_larm": "left lower arm",
-        "left_hand": "left hand",
-    },
-    arena_bytes=BUILTIN_ARENA_BYTES,
-)
-
-DMC_WALKER = Robot(
-    name="dmc-walker",
-    xml_path=_dm_control_suite_asset("walker.xml"),
-    gym_id=None,
-    task=_task("DMCWalkerTask"),
-    paper_pop_size=14,  # as Walker2d: the same seven parts
-    part_names={
-        "torso": "torso",
-        "right_thigh": "right thigh",
-        "right_leg": "right leg",
-        "right_foot": "right foot",
-        "left_thigh": "left thigh",
-        "left_leg": "left leg",
-        "left_foot": "left foot",
-    },
-    arena_bytes=BUILTIN_ARENA_BYTES,
-)
-
-# Gymnasium's Hopper-v5 and HalfCheetah-v5: the same LocomotionTask as the others, registered the
-# way a user registers a robot (a Robot with its MJCF, task and Gymnasium id)
-HOPPER = Robot(
-    name="hopper",
-    xml_path=_gymnasium_asset("hopper.xml"),
-    gym_id="Hopper-v5",
-    task=_task("Hopper-v5"),
-    part_names={"torso_geom": "torso", "thigh_geom": "thigh", "leg_geom": "leg", "foot_geom": "foot"},
-    arena_bytes=BUILTIN_ARENA_BYTES,
-)
-
-HALF_CHEETAH = Robot(
-    name="halfcheetah",
-    xml_path=_gymnasium_asset("half_cheetah.xml"),
-    gym_id="HalfCheetah-v5",
-    task=_task("HalfCheetah-v5"),
-    part_names={
-        "torso": "torso",
-        "head": "head",
-        "bthigh": "back thigh",
-        "bshin": "back shin",
-        "bfoot": "back foot",
-        "fthigh": "front thigh",
-        "fshin": "front shin",
-        "ffoot": "front foot",
-    },
-    arena_bytes=BUILTIN_ARENA_BYTES,
-)
-
-_REGISTRY: dict[str, Robot] = {r.name: r for r in (WALKER2D, ANT, HUMANOID, DMC_WALKER, HOPPER, HALF_CHEETAH)}
+_REGISTRY: dict[str, Robot] = {}
 
 
 def robot_names() -> list[str]:
@@ -331,13 +175,22 @@ def get_robot(name: str | Robot) -> Robot:
         raise ValueError(f"robot must be one of {robot_names()}, got {name!r}") from None
 
 
+def get_task(robot, **overrides):
+    """The task of a registered robot (its :attr:`Robot.task`), with keyword overrides of its constants."""
+    entry = get_robot(robot)
+    if entry.task is None:
+        raise ValueError(f"robot must be one of {simulated_robots()} for the batched env, got {entry.name!r}")
+    return entry.make_task(**overrides)
+
+
 def register_robot(robot: Robot, *, overwrite: bool = False, validate: bool = True) -> Robot:
     """Add a robot to the registry so that every part of the package can use it by name.
 
     With ``validate`` (default) the robot is checked first, with a message naming the robot and
     its file: the MJCF exists, parses and compiles; every geom named in ``part_names`` exists;
-    the body-shape model finds its parts; and the task (if any) fits the model (its indices
-    within ``qpos``, an observation and at least one actuator).
+    the checks of :data:`ROBOT_CHECKS` pass (the body-shape model finds its parts); and the task
+    (if any) fits the model (its indices within ``qpos``, an observation and at least one
+    actuator).
     """
     if not isinstance(robot, Robot):
         raise ValueError(f"robot must be a Robot, got {type(robot).__name__}")
@@ -349,6 +202,12 @@ def register_robot(robot: Robot, *, overwrite: bool = False, validate: bool = Tr
         validate_robot(robot)
     _REGISTRY[robot.name] = robot
     return robot
+
+
+#: checks that the layers above the registry add to :func:`validate_robot` (each raises ValueError):
+#: :mod:`torchrl_abs.morphology` adds the body-shape model's (its parts, links and their axes are found),
+#: so a robot it cannot model is refused at registration. The registry itself imports none of them.
+ROBOT_CHECKS: list[Callable[[Robot], None]] = []
 
 
 def validate_robot(robot: Robot) -> None:
@@ -377,12 +236,11 @@ def validate_robot(robot: Robot) -> None:
     missing = sorted(set(robot.part_names) - geoms)
     if missing:
         raise ValueError(f"{where}: part_names names geoms the MJCF does not have: {missing}")
-    from torchrl_abs.morphology.body import make_body_model
-
-    try:
-        make_body_model(robot)
-    except ValueError as e:
-        raise ValueError(f"{where}: {e}") from None
+    for check in ROBOT_CHECKS:
+        try:
+            check(robot)
+        except ValueError as e:
+            raise ValueError(f"{where}: {e}") from None
     if robot.task is None:
         return
     try:
@@ -408,7 +266,7 @@ def validate_robot(robot: Robot) -> None:
 #: folder when ``asset_root`` is not given, where to get the files)
 PROVIDED_ROBOTS: dict[str, tuple[str, str, str]] = {
     name: (
-        "torchrl_abs.unitree:register_unitree",
+        "torchrl_abs.robots.unitree:register_unitree",
         "UNITREE_RL_GYM",
         "git clone https://github.com/unitreerobotics/unitree_rl_gym",
     )
@@ -441,8 +299,6 @@ def provide_robot(name: str, asset_root: str | None = None, *, missing_meshes: s
             f"robot {name!r} is read from a clone of its upstream repository: {get}, then pass its "
             f"folder as asset_root (--asset-root) or set {env}"
         )
-    import importlib
-
     module, function = target.split(":")
     root = os.path.abspath(os.path.expanduser(root))
     getattr(importlib.import_module(module), function)(root, name=name, missing_meshes=missing_meshes)
@@ -455,8 +311,6 @@ def load_robot_modules(modules) -> list[str]:
     Modules listed by installed packages under the entry-point group ``torchrl_abs.robots`` are
     imported too, once: a package that ships robots makes them available to every recipe.
     """
-    import importlib
-
     loaded = []
     for name in [*_entry_point_modules(), *modules]:
         if name in _LOADED_MODULES:
@@ -474,8 +328,6 @@ _LOADED_MODULES: set[str] = set()
 
 
 def _entry_point_modules() -> list[str]:
-    from importlib.metadata import entry_points
-
     try:
         return [ep.value.split(":")[0] for ep in entry_points(group="torchrl_abs.robots")]
     except Exception:  # a broken installation's metadata must not break the registry

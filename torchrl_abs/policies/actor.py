@@ -1,4 +1,4 @@
-"""Policies: actor/critic construction, frozen observation statistics, one file per policy.
+"""The project's own policies: actor/critic construction, frozen observation statistics, one file per policy.
 
 A policy file holds the actor's weights, the observation statistics it was trained with,
 its architecture, the robot id, the training config and results, in plain tensors and
@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import math
 import os
 from dataclasses import dataclass
 from importlib import resources
@@ -33,12 +34,18 @@ from tensordict.nn import InteractionType, TensorDictModule
 from torch import nn
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 
+from torchrl_abs.morphology import ATTACKS, BodyShapeSpace, body_model
+from torchrl_abs.robots import get_task
+
 __all__ = [
+    "LOG_STD_RANGE",
     "POLICY_FORMAT",
+    "GaussianHead",
     "ObservationNormalizer",
     "PolicySpec",
     "actor_log_std",
-    "load_policy",
+    "actor_normalizer",
+    "load_actor",
     "load_policy_file",
     "make_actor",
     "make_critic",
@@ -48,6 +55,8 @@ __all__ = [
 ]
 
 POLICY_FORMAT = "torchrl-abs-policy"
+#: the range the Gaussian's log std is clamped to when it acts (and training's cap must lie in)
+LOG_STD_RANGE = (-5.0, 2.0)
 POLICY_VERSION = 1
 _ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
 _SHIPPED = "torchrl_abs.assets.policies"
@@ -102,7 +111,7 @@ class ObservationNormalizer(nn.Module):
         return z.clamp(-self.clip, self.clip).to(torch.float32)
 
 
-class _GaussianHead(nn.Module):
+class GaussianHead(nn.Module):
     """loc from an MLP, a state-independent learned log-std."""
 
     def __init__(self, net: nn.Module, act_dim: int, init_log_std: float):
@@ -112,7 +121,7 @@ class _GaussianHead(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         loc = self.net(obs)
-        scale = self.log_std.clamp(-5.0, 2.0).exp().expand_as(loc)
+        scale = self.log_std.clamp(*LOG_STD_RANGE).exp().expand_as(loc)
         return loc, scale
 
 
@@ -162,7 +171,7 @@ def make_actor(
 ) -> ProbabilisticActor:
     """``"observation"`` (raw) -> ``"action"`` in the bounds, a TanhNormal policy."""
     normalizer = normalizer or ObservationNormalizer(spec.obs_dim, mute_constant=spec.mute_constant_obs)
-    head = _GaussianHead(_mlp(spec.obs_dim, spec.act_dim, spec, 0.01), spec.act_dim, spec.init_log_std)
+    head = GaussianHead(_mlp(spec.obs_dim, spec.act_dim, spec, 0.01), spec.act_dim, spec.init_log_std)
     module = TensorDictModule(nn.Sequential(normalizer, head), in_keys=["observation"], out_keys=["loc", "scale"])
     return ProbabilisticActor(
         module,
@@ -194,7 +203,7 @@ def actor_normalizer(actor: ProbabilisticActor) -> ObservationNormalizer:
 def actor_log_std(actor: ProbabilisticActor) -> nn.Parameter:
     """The learned log std (one per action dim) of an actor built by :func:`make_actor`."""
     for m in actor.modules():
-        if isinstance(m, _GaussianHead):
+        if isinstance(m, GaussianHead):
             return m.log_std
     raise ValueError("the actor has no Gaussian head")
 
@@ -269,69 +278,6 @@ def shipped_policies() -> dict[str, str]:
     return {p.name[: -len(".pt")]: str(p) for p in folder.iterdir() if p.name.endswith(".pt")}
 
 
-#: prefixes of policy names that are not the project's own files
-POLICY_PREFIXES = ("torchscript", "sb3")
-
-
-def parse_policy_name(name: str) -> tuple[str, str, dict[str, str]]:
-    """``(kind, path, options)`` of a policy name: ``torchscript:PATH``, ``sb3:PATH[?vecnormalize=FILE][&trust=1]``,
-    or a project policy file / shipped name (kind ``"torchrl-abs"``). Files are also recognised by
-    their content: an SB3 zip (``policy.pth`` inside) or a TorchScript archive (``constants.pkl``)."""
-    name = os.fspath(name)
-    for prefix in POLICY_PREFIXES:
-        if name.startswith(prefix + ":"):
-            rest = name[len(prefix) + 1 :]
-            path, _, query = rest.partition("?")
-            options = dict(item.split("=", 1) for item in query.split("&") if "=" in item)
-            unknown = sorted(set(options) - ({"vecnormalize", "trust"} if prefix == "sb3" else set()))
-            if unknown:
-                raise ValueError(f"policy {name!r}: unknown option(s) {unknown}")
-            return prefix, path, options
-    if os.path.isfile(name):
-        import zipfile
-
-        if zipfile.is_zipfile(name):
-            with zipfile.ZipFile(name) as z:
-                entries = z.namelist()
-            if "policy.pth" in entries:
-                return "sb3", name, {}
-            if any("/code/" in e for e in entries) or any(e.endswith("/constants.pkl") for e in entries):
-                return "torchscript", name, {}
-    return "torchrl-abs", name, {}
-
-
-def canonical_policy_name(name: str) -> str:
-    """The name with its file path made absolute (a shipped name stays a name)."""
-    kind, path, options = parse_policy_name(name)
-    if kind == "torchrl-abs":
-        return name if name in shipped_policies() else os.path.abspath(path)
-    query = "&".join(f"{k}={os.path.abspath(v) if k == 'vecnormalize' else v}" for k, v in sorted(options.items()))
-    return f"{kind}:{os.path.abspath(path)}" + (f"?{query}" if query else "")
-
-
-def _load_foreign(kind: str, path: str, options: dict, *, robot: str | None, deterministic: bool):
-    """A TorchScript or SB3 policy as an adapter, its sizes checked against ``robot`` when given."""
-    from torchrl_abs.adapters import load_sb3, load_torchscript
-
-    if kind == "torchscript":
-        adapter = load_torchscript(path)
-    else:
-        trust = options.get("trust", "0")
-        if trust not in ("0", "1"):
-            raise ValueError(f"policy sb3:{path}: trust must be 0 or 1, got {trust!r}")
-        adapter = load_sb3(
-            path, vecnormalize=options.get("vecnormalize"), deterministic=deterministic, trust=trust == "1"
-        )
-    adapter.robot = robot
-    if robot is not None:
-        from torchrl_abs.envs import get_task
-        from torchrl_abs.morphology import body_model
-
-        model = body_model(robot).model
-        adapter.check_sizes(get_task(robot).obs_dim(model.nq, model.nv, model.nbody), model.nu, robot)
-    return adapter
-
-
 #: largest hidden layer a policy file may declare (checked before anything is allocated)
 MAX_HIDDEN = 4096
 
@@ -350,7 +296,6 @@ def _checked_spec(path: str, payload: dict) -> PolicySpec:
         low, high = tuple(float(x) for x in s["action_low"]), tuple(float(x) for x in s["action_high"])
     except (TypeError, ValueError) as e:
         raise ValueError(f"policy file {path}: malformed spec ({e})") from None
-    import math
 
     bounds_ok = all(math.isfinite(a) and math.isfinite(b) and a < b for a, b in zip(low, high, strict=False))
     if len(low) != act_dim or len(high) != act_dim or not bounds_ok:
@@ -373,9 +318,6 @@ def _checked_spec(path: str, payload: dict) -> PolicySpec:
     robot = payload["robot"]
     body = _checked_body_observation(path, s.get("body_observation"))
     try:
-        from torchrl_abs.envs import get_task
-        from torchrl_abs.morphology import BodyShapeSpace, body_model
-
         model = body_model(robot).model
         want_obs, want_act = get_task(robot).obs_dim(model.nq, model.nv, model.nbody), model.nu
         if body is not None:  # the body's delta follows the task's observation
@@ -403,7 +345,6 @@ def _checked_spec(path: str, payload: dict) -> PolicySpec:
 def _checked_body_observation(path: str, value) -> tuple[str, float] | None:
     if value is None:
         return None
-    from torchrl_abs.morphology import ATTACKS
 
     try:
         attack, eps = value
@@ -415,31 +356,14 @@ def _checked_body_observation(path: str, value) -> tuple[str, float] | None:
     return (attack, eps)
 
 
-def load_policy(
-    name_or_path: str | os.PathLike, *, deterministic: bool = False, robot: str | None = None
-) -> ProbabilisticActor:
-    """Load a policy as a ``TensorDictModule``: raw ``"observation"`` -> ``"action"``.
-
-    Args:
-        name_or_path: a shipped policy's robot name (``"walker2d"``) or a policy file path.
-        deterministic: act with the distribution's mode instead of sampling (the paper
-            evaluates the stochastic policy, the default).
-        robot: if given, the file must be a policy of this robot.
+def load_actor(path: str | os.PathLike, *, deterministic: bool = False, robot: str | None = None) -> ProbabilisticActor:
+    """The actor of a project policy file (:func:`save_policy`), every field checked first.
 
     The returned module also has ``.robot``, ``.policy_spec``, ``.config``, ``.results``, ``.path``
-    and ``.sha256`` (:func:`policy_digest` of the file).
+    and ``.sha256`` (:func:`policy_digest` of the file). :func:`torchrl_abs.policies.load_policy`
+    loads any policy (shipped names, TorchScript and SB3 files too).
     """
-    shipped = shipped_policies()
-    name = os.fspath(name_or_path)
-    kind, path, options = parse_policy_name(name)
-    if kind != "torchrl-abs":
-        return _load_foreign(kind, path, options, robot=robot, deterministic=deterministic)
-    path = shipped[name] if name in shipped else name
-    if name not in shipped and not os.path.exists(path):
-        raise ValueError(
-            f"policy must be a file path or a shipped policy name (one of {sorted(shipped)}), "
-            f"got {name!r}: no such file"
-        )
+    path = os.fspath(path)
     payload = load_policy_file(path)
     if robot is not None and payload["robot"] != robot:
         raise ValueError(f"policy {path} is for robot {payload['robot']!r}, not {robot!r}")

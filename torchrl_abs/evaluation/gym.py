@@ -2,7 +2,7 @@
 
     >>> import torch
     >>> from torchrl_abs import load_policy
-    >>> from torchrl_abs.gym_evaluation import GymEvaluator
+    >>> from torchrl_abs.evaluation import GymEvaluator
     >>> ev = GymEvaluator("walker2d", load_policy("walker2d"), workers=2, parallel=False, max_episode_steps=50)
     >>> ev.evaluate(torch.zeros(1, 7), episodes=2)["return"].shape   # [N, M], as Evaluator's
     torch.Size([1, 2])
@@ -24,18 +24,28 @@ always False here.
 
 from __future__ import annotations
 
+import ctypes
+import functools
+import multiprocessing
 import os
+import signal
 import sys
 import warnings
 
 import torch
 from tensordict import TensorDict
+from torchrl.envs import EnvCreator, GymEnv, ParallelEnv, SerialEnv, TransformedEnv
+from torchrl.envs.gym_like import default_info_dict_reader
 
-from torchrl_abs.envs import DELTA_KEY
-from torchrl_abs.envs.transforms import SEED_KEY
-from torchrl_abs.evaluation import EpisodeNoise
+from torchrl_abs.envs import MorphologyTransform
+from torchrl_abs.envs.worlds import route_mujoco_warnings
+from torchrl_abs.evaluation.base import EpisodeNoise, require_memory
+from torchrl_abs.keys import DELTA_KEY, SEED_KEY
+from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.policies.adapters import as_policy
+from torchrl_abs.robots import get_robot
 
-__all__ = ["WORKER_BYTES", "GymEvaluator", "die_with_parent", "max_workers"]
+__all__ = ["WORKER_BYTES", "GymEvaluator", "check_worker_memory", "die_with_parent", "max_workers"]
 
 #: memory of one ParallelEnv worker process (Python, torch, MuJoCo, one Gymnasium env), measured
 #: about 140 MB on Walker2d; counted by the memory check before the workers start
@@ -54,12 +64,9 @@ def die_with_parent() -> None:
     """In a worker process: exit when the parent process dies, even by SIGKILL (Linux
     ``PR_SET_PDEATHSIG``; workers ignore SIGINT, so without it they would outlive a killed run).
     Elsewhere a no-op. Not for the main process: it would die with the shell that started it."""
-    import multiprocessing
 
     if multiprocessing.parent_process() is None or not sys.platform.startswith("linux"):
         return
-    import ctypes
-    import signal
 
     parent = multiprocessing.parent_process().pid
     libc = ctypes.CDLL(None, use_errno=True)
@@ -69,12 +76,6 @@ def die_with_parent() -> None:
 
 
 def _make_worker(gym_id: str, robot: str, attack: str, eps: float, max_episode_steps: int):
-    from torchrl.envs import GymEnv, TransformedEnv
-    from torchrl.envs.gym_like import default_info_dict_reader
-
-    from torchrl_abs.envs import MorphologyTransform
-    from torchrl_abs.envs.worlds import route_mujoco_warnings
-
     die_with_parent()
     route_mujoco_warnings()  # in a worker process too: not into a MUJOCO_LOG.TXT in its working directory
     base = GymEnv(gym_id, max_episode_steps=max_episode_steps)
@@ -84,7 +85,6 @@ def _make_worker(gym_id: str, robot: str, attack: str, eps: float, max_episode_s
 
 def check_worker_memory(workers: int) -> None:
     """ValueError naming the workers if their processes would not fit in the memory available."""
-    from torchrl_abs.evaluation import require_memory
 
     require_memory(
         int(workers) * WORKER_BYTES, f"worlds: {workers} worker processes", ": use fewer worlds, or env 'batched'"
@@ -96,7 +96,7 @@ class GymEvaluator:
 
     Args:
         robot: a registered robot with a Gymnasium id (``Robot.gym_id``).
-        policy: anything :func:`torchrl_abs.adapters.as_policy` wraps.
+        policy: anything :func:`torchrl_abs.policies.adapters.as_policy` wraps.
         attack, eps: the body-shape space of the candidates.
         workers: W, worker envs (episodes per wave); with ``parallel``, at most
             :func:`max_workers` (the CPUs) unless ``max_processes`` says otherwise.
@@ -118,15 +118,7 @@ class GymEvaluator:
         deterministic: bool = False,
         max_episode_steps: int = 1000,
         max_processes: int | None = None,
-        **_ignored,
     ):
-        import functools
-
-        from torchrl.envs import EnvCreator, ParallelEnv, SerialEnv
-
-        from torchrl_abs.adapters import as_policy
-        from torchrl_abs.morphology import BodyShapeSpace
-        from torchrl_abs.robots import get_robot
 
         gym_id = get_robot(robot).gym_id
         if gym_id is None:
@@ -218,3 +210,9 @@ class GymEvaluator:
             if progress is not None:
                 progress(done_count)
         return TensorDict({k: v.reshape(N, M) for k, v in out.items()}, batch_size=[N, M])
+
+    def __enter__(self) -> GymEvaluator:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,91 @@
+"""``torchrl-abs`` (or ``python -m torchrl_abs``): every recipe from anywhere, and what is available.
+
+    torchrl-abs robots                 # the registered robots and the parts each attack changes
+    torchrl-abs policies               # the shipped policies: robot, observation, what they are
+    torchrl-abs attack --help          # recipes/de_attack.py
+    torchrl-abs evaluate --policy walker2d --episodes 100
+    torchrl-abs train --robot walker2d --out runs/w        # recipes/ppo_train.py
+    torchrl-abs robustness --quick --policy vanilla=walker2d --eps 0.05 --out runs/card
+    torchrl-abs sweep --help
+
+Works from any folder (the recipes need the repository); the resume commands the recipes print
+after Ctrl-C are of this form, with the run folder's full path.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+from torchrl_abs.cli import guarded
+from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.policies import load_policy, shipped_policies
+from torchrl_abs.robots import PROVIDED_ROBOTS, get_robot, load_robot_modules, simulated_robots
+
+COMMANDS = {
+    "attack": ("torchrl_abs.cli.attack", "the body-shape attack (recipes/de_attack.py)"),
+    "evaluate": ("torchrl_abs.cli.evaluate", "a policy's return and fall rate (recipes/evaluate.py)"),
+    "train": ("torchrl_abs.cli.train", "PPO training (recipes/ppo_train.py)"),
+    "robustness": ("torchrl_abs.cli.robustness", "policies compared, robustness cards (recipes/robustness.py)"),
+    "sweep": ("torchrl_abs.cli.sweep", "the eps sweep (recipes/sweep.py)"),
+}
+
+
+def list_robots(register=()) -> str:
+    """Every registered robot with a task: its Gymnasium id and the parts of each attack."""
+
+    load_robot_modules(tuple(register))
+    lines = []
+    for name in simulated_robots():
+        robot = get_robot(name)
+        lines.append(f"{name}" + (f" (Gymnasium: {robot.gym_id})" if robot.gym_id else ""))
+        for attack in ("length", "thickness"):
+            try:
+                parts = BodyShapeSpace(name, attack, 0.05).names
+            except ValueError as e:
+                lines.append(f"  {attack}: not available ({e})")
+                continue
+            lines.append(f"  {attack} ({len(parts)} parts): {', '.join(parts)}")
+    for name, (_, env, get) in sorted(PROVIDED_ROBOTS.items()):
+        if name not in simulated_robots():
+            lines.append(f"{name} (read from a clone of its upstream repository: --asset-root DIR or ${env}; {get})")
+    return "\n".join(lines)
+
+
+def list_policies() -> str:
+    """Every shipped policy: its robot and, for a policy that observes its body, the space."""
+
+    lines = []
+    for name in sorted(shipped_policies()):
+        policy = load_policy(name)
+        body = policy.policy_spec.body_observation
+        seen = f", observes its body's {body[0]} deltas (eps {body[1]:g})" if body else ""
+        lines.append(f"{name}: robot {policy.robot}{seen}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(__doc__)
+        for name, (_, text) in COMMANDS.items():
+            print(f"  {name:<11} {text}")
+        print("  robots      the registered robots and their parts (--register MODULE ... for a user's own)")
+        print("  policies    the shipped policies")
+        return 0
+    command, rest = argv[0], argv[1:]
+    if command == "robots":
+        register = rest[rest.index("--register") + 1 :] if "--register" in rest else []
+        return guarded(lambda: print(list_robots(register)) or 0)
+    if command == "policies":
+        return guarded(lambda: print(list_policies()) or 0)
+    if command not in COMMANDS:
+        known = [*COMMANDS, "robots", "policies"]
+        print(f"error: command must be one of {known}, got {command!r}", file=sys.stderr)
+        return 2
+
+    return importlib.import_module(COMMANDS[command][0]).main(rest)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,76 @@
+"""Command line of the eps sweep (``recipes/sweep.py``): :func:`torchrl_abs.sweep.run_sweep` over
+the attacks and strengths given; every other option passes to each attack.
+
+    python recipes/sweep.py --robot walker2d                     # quick attacks, out: runs/sweep-walker2d
+    python recipes/sweep.py --robot walker2d --preset paper --out runs/sweep-w
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from torchrl_abs.choices import ATTACKS
+from torchrl_abs.cli import guarded, parse
+from torchrl_abs.cli.attack import config_from_args
+from torchrl_abs.cli.attack import make_parser as attack_parser
+from torchrl_abs.sweep import run_sweep
+
+__all__ = ["main", "make_parser"]
+
+
+def make_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="sweep.py",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="Every other option is passed to each attack (see de_attack.py --help).",
+    )
+    p.add_argument("--robot", default="walker2d", help="registered robot with a task (default: walker2d)")
+    p.add_argument(
+        "--eps",
+        type=float,
+        nargs="+",
+        default=[0.0, 0.01, 0.05, 0.1],
+        help="attack strengths (default: 0 0.01 0.05 0.1)",
+    )
+    p.add_argument(
+        "--attacks",
+        nargs="+",
+        default=["length", "thickness"],
+        choices=ATTACKS,
+        help="attack kinds (default: length thickness)",
+    )
+    p.add_argument("--out", default=None, help="sweep folder (default: runs/sweep-<robot>)")
+    p.add_argument(
+        "--no-render", action="store_true", help="skip the comparison animation and filmstrip (default: drawn)"
+    )
+    p.add_argument("--render-steps", type=int, default=300, help="env steps of the animation (default: 300)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parsed = parse(make_parser(), argv, known=True)
+    if isinstance(parsed, int):
+        return parsed
+    args, passthrough = parsed
+
+    def work() -> int:
+        attack_args = attack_parser().parse_args(passthrough)
+        if any(k in vars(attack_args) for k in ("out", "resume", "attack", "eps", "robot")):
+            raise ValueError("--out, --resume, --attack, --eps and --robot are the sweep's own options")
+        base = config_from_args(attack_args).replace(robot=args.robot)
+        out = args.out or os.path.join("runs", f"sweep-{args.robot}")
+        rows = run_sweep(
+            base,
+            out,
+            eps_values=args.eps,
+            attacks=args.attacks,
+            render=not args.no_render,
+            render_steps=args.render_steps,
+            progress=True,
+        )
+        print(f"sweep of {args.robot}: {len(rows)} rows -> {out}/sweep.csv, sweep.png")
+        return 0
+
+    return guarded(work, interrupted="rerun the same command to resume the sweep")

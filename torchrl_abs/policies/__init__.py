@@ -1,0 +1,52 @@
+"""Policies: the project's own (:mod:`.actor`), those trained anywhere else behind one adapter
+protocol (:mod:`.adapters`: TorchRL modules, TorchScript, Stable-Baselines3, callables), and one
+loader for all of them (:func:`load_policy`).
+
+=====================  =====================================================================
+:mod:`.actor`          actor/critic, frozen observation statistics, policy files
+:mod:`.adapters`       :func:`as_policy`, ``load_torchscript``, ``load_sb3``, ``export_torchscript``
+:mod:`.sb3_files`      Stable-Baselines3 zips and VecNormalize pickles read without unpickling code
+:mod:`.loading`        :func:`load_policy`: shipped names, policy files, ``torchscript:``, ``sb3:``
+=====================  =====================================================================
+"""
+
+from torchrl_abs.policies.actor import (
+    POLICY_FORMAT,
+    ObservationNormalizer,
+    PolicySpec,
+    actor_log_std,
+    actor_normalizer,
+    load_actor,
+    load_policy_file,
+    make_actor,
+    make_critic,
+    policy_digest,
+    save_policy,
+    shipped_policies,
+)
+from torchrl_abs.policies.adapters import PolicyAdapter, as_policy, export_torchscript, load_sb3, load_torchscript
+from torchrl_abs.policies.loading import POLICY_PREFIXES, canonical_policy_name, load_policy, parse_policy_name
+
+__all__ = [
+    "POLICY_FORMAT",
+    "POLICY_PREFIXES",
+    "ObservationNormalizer",
+    "PolicyAdapter",
+    "PolicySpec",
+    "actor_log_std",
+    "actor_normalizer",
+    "as_policy",
+    "canonical_policy_name",
+    "export_torchscript",
+    "load_actor",
+    "load_policy",
+    "load_policy_file",
+    "load_sb3",
+    "load_torchscript",
+    "make_actor",
+    "make_critic",
+    "parse_policy_name",
+    "policy_digest",
+    "save_policy",
+    "shipped_policies",
+]

@@ -1,0 +1,97 @@
+"""One loader for every policy: a shipped name, a project policy file, ``torchscript:PATH`` or
+``sb3:PATH[?vecnormalize=FILE][&trust=1]`` (files are also recognised by their content)."""
+
+from __future__ import annotations
+
+import os
+import zipfile
+
+from torchrl.modules import ProbabilisticActor
+
+from torchrl_abs.choices import POLICY_PREFIXES
+from torchrl_abs.morphology import body_model
+from torchrl_abs.policies.actor import load_actor, shipped_policies
+from torchrl_abs.policies.adapters import load_sb3, load_torchscript
+from torchrl_abs.robots import get_task
+
+__all__ = ["POLICY_PREFIXES", "canonical_policy_name", "load_policy", "parse_policy_name"]
+
+
+def parse_policy_name(name: str) -> tuple[str, str, dict[str, str]]:
+    """``(kind, path, options)`` of a policy name: ``torchscript:PATH``, ``sb3:PATH[?vecnormalize=FILE][&trust=1]``,
+    or a project policy file / shipped name (kind ``"torchrl-abs"``). Files are also recognised by
+    their content: an SB3 zip (``policy.pth`` inside) or a TorchScript archive (``constants.pkl``)."""
+    name = os.fspath(name)
+    for prefix in POLICY_PREFIXES:
+        if name.startswith(prefix + ":"):
+            rest = name[len(prefix) + 1 :]
+            path, _, query = rest.partition("?")
+            options = dict(item.split("=", 1) for item in query.split("&") if "=" in item)
+            unknown = sorted(set(options) - ({"vecnormalize", "trust"} if prefix == "sb3" else set()))
+            if unknown:
+                raise ValueError(f"policy {name!r}: unknown option(s) {unknown}")
+            return prefix, path, options
+    if os.path.isfile(name):
+        if zipfile.is_zipfile(name):
+            with zipfile.ZipFile(name) as z:
+                entries = z.namelist()
+            if "policy.pth" in entries:
+                return "sb3", name, {}
+            if any("/code/" in e for e in entries) or any(e.endswith("/constants.pkl") for e in entries):
+                return "torchscript", name, {}
+    return "torchrl-abs", name, {}
+
+
+def canonical_policy_name(name: str) -> str:
+    """The name with its file path made absolute (a shipped name stays a name)."""
+    kind, path, options = parse_policy_name(name)
+    if kind == "torchrl-abs":
+        return name if name in shipped_policies() else os.path.abspath(path)
+    query = "&".join(f"{k}={os.path.abspath(v) if k == 'vecnormalize' else v}" for k, v in sorted(options.items()))
+    return f"{kind}:{os.path.abspath(path)}" + (f"?{query}" if query else "")
+
+
+def _load_foreign(kind: str, path: str, options: dict, *, robot: str | None, deterministic: bool):
+    """A TorchScript or SB3 policy as an adapter, its sizes checked against ``robot`` when given."""
+    if kind == "torchscript":
+        adapter = load_torchscript(path)
+    else:
+        trust = options.get("trust", "0")
+        if trust not in ("0", "1"):
+            raise ValueError(f"policy sb3:{path}: trust must be 0 or 1, got {trust!r}")
+        adapter = load_sb3(
+            path, vecnormalize=options.get("vecnormalize"), deterministic=deterministic, trust=trust == "1"
+        )
+    adapter.robot = robot
+    if robot is not None:
+        model = body_model(robot).model
+        adapter.check_sizes(get_task(robot).obs_dim(model.nq, model.nv, model.nbody), model.nu, robot)
+    return adapter
+
+
+def load_policy(
+    name_or_path: str | os.PathLike, *, deterministic: bool = False, robot: str | None = None
+) -> ProbabilisticActor:
+    """Load a policy as a ``TensorDictModule``: raw ``"observation"`` -> ``"action"``.
+
+    Args:
+        name_or_path: a shipped policy's robot name (``"walker2d"``) or a policy file path.
+        deterministic: act with the distribution's mode instead of sampling (the paper
+            evaluates the stochastic policy, the default).
+        robot: if given, the file must be a policy of this robot.
+
+    The returned module also has ``.robot``, ``.policy_spec``, ``.config``, ``.results``, ``.path``
+    and ``.sha256`` (:func:`policy_digest` of the file).
+    """
+    shipped = shipped_policies()
+    name = os.fspath(name_or_path)
+    kind, path, options = parse_policy_name(name)
+    if kind != "torchrl-abs":
+        return _load_foreign(kind, path, options, robot=robot, deterministic=deterministic)
+    path = shipped[name] if name in shipped else name
+    if name not in shipped and not os.path.exists(path):
+        raise ValueError(
+            f"policy must be a file path or a shipped policy name (one of {sorted(shipped)}), "
+            f"got {name!r}: no such file"
+        )
+    return load_actor(path, deterministic=deterministic, robot=robot)

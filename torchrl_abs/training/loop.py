@@ -1,0 +1,472 @@
+"""The training loop as a library: PPO with TorchRL on the batched env (or TorchRL's own envs),
+optionally over perturbed bodies.
+
+    >>> from torchrl_abs.training import PPOConfig, train
+    >>> cfg = PPOConfig.from_flat(robot="walker2d", total_frames=4096, num_worlds=8, rollout_steps=64,
+    ...                           minibatch_size=256, eval_every=4, eval_episodes=2, final_eval_episodes=2)
+    >>> result = train(cfg)  # doctest: +SKIP
+    >>> result.metrics["return_mean"], result.actor  # doctest: +SKIP
+
+:func:`run_training` is the loop itself; it writes no file (callbacks carry checkpoints, scalars
+and history rows out). :func:`~torchrl_abs.training.run.train` wraps it with a run folder.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import torch
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
+from torchrl.envs import RewardSum, TransformedEnv
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+from tqdm import tqdm
+
+from torchrl_abs.envs import MultiBodyEnv
+from torchrl_abs.evaluation import evaluate_policy, make_evaluator
+from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.policies import ObservationNormalizer, PolicySpec, actor_log_std, make_actor, make_critic
+from torchrl_abs.robust import BodyArchive, BodySampler
+from torchrl_abs.seeds import EVAL_SEED_OFFSET, FINAL_SEED_OFFSET, MORPH_SEED_OFFSET
+from torchrl_abs.training.adversary import make_adversary
+from torchrl_abs.training.config import PPOConfig
+from torchrl_abs.training.envs import body_settings, make_train_env
+
+__all__ = ["DEFAULT", "ReturnScaler", "TrainResult", "make_sampler", "run_training", "widen_inputs"]
+
+#: "the config's own" for :func:`run_training`'s sampler and adversary (``None`` means none)
+DEFAULT = object()
+
+
+@dataclass
+class TrainResult:
+    """What a training run returns.
+
+    Attributes:
+        actor: the trained policy (a TorchRL ``ProbabilisticActor``, in eval mode).
+        critic: its value network.
+        spec: the policy's architecture (:class:`~torchrl_abs.policies.PolicySpec`).
+        metrics: the final evaluation (``return_mean``, ``fall_rate``, ...) with ``frames``,
+            ``wall_time_s``, ``iterations``, ``resumes`` (and ``init_from``).
+        history: one row per iteration (training, evaluation, timing, morph metrics).
+        config: the settings it ran with.
+        policy_path: the policy file, when the run had a folder.
+    """
+
+    actor: object
+    critic: object
+    spec: PolicySpec
+    metrics: dict
+    history: list[dict] = field(default_factory=list)
+    config: PPOConfig | None = None
+    policy_path: str | None = None
+
+
+def run_training(
+    cfg: PPOConfig,
+    *,
+    state: dict | None = None,
+    changes: list | None = None,
+    init: dict | None = None,
+    sampler=DEFAULT,
+    adversary=DEFAULT,
+    checkpoint_fn: Callable[[dict], None] | None = None,
+    logger=None,
+    progress_fn: Callable[[dict], None] | None = None,
+    progress: bool = False,
+) -> TrainResult:
+    """The training loop of a validated ``cfg``: collect, update, evaluate, repeat; then the final
+    evaluation. Writes no file itself: ``checkpoint_fn(payload)`` gets every checkpoint (each
+    ``checkpoint_every`` iterations, on Ctrl-C and at the end), ``logger`` (a TorchRL logger) every
+    scalar, ``progress_fn(row)`` every history row.
+
+    ``state``: a checkpoint to continue from; ``init``: :func:`~torchrl_abs.training.run.load_init_state`'s
+    weights to start from; ``sampler`` and ``adversary``: the body sampler and the in-training adversary
+    (default: :func:`make_sampler` and :func:`~torchrl_abs.training.adversary.make_adversary` of ``cfg``;
+    ``None``: none). On SIGINT/SIGTERM the finished iterations are checkpointed and
+    ``KeyboardInterrupt`` raised. The torch thread count is restored when it returns.
+    """
+    threads_before = torch.get_num_threads()
+    try:
+        return _run(
+            cfg, state, list(changes or []), init, sampler, adversary, checkpoint_fn, logger, progress_fn, progress
+        )
+    finally:
+        torch.set_num_threads(threads_before)
+
+
+def _run(cfg, state, changes, init, sampler, adversary, checkpoint_fn, logger, progress_fn, progress) -> TrainResult:
+    torch.manual_seed(cfg.seed)
+    # Collection: the physics threads use the cores and the policy sees one small batch per step,
+    # so torch gets one thread. The update runs while the physics is idle: it gets all of them
+    # (1.85x faster for Humanoid's 256x256 nets on 2 cores).
+    torch.set_num_threads(1)
+    threads = cfg.env.threads or None
+    update_threads = cfg.env.threads or os.cpu_count() or 1
+
+    # ---- environments (evaluation always on the batched env: the same task, bit for bit)
+    episode = {"num_threads": threads, "max_episode_steps": cfg.env.max_episode_steps}
+    sampler = make_sampler(cfg) if sampler is DEFAULT else sampler
+    adversary = make_adversary(cfg) if adversary is DEFAULT else adversary
+    base_env = make_train_env(cfg, episode, sampler)
+    if isinstance(base_env, TransformedEnv):  # --morph: one transformed env, not two nested
+        base_env.append_transform(RewardSum())
+        env = base_env
+    else:
+        env = TransformedEnv(base_env, RewardSum())
+    probe = MultiBodyEnv(cfg.robot, num_worlds=1, **body_settings(cfg), **episode)  # observation, action sizes
+
+    # ---- models
+    low, high = probe.action_spec.low[0], probe.action_spec.high[0]
+    spec = PolicySpec(
+        obs_dim=probe.obs_dim,
+        act_dim=probe.nu,
+        action_low=tuple(low.tolist()),
+        action_high=tuple(high.tolist()),
+        hidden=tuple(cfg.ppo.hidden),
+        activation=cfg.ppo.activation,
+        init_log_std=cfg.ppo.init_log_std,
+        mute_constant_obs=True,  # features constant in training (body masses) carry no information
+        body_observation=(cfg.morph.attack, cfg.morph.eps) if cfg.morph.observe_body else None,
+    )
+    normalizer = ObservationNormalizer(spec.obs_dim, mute_constant=spec.mute_constant_obs)
+    actor = make_actor(spec, normalizer)
+    actor.policy_spec = spec  # what the evaluators read (e.g. that it observes its body)
+    critic = make_critic(spec, normalizer)
+    log_std = actor_log_std(actor)
+    probe.close()
+    # a policy that observes its body is evaluated in its own body-shape space (on the clean body)
+    eval_body = {"attack": cfg.morph.attack, "eps": cfg.morph.eps} if cfg.morph.observe_body else {}
+    # evaluation on the project's one episode loop (the attack's Evaluator): same seeds every time
+    evaluator = make_evaluator(  # always the batched env: the task is Gymnasium's bit for bit
+        cfg.robot,
+        actor,
+        worlds=min(cfg.eval_episodes, 64),
+        threads=threads,
+        max_episode_steps=cfg.env.max_episode_steps,
+        **eval_body,
+    )
+
+    # ---- loss, advantage, optimiser
+    loss_module = ClipPPOLoss(
+        actor_network=actor,
+        critic_network=critic,
+        clip_epsilon=cfg.ppo.clip_epsilon,
+        entropy_bonus=cfg.ppo.entropy_coef > 0,
+        entropy_coeff=cfg.ppo.entropy_coef,
+        critic_coeff=cfg.ppo.critic_coef,
+        loss_critic_type="l2",
+        normalize_advantage=True,
+    )
+    advantage = GAE(gamma=cfg.ppo.gamma, lmbda=cfg.ppo.gae_lambda, value_network=critic, average_gae=False)
+    optim = torch.optim.Adam(loss_module.parameters(), lr=cfg.ppo.lr, eps=1e-5)
+    scaler = ReturnScaler(cfg.env_rows, cfg.ppo.gamma)
+
+    iteration, frames, wall, history = 0, 0, 0.0, []
+    if state is not None:
+        actor.load_state_dict(state["actor"])
+        critic.load_state_dict(state["critic"])
+        optim.load_state_dict(state["optim"])
+        scaler.load_state_dict(state["scaler"])
+        iteration, frames, wall, history = state["iteration"], state["frames"], state["wall"], list(state["history"])
+        torch.set_rng_state(state["torch_rng"])
+        if sampler is not None:  # the same stream of bodies and the same archive
+            sampler.load_state_dict(state["morph"])
+        base_env.set_seed(cfg.seed + iteration)
+        bound = cfg.log_std_bound(iteration)
+        if bound is not None:  # a lowered cap holds from the resumed iteration on (also for a finished run)
+            with torch.no_grad():
+                log_std.clamp_(max=bound)
+        init_info = state.get("init_from")
+    elif init is not None:  # --init-from: the weights and statistics of another run, all else fresh
+        theirs_actor, theirs_critic = init["state"]["actor"], init["state"]["critic"]
+        if init["widen"]:  # --observe-body from a blind run: the body inputs start with no effect
+            added = spec.obs_dim - theirs_actor[next(k for k in theirs_actor if k.endswith(".loc"))].shape[0]
+            theirs_actor = widen_inputs(theirs_actor, actor.state_dict(), added, "actor")
+            theirs_critic = widen_inputs(theirs_critic, critic.state_dict(), added, "critic")
+        actor.load_state_dict(theirs_actor)
+        critic.load_state_dict(theirs_critic)
+        theirs = init["state"]["scaler"]
+        scaler.load_state_dict({**theirs, "ret": torch.zeros_like(scaler.ret)})  # running returns restart
+        init_info = init["info"]
+    else:
+        init_info = None
+
+    def checkpoint() -> None:
+        payload = {
+            "config": cfg.to_dict(),
+            "actor": actor.state_dict(),
+            "critic": critic.state_dict(),
+            "optim": optim.state_dict(),
+            "scaler": scaler.state_dict(),
+            "iteration": iteration,
+            "frames": frames,
+            "wall": wall,
+            "history": history,
+            "changes": changes,
+            "torch_rng": torch.get_rng_state(),
+            "morph": None if sampler is None else sampler.state_dict(),
+            "init_from": init_info,
+        }
+        if checkpoint_fn is not None:
+            checkpoint_fn(payload)
+
+    collector = Collector(
+        env, actor, frames_per_batch=cfg.frames_per_batch, total_frames=-1, auto_register_policy_transforms=False
+    )
+    buffer = ReplayBuffer(
+        storage=LazyTensorStorage(cfg.frames_per_batch),
+        sampler=SamplerWithoutReplacement(),
+        batch_size=cfg.ppo.minibatch_size,
+    )
+    updates_per_epoch = cfg.frames_per_batch // cfg.ppo.minibatch_size
+
+    bar = tqdm(total=cfg.iterations, initial=iteration, desc=f"ppo {cfg.robot}", unit="it", disable=not progress)
+    t_start = time.perf_counter() - wall
+    collect_t0 = time.perf_counter()
+    stop = _StopRequest()
+    with stop:
+        for data in collector if iteration < cfg.iterations else ():  # a finished run: straight to its policy file
+            if iteration >= cfg.iterations:
+                break
+            t_collect = time.perf_counter() - collect_t0
+            t0 = time.perf_counter()
+            frames += data.numel()
+            if data.ndim == 1:  # one GymEnv: [T] -> [1, T]
+                data = data.unsqueeze(0)
+            # data: [B, T]. Episode returns of the episodes that ended in this batch.
+            done = data["next", "done"].squeeze(-1)
+            ended = data["next", "episode_reward"].squeeze(-1)[done]
+            raw_reward = data["next", "reward"]
+            if cfg.ppo.scale_rewards:
+                data["next", "reward"] = scaler(raw_reward.squeeze(-1), done).unsqueeze(-1)
+
+            if cfg.ppo.anneal_lr:
+                for group in optim.param_groups:
+                    group["lr"] = cfg.ppo.lr * (1.0 - iteration / cfg.iterations)
+            bound = cfg.log_std_bound(iteration + 1)
+            torch.set_num_threads(update_threads)
+            for _ in range(cfg.ppo.epochs):
+                with torch.no_grad():
+                    advantage(data)
+                buffer.extend(data.reshape(-1))
+                for _ in range(updates_per_epoch):
+                    batch = buffer.sample()
+                    losses = loss_module(batch)
+                    total = losses["loss_objective"] + losses["loss_critic"] + losses.get("loss_entropy", 0.0)
+                    optim.zero_grad(set_to_none=True)
+                    total.backward()
+                    torch.nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.ppo.max_grad_norm)
+                    optim.step()
+                    if bound is not None:  # projection onto the log-std cap
+                        with torch.no_grad():
+                            log_std.clamp_(max=bound)
+            torch.set_num_threads(1)
+            normalizer.update(data["observation"])  # after the update: fixed during collect + update
+            iteration += 1
+            t_update = time.perf_counter() - t0
+
+            row = {
+                "iteration": iteration,
+                "frames": frames,
+                "time/collect": t_collect,
+                "time/update": t_update,
+                "train/reward": float(raw_reward.mean()),
+                "train/loss_objective": float(losses["loss_objective"].detach()),
+                "train/loss_critic": float(losses["loss_critic"].detach()),
+                "train/lr": optim.param_groups[0]["lr"],
+                "train/log_std": float(log_std.detach().mean()),
+            }
+            if len(ended):
+                row["train/episode_return"] = float(ended.mean())
+            if sampler is not None:
+                row["morph/bodies_drawn"] = sampler.drawn
+                row["morph/from_archive"] = sampler.from_archive
+                row["morph/at_vertices"] = sampler.at_vertices
+            if adversary is not None and iteration % cfg.morph.every == 0:
+                bar.set_description(f"ppo {cfg.robot}: attacking the policy")  # 30-100 s without a tick
+                row.update(adversary(actor, sampler.archive, iteration))
+                bar.set_description(f"ppo {cfg.robot}")
+            if iteration % cfg.eval_every == 0 or iteration == cfg.iterations:
+                actor.eval()
+                ev = evaluate_policy(evaluator, cfg.eval_episodes, seed=cfg.seed + EVAL_SEED_OFFSET)
+                actor.train()
+                row.update({f"eval/{k}": v for k, v in ev.items()})
+            wall = time.perf_counter() - t_start
+            row["time/wall"] = wall
+            history.append(row)
+            if logger is not None:
+                for k, v in row.items():
+                    if k not in ("iteration", "frames"):
+                        logger.log_scalar(k, v, step=frames)
+            if progress_fn is not None:
+                progress_fn(row)
+            bar.update(1)
+            bar.set_postfix(  # the latest values: episodes end and evaluations run only on some iterations
+                ret=f"{_latest(history, 'train/episode_return'):.0f}",
+                eval=f"{_latest(history, 'eval/return_mean'):.0f}",
+                fps=f"{data.numel() / (t_collect + t_update):.0f}",
+            )
+            if iteration % cfg.checkpoint_every == 0:
+                checkpoint()
+            if stop.requested:  # Ctrl-C / SIGTERM: keep the finished iterations, then stop
+                checkpoint()
+                bar.close()
+                collector.shutdown()
+                raise KeyboardInterrupt
+            if iteration >= cfg.iterations:  # done: no further collection (it would draw bodies, noise)
+                break
+            collector.update_policy_weights_()
+            collect_t0 = time.perf_counter()
+    bar.close()
+    collector.shutdown()
+    checkpoint()
+
+    # ---- final evaluation (stochastic policy, full episodes) and the policy file
+    actor.eval()
+    evaluator.close()
+    final_evaluator = make_evaluator(
+        cfg.robot,
+        actor,
+        worlds=min(cfg.final_eval_episodes, 64),
+        threads=threads,
+        max_episode_steps=cfg.env.max_episode_steps,
+        **eval_body,
+    )
+    with tqdm(total=cfg.final_eval_episodes, desc="final evaluation", unit="ep", disable=not progress) as ebar:
+
+        def tick(done: int) -> None:
+            ebar.update(done - ebar.n)
+
+        final = evaluate_policy(
+            final_evaluator, cfg.final_eval_episodes, seed=cfg.seed + FINAL_SEED_OFFSET, progress=tick
+        )
+    final_evaluator.close()
+    # settings changed by --resume (iteration: where the change took effect): with them the
+    # config above reproduces the run
+    results = {**final, "frames": frames, "wall_time_s": wall, "iterations": iteration, "resumes": changes}
+    if init_info is not None:  # frames and wall time above are this run's own
+        results["init_from"] = init_info
+    return TrainResult(actor=actor, critic=critic, spec=spec, metrics=results, history=history, config=cfg)
+
+
+def widen_inputs(theirs: dict, mine: dict, added: int, what: str) -> dict:
+    """The state dict ``theirs`` of a network for ``mine``'s, which observes ``added`` entries more
+    at the end of its observation (``--observe-body`` from a run without it). The normaliser sees
+    the new entries as already normalised (loc 0, var 1: the body enters as ``delta / eps``) and
+    the first layer's new input columns are zeros, so the widened network computes exactly what
+    the source did until training moves them. Any other difference is a ValueError."""
+    out = {}
+    for key, value in theirs.items():
+        target = mine.get(key)
+        if target is None:
+            raise ValueError(f"init_from: the {what} has no {key!r}")
+        if value.shape == target.shape:
+            out[key] = value
+        elif value.dim() == 1 and key.endswith((".loc", ".var")) and target.shape[0] == value.shape[0] + added:
+            fill = torch.zeros if key.endswith(".loc") else torch.ones
+            out[key] = torch.cat([value, fill(added, dtype=value.dtype)])
+        elif value.dim() == 2 and key.endswith(".weight") and target.shape == (value.shape[0], value.shape[1] + added):
+            out[key] = torch.cat([value, torch.zeros(value.shape[0], added, dtype=value.dtype)], dim=1)
+        else:
+            raise ValueError(
+                f"init_from: the {what}'s {key} has shape {tuple(value.shape)}, this run's "
+                f"{tuple(target.shape)}: only {added} body inputs more can be added"
+            )
+    return out
+
+
+def make_sampler(cfg: PPOConfig) -> BodySampler | None:
+    """The body sampler of ``--morph`` (None for ``none``): seeded from the run's seed."""
+    if cfg.morph.mode == "none":
+        return None
+
+    space = BodyShapeSpace(cfg.robot, cfg.morph.attack, cfg.morph.eps)
+    archive, share = None, 0.0  # uniform: the box only
+    if cfg.morph.mode == "adversarial":
+        # --morph-mirror: every body (known or found) enters with its mirror image
+        archive = BodyArchive(cfg.morph.archive, mirror_names=space.names if cfg.morph.mirror else None)
+        for body in cfg.morph.init_bodies:  # iteration -1: known before training (a resumed run reloads its archive)
+            archive.add(body["delta"], body["fitness"], -1)
+        share = cfg.morph.share
+    return BodySampler(
+        space.dim,
+        cfg.morph.eps,
+        share=share,
+        archive=archive,
+        seed=cfg.seed + MORPH_SEED_OFFSET,
+        vertices=cfg.morph.vertices,
+    )
+
+
+class ReturnScaler:
+    """Divide rewards by the running std of the discounted return (as Gymnasium's NormalizeReward).
+
+    State is plain tensors so that it checkpoints with the run.
+    """
+
+    def __init__(self, num_worlds: int, gamma: float):
+        self.gamma = gamma
+        self.ret = torch.zeros(num_worlds, dtype=torch.float64)
+        self.mean = torch.zeros((), dtype=torch.float64)
+        self.var = torch.ones((), dtype=torch.float64)
+        self.count = torch.tensor(1e-4, dtype=torch.float64)
+
+    def __call__(self, reward: torch.Tensor, done: torch.Tensor) -> torch.Tensor:
+        """reward, done: (B, T) -> scaled reward (B, T)."""
+        r, d = reward.to(torch.float64), done.to(torch.float64)
+        rets = torch.empty_like(r)
+        for t in range(r.shape[1]):
+            self.ret = self.ret * self.gamma + r[:, t]
+            rets[:, t] = self.ret
+            self.ret = self.ret * (1 - d[:, t])
+        n, m, v = rets.numel(), rets.mean(), rets.var(unbiased=False)
+        total = self.count + n
+        delta = m - self.mean
+        self.mean = self.mean + delta * n / total
+        self.var = (self.var * self.count + v * n + delta**2 * self.count * n / total) / total
+        self.count = total
+        return (r / torch.sqrt(self.var + 1e-8)).to(reward.dtype)
+
+    def state_dict(self) -> dict:
+        return {"ret": self.ret, "mean": self.mean, "var": self.var, "count": self.count}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.ret, self.mean, self.var, self.count = state["ret"], state["mean"], state["var"], state["count"]
+
+
+def _latest(history: list[dict], key: str) -> float:
+    """The last value of ``key`` in the history (NaN before the first)."""
+    return next((row[key] for row in reversed(history) if key in row), float("nan"))
+
+
+class _StopRequest:
+    """Within the context, the first SIGINT/SIGTERM only sets ``requested`` (the loop stops at the end
+    of its iteration, after a checkpoint); a second one interrupts at once."""
+
+    def __init__(self):
+        self.requested = False
+        self._previous = {}
+
+    def _handle(self, signum, frame):
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        return False
