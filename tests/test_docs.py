@@ -69,10 +69,10 @@ def _help(main) -> str:
 
 
 def test_every_recipe_help_shows_real_defaults():
-    from torchrl_abs.cli import attack, evaluate, robustness, sweep
+    from torchrl_abs.cli import adapt, attack, evaluate, robustness, sweep
     from torchrl_abs.cli import train as training
 
-    for main in (attack.main, evaluate.main, training.main, sweep.main, robustness.main):
+    for main in (attack.main, evaluate.main, training.main, sweep.main, robustness.main, adapt.main):
         text = _help(main)
         assert "default: None" not in text and "(default: None" not in text, main.__module__
     import argparse
@@ -127,9 +127,10 @@ def test_every_documented_command_parses():
     import io
     import shlex
 
-    from torchrl_abs.cli import attack, evaluate, robustness, sweep, train
+    from torchrl_abs.cli import adapt, attack, evaluate, robustness, sweep, train
 
     parsers = {
+        "adapt_train.py": adapt.make_parser,
         "de_attack.py": attack.make_parser,
         "evaluate.py": evaluate.make_parser,
         "ppo_train.py": train.make_parser,

@@ -685,6 +685,7 @@ def test_shipped_robust_policies_are_the_measured_runs():
         "walker2d-robust": "ppo-walker2d-observer-1",
         "walker2d-robust-blind": "ppo-walker2d-adversarial-4",
         "walker2d-robust-v1": "ppo-walker2d-adversarial-0",
+        "walker2d-adaptive": "adapt-walker2d-0",
     }
     if not os.path.isdir(os.path.join(root, "training", runs["walker2d-robust"])):
         pytest.skip("training/ is not part of this checkout")
@@ -693,6 +694,10 @@ def test_shipped_robust_policies_are_the_measured_runs():
     assert load_policy("walker2d-robust").policy_spec.body_observation == ("length", 0.05)
     assert load_policy("walker2d-robust-blind").policy_spec.body_observation is None
     assert load_policy("walker2d-robust-v1").policy_spec.body_observation is None
+    adaptive = load_policy("walker2d-adaptive")  # blind; its network is walker2d-robust's, frozen
+    assert adaptive.policy_spec.body_observation is None and adaptive.results["teacher"] == "walker2d-robust"
+    teacher = load_policy("walker2d-robust")
+    assert all(torch.equal(v, adaptive.teacher.state_dict()[k]) for k, v in teacher.state_dict().items())
     attack = os.path.join(root, "results", "robust-walker2d", "adversarial", "length-eps0.05-from-vanilla")
     if os.path.isdir(attack):
         for name in ("config.json", "result.json"):

@@ -5,6 +5,7 @@
     torchrl-abs attack --help          # recipes/de_attack.py
     torchrl-abs evaluate --policy walker2d --episodes 100
     torchrl-abs train --robot walker2d --out runs/w        # recipes/ppo_train.py
+    torchrl-abs adapt --teacher walker2d-robust --out runs/a   # recipes/adapt_train.py
     torchrl-abs robustness --quick --policy vanilla=walker2d --eps 0.05 --out runs/card
     torchrl-abs sweep --help
 
@@ -26,6 +27,10 @@ COMMANDS = {
     "attack": ("torchrl_abs.cli.attack", "the body-shape attack (recipes/de_attack.py)"),
     "evaluate": ("torchrl_abs.cli.evaluate", "a policy's return and fall rate (recipes/evaluate.py)"),
     "train": ("torchrl_abs.cli.train", "PPO training (recipes/ppo_train.py)"),
+    "adapt": (
+        "torchrl_abs.cli.adapt",
+        "a policy blind to its body, from a teacher that sees it (recipes/adapt_train.py)",
+    ),
     "robustness": ("torchrl_abs.cli.robustness", "policies compared, robustness cards (recipes/robustness.py)"),
     "sweep": ("torchrl_abs.cli.sweep", "the eps sweep (recipes/sweep.py)"),
 }
@@ -60,6 +65,8 @@ def list_policies() -> str:
         policy = load_policy(name)
         body = policy.policy_spec.body_observation
         seen = f", observes its body's {body[0]} deltas (eps {body[1]:g})" if body else ""
+        if hasattr(policy, "teacher_spec"):
+            seen = f", blind: estimates its body's {policy.body_attack} deltas from {policy.history} steps of history"
         lines.append(f"{name}: robot {policy.robot}{seen}")
     return "\n".join(lines)
 

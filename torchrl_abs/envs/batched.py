@@ -195,6 +195,11 @@ class MultiBodyEnv(EnvBase):
         return np.asarray(self.task.healthy(self.worlds.state, self._z_range), dtype=bool)
 
     @property
+    def running(self) -> np.ndarray:
+        """(B,) bool: the worlds whose episode is running (not done, not idle)."""
+        return ~self._done
+
+    @property
     def delta(self) -> np.ndarray:
         """(B, D) the perturbation each world currently carries."""
         return self._delta.copy()

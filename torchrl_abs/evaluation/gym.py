@@ -180,6 +180,7 @@ class GymEvaluator:
             with warnings.catch_warnings():
                 warnings.filterwarnings("ignore", message=".*step.*terminated.*")
                 td = self.env.reset(reset)
+                self.policy.reset(torch.arange(W), W)  # a policy with a memory starts every episode afresh
                 noise = torch.stack([self.noise.table(int(s)) for s in flat_seed[wave]])
                 alive = torch.ones(W, dtype=torch.bool)
                 ret = torch.zeros(W, dtype=torch.float64)

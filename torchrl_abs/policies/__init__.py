@@ -5,6 +5,7 @@ loader for all of them (:func:`load_policy`).
 =====================  =====================================================================
 :mod:`.actor`          actor/critic, frozen observation statistics, policy files
 :mod:`.adapters`       :func:`as_policy`, ``load_torchscript``, ``load_sb3``, ``export_torchscript``
+:mod:`.adaptive`       a policy blind to its body that estimates it from its own history (RMA)
 :mod:`.sb3_files`      Stable-Baselines3 zips and VecNormalize pickles read without unpickling code
 :mod:`.loading`        :func:`load_policy`: shipped names, policy files, ``torchscript:``, ``sb3:``
 =====================  =====================================================================
@@ -25,11 +26,14 @@ from torchrl_abs.policies.actor import (
     shipped_policies,
 )
 from torchrl_abs.policies.adapters import PolicyAdapter, as_policy, export_torchscript, load_sb3, load_torchscript
+from torchrl_abs.policies.adaptive import AdaptiveAdapter, AdaptivePolicy, load_adaptive, save_adaptive
 from torchrl_abs.policies.loading import POLICY_PREFIXES, canonical_policy_name, load_policy, parse_policy_name
 
 __all__ = [
     "POLICY_FORMAT",
     "POLICY_PREFIXES",
+    "AdaptiveAdapter",
+    "AdaptivePolicy",
     "ObservationNormalizer",
     "PolicyAdapter",
     "PolicySpec",
@@ -39,6 +43,7 @@ __all__ = [
     "canonical_policy_name",
     "export_torchscript",
     "load_actor",
+    "load_adaptive",
     "load_policy",
     "load_policy_file",
     "load_sb3",
@@ -47,6 +52,7 @@ __all__ = [
     "make_critic",
     "parse_policy_name",
     "policy_digest",
+    "save_adaptive",
     "save_policy",
     "shipped_policies",
 ]

@@ -38,6 +38,7 @@ from torchrl_abs.morphology import ATTACKS, BodyShapeSpace, body_model
 from torchrl_abs.robots import get_task
 
 __all__ = [
+    "ADAPTIVE_VERSION",
     "LOG_STD_RANGE",
     "POLICY_FORMAT",
     "GaussianHead",
@@ -48,6 +49,7 @@ __all__ = [
     "load_actor",
     "load_policy_file",
     "make_actor",
+    "make_actor_from_payload",
     "make_critic",
     "policy_digest",
     "save_policy",
@@ -58,6 +60,9 @@ POLICY_FORMAT = "torchrl-abs-policy"
 #: the range the Gaussian's log std is clamped to when it acts (and training's cap must lie in)
 LOG_STD_RANGE = (-5.0, 2.0)
 POLICY_VERSION = 1
+#: version of an adaptive policy's file (:mod:`torchrl_abs.policies.adaptive`): a version-1 file
+#: and an ``adaptation`` record; readers of version 1 only refuse it instead of misreading it
+ADAPTIVE_VERSION = 2
 _ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
 _SHIPPED = "torchrl_abs.assets.policies"
 
@@ -250,8 +255,13 @@ def load_policy_file(path: str | os.PathLike) -> dict[str, Any]:
         raise ValueError(f"policy file {path} is corrupt or not a torchrl-abs policy: {e}") from None
     if not isinstance(payload, dict) or payload.get("format") != POLICY_FORMAT:
         raise ValueError(f"{path} is not a torchrl-abs policy file (format != {POLICY_FORMAT!r})")
-    if payload.get("version") != POLICY_VERSION:
-        raise ValueError(f"{path}: policy file version {payload.get('version')} is not supported ({POLICY_VERSION})")
+    if payload.get("version") not in (POLICY_VERSION, ADAPTIVE_VERSION):
+        raise ValueError(
+            f"{path}: policy file version {payload.get('version')} is not supported "
+            f"({POLICY_VERSION}, or {ADAPTIVE_VERSION} for adaptive policies)"
+        )
+    if (payload.get("version") == ADAPTIVE_VERSION) != ("adaptation" in payload):
+        raise ValueError(f"{path}: a version {ADAPTIVE_VERSION} policy file, and only one, has an 'adaptation' record")
     for key in ("robot", "spec", "actor_state"):
         if key not in payload:
             raise ValueError(f"policy file {path} lacks {key!r}")
@@ -361,12 +371,23 @@ def load_actor(path: str | os.PathLike, *, deterministic: bool = False, robot: s
 
     The returned module also has ``.robot``, ``.policy_spec``, ``.config``, ``.results``, ``.path``
     and ``.sha256`` (:func:`policy_digest` of the file). :func:`torchrl_abs.policies.load_policy`
-    loads any policy (shipped names, TorchScript and SB3 files too).
+    loads any policy (shipped names, adaptive, TorchScript and SB3 files too).
     """
     path = os.fspath(path)
     payload = load_policy_file(path)
+    if "adaptation" in payload:
+        raise ValueError(f"{path} is an adaptive policy: load it with torchrl_abs.load_policy")
     if robot is not None and payload["robot"] != robot:
         raise ValueError(f"policy {path} is for robot {payload['robot']!r}, not {robot!r}")
+    actor = make_actor_from_payload(path, payload, deterministic=deterministic)
+    actor.config, actor.results, actor.path = payload.get("config", {}), payload.get("results", {}), path
+    actor.sha256 = policy_digest(path)
+    return actor
+
+
+def make_actor_from_payload(path: str, payload: dict, *, deterministic: bool = False) -> ProbabilisticActor:
+    """The checked actor of a read policy file (``path`` names it in errors), with ``.robot``,
+    ``.policy_spec`` and ``.body_dim`` (entries of the body's delta at the end of its observation)."""
     spec = _checked_spec(path, payload)
     actor = make_actor(spec, deterministic=deterministic)
     try:
@@ -378,6 +399,6 @@ def load_actor(path: str | os.PathLike, *, deterministic: bool = False, robot: s
     actor.eval()
     actor.requires_grad_(False)  # a loaded policy is for evaluation: its actions carry no graph
     actor.robot, actor.policy_spec = payload["robot"], spec
-    actor.config, actor.results, actor.path = payload.get("config", {}), payload.get("results", {}), path
-    actor.sha256 = policy_digest(path)
+    body = spec.body_observation
+    actor.body_dim = 0 if body is None else BodyShapeSpace(payload["robot"], body[0], body[1]).dim
     return actor

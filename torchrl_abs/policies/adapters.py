@@ -400,8 +400,16 @@ class _MeanAction(torch.nn.Module):
 
 
 def export_torchscript(actor, path: str) -> str:
-    """Write the deterministic action of a project policy (``load_policy(...)``) as a TorchScript file."""
-
+    """Write the deterministic action of a project policy (``load_policy(...)``) as a TorchScript file.
+    An adaptive policy (:mod:`torchrl_abs.policies.adaptive`) keeps its history inside the module."""
+    if callable(getattr(actor, "torchscript_module", None)):
+        module = actor.torchscript_module()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            scripted = torch.jit.script(module)
+            buffer = io.BytesIO()
+            torch.jit.save(scripted, buffer)
+        return atomic_write(path, buffer.getvalue())
     module = _MeanAction(actor).eval()
     example = torch.zeros(1, actor.policy_spec.obs_dim)
     with torch.no_grad(), warnings.catch_warnings():
@@ -513,6 +521,8 @@ def as_policy(policy, *, deterministic: bool = False) -> PolicyAdapter:
 
     if isinstance(policy, PolicyAdapter):
         return policy
+    if callable(getattr(policy, "as_adapter", None)):  # a policy that brings its own (adaptive.py)
+        return policy.as_adapter(deterministic=deterministic)
     if _is_project_actor(policy):
         return ActorAdapter(policy, deterministic=deterministic)
     if isinstance(policy, TensorDictModuleBase):

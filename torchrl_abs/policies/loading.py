@@ -10,8 +10,9 @@ from torchrl.modules import ProbabilisticActor
 
 from torchrl_abs.choices import POLICY_PREFIXES
 from torchrl_abs.morphology import body_model
-from torchrl_abs.policies.actor import load_actor, shipped_policies
+from torchrl_abs.policies.actor import load_actor, load_policy_file, shipped_policies
 from torchrl_abs.policies.adapters import load_sb3, load_torchscript
+from torchrl_abs.policies.adaptive import load_adaptive
 from torchrl_abs.robots import get_task
 
 __all__ = ["POLICY_PREFIXES", "canonical_policy_name", "load_policy", "parse_policy_name"]
@@ -94,4 +95,6 @@ def load_policy(
             f"policy must be a file path or a shipped policy name (one of {sorted(shipped)}), "
             f"got {name!r}: no such file"
         )
+    if load_policy_file(path).get("adaptation") is not None:
+        return load_adaptive(path, deterministic=deterministic, robot=robot)
     return load_actor(path, deterministic=deterministic, robot=robot)

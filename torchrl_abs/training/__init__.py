@@ -7,11 +7,13 @@ run folder; the body sampler and the in-training adversary are pluggable parts.
 :mod:`.adversary`      the in-training adversary of ``--morph adversarial``
 :mod:`.envs`           the envs a run collects from, its TorchRL logger
 :mod:`.run`            :func:`train` / :func:`train_ppo`: run folders, resume, ``--init-from``
+:mod:`.adaptive`       :func:`train_adaptive`: the body estimator of a policy blind to its body
 =====================  =====================================================================
 
 Its command line is ``recipes/ppo_train.py`` (:mod:`torchrl_abs.cli.train`).
 """
 
+from torchrl_abs.training.adaptive import AdaptConfig, AdaptResult, train_adaptive
 from torchrl_abs.training.adversary import Adversary, attack_config, make_adversary
 from torchrl_abs.training.config import (
     HYPERPARAMETER_PRESETS,
@@ -32,6 +34,8 @@ __all__ = [
     "PAPER_HYPERPARAMETERS",
     "RESUMABLE",
     "RUN_KIND",
+    "AdaptConfig",
+    "AdaptResult",
     "Adversary",
     "EnvSettings",
     "MorphSettings",
@@ -50,6 +54,7 @@ __all__ = [
     "read_archive_body",
     "run_training",
     "train",
+    "train_adaptive",
     "train_ppo",
     "widen_inputs",
     "write_history",

@@ -1,0 +1,588 @@
+"""Training the body estimator of an adaptive policy (Rapid Motor Adaptation's phase 2, with DAgger).
+
+The teacher, a policy trained with its body in its observation (``ppo_train --observe-body
+true``), stays frozen. Each iteration:
+
+1. draws ``bodies`` bodies (:class:`~torchrl_abs.robust.BodySampler`: uniform in the ε-box, a
+   share at its vertices, a share from an archive of the bodies the student did worst on, plus
+   any ``init_bodies``, e.g. the strongest bodies a robustness card found) and runs ``episodes``
+   episodes of each in the batched env, the policy acting on the estimator's guess of its body
+   (on the true body in the first ``oracle_iterations``, so that the first data holds the
+   teacher's gait);
+2. keeps a share ``keep`` of the steps: each step's history and its true ``delta / eps``;
+3. fits on the most recent ``buffer`` steps: the estimator to the true body (squared error of the
+   estimate) and, with ``action_weight``, the policy acting on the estimate to the teacher acting
+   on the true body (squared error of the mean actions; the acting policy is a copy of the
+   teacher, fine-tuned at ``head_lr``: DAgger's student, which learns to act well on its own
+   imperfect estimates, on the states it visits itself);
+4. adds the ``top`` bodies with the lowest return to the archive (with their mirror images).
+
+Every ``eval_every`` iterations and at the end, the vertex check: every vertex of the box,
+``vertex_episodes`` episodes each, on common seeds (its worst vertex is the number to watch).
+The run folder is like a PPO run's: ``config.json``, ``checkpoint.pt`` (every iteration and on
+Ctrl-C: the estimator, its optimiser, the sampler and archive; the data set is not kept, so a
+resumed run collects afresh), ``history.csv``, ``curve.png``, ``policy.pt`` and ``results.json``.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from torchrl_abs.checkpoint import load_checkpoint, save_checkpoint
+from torchrl_abs.evaluation import Evaluator
+from torchrl_abs.evaluation.base import proportion_interval
+from torchrl_abs.io import RunFolder, write_json
+from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.morphology.diagnostics import paired_parts
+from torchrl_abs.policies import load_policy
+from torchrl_abs.policies.adapters import PolicyAdapter
+from torchrl_abs.policies.adaptive import AdaptiveAdapter, AdaptivePolicy, min_history, save_adaptive
+from torchrl_abs.report import pyplot, save_figure, write_csv
+from torchrl_abs.robust import BodyArchive, BodySampler, sweep_vertices
+from torchrl_abs.training.config import read_archive_body
+from torchrl_abs.training.loop import _StopRequest
+
+__all__ = ["ADAPT_RUN_KIND", "AdaptConfig", "AdaptResult", "train_adaptive"]
+
+#: the kind recorded in an adaptation run folder
+ADAPT_RUN_KIND = "adapt"
+
+
+#: what a run's config.json records besides its settings: taken from the teacher
+_DERIVED = ("robot", "attack", "eps")
+
+
+def _s(default, help: str, *, factory: bool = False):
+    if factory:
+        return field(default_factory=lambda: default, metadata={"help": help})
+    return field(default=default, metadata={"help": help})
+
+
+@dataclass
+class AdaptConfig:
+    """Settings of an adaptation run (``recipes/adapt_train.py``: one flag each)."""
+
+    teacher: str = _s("walker2d-robust", "the policy that observes its body (a policy file or shipped name)")
+    history: int = _s(128, "H: control steps of observations and actions the estimator reads (at least 40)")
+    channels: int = _s(32, "width of the estimator's embedding and temporal convolutions")
+    estimate_every: int = _s(
+        4, "control steps between two estimates (RMA runs its estimator at a tenth of the policy's rate)"
+    )
+    iterations: int = _s(30, "rounds of collect, fit, archive")
+    bodies: int = _s(64, "bodies drawn per iteration")
+    episodes: int = _s(4, "episodes of each body per iteration")
+    num_worlds: int = _s(256, "worlds simulated at once")
+    max_episode_steps: int = _s(1000, "episode length")
+    keep: float = _s(0.25, "share of the running worlds' steps kept for the data set, in (0, 1]")
+    buffer: int = _s(200_000, "steps held in the data set (the most recent; H x (obs + act) float16 each)")
+    epochs: int = _s(1, "passes over the data set per iteration")
+    batch_size: int = _s(512, "minibatch of the estimator's fit")
+    lr: float = _s(1e-3, "Adam learning rate of the estimator")
+    action_weight: float = _s(
+        0.0, "weight of the action loss: the student's mean action against the teacher's on the true body"
+    )
+    head_lr: float = _s(
+        0.0, "learning rate of the policy head acting on the estimate (a copy of the teacher's; 0: frozen, pure RMA)"
+    )
+    oracle_iterations: int = _s(2, "first iterations acting on the true body (the teacher's own gait)")
+    vertices: float = _s(0.5, "share of the box draws at a random vertex of the box")
+    share: float = _s(0.25, "share of the bodies drawn from the archive of the worst bodies found")
+    archive: int = _s(32, "bodies the archive holds (the most recent)")
+    top: int = _s(4, "bodies with the lowest return per iteration that join the archive")
+    mirror: bool = _s(True, "each archived body joins with its mirror image (right and left swapped)")
+    init_bodies: tuple[str, ...] = _s(
+        (), "attack results (result.json or run folders) the archive starts with", factory=True
+    )
+    eval_every: int = _s(5, "iterations between vertex checks (0: only the final one)")
+    vertex_episodes: int = _s(2, "episodes per vertex in a vertex check (0: none)")
+    final_episodes: int = _s(50, "episodes on the nominal body in the final evaluation")
+    seed: int = _s(0, "seed of the bodies, the episodes and the estimator's initial weights")
+    threads: int = _s(0, "torch threads (0: torch's default)")
+
+    def validate(self) -> AdaptConfig:
+        """Check every setting (ValueError naming it and its allowed values); returns self."""
+        ints = {
+            "history": (min_history(), 1000),
+            "channels": (1, 1024),
+            "estimate_every": (1, 1000),
+            "iterations": (1, 100_000),
+            "bodies": (1, 100_000),
+            "episodes": (1, 10_000),
+            "num_worlds": (1, 65_536),
+            "max_episode_steps": (1, 1_000_000),
+            "buffer": (1, 100_000_000),
+            "epochs": (0, 1000),
+            "batch_size": (1, 1_000_000),
+            "oracle_iterations": (0, 100_000),
+            "archive": (1, 100_000),
+            "top": (0, 100_000),
+            "eval_every": (0, 100_000),
+            "vertex_episodes": (0, 10_000),
+            "final_episodes": (1, 100_000),
+            "seed": (0, 2**31 - 1),
+            "threads": (0, 1024),
+        }
+        for name, (lo, hi) in ints.items():
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise ValueError(f"{name} must be an int in [{lo}, {hi}], got {v!r}")
+        for name in ("keep", "vertices", "share"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not 0.0 <= float(v) <= 1.0:
+                raise ValueError(f"{name} must be a number in [0, 1], got {v!r}")
+        if not 0.0 < float(self.keep):
+            raise ValueError(f"keep must be in (0, 1], got {self.keep!r}")
+        if isinstance(self.lr, bool) or not isinstance(self.lr, int | float) or not 0.0 < float(self.lr) < 1.0:
+            raise ValueError(f"lr must be a number in (0, 1), got {self.lr!r}")
+        for name in ("action_weight", "head_lr"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not 0.0 <= float(v) < 1e6:
+                raise ValueError(f"{name} must be a number >= 0, got {v!r}")
+        if float(self.head_lr) >= 1.0:
+            raise ValueError(f"head_lr must be a number in [0, 1), got {self.head_lr!r}")
+        if not isinstance(self.teacher, str) or not self.teacher:
+            raise ValueError(f"teacher must be a policy file or shipped policy name, got {self.teacher!r}")
+        if not isinstance(self.mirror, bool):
+            raise ValueError(f"mirror must be true or false, got {self.mirror!r}")
+        self.init_bodies = tuple(self.init_bodies)
+        return self
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> AdaptConfig:
+        names = {f.name for f in dataclasses.fields(cls)}
+        d = {k: v for k, v in d.items() if k not in _DERIVED}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"unknown adaptation settings {unknown}; known: {sorted(names)}")
+        d = dict(d)
+        if "init_bodies" in d:
+            d["init_bodies"] = tuple(d["init_bodies"])
+        return cls(**d)
+
+
+@dataclass
+class AdaptResult:
+    """What :func:`train_adaptive` returns."""
+
+    policy: AdaptivePolicy
+    config: AdaptConfig
+    metrics: dict
+    history: list[dict]
+    policy_path: str | None = None
+
+
+class _Collecting(PolicyAdapter):
+    """The adaptive policy in the evaluator, keeping a share of the running worlds' steps: their
+    histories (float16: normalised values within +-10) and true ``delta / eps``."""
+
+    def __init__(self, adapter: AdaptiveAdapter, eps: float, keep: float, generator: torch.Generator):
+        self.adapter = adapter
+        self.robot, self.obs_dim, self.act_dim = adapter.robot, adapter.obs_dim, adapter.act_dim
+        self.noise, self.batch_invariant = adapter.noise, False
+        self.eps, self.keep, self.generator = float(eps), float(keep), generator
+        self.env = None
+        self.oracle = False
+        self.histories: list[torch.Tensor] = []
+        self.targets: list[torch.Tensor] = []
+        self.observations: list[torch.Tensor] = []
+
+    def reset(self, worlds, num_worlds):
+        self.adapter.reset(worlds, num_worlds)
+
+    def actions(self, observation, base_noise):
+        env = self.env
+        z = torch.as_tensor(env.delta / self.eps, dtype=torch.float32)
+        self.adapter.oracle = z if self.oracle else None
+        action = self.adapter.actions(observation, base_noise)
+        running = torch.as_tensor(env.running)
+        take = running & (torch.rand(len(running), generator=self.generator) < self.keep)
+        if take.any():
+            self.histories.append(self.adapter.last_history[take].to(torch.float16))
+            self.targets.append(z[take])
+            self.observations.append(observation[take].to(torch.float32))
+        return action
+
+    def take(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(histories, true delta / eps, raw observations) of the steps kept since the last take."""
+        if not self.histories:
+            return torch.zeros(0), torch.zeros(0), torch.zeros(0)
+        out = torch.cat(self.histories), torch.cat(self.targets), torch.cat(self.observations)
+        self.histories, self.targets, self.observations = [], [], []
+        return out
+
+
+def train_adaptive(
+    cfg: AdaptConfig,
+    out: str | None = None,
+    *,
+    resume: bool = False,
+    iterations: int | None = None,
+    progress: bool = False,
+    progress_fn: Callable[[dict], None] | None = None,
+) -> AdaptResult:
+    """Train the estimator of an adaptive policy for the teacher ``cfg.teacher``; see the module
+    docstring. With ``out`` the run has its folder: ``resume`` continues it with its recorded
+    settings, ``iterations`` (the one a resumed run may change) lengthens it. ValueError naming a
+    bad setting before anything is written. The torch thread count is restored when it returns."""
+    threads_before = torch.get_num_threads()
+    try:
+        return _train(cfg, out, resume, iterations, progress, progress_fn)
+    finally:
+        torch.set_num_threads(threads_before)
+
+
+def _setup(cfg: AdaptConfig) -> tuple:
+    """The checked config's teacher, its body space and the initial archive bodies."""
+    cfg.validate()
+    teacher = load_policy(cfg.teacher)
+    spec = getattr(teacher, "policy_spec", None)
+    if spec is None or getattr(spec, "body_observation", None) is None or not hasattr(teacher, "body_dim"):
+        raise ValueError(
+            f"teacher {cfg.teacher!r} does not observe its body: train one with ppo_train --observe-body true"
+        )
+    attack, eps = spec.body_observation
+    space = BodyShapeSpace(teacher.robot, attack, eps)
+    init_bodies = [read_archive_body(p, teacher.robot, attack) for p in cfg.init_bodies]
+    for body in init_bodies:
+        if max(abs(x) for x in body["delta"]) > eps * (1 + 1e-9):
+            raise ValueError(f"init_bodies: the body of {body['source']} lies outside the teacher's eps {eps:g} box")
+    return teacher, space, init_bodies
+
+
+def _train(cfg, out, resume, iterations, progress, progress_fn) -> AdaptResult:
+    if out is None and resume:
+        raise ValueError("resume continues a run in its folder: give out")
+    if iterations is not None and not resume:
+        raise ValueError("iterations: set the length of a new run in its config; this argument lengthens a resumed one")
+    folder = None if out is None else RunFolder(out, ADAPT_RUN_KIND)
+    state, changes = None, []
+    if not resume:
+        setup = _setup(cfg)  # before anything is written
+        if folder is not None:
+            folder.check_new()  # writes nothing
+    lock = folder.lock() if folder is not None else _nothing()
+    with lock:
+        if resume:
+            cfg = AdaptConfig.from_dict(folder.read_config())
+            if not folder.restartable():
+                state = load_checkpoint(folder, "checkpoint.pt")
+                cfg = AdaptConfig.from_dict(state["config"])
+                changes = list(state.get("changes", []))
+            if iterations is not None and iterations != cfg.iterations:
+                done = state["iteration"] if state is not None else 0
+                if iterations < done:
+                    raise ValueError(f"iterations: the run has done {done} already, it cannot stop at {iterations}")
+                changes.append({"iteration": done, "setting": "iterations", "from": cfg.iterations, "to": iterations})
+                cfg.iterations = iterations
+            setup = _setup(cfg)
+        teacher, space, init_bodies = setup
+        robot = teacher.robot
+        attack, eps = teacher.policy_spec.body_observation
+        recorded = {**cfg.to_dict(), "robot": robot, "attack": attack, "eps": eps}
+        if folder is not None:
+            if resume:
+                write_json(os.path.join(out, "config.json"), recorded)
+            else:
+                folder.create(recorded)
+        if cfg.threads:
+            torch.set_num_threads(cfg.threads)
+
+        torch.manual_seed(cfg.seed)
+        policy = AdaptivePolicy(teacher, history=cfg.history, channels=cfg.channels, estimate_every=cfg.estimate_every)
+        reference = copy.deepcopy(teacher)  # the teacher as trained: what the student imitates
+        policy.requires_grad_(False)
+        policy.estimator.requires_grad_(True)
+        head = list(_head(policy.teacher).parameters())
+        groups = [{"params": list(policy.estimator.parameters()), "lr": cfg.lr}]
+        if cfg.head_lr > 0:
+            for p in head:
+                p.requires_grad_(True)
+            groups.append({"params": head, "lr": cfg.head_lr})
+        optimizer = torch.optim.Adam(groups)
+        names = list(space.names)
+        archive = BodyArchive(cfg.archive, mirror_names=names if cfg.mirror and paired_parts(names) else None)
+        for body in init_bodies:
+            archive.add(body["delta"], fitness=body["fitness"], iteration=0)
+        sampler = BodySampler(space.dim, eps, share=cfg.share, archive=archive, seed=cfg.seed, vertices=cfg.vertices)
+        generator = torch.Generator().manual_seed(cfg.seed)
+        history: list[dict] = []
+        start = 0
+        if state is not None:
+            policy.estimator.load_state_dict(state["estimator"])
+            if "actor" in state:  # the acting network, when it is trained (head_lr > 0)
+                policy.teacher.load_state_dict(state["actor"])
+            optimizer.load_state_dict(state["optimizer"])
+            sampler.load_state_dict(state["sampler"])
+            generator.set_state(state["generator"])
+            torch.set_rng_state(state["torch_rng"])
+            history, start = list(state["history"]), int(state["iteration"])
+
+        def checkpoint(iteration: int) -> None:
+            if folder is None:
+                return
+            save_checkpoint(
+                folder,
+                "checkpoint.pt",
+                {
+                    "config": cfg.to_dict(),
+                    "iteration": iteration,
+                    "estimator": policy.estimator.state_dict(),
+                    "actor": policy.teacher.state_dict(),
+                    "optimizer": optimizer.state_dict(),
+                    "sampler": sampler.state_dict(),
+                    "generator": generator.get_state(),
+                    "torch_rng": torch.get_rng_state(),
+                    "history": history,
+                    "changes": changes,
+                },
+            )
+            write_adapt_history(out, history)
+
+        collector = _Collecting(AdaptiveAdapter(policy, rowwise=False), eps, cfg.keep, generator)
+        evaluator = Evaluator(
+            robot,
+            collector,
+            attack=attack,
+            eps=eps,
+            num_worlds=cfg.num_worlds,
+            max_episode_steps=cfg.max_episode_steps,
+        )
+        collector.env = evaluator.env
+        data_h = torch.zeros(0, cfg.history, policy.step_dim, dtype=torch.float16)
+        data_z = torch.zeros(0, space.dim)
+        data_o = torch.zeros(0, policy.obs_dim)
+        bar = tqdm(total=cfg.iterations, initial=start, desc="adapt", unit="it", disable=not progress)
+        with _StopRequest() as stop:
+            for it in range(start, cfg.iterations):
+                t0 = time.perf_counter()
+                deltas = torch.as_tensor(sampler.sample(cfg.bodies))
+                base = cfg.seed * 1_000_003 + it * cfg.bodies * cfg.episodes
+                seeds = base + torch.arange(cfg.bodies * cfg.episodes).reshape(cfg.bodies, cfg.episodes)
+                collector.oracle = it < cfg.oracle_iterations
+                res = evaluator.evaluate(deltas, cfg.episodes, seeds=seeds)
+                h, z, o = collector.take()
+                fresh = _rmse(policy, h, z)
+                fresh_action = _action_rmse(policy, reference, h, z, o)
+                if len(z):
+                    data_h = torch.cat([data_h, h])[-cfg.buffer :]
+                    data_z = torch.cat([data_z, z])[-cfg.buffer :]
+                    data_o = torch.cat([data_o, o])[-cfg.buffer :]
+                loss = _fit(policy, reference, optimizer, (data_h, data_z, data_o), cfg, generator)
+                body_return = res["return"].mean(-1)
+                for i in torch.argsort(body_return)[: cfg.top].tolist():
+                    archive.add(deltas[i].tolist(), fitness=float(body_return[i]), iteration=it + 1)
+                row = {
+                    "iteration": it + 1,
+                    "acted_on": "true body" if collector.oracle else "estimate",
+                    "return_mean": float(res["return"].mean()),
+                    "fall_rate": float(res["fell"].float().mean()),
+                    "worst_body_return": float(body_return.min()),
+                    "estimate_rmse_fresh": fresh,
+                    "action_rmse_fresh": fresh_action,
+                    "train_mse": loss["z"],
+                    "train_action_mse": loss["action"],
+                    "samples": len(data_z),
+                    "archive_size": len(archive),
+                    "time_s": time.perf_counter() - t0,
+                }
+                if cfg.eval_every and cfg.vertex_episodes and ((it + 1) % cfg.eval_every == 0):
+                    row.update(_vertex_check(policy, robot, attack, eps, cfg, seed=10**9 + it))
+                history.append(row)
+                checkpoint(it + 1)
+                bar.update(1)
+                bar.set_postfix(ret=f"{row['return_mean']:.0f}", rmse=f"{fresh:.3f}")
+                if progress_fn is not None:
+                    progress_fn(row)
+                if stop.requested:
+                    bar.close()
+                    evaluator.close()
+                    raise KeyboardInterrupt
+        bar.close()
+        evaluator.close()
+
+        # ---- final: the nominal body (stochastic policy, as the attack evaluates), the vertex check
+        policy.eval()
+        policy.requires_grad_(False)
+        final = Evaluator(robot, policy, attack=attack, eps=eps, num_worlds=min(cfg.num_worlds, cfg.final_episodes))
+        seeds = (2**31 - 1 - torch.arange(cfg.final_episodes)).reshape(1, -1)
+        clean = final.evaluate(torch.zeros(1, space.dim), cfg.final_episodes, seeds=seeds)
+        final.close()
+        falls = int(clean["fell"].sum())
+        metrics = {
+            "return_mean": float(clean["return"].mean()),
+            "return_std": float(clean["return"].std()),
+            "fall_rate": falls / cfg.final_episodes,
+            "fall_rate_ci95": list(proportion_interval(falls, cfg.final_episodes)[1:]),
+            "episodes": cfg.final_episodes,
+            "iterations": cfg.iterations,
+            "teacher": cfg.teacher,
+            "teacher_sha256": getattr(teacher, "sha256", None),
+            "history": cfg.history,
+            "wall_time_s": sum(r["time_s"] for r in history),
+            "changes": changes,
+        }
+        if cfg.vertex_episodes:
+            metrics.update(_vertex_check(policy, robot, attack, eps, cfg, seed=2 * 10**9))
+        result = AdaptResult(policy=policy, config=cfg, metrics=metrics, history=history)
+        if folder is not None:
+            result.policy_path = os.path.join(out, "policy.pt")
+            config = {**cfg.to_dict(), "robot": robot, "attack": attack, "eps": eps}
+            save_adaptive(result.policy_path, policy, config=config, results=metrics)
+            write_json(os.path.join(out, "results.json"), metrics)
+            write_adapt_history(out, history)
+        return result
+
+
+class _nothing:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+@torch.no_grad()
+def _rmse(policy: AdaptivePolicy, h: torch.Tensor, z: torch.Tensor) -> float:
+    """Root mean squared error of the estimate on data it has not been fitted on (NaN for none)."""
+    if len(z) == 0:
+        return float("nan")
+    est = torch.cat([policy.estimate(h[i : i + 4096].float(), rowwise=False) for i in range(0, len(h), 4096)])
+    return float((est - z).square().mean().sqrt())
+
+
+def _head(actor) -> torch.nn.Module:
+    """The MLP of a project actor (inside its Gaussian head): what acts on the observation and estimate."""
+    return actor.module[0].module[1].net
+
+
+def _mean_action(actor, observation: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+    """The pre-squash mean action of ``actor`` on raw observations followed by ``z`` (``delta / eps``)."""
+    loc, _ = actor.module[0].module(torch.cat([observation, z], dim=-1))
+    return loc
+
+
+@torch.no_grad()
+def _action_rmse(policy: AdaptivePolicy, reference, h, z, o) -> float:
+    """How far the student's mean action (its head, on its estimate) is from the teacher's on the true
+    body, on data it has not been fitted on (NaN for none)."""
+    if len(z) == 0:
+        return float("nan")
+    total = 0.0
+    for i in range(0, len(h), 4096):
+        est = policy.estimate(h[i : i + 4096].float(), rowwise=False)
+        mine = _mean_action(policy.teacher, o[i : i + 4096], est)
+        total += float((mine - _mean_action(reference, o[i : i + 4096], z[i : i + 4096])).square().sum())
+    return math.sqrt(total / (len(h) * policy.act_dim))
+
+
+def _fit(policy, reference, optimizer, data, cfg: AdaptConfig, generator) -> dict:
+    """``cfg.epochs`` passes of minibatch Adam over the data set: the estimate's squared error, plus
+    ``action_weight`` times the squared error of the student's mean action (its head on its
+    estimate) against the teacher's on the true body. The last pass's mean losses."""
+    data_h, data_z, data_o = data
+    n = len(data_z)
+    if n == 0 or cfg.epochs == 0:
+        return {"z": float("nan"), "action": float("nan")}
+    policy.estimator.train()
+    last = {"z": float("nan"), "action": float("nan")}
+    act = cfg.action_weight > 0
+    for _ in range(cfg.epochs):
+        order = torch.randperm(n, generator=generator)
+        total_z = total_a = 0.0
+        for i in range(0, n, cfg.batch_size):
+            idx = order[i : i + cfg.batch_size]
+            o, z = data_o[idx], data_z[idx]
+            with torch.enable_grad():
+                est = policy.estimate(data_h[idx].float(), rowwise=False)
+                loss_z = (est - z).square().mean()
+                loss = loss_z
+                if act:
+                    with torch.no_grad():
+                        target = _mean_action(reference, o, z)
+                    loss_a = (_mean_action(policy.teacher, o, est) - target).square().mean()
+                    loss = loss + cfg.action_weight * loss_a
+                    total_a += float(loss_a.detach()) * len(idx)
+                optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                optimizer.step()
+            total_z += float(loss_z.detach()) * len(idx)
+        last = {"z": total_z / n, "action": total_a / n if act else float("nan")}
+    policy.estimator.eval()
+    return last
+
+
+def _vertex_check(policy, robot, attack, eps, cfg: AdaptConfig, seed: int) -> dict:
+    """Every vertex of the box on common seeds, and the nominal body on the same seeds."""
+    adapter = AdaptiveAdapter(policy, rowwise=False)
+    with Evaluator(robot, adapter, attack=attack, eps=eps, num_worlds=cfg.num_worlds) as ev:
+        signs, returns = sweep_vertices(ev, eps, cfg.vertex_episodes, seed=seed)
+        seeds = (seed + torch.arange(cfg.vertex_episodes * 4)).reshape(1, -1)
+        clean = ev.evaluate(torch.zeros(1, signs.shape[1]), cfg.vertex_episodes * 4, seeds=seeds)
+    worst = int(np.argmin(returns))
+    clean_mean = float(clean["return"].mean())
+    return {
+        "vertex_worst_return": float(returns[worst]),
+        "vertex_worst_signs": [int(s) for s in signs[worst]],
+        "vertex_mean_return": float(np.mean(returns)),
+        "vertex_clean_return": clean_mean,
+        "vertex_worst_share": float(returns[worst]) / clean_mean if clean_mean > 0 else math.nan,
+    }
+
+
+def write_adapt_history(out: str, history: list[dict]) -> None:
+    """``history.csv`` and ``curve.png`` (returns of the rollouts and vertex checks, the estimate's error)."""
+    keys = sorted({k for row in history for k in row if not isinstance(row[k], list)})
+    write_csv(os.path.join(out, "history.csv"), [{k: row[k] for k in keys if k in row} for row in history], keys)
+    if not history:
+        return
+    plt = pyplot()
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4))
+    it = [r["iteration"] for r in history]
+    ax.plot(it, [r["return_mean"] for r in history], "o-", label="rollouts (all bodies)")
+    ax.plot(it, [r["worst_body_return"] for r in history], "x-", alpha=0.6, label="rollouts: worst body")
+    checks = [
+        (r["iteration"], r["vertex_clean_return"], r["vertex_worst_return"])
+        for r in history
+        if "vertex_worst_return" in r
+    ]
+    if checks:
+        ci, cc, cw = zip(*checks, strict=True)
+        ax.plot(ci, cc, "s--", label="vertex check: nominal body")
+        ax.plot(ci, cw, "s-", label="vertex check: worst vertex")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("episode return")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    bx.plot(it, [r["estimate_rmse_fresh"] for r in history], "o-", label="on fresh rollouts")
+    if any(r.get("action_rmse_fresh") == r.get("action_rmse_fresh") for r in history):
+        cx = bx.twinx()
+        cx.plot(it, [r.get("action_rmse_fresh", math.nan) for r in history], "^-", color="C3", alpha=0.7)
+        cx.set_ylabel("RMSE of the mean action against the teacher's (fresh rollouts)", color="C3", fontsize=8)
+    bx.plot(
+        it,
+        [math.sqrt(r["train_mse"]) if r["train_mse"] == r["train_mse"] else math.nan for r in history],
+        ".-",
+        label="fit (data set)",
+    )
+    bx.set_xlabel("iteration")
+    bx.set_ylabel("RMSE of the body estimate (units of ε)")
+    bx.grid(alpha=0.3)
+    bx.legend(fontsize=8)
+    fig.suptitle(os.path.basename(os.path.abspath(out)))
+    fig.tight_layout()
+    save_figure(fig, os.path.join(out, "curve.png"), dpi=110)
+    plt.close(fig)
