@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import logging
+import os
 import sys
 from collections.abc import Callable, Iterable
 
 from torchrl_abs.envs.worlds import route_mujoco_warnings
 from torchrl_abs.mjcf import MISSING_MESHES
 
-__all__ = ["add_config_flags", "add_robot_arguments", "guarded", "parse", "return_format"]
+__all__ = ["add_config_flags", "add_robot_arguments", "guarded", "parse", "resume_hint", "return_format"]
 
 
 def return_format(reference: float) -> Callable[[float], str]:
@@ -109,6 +110,15 @@ def show_progress_messages() -> None:
         handler.setFormatter(logging.Formatter("%(message)s"))
         logger.addHandler(handler)
         logger.setLevel(logging.INFO)
+
+
+def resume_hint(out: str | None, command: str) -> str:
+    """What to do after Ctrl-C of a run in ``out``: resume it from its checkpoint, or start again."""
+    if out is None:
+        return ""
+    saved = os.path.isfile(os.path.join(out, "checkpoint.pt"))
+    what = "checkpoint saved; continue" if saved else "nothing to keep yet; start again"
+    return f"{what} with  python -m torchrl_abs {command} --out {os.path.abspath(out)} --resume"
 
 
 def guarded(work: Callable[[], int], *, interrupted: Callable[[], str] | str = "") -> int:

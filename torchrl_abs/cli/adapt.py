@@ -17,7 +17,7 @@ import argparse
 import dataclasses
 import os
 
-from torchrl_abs.cli import add_config_flags, guarded, parse
+from torchrl_abs.cli import add_config_flags, guarded, parse, resume_hint
 from torchrl_abs.training.adaptive import AdaptConfig, train_adaptive
 
 __all__ = ["config_from_args", "main", "make_parser"]
@@ -102,12 +102,4 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 0
 
-    def interrupted() -> str:
-        out = where["out"]
-        if out is None:
-            return ""
-        saved = os.path.isfile(os.path.join(out, "checkpoint.pt"))
-        what = "checkpoint saved; continue" if saved else "nothing to keep yet; start again"
-        return f"{what} with  python -m torchrl_abs adapt --out {os.path.abspath(out)} --resume"
-
-    return guarded(work, interrupted=interrupted)
+    return guarded(work, interrupted=lambda: resume_hint(where["out"], "adapt"))

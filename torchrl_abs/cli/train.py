@@ -19,7 +19,7 @@ import json
 import os
 
 from torchrl_abs.choices import ATTACKS, ENVS, INITS, MORPH_OPTIMIZERS, MORPHS
-from torchrl_abs.cli import add_config_flags, guarded, parse
+from torchrl_abs.cli import add_config_flags, guarded, parse, resume_hint
 from torchrl_abs.robots import load_robot_modules, simulated_robots
 from torchrl_abs.training import (
     HYPERPARAMETER_PRESETS,
@@ -154,12 +154,4 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 0
 
-    def interrupted() -> str:
-        out = where["out"]
-        if out is None:
-            return ""
-        saved = os.path.isfile(os.path.join(out, "checkpoint.pt"))
-        what = "checkpoint saved; continue" if saved else "nothing to keep yet; start again"
-        return f"{what} with  python -m torchrl_abs train --out {os.path.abspath(out)} --resume"
-
-    return guarded(work, interrupted=interrupted)
+    return guarded(work, interrupted=lambda: resume_hint(where["out"], "train"))

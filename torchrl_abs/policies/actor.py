@@ -54,6 +54,7 @@ __all__ = [
     "policy_digest",
     "save_policy",
     "shipped_policies",
+    "spec_record",
 ]
 
 POLICY_FORMAT = "torchrl-abs-policy"
@@ -222,17 +223,7 @@ def save_policy(
         "format": POLICY_FORMAT,
         "version": POLICY_VERSION,
         "robot": robot,
-        "spec": {
-            "obs_dim": spec.obs_dim,
-            "act_dim": spec.act_dim,
-            "action_low": list(spec.action_low),
-            "action_high": list(spec.action_high),
-            "hidden": list(spec.hidden),
-            "activation": spec.activation,
-            "init_log_std": spec.init_log_std,
-            "mute_constant_obs": spec.mute_constant_obs,
-            "body_observation": None if spec.body_observation is None else list(spec.body_observation),
-        },
+        "spec": spec_record(spec),
         "actor_state": {k: v.detach().cpu().clone() for k, v in actor.state_dict().items()},
         "config": dict(config or {}),
         "results": dict(results or {}),
@@ -242,6 +233,21 @@ def save_policy(
     torch.save(payload, tmp)
     os.replace(tmp, path)
     return path
+
+
+def spec_record(spec: PolicySpec) -> dict:
+    """A :class:`PolicySpec` as a policy file stores it (plain lists and numbers)."""
+    return {
+        "obs_dim": spec.obs_dim,
+        "act_dim": spec.act_dim,
+        "action_low": list(spec.action_low),
+        "action_high": list(spec.action_high),
+        "hidden": list(spec.hidden),
+        "activation": spec.activation,
+        "init_log_std": spec.init_log_std,
+        "mute_constant_obs": spec.mute_constant_obs,
+        "body_observation": None if spec.body_observation is None else list(spec.body_observation),
+    }
 
 
 def load_policy_file(path: str | os.PathLike) -> dict[str, Any]:

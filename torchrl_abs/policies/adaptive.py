@@ -42,6 +42,7 @@ from torchrl_abs.policies.actor import (
     load_policy_file,
     make_actor_from_payload,
     policy_digest,
+    spec_record,
 )
 from torchrl_abs.policies.adapters import ActorAdapter, PolicyAdapter, export_torchscript
 
@@ -273,22 +274,11 @@ class AdaptiveAdapter(PolicyAdapter):
 def save_adaptive(path: str | os.PathLike, policy: AdaptivePolicy, *, config=None, results=None) -> str:
     """Write an adaptive policy file (version 2; atomically)."""
     teacher = policy.teacher
-    spec = policy.teacher_spec
     payload = {
         "format": POLICY_FORMAT,
         "version": ADAPTIVE_VERSION,
         "robot": policy.robot,
-        "spec": {
-            "obs_dim": spec.obs_dim,
-            "act_dim": spec.act_dim,
-            "action_low": list(spec.action_low),
-            "action_high": list(spec.action_high),
-            "hidden": list(spec.hidden),
-            "activation": spec.activation,
-            "init_log_std": spec.init_log_std,
-            "mute_constant_obs": spec.mute_constant_obs,
-            "body_observation": list(spec.body_observation),
-        },
+        "spec": spec_record(policy.teacher_spec),
         "actor_state": {k: v.detach().cpu().clone() for k, v in teacher.state_dict().items()},
         "adaptation": policy.adaptation_record(),
         "config": dict(config or {}),
