@@ -26,6 +26,7 @@ resumed run collects afresh), ``history.csv``, ``curve.png``, ``policy.pt`` and 
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import math
@@ -274,7 +275,7 @@ def _train(cfg, out, resume, iterations, progress, progress_fn) -> AdaptResult:
         setup = _setup(cfg)  # before anything is written
         if folder is not None:
             folder.check_new()  # writes nothing
-    lock = folder.lock() if folder is not None else _nothing()
+    lock = folder.lock() if folder is not None else contextlib.nullcontext()
     with lock:
         if resume:
             cfg = AdaptConfig.from_dict(folder.read_config())
@@ -445,14 +446,6 @@ def _train(cfg, out, resume, iterations, progress, progress_fn) -> AdaptResult:
             write_json(os.path.join(out, "results.json"), metrics)
             write_adapt_history(out, history)
         return result
-
-
-class _nothing:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
 
 
 @torch.no_grad()
