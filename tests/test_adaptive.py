@@ -245,6 +245,7 @@ def test_a_run_stopped_after_a_checkpoint_resumes_where_it_stopped(teacher_file,
         ({"channels": 0}, "channels must be"),
         ({"estimate_every": 0}, "estimate_every must be"),
         ({"lr": 0}, "lr must be"),
+        ({"buffer": 100_000_000}, "buffer: 100000000 steps of .* float16 histories need about"),
     ],
 )
 def test_bad_settings_are_named_before_anything_is_written(teacher_file, tmp_path, change, message):

@@ -41,7 +41,7 @@ from tqdm.auto import tqdm
 
 from torchrl_abs.checkpoint import load_checkpoint, save_checkpoint
 from torchrl_abs.evaluation import Evaluator
-from torchrl_abs.evaluation.base import proportion_interval
+from torchrl_abs.evaluation.base import proportion_interval, require_memory
 from torchrl_abs.io import RunFolder, write_json
 from torchrl_abs.morphology import BodyShapeSpace
 from torchrl_abs.morphology.diagnostics import paired_parts
@@ -257,6 +257,13 @@ def _setup(cfg: AdaptConfig) -> tuple:
         )
     attack, eps = spec.body_observation
     space = BodyShapeSpace(teacher.robot, attack, eps)
+    # the data set: H x (observation + action) float16 per step, twice while a round's steps join it
+    step_dim = spec.obs_dim - teacher.body_dim + spec.act_dim
+    require_memory(
+        2 * cfg.buffer * cfg.history * step_dim * 2,
+        f"buffer: {cfg.buffer} steps of {cfg.history} x {step_dim} float16 histories",
+        ": use a smaller --buffer (or --history)",
+    )
     init_bodies = [read_archive_body(p, teacher.robot, attack) for p in cfg.init_bodies]
     for body in init_bodies:
         if max(abs(x) for x in body["delta"]) > eps * (1 + 1e-9):
