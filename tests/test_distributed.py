@@ -29,6 +29,7 @@ def _recipe():
     return attack
 
 
+@pytest.mark.slow  # end to end in worker processes (the fast tier stays under 4 min)
 def test_ray_evaluation_equals_local(ray_local, policy_file):
     from torchrl_abs.evaluation import RayEvaluator
 
@@ -53,6 +54,7 @@ class _DiesMidGeneration:
         os._exit(1)
 
 
+@pytest.mark.slow  # end to end in worker processes (the fast tier stays under 4 min)
 def test_dead_actor_is_replaced_and_the_result_unchanged(ray_local, policy_file):
     from torchrl_abs.evaluation import RayEvaluator
 
@@ -71,6 +73,7 @@ def test_dead_actor_is_replaced_and_the_result_unchanged(ray_local, policy_file)
     ev.close()
 
 
+@pytest.mark.slow  # end to end in worker processes (the fast tier stays under 4 min)
 def test_actor_killed_by_ray_kill_mid_call(ray_local, policy_file):
     from torchrl_abs.evaluation import RayEvaluator
 
@@ -88,6 +91,7 @@ def test_actor_killed_by_ray_kill_mid_call(ray_local, policy_file):
     ev.close()
 
 
+@pytest.mark.slow  # end to end in worker processes (the fast tier stays under 4 min)
 def test_attack_with_ray_backend_equals_local(ray_local, policy_file, tmp_path):
     recipe = _recipe()
     base = ["--policy", policy_file, "--pop-size", "5", "--generations", "2", "--episodes", "3", "--repeats", "2"]

@@ -319,6 +319,7 @@ def test_resuming_a_finished_run_changes_nothing(policy_file, tmp_path, capsys):
     assert {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in out.iterdir()} == files
 
 
+@pytest.mark.slow  # end to end in worker processes (the fast tier stays under 4 min)
 def test_parallel_workers_are_bounded_and_die_with_their_parent(tmp_path):
     """256 worlds on --env parallel start at most max_processes workers, and a kill -9 of the
     parent leaves none of them running (they ignore Ctrl-C, so only the parent's death ends them)."""
@@ -374,6 +375,7 @@ def test_parallel_workers_count_in_the_memory_check(monkeypatch):
     assert max_workers() >= 1
 
 
+@pytest.mark.slow  # end to end in worker processes (the fast tier stays under 4 min)
 @pytest.mark.parametrize("bound", [True, False])
 def test_a_worker_bound_to_its_parent_dies_with_it(tmp_path, bound):
     """die_with_parent: a worker that ignores Ctrl-C and waits on nothing (a busy ParallelEnv

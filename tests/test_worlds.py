@@ -218,6 +218,7 @@ def test_other_warnings_reach_the_hook_installed_before(kind):
         mujoco.set_mju_user_warning(before)
 
 
+@pytest.mark.slow  # every recipe end to end in a subprocess (the fast tier stays under 4 min)
 def test_recipes_route_mujoco_warnings_to_logging_not_into_the_working_folder(tmp_path):
     """MuJoCo's default warning handler prints and appends to MUJOCO_LOG.TXT in the working
     folder; the recipes (and Gymnasium workers) route it to logging instead."""
