@@ -80,6 +80,16 @@ def spec_to_xml(spec: mujoco.MjSpec, model: mujoco.MjModel) -> str:
         _rewrite(el, "pos", model.geom_pos[g], always=True)
         _rewrite(el, "quat", model.geom_quat[g], always=True)
         _rewrite(el, "size", model.geom_size[g])
+    for g, el in enumerate(geoms):  # physical parameters (torchrl_abs.morphology.physics), as the spec holds them
+        _rewrite(el, "friction", spec.geoms[g].friction)
+        _rewrite(el, "density", spec.geoms[g].density)
+        _rewrite(el, "mass", spec.geoms[g].mass)
+    for b, el in enumerate(bodies, start=1):
+        inertial = el.find("inertial")
+        if inertial is not None and spec.bodies[b].explicitinertial:
+            _rewrite(inertial, "mass", spec.bodies[b].mass)
+            _rewrite(inertial, "diaginertia", spec.bodies[b].inertia)
+            _rewrite(inertial, "fullinertia", spec.bodies[b].fullinertia)
     asset = root.find("asset")
     if asset is not None:  # a scaled mesh (mesh links): its scale, or its mapped vertices, at full precision
         for el in asset.iter("mesh"):
@@ -97,6 +107,19 @@ def spec_to_xml(spec: mujoco.MjSpec, model: mujoco.MjModel) -> str:
         _rewrite(el, "range", model.jnt_range[j])
         if int(model.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE)):
             _rewrite(el, "ref", model.qpos0[model.jnt_qposadr[j]], always=True)
+    for j, el in enumerate(joints):
+        _rewrite(el, "damping", spec.joints[j].damping)
+        _rewrite(el, "armature", spec.joints[j].armature)
+        _rewrite(el, "frictionloss", spec.joints[j].frictionloss)
+    actuators = root.find("actuator")
+    if actuators is not None:
+        for a, el in enumerate(list(actuators)):
+            act = spec.actuators[a]
+            _rewrite(el, "gear", act.gear)
+            _rewrite(el, "gainprm", act.gainprm)
+            _rewrite(el, "biasprm", act.biasprm)
+            _rewrite(el, "kp", act.gainprm[0])
+            _rewrite(el, "kv", -act.biasprm[2])
     for s, el in enumerate(sites):
         _rewrite(el, "pos", model.site_pos[s], always=True)
         _rewrite(el, "quat", model.site_quat[s], always=True)

@@ -1,0 +1,126 @@
+"""Physical-mismatch families (issue #34): each edit checked against MuJoCo's compiled fields."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.morphology.physics import PHYSICS_FAMILIES, ZERO_NOMINAL_REFERENCE, PhysicsSpace
+
+ROBOTS = ("walker2d", "ant", "humanoid", "hopper", "halfcheetah", "dmc-walker")
+
+
+def _fields(model: mujoco.MjModel) -> dict[str, np.ndarray]:
+    return {
+        name: np.array(getattr(model, name))
+        for name in (
+            "body_mass",
+            "body_inertia",
+            "body_ipos",
+            "geom_friction",
+            "geom_size",
+            "dof_damping",
+            "dof_armature",
+            "dof_frictionloss",
+            "actuator_gear",
+            "actuator_gainprm",
+            "actuator_biasprm",
+        )
+    }
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+@pytest.mark.parametrize("family", PHYSICS_FAMILIES)
+def test_each_family_changes_its_compiled_fields_and_nothing_else(robot, family):
+    space = PhysicsSpace(robot, family, eps=0.1)
+    nominal = _fields(space.apply(np.zeros(space.dim)))
+    delta = space.sample(1, rng=3)[0]
+    model = space.apply(delta)
+    got = _fields(model)
+    want = np.array([p.value(float(x)) for p, x in zip(space.parameters, delta, strict=True)])
+    np.testing.assert_allclose(space.measure(model), want, rtol=1e-12)
+    changed = {
+        "mass": {"body_mass", "body_inertia"},
+        "friction": {"geom_friction"},
+        "damping": {"dof_damping"},
+        "armature": {"dof_armature"},
+        "frictionloss": {"dof_frictionloss"},
+        "actuator": {"actuator_gear", "actuator_gainprm", "actuator_biasprm"},
+    }[family]
+    for name, value in got.items():
+        if name == "body_ipos" and family == "mass":  # the geoms' centre, computed again: rounding only
+            np.testing.assert_allclose(value, nominal[name], rtol=0, atol=1e-15)
+        elif name not in changed:
+            np.testing.assert_array_equal(value, nominal[name], err_msg=f"{family} changed {name}")
+    if family == "mass":  # the inertia scales with the mass (same shape), the centre of mass stays
+        for p, x in zip(space.parameters, delta, strict=True):
+            np.testing.assert_allclose(
+                got["body_inertia"][p.index], nominal["body_inertia"][p.index] * (1 + x), rtol=1e-12
+            )
+
+
+@pytest.mark.parametrize("family", PHYSICS_FAMILIES)
+def test_zero_delta_is_the_nominal_model_bit_for_bit(family):
+    space = PhysicsSpace("walker2d", family, eps=0.05)
+    nominal = BodyShapeSpace("walker2d", "length", 0.05).apply(np.zeros(7))
+    for name, value in _fields(space.apply(np.zeros(space.dim))).items():
+        np.testing.assert_array_equal(value, getattr(nominal, name), err_msg=name)
+
+
+@pytest.mark.parametrize("family", PHYSICS_FAMILIES)
+def test_the_exported_mjcf_reloads_to_the_same_fields(family, tmp_path):
+    space = PhysicsSpace("walker2d", family, eps=0.1)
+    delta = space.sample(1, rng=1)[0]
+    model = space.apply(delta)
+    path = tmp_path / "body.xml"
+    path.write_text(space.to_xml(delta))
+    again = mujoco.MjModel.from_xml_path(str(path))
+    for name, value in _fields(model).items():
+        np.testing.assert_allclose(getattr(again, name), value, rtol=1e-9, atol=1e-12, err_msg=name)
+
+
+def test_a_zero_nominal_joint_parameter_uses_its_reference():
+    """Gymnasium's Walker2d has no dry friction: frictionloss is reference x |delta|, both signs."""
+    space = PhysicsSpace("walker2d", "frictionloss", eps=0.1)
+    assert np.all(space.nominal == 0)
+    model = space.apply(np.array([0.1, -0.1, 0.05, 0.0, 0.0, 0.0]))
+    ref = ZERO_NOMINAL_REFERENCE["frictionloss"]
+    np.testing.assert_allclose(space.measure(model), [ref * 0.1, ref * 0.1, ref * 0.05, 0, 0, 0])
+
+
+def test_parameters_are_named_for_the_report():
+    mass = PhysicsSpace("walker2d", "mass")
+    assert mass.names[:2] == ["torso mass", "right thigh mass"] and mass.dim == 7
+    friction = PhysicsSpace("walker2d", "friction")
+    assert friction.names == ["floor friction", "right foot friction", "left foot friction"]
+    assert PhysicsSpace("walker2d", "damping").names[0] == "thigh joint damping"
+    row = mass.table([0.1] + [0.0] * 6)[0]
+    assert (
+        row["part"] == "torso mass"
+        and row["family"] == "mass"
+        and row["perturbed"] == pytest.approx(row["nominal"] * 1.1)
+    )
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("walker2d", "latency", 0.1), "family must be one of"),
+        (("walker2d", "mass", 0.0), "eps must be a number in"),
+        (("walker2d", "mass", True), "eps must be a number in"),
+        (("nope", "mass", 0.1), "robot must be one of"),
+    ],
+)
+def test_bad_settings_are_named(args, message):
+    with pytest.raises(ValueError, match=message):
+        PhysicsSpace(*args)
+
+
+def test_deltas_outside_the_box_are_refused():
+    space = PhysicsSpace("walker2d", "mass", eps=0.05)
+    with pytest.raises(ValueError, match=r"eps = 0\.05"):
+        space.apply([0.06] + [0.0] * 6)
+    with pytest.raises(ValueError, match=r"shape \(7\)"):
+        space.apply([0.0] * 6)

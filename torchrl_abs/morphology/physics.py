@@ -1,0 +1,324 @@
+"""Physical mismatches beyond shape: a box of relative changes of masses, friction, joints and
+actuators, with the interface of :class:`~torchrl_abs.morphology.BodyShapeSpace` (issue #34, in
+progress on this branch: the model edits and their checks against MuJoCo's compiler; the attack,
+composition of families, latency and the report come next).
+
+    >>> from torchrl_abs.morphology.physics import PhysicsSpace
+    >>> space = PhysicsSpace("walker2d", "mass", eps=0.1)
+    >>> space.names[:2], space.dim
+    (['torso mass', 'right thigh mass'], 7)
+    >>> model = space.apply([0.1] + [0.0] * 6)      # the torso 10% heavier, the rest nominal
+
+Each family, for the value ``v`` of a parameter and ``delta`` in ``[-eps, eps]``:
+
+================  ===================================================================  =====================
+family            what changes                                                         compiled field
+================  ===================================================================  =====================
+``mass``          each body's mass x (1 + delta), its inertia with it (same shape)     ``body_mass``, ``body_inertia``
+``friction``      sliding friction of the floor and of each foot x (1 + delta)         ``geom_friction[:, 0]``
+``damping``       each joint's damping x (1 + delta)                                   ``dof_damping``
+``armature``      each joint's armature x (1 + delta)                                  ``dof_armature``
+``frictionloss``  each joint's dry friction x (1 + delta)                              ``dof_frictionloss``
+``actuator``      each actuator's strength x (1 + delta): gear (motors), kp and kd      ``actuator_gear``, ``gainprm``,
+                  (position servos)                                                    ``biasprm``
+================  ===================================================================  =====================
+
+A joint parameter whose nominal value is zero (MuJoCo's default) has no scale to change: there it
+is ``reference x |delta|`` (:data:`ZERO_NOMINAL_REFERENCE`: at eps = 0.1 up to 1 N m s/rad of damping,
+0.1 kg m^2 of armature, 1 N m of dry friction). "Feet" are the collidable geoms of the bodies that
+have no child body (MuJoCo combines two geoms' friction by their maximum, so a foot changes its
+contacts only above the floor's value, and the floor changes all of them). ``delta = 0`` is the
+nominal model bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from torchrl_abs.morphology.base import BuiltBody, ShapeModel
+from torchrl_abs.morphology.export import spec_to_xml
+from torchrl_abs.morphology.models import body_model
+from torchrl_abs.robots import Robot
+
+__all__ = ["PHYSICS_FAMILIES", "ZERO_NOMINAL_REFERENCE", "PhysicsParameter", "PhysicsSpace"]
+
+#: the families of physical parameters (module docstring)
+PHYSICS_FAMILIES = ("mass", "friction", "damping", "armature", "frictionloss", "actuator")
+#: a joint parameter whose nominal is zero becomes ``reference x |delta|`` (SI units)
+ZERO_NOMINAL_REFERENCE = {"damping": 10.0, "armature": 1.0, "frictionloss": 10.0}
+
+
+@dataclass(frozen=True)
+class PhysicsParameter:
+    """One perturbed parameter: ``family``, display ``name``, the element it belongs to (``kind``:
+    body, geom, joint or actuator, and its ``index`` in the compiled model) and its ``nominal`` value."""
+
+    family: str
+    name: str
+    kind: str
+    index: int
+    nominal: float
+
+    def value(self, delta: float) -> float:
+        """The parameter's value at ``delta``."""
+        if self.nominal == 0.0 and self.family in ZERO_NOMINAL_REFERENCE:
+            return ZERO_NOMINAL_REFERENCE[self.family] * abs(delta)
+        return self.nominal * (1.0 + delta)
+
+
+class PhysicsSpace:
+    """The box ``||delta||_inf <= eps`` of one family of physical parameters of a robot.
+
+    Same interface as :class:`~torchrl_abs.morphology.BodyShapeSpace`: ``dim``, ``names``,
+    ``nominal``, :meth:`validate`, :meth:`sample`, :meth:`build`, :meth:`apply`, :meth:`to_xml`,
+    :meth:`measure`, :meth:`table`.
+    """
+
+    def __init__(self, robot: str | Robot, family: str = "mass", eps: float = 0.1):
+        if family not in PHYSICS_FAMILIES:
+            raise ValueError(f"family must be one of {list(PHYSICS_FAMILIES)}, got {family!r}")
+        if isinstance(eps, bool) or not isinstance(eps, int | float | np.floating) or not 0.0 < float(eps) < 1.0:
+            raise ValueError(f"eps must be a number in (0, 1), got {eps!r}")
+        self.body: ShapeModel = body_model(robot)
+        self.robot = self.body.robot
+        self.attack = self.family = family
+        self.eps = float(eps)
+        self.parameters: list[PhysicsParameter] = _FIND[family](self.body)
+        if not self.parameters:
+            raise ValueError(f"robot {self.robot.name!r} has no {family} parameter to perturb")
+        self.names = [p.name for p in self.parameters]
+        self.nominal = np.array([p.nominal for p in self.parameters])
+
+    def __repr__(self) -> str:
+        return f"PhysicsSpace(robot={self.robot.name!r}, family={self.family!r}, eps={self.eps}, dim={self.dim})"
+
+    @property
+    def dim(self) -> int:
+        return len(self.parameters)
+
+    def validate(self, delta, *, batch: bool = False) -> np.ndarray:
+        """``delta`` as float64, shape ``(dim,)`` (``(N, dim)`` with ``batch``), inside the box."""
+        d = np.asarray(delta, dtype=np.float64)
+        want = (d.shape[0], self.dim) if batch and d.ndim == 2 else (self.dim,)
+        if d.shape != want or (batch and d.ndim != 2):
+            raise ValueError(f"delta must have shape {'(N, ' if batch else '('}{self.dim}), got {d.shape}")
+        if not np.all(np.isfinite(d)):
+            raise ValueError("delta must be finite")
+        if np.any(np.abs(d) > self.eps * (1 + 1e-9)):
+            raise ValueError(f"delta must satisfy ||delta||_inf <= eps = {self.eps}, got {np.abs(d).max():g}")
+        return d
+
+    def sample(self, n: int, rng: np.random.Generator | int | None = None) -> np.ndarray:
+        """``n`` deltas uniform in the box, ``(n, dim)``."""
+        rng = np.random.default_rng(rng)
+        return rng.uniform(-self.eps, self.eps, size=(int(n), self.dim))
+
+    def build(self, delta) -> BuiltBody:
+        """Edit a fresh copy of the robot's spec and compile it (no root shift: the shape is the same)."""
+        d = self.validate(delta)
+        spec = self.body.nominal_spec()
+        if not np.any(d):
+            return BuiltBody(spec=spec, model=spec.compile(), root_shift=0.0)
+        _EDIT[self.family](spec, self.body, self.parameters, d)
+        return BuiltBody(spec=spec, model=spec.compile(), root_shift=0.0)
+
+    def apply(self, delta) -> mujoco.MjModel:
+        return self.build(delta).model
+
+    def apply_batch(self, deltas) -> list[mujoco.MjModel]:
+        return [self.build(d).model for d in self.validate(deltas, batch=True)]
+
+    def to_xml(self, delta) -> str:
+        """Standalone MJCF text of the perturbed robot (reloads as :meth:`apply`)."""
+        built = self.build(delta)
+        return spec_to_xml(built.spec, built.model)
+
+    def measure(self, model: mujoco.MjModel) -> np.ndarray:
+        """The ``(dim,)`` values of this space's parameters in a compiled model."""
+        return np.array([_MEASURE[self.family](model, p) for p in self.parameters])
+
+    def table(self, delta: Sequence[float]) -> list[dict]:
+        """Per-parameter rows: name, family, nominal, perturbed value, delta in percent."""
+        d = self.validate(delta)
+        return [
+            {
+                "part": p.name,
+                "family": p.family,
+                "nominal": p.nominal,
+                "perturbed": p.value(float(x)),
+                "delta_percent": float(100 * x),
+            }
+            for p, x in zip(self.parameters, d, strict=True)
+        ]
+
+
+# ---------------------------------------------------------------------------- finding the parameters
+def _body_label(body: ShapeModel, b: int) -> str:
+    """A body's display name: its part's (the first part on it), else its MJCF name."""
+    for part in body.parts:
+        if part.body_id == b:
+            return part.name
+    return mujoco.mj_id2name(body.model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body {b}"
+
+
+def _masses(body: ShapeModel) -> list[PhysicsParameter]:
+    m = body.model
+    return [
+        PhysicsParameter("mass", f"{_body_label(body, b)} mass", "body", b, float(m.body_mass[b]))
+        for b in range(1, m.nbody)
+        if m.body_mass[b] > 0
+    ]
+
+
+def _feet_and_floor(body: ShapeModel) -> list[PhysicsParameter]:
+    m = body.model
+    parents = set(int(p) for p in m.body_parentid[1:])
+    out = []
+    for g in range(m.ngeom):
+        collides = m.geom_contype[g] != 0 or m.geom_conaffinity[g] != 0
+        b = int(m.geom_bodyid[g])
+        if not collides or m.geom_friction[g, 0] <= 0:
+            continue
+        if b == 0:
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or "floor"
+            out.append(PhysicsParameter("friction", f"{name} friction", "geom", g, float(m.geom_friction[g, 0])))
+        elif b not in parents:  # a leaf body: a foot (or a hand)
+            label = body.robot.display_name(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom {g}")
+            out.append(PhysicsParameter("friction", f"{label} friction", "geom", g, float(m.geom_friction[g, 0])))
+    return out
+
+
+def _joints(family: str) -> Callable[[ShapeModel], list[PhysicsParameter]]:
+    field = {"damping": "dof_damping", "armature": "dof_armature", "frictionloss": "dof_frictionloss"}[family]
+
+    def find(body: ShapeModel) -> list[PhysicsParameter]:
+        m = body.model
+        out = []
+        for j in range(m.njnt):
+            if m.body_parentid[m.jnt_bodyid[j]] == 0:
+                continue  # a root joint (free, or Walker2d's rootx / rootz / rooty): the body's own motion
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint {j}"
+            dof = int(m.jnt_dofadr[j])
+            label = f"{name.replace('_', ' ')} {family}"
+            out.append(PhysicsParameter(family, label, "joint", j, float(getattr(m, field)[dof])))
+        return out
+
+    return find
+
+
+def _actuators(body: ShapeModel) -> list[PhysicsParameter]:
+    m = body.model
+    out = []
+    for a in range(m.nu):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or f"actuator {a}"
+        servo = m.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE
+        nominal = float(m.actuator_gainprm[a, 0]) if servo else float(m.actuator_gear[a, 0])
+        out.append(PhysicsParameter("actuator", f"{name.replace('_', ' ')} strength", "actuator", a, nominal))
+    return out
+
+
+_FIND: dict[str, Callable[[ShapeModel], list[PhysicsParameter]]] = {
+    "mass": _masses,
+    "friction": _feet_and_floor,
+    "damping": _joints("damping"),
+    "armature": _joints("armature"),
+    "frictionloss": _joints("frictionloss"),
+    "actuator": _actuators,
+}
+
+
+# ---------------------------------------------------------------------------- the edits
+def _edit_masses(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
+    m = body.model
+    scale = {p.index: 1.0 + float(x) for p, x in zip(params, d, strict=True)}
+    total_before = float(m.body_mass.sum())
+    for b, s in scale.items():
+        if s == 1.0:
+            continue
+        sb = spec.bodies[b]
+        if sb.explicitinertial:
+            sb.mass = sb.mass * s
+            sb.inertia = np.asarray(sb.inertia) * s
+            full = np.asarray(sb.fullinertia)
+            if np.all(np.isfinite(full)):
+                sb.fullinertia = full * s
+            continue
+        for g in np.nonzero(m.geom_bodyid == b)[0]:
+            geom = spec.geoms[int(g)]
+            if geom.mass is not None and math.isfinite(geom.mass):
+                geom.mass = geom.mass * s
+            else:
+                geom.density = geom.density * s
+    if spec.compiler.settotalmass > 0:  # the compiler rescales every mass to this total: the new one
+        extra = sum((s - 1.0) * float(m.body_mass[b]) for b, s in scale.items())
+        spec.compiler.settotalmass = total_before + extra
+
+
+def _edit_friction(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
+    for p, x in zip(params, d, strict=True):
+        f = np.array(spec.geoms[p.index].friction)
+        f[0] = p.value(float(x))
+        spec.geoms[p.index].friction = f
+
+
+def _edit_joints(attr: str):
+    def edit(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
+        for p, x in zip(params, d, strict=True):
+            joint = spec.joints[p.index]
+            value = p.value(float(x))
+            if attr == "damping":
+                v = np.array(joint.damping)
+                v[0] = value
+                joint.damping = v
+            else:
+                setattr(joint, attr, value)
+
+    return edit
+
+
+def _edit_actuators(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
+    m = body.model
+    for p, x in zip(params, d, strict=True):
+        s = 1.0 + float(x)
+        act = spec.actuators[p.index]
+        if m.actuator_biastype[p.index] == mujoco.mjtBias.mjBIAS_AFFINE:  # kp and kd of a position servo
+            gain, bias = np.array(act.gainprm), np.array(act.biasprm)
+            gain[0] *= s
+            bias[1] *= s
+            bias[2] *= s
+            act.gainprm, act.biasprm = gain, bias
+        else:
+            gear = np.array(act.gear)
+            gear[0] *= s
+            act.gear = gear
+
+
+_EDIT = {
+    "mass": _edit_masses,
+    "friction": _edit_friction,
+    "damping": _edit_joints("damping"),
+    "armature": _edit_joints("armature"),
+    "frictionloss": _edit_joints("frictionloss"),
+    "actuator": _edit_actuators,
+}
+
+
+def _measure_actuator(model: mujoco.MjModel, p: PhysicsParameter) -> float:
+    if model.actuator_biastype[p.index] == mujoco.mjtBias.mjBIAS_AFFINE:
+        return float(model.actuator_gainprm[p.index, 0])
+    return float(model.actuator_gear[p.index, 0])
+
+
+_MEASURE: dict[str, Callable[[mujoco.MjModel, PhysicsParameter], float]] = {
+    "mass": lambda m, p: float(m.body_mass[p.index]),
+    "friction": lambda m, p: float(m.geom_friction[p.index, 0]),
+    "damping": lambda m, p: float(m.dof_damping[m.jnt_dofadr[p.index]]),
+    "armature": lambda m, p: float(m.dof_armature[m.jnt_dofadr[p.index]]),
+    "frictionloss": lambda m, p: float(m.dof_frictionloss[m.jnt_dofadr[p.index]]),
+    "actuator": _measure_actuator,
+}
