@@ -40,9 +40,10 @@ def test_each_family_changes_its_compiled_fields_and_nothing_else(robot, family)
     model = space.apply(delta)
     got = _fields(model)
     want = np.array([p.value(float(x)) for p, x in zip(space.parameters, delta, strict=True)])
-    np.testing.assert_allclose(space.measure(model), want, rtol=1e-12)
+    np.testing.assert_allclose(space.measure(model), want, rtol=1e-12, atol=1e-15)
     changed = {
         "mass": {"body_mass", "body_inertia"},
+        "com": {"body_ipos"},
         "friction": {"geom_friction"},
         "damping": {"dof_damping"},
         "armature": {"dof_armature"},
@@ -50,10 +51,16 @@ def test_each_family_changes_its_compiled_fields_and_nothing_else(robot, family)
         "actuator": {"actuator_gear", "actuator_gainprm", "actuator_biasprm"},
     }[family]
     for name, value in got.items():
-        if name == "body_ipos" and family == "mass":  # the geoms' centre, computed again: rounding only
+        if family == "com" and name in ("body_mass", "body_inertia"):  # made explicit: the compiled values
+            np.testing.assert_allclose(value, nominal[name], rtol=1e-12)
+        elif name == "body_ipos" and family == "mass":  # the geoms' centre, computed again: rounding only
             np.testing.assert_allclose(value, nominal[name], rtol=0, atol=1e-15)
         elif name not in changed:
             np.testing.assert_array_equal(value, nominal[name], err_msg=f"{family} changed {name}")
+    if family == "com":  # each centre moved along its axis only
+        for p, x in zip(space.parameters, delta, strict=True):
+            shift = got["body_ipos"][p.index] - nominal["body_ipos"][p.index]
+            np.testing.assert_allclose(shift, p.value(float(x)) * np.asarray(p.axis), atol=1e-12)
     if family == "mass":  # the inertia scales with the mass (same shape), the centre of mass stays
         for p, x in zip(space.parameters, delta, strict=True):
             np.testing.assert_allclose(
@@ -96,6 +103,9 @@ def test_parameters_are_named_for_the_report():
     friction = PhysicsSpace("walker2d", "friction")
     assert friction.names == ["floor friction", "right foot friction", "left foot friction"]
     assert PhysicsSpace("walker2d", "damping").names[0] == "thigh joint damping"
+    com = PhysicsSpace("walker2d", "com")
+    assert com.names[1] == "right thigh centre of mass"
+    assert com.parameters[1].axis == pytest.approx((0, 0, -1))  # the thigh's far end is below the hip
     row = mass.table([0.1] + [0.0] * 6)[0]
     assert (
         row["part"] == "torso mass"

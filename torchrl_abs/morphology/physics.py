@@ -15,6 +15,8 @@ Each family, for the value ``v`` of a parameter and ``delta`` in ``[-eps, eps]``
 family            what changes                                                         compiled field
 ================  ===================================================================  =====================
 ``mass``          each body's mass x (1 + delta), its inertia with it (same shape)     ``body_mass``, ``body_inertia``
+``com``           each part's centre of mass moved along its long axis by              ``body_ipos``
+                  delta x its length (towards the part's far end from its joint)
 ``friction``      sliding friction of the floor and of each foot x (1 + delta)         ``geom_friction[:, 0]``
 ``damping``       each joint's damping x (1 + delta)                                   ``dof_damping``
 ``armature``      each joint's armature x (1 + delta)                                  ``dof_armature``
@@ -48,7 +50,7 @@ from torchrl_abs.robots import Robot
 __all__ = ["PHYSICS_FAMILIES", "ZERO_NOMINAL_REFERENCE", "PhysicsParameter", "PhysicsSpace"]
 
 #: the families of physical parameters (module docstring)
-PHYSICS_FAMILIES = ("mass", "friction", "damping", "armature", "frictionloss", "actuator")
+PHYSICS_FAMILIES = ("mass", "com", "friction", "damping", "armature", "frictionloss", "actuator")
 #: a joint parameter whose nominal is zero becomes ``reference x |delta|`` (SI units)
 ZERO_NOMINAL_REFERENCE = {"damping": 10.0, "armature": 1.0, "frictionloss": 10.0}
 
@@ -56,16 +58,20 @@ ZERO_NOMINAL_REFERENCE = {"damping": 10.0, "armature": 1.0, "frictionloss": 10.0
 @dataclass(frozen=True)
 class PhysicsParameter:
     """One perturbed parameter: ``family``, display ``name``, the element it belongs to (``kind``:
-    body, geom, joint or actuator, and its ``index`` in the compiled model) and its ``nominal`` value."""
+    body, geom, joint or actuator, and its ``index`` in the compiled model) and its ``nominal`` value
+    (``com``: the part's length, and ``axis`` the unit direction the centre moves along, body frame)."""
 
     family: str
     name: str
     kind: str
     index: int
     nominal: float
+    axis: tuple[float, float, float] | None = None
 
     def value(self, delta: float) -> float:
-        """The parameter's value at ``delta``."""
+        """The parameter's value at ``delta`` (``com``: the shift along the axis, m)."""
+        if self.family == "com":
+            return self.nominal * delta
         if self.nominal == 0.0 and self.family in ZERO_NOMINAL_REFERENCE:
             return ZERO_NOMINAL_REFERENCE[self.family] * abs(delta)
         return self.nominal * (1.0 + delta)
@@ -139,8 +145,12 @@ class PhysicsSpace:
         return spec_to_xml(built.spec, built.model)
 
     def measure(self, model: mujoco.MjModel) -> np.ndarray:
-        """The ``(dim,)`` values of this space's parameters in a compiled model."""
-        return np.array([_MEASURE[self.family](model, p) for p in self.parameters])
+        """The ``(dim,)`` values of this space's parameters in a compiled model (``com``: each centre's
+        shift along its axis from the nominal one, m)."""
+        values = np.array([_MEASURE[self.family](model, p) for p in self.parameters])
+        if self.family == "com":
+            values -= np.array([_MEASURE["com"](self.body.model, p) for p in self.parameters])
+        return values
 
     def table(self, delta: Sequence[float]) -> list[dict]:
         """Per-parameter rows: name, family, nominal, perturbed value, delta in percent."""
@@ -149,7 +159,7 @@ class PhysicsSpace:
             {
                 "part": p.name,
                 "family": p.family,
-                "nominal": p.nominal,
+                "nominal": 0.0 if p.family == "com" else p.nominal,
                 "perturbed": p.value(float(x)),
                 "delta_percent": float(100 * x),
             }
@@ -173,6 +183,29 @@ def _masses(body: ShapeModel) -> list[PhysicsParameter]:
         for b in range(1, m.nbody)
         if m.body_mass[b] > 0
     ]
+
+
+def _centres(body: ShapeModel) -> list[PhysicsParameter]:
+    """One parameter per part with a length: its body's centre of mass moves along the part's axis."""
+    m = body.model
+    out, seen = [], set()
+    for part in body.length_parts:
+        b = part.body_id
+        if b in seen or m.body_mass[b] <= 0:
+            continue
+        seen.add(b)
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, m.geom_quat[part.geom_id])
+        axis = rot.reshape(3, 3)[:, 2].copy()  # a capsule's or cylinder's axis, in the body frame
+        if m.geom_type[part.geom_id] == mujoco.mjtGeom.mjGEOM_MESH:  # a mesh link: towards its child
+            children = np.nonzero(m.body_parentid == b)[0]
+            if len(children):
+                axis = m.body_pos[children[0]] / max(np.linalg.norm(m.body_pos[children[0]]), 1e-12)
+        joint = m.jnt_pos[m.body_jntadr[b]] if m.body_jntnum[b] > 0 else np.zeros(3)
+        if np.dot(axis, m.geom_pos[part.geom_id] - joint) < 0:  # towards the far end from the joint
+            axis = -axis
+        out.append(PhysicsParameter("com", f"{part.name} centre of mass", "body", b, float(part.length), tuple(axis)))
+    return out
 
 
 def _feet_and_floor(body: ShapeModel) -> list[PhysicsParameter]:
@@ -224,6 +257,7 @@ def _actuators(body: ShapeModel) -> list[PhysicsParameter]:
 
 _FIND: dict[str, Callable[[ShapeModel], list[PhysicsParameter]]] = {
     "mass": _masses,
+    "com": _centres,
     "friction": _feet_and_floor,
     "damping": _joints("damping"),
     "armature": _joints("armature"),
@@ -257,6 +291,34 @@ def _edit_masses(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
     if spec.compiler.settotalmass > 0:  # the compiler rescales every mass to this total: the new one
         extra = sum((s - 1.0) * float(m.body_mass[b]) for b, s in scale.items())
         spec.compiler.settotalmass = total_before + extra
+
+
+def _edit_centres(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
+    """Each moved centre needs an explicit inertial: the compiled nominal one, its position shifted
+    (the mass and the inertia about the centre stay). A compiler that rescales every mass to a total
+    (``settotalmass``) would rescale these too: there every body gets its compiled inertial."""
+    m = body.model
+    moved = {p.index: (p, float(x)) for p, x in zip(params, d, strict=True) if x != 0.0}
+    rescales = spec.compiler.settotalmass > 0
+    if spec.compiler.inertiafromgeom == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_TRUE:
+        # Gymnasium's MJCFs compute every inertial from the geoms, explicit ones included: "auto"
+        # computes those of the other bodies as before and takes the explicit ones as given
+        spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_AUTO
+    targets = range(1, m.nbody) if rescales else moved
+    for b in targets:
+        sb = spec.bodies[b]
+        sb.explicitinertial = True
+        sb.mass = float(m.body_mass[b])
+        sb.inertia = np.array(m.body_inertia[b])
+        sb.fullinertia = np.full(6, np.nan)
+        sb.iquat = np.array(m.body_iquat[b])
+        ipos = np.array(m.body_ipos[b])
+        if b in moved:
+            p, x = moved[b]
+            ipos = ipos + p.value(x) * np.asarray(p.axis)
+        sb.ipos = ipos
+    if rescales:
+        spec.compiler.settotalmass = -1
 
 
 def _edit_friction(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
@@ -300,6 +362,7 @@ def _edit_actuators(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
 
 _EDIT = {
     "mass": _edit_masses,
+    "com": _edit_centres,
     "friction": _edit_friction,
     "damping": _edit_joints("damping"),
     "armature": _edit_joints("armature"),
@@ -316,6 +379,7 @@ def _measure_actuator(model: mujoco.MjModel, p: PhysicsParameter) -> float:
 
 _MEASURE: dict[str, Callable[[mujoco.MjModel, PhysicsParameter], float]] = {
     "mass": lambda m, p: float(m.body_mass[p.index]),
+    "com": lambda m, p: float(np.dot(m.body_ipos[p.index], np.asarray(p.axis))),
     "friction": lambda m, p: float(m.geom_friction[p.index, 0]),
     "damping": lambda m, p: float(m.dof_damping[m.jnt_dofadr[p.index]]),
     "armature": lambda m, p: float(m.dof_armature[m.jnt_dofadr[p.index]]),
