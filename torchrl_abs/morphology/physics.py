@@ -197,14 +197,15 @@ def _centres(body: ShapeModel) -> list[PhysicsParameter]:
         rot = np.zeros(9)
         mujoco.mju_quat2Mat(rot, m.geom_quat[part.geom_id])
         axis = rot.reshape(3, 3)[:, 2].copy()  # a capsule's or cylinder's axis, in the body frame
-        if m.geom_type[part.geom_id] == mujoco.mjtGeom.mjGEOM_MESH:  # a mesh link: towards its child
+        if body.robot.links:  # a mesh link (its geoms are meshes and housings): towards its child joint
             children = np.nonzero(m.body_parentid == b)[0]
             if len(children):
                 axis = m.body_pos[children[0]] / max(np.linalg.norm(m.body_pos[children[0]]), 1e-12)
         joint = m.jnt_pos[m.body_jntadr[b]] if m.body_jntnum[b] > 0 else np.zeros(3)
         if np.dot(axis, m.geom_pos[part.geom_id] - joint) < 0:  # towards the far end from the joint
             axis = -axis
-        out.append(PhysicsParameter("com", f"{part.name} centre of mass", "body", b, float(part.length), tuple(axis)))
+        unit = tuple(float(a) for a in axis)
+        out.append(PhysicsParameter("com", f"{part.name} centre of mass", "body", b, float(part.length), unit))
     return out
 
 
