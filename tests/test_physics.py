@@ -132,5 +132,45 @@ def test_deltas_outside_the_box_are_refused():
     space = PhysicsSpace("walker2d", "mass", eps=0.05)
     with pytest.raises(ValueError, match=r"eps = 0\.05"):
         space.apply([0.06] + [0.0] * 6)
-    with pytest.raises(ValueError, match=r"shape \(7\)"):
+    with pytest.raises(ValueError, match=r"shape \(7,\)"):
         space.apply([0.0] * 6)
+
+
+def test_a_composite_space_edits_the_shape_first_then_each_family_on_that_body():
+    from torchrl_abs.morphology.physics import PerturbationSpace, perturbation_space
+
+    space = perturbation_space("walker2d", "length,mass,friction", 0.05)
+    assert isinstance(space, PerturbationSpace) and space.dim == 7 + 7 + 3
+    assert space.names[1] == "right thigh length" and space.names[7] == "torso mass"
+    assert space.families[:8] == ["length"] * 7 + ["mass"]
+    delta = space.sample(1, rng=4)[0]
+    shape, mass, friction = space.split(delta)
+    shaped = BodyShapeSpace("walker2d", "length", 0.05).build(shape)
+    model = space.apply(delta)
+    np.testing.assert_array_equal(model.geom_size, shaped.model.geom_size)  # the shape's own edit
+    masses = PhysicsSpace("walker2d", "mass", 0.05)
+    for p, x in zip(masses.parameters, mass, strict=True):  # x (1 + delta) of the longer part's own mass
+        assert model.body_mass[p.index] == pytest.approx(shaped.model.body_mass[p.index] * (1 + x), rel=1e-12)
+    np.testing.assert_allclose(
+        PhysicsSpace("walker2d", "friction", 0.05).measure(model),
+        [p.value(x) for p, x in zip(PhysicsSpace("walker2d", "friction", 0.05).parameters, friction, strict=True)],
+    )
+    rows = space.table(delta)
+    assert [r["family"] for r in rows[6:9]] == ["length", "mass", "mass"] and rows[7]["part"] == "torso mass"
+    assert perturbation_space("walker2d", "length", 0.05).__class__ is BodyShapeSpace
+    assert perturbation_space("walker2d", "mass", 0.05).__class__ is PhysicsSpace
+
+
+@pytest.mark.parametrize(
+    ("attack", "message"),
+    [
+        ("length,latency", "attack must be names of"),
+        ("mass,mass", "each family once"),
+        ("length,thickness", "one shape kind"),
+    ],
+)
+def test_composite_names_are_checked(attack, message):
+    from torchrl_abs.morphology.physics import perturbation_space
+
+    with pytest.raises(ValueError, match=message):
+        perturbation_space("walker2d", attack, 0.05)

@@ -35,6 +35,7 @@ nominal model bit for bit.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -45,9 +46,19 @@ import numpy as np
 from torchrl_abs.morphology.base import BuiltBody, ShapeModel
 from torchrl_abs.morphology.export import spec_to_xml
 from torchrl_abs.morphology.models import body_model
+from torchrl_abs.morphology.space import BodyShapeSpace, check_delta
 from torchrl_abs.robots import Robot
 
-__all__ = ["PHYSICS_FAMILIES", "ZERO_NOMINAL_REFERENCE", "PhysicsParameter", "PhysicsSpace"]
+__all__ = [
+    "PHYSICS_FAMILIES",
+    "SHAPE_KINDS",
+    "ZERO_NOMINAL_REFERENCE",
+    "PerturbationSpace",
+    "PhysicsParameter",
+    "PhysicsSpace",
+    "attack_families",
+    "perturbation_space",
+]
 
 #: the families of physical parameters (module docstring)
 PHYSICS_FAMILIES = ("mass", "com", "friction", "damping", "armature", "frictionloss", "actuator")
@@ -108,16 +119,10 @@ class PhysicsSpace:
         return len(self.parameters)
 
     def validate(self, delta, *, batch: bool = False) -> np.ndarray:
-        """``delta`` as float64, shape ``(dim,)`` (``(N, dim)`` with ``batch``), inside the box."""
-        d = np.asarray(delta, dtype=np.float64)
-        want = (d.shape[0], self.dim) if batch and d.ndim == 2 else (self.dim,)
-        if d.shape != want or (batch and d.ndim != 2):
-            raise ValueError(f"delta must have shape {'(N, ' if batch else '('}{self.dim}), got {d.shape}")
-        if not np.all(np.isfinite(d)):
-            raise ValueError("delta must be finite")
-        if np.any(np.abs(d) > self.eps * (1 + 1e-9)):
-            raise ValueError(f"delta must satisfy ||delta||_inf <= eps = {self.eps}, got {np.abs(d).max():g}")
-        return d
+        """``delta`` as float64, ``(dim,)`` (``(N, dim)`` with ``batch``), in the box; ValueError naming it."""
+        return check_delta(
+            delta, self.dim, self.eps, batch=batch, what=f"{self.family} on {self.robot.name}", names=self.names
+        )
 
     def sample(self, n: int, rng: np.random.Generator | int | None = None) -> np.ndarray:
         """``n`` deltas uniform in the box, ``(n, dim)``."""
@@ -130,8 +135,13 @@ class PhysicsSpace:
         spec = self.body.nominal_spec()
         if not np.any(d):
             return BuiltBody(spec=spec, model=spec.compile(), root_shift=0.0)
-        _EDIT[self.family](spec, self.body, self.parameters, d)
+        self.edit(spec, self.body.model, d)
         return BuiltBody(spec=spec, model=spec.compile(), root_shift=0.0)
+
+    def edit(self, spec: mujoco.MjSpec, model: mujoco.MjModel, delta: np.ndarray) -> None:
+        """Apply ``delta`` to ``spec`` in place; ``model``: ``spec`` compiled as it is now (the values
+        the relative changes start from, e.g. after a shape edit of a composite space)."""
+        _EDIT[self.family](spec, model, self.parameters, np.asarray(delta, dtype=np.float64))
 
     def apply(self, delta) -> mujoco.MjModel:
         return self.build(delta).model
@@ -268,8 +278,7 @@ _FIND: dict[str, Callable[[ShapeModel], list[PhysicsParameter]]] = {
 
 
 # ---------------------------------------------------------------------------- the edits
-def _edit_masses(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
-    m = body.model
+def _edit_masses(spec: mujoco.MjSpec, m: mujoco.MjModel, params, d) -> None:
     scale = {p.index: 1.0 + float(x) for p, x in zip(params, d, strict=True)}
     total_before = float(m.body_mass.sum())
     for b, s in scale.items():
@@ -294,11 +303,10 @@ def _edit_masses(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
         spec.compiler.settotalmass = total_before + extra
 
 
-def _edit_centres(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
+def _edit_centres(spec: mujoco.MjSpec, m: mujoco.MjModel, params, d) -> None:
     """Each moved centre needs an explicit inertial: the compiled nominal one, its position shifted
     (the mass and the inertia about the centre stay). A compiler that rescales every mass to a total
     (``settotalmass``) would rescale these too: there every body gets its compiled inertial."""
-    m = body.model
     moved = {p.index: (p, float(x)) for p, x in zip(params, d, strict=True) if x != 0.0}
     rescales = spec.compiler.settotalmass > 0
     if spec.compiler.inertiafromgeom == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_TRUE:
@@ -322,7 +330,7 @@ def _edit_centres(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
         spec.compiler.settotalmass = -1
 
 
-def _edit_friction(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
+def _edit_friction(spec: mujoco.MjSpec, m: mujoco.MjModel, params, d) -> None:
     for p, x in zip(params, d, strict=True):
         f = np.array(spec.geoms[p.index].friction)
         f[0] = p.value(float(x))
@@ -330,7 +338,7 @@ def _edit_friction(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
 
 
 def _edit_joints(attr: str):
-    def edit(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
+    def edit(spec: mujoco.MjSpec, m: mujoco.MjModel, params, d) -> None:
         for p, x in zip(params, d, strict=True):
             joint = spec.joints[p.index]
             value = p.value(float(x))
@@ -344,8 +352,7 @@ def _edit_joints(attr: str):
     return edit
 
 
-def _edit_actuators(spec: mujoco.MjSpec, body: ShapeModel, params, d) -> None:
-    m = body.model
+def _edit_actuators(spec: mujoco.MjSpec, m: mujoco.MjModel, params, d) -> None:
     for p, x in zip(params, d, strict=True):
         s = 1.0 + float(x)
         act = spec.actuators[p.index]
@@ -387,3 +394,116 @@ _MEASURE: dict[str, Callable[[mujoco.MjModel, PhysicsParameter], float]] = {
     "frictionloss": lambda m, p: float(m.dof_frictionloss[m.jnt_dofadr[p.index]]),
     "actuator": _measure_actuator,
 }
+
+
+# ---------------------------------------------------------------------------- several families at once
+SHAPE_KINDS = ("length", "thickness", "both")
+
+
+def attack_families(attack: str) -> list[str]:
+    """The families of an attack name: ``"length"``, ``"mass"``, ``"length,mass,friction"``
+    (at most one shape kind, each family once); ValueError naming the allowed values."""
+    if not isinstance(attack, str) or not attack:
+        raise ValueError(f"attack must be a name or comma-separated names, got {attack!r}")
+    families = [a.strip() for a in attack.split(",")]
+    allowed = [*SHAPE_KINDS, *PHYSICS_FAMILIES]
+    bad = [f for f in families if f not in allowed]
+    if bad:
+        raise ValueError(f"attack must be names of {allowed}, comma-separated, got {bad}")
+    if len(set(families)) != len(families):
+        raise ValueError(f"attack names each family once, got {attack!r}")
+    if sum(f in SHAPE_KINDS for f in families) > 1:
+        raise ValueError(f"attack takes one shape kind of {list(SHAPE_KINDS)} ('both' is length and thickness)")
+    return families
+
+
+class PerturbationSpace:
+    """Several families at once, one ``delta`` over all of their parameters (the shape kind's
+    first, then each physics family's, in the order named), in one box of ``eps``.
+
+    The shape edit comes first (:class:`~torchrl_abs.morphology.BodyShapeSpace`, with its floor
+    clearance); each physics family then changes the values of the body so built (a longer
+    thigh's mass is its own mass x (1 + delta)). Names carry their family (``"right thigh
+    length"``, ``"torso mass"``).
+    """
+
+    def __init__(self, robot: str | Robot, attack: str, eps: float = 0.05):
+        families = attack_families(attack)
+        self.attack = ",".join(families)
+        shape = [f for f in families if f in SHAPE_KINDS]
+        self.shape = BodyShapeSpace(robot, shape[0], eps) if shape else None
+        self.physics = [PhysicsSpace(robot, f, eps) for f in families if f not in SHAPE_KINDS]
+        self.components = [*([self.shape] if self.shape else []), *self.physics]
+        first = self.components[0]
+        self.body, self.robot, self.eps = first.body, first.robot, float(eps)
+        suffix = {"length": " length", "thickness": " thickness", "both": ""}
+        shape_names = [n + suffix[self.shape.attack] for n in self.shape.names] if self.shape else []
+        self.names = shape_names + [n for c in self.physics for n in c.names]
+        self.families = [c.attack for c in self.components for _ in range(c.dim)]
+        self.nominal = np.concatenate([c.nominal for c in self.components])
+        self._bounds = np.cumsum([0] + [c.dim for c in self.components])
+
+    def __repr__(self) -> str:
+        return f"PerturbationSpace(robot={self.robot.name!r}, attack={self.attack!r}, eps={self.eps}, dim={self.dim})"
+
+    @property
+    def dim(self) -> int:
+        return int(self._bounds[-1])
+
+    def split(self, delta) -> list[np.ndarray]:
+        """``delta`` cut into each family's part."""
+        d = self.validate(delta)
+        return [d[a:b] for a, b in itertools.pairwise(self._bounds)]
+
+    def validate(self, delta, *, batch: bool = False) -> np.ndarray:
+        return check_delta(
+            delta, self.dim, self.eps, batch=batch, what=f"{self.attack} on {self.robot.name}", names=self.names
+        )
+
+    def sample(self, n: int, rng: np.random.Generator | int | None = None) -> np.ndarray:
+        rng = np.random.default_rng(rng)
+        return rng.uniform(-self.eps, self.eps, size=(int(n), self.dim))
+
+    def build(self, delta) -> BuiltBody:
+        parts = self.split(delta)
+        if self.shape is not None:
+            built = self.shape.build(parts.pop(0))
+            spec, model, shift = built.spec, built.model, built.root_shift
+        else:
+            spec, model, shift = self.body.nominal_spec(), self.body.model, 0.0
+        for space, d in zip(self.physics, parts, strict=True):
+            if np.any(d):
+                space.edit(spec, model, d)
+                model = spec.compile()
+        return BuiltBody(spec=spec, model=model, root_shift=shift)
+
+    def apply(self, delta) -> mujoco.MjModel:
+        return self.build(delta).model
+
+    def apply_batch(self, deltas) -> list[mujoco.MjModel]:
+        return [self.build(d).model for d in self.validate(deltas, batch=True)]
+
+    def to_xml(self, delta) -> str:
+        built = self.build(delta)
+        return spec_to_xml(built.spec, built.model)
+
+    def table(self, delta: Sequence[float]) -> list[dict]:
+        """Per-parameter rows, each with its ``family``."""
+        rows = []
+        for space, d in zip(self.components, self.split(delta), strict=True):
+            for row in space.table(d):
+                rows.append({**row, "family": space.attack})
+        for row, name in zip(rows, self.names, strict=True):
+            row["part"] = name
+        return rows
+
+
+def perturbation_space(robot: str | Robot, attack: str, eps: float = 0.05):
+    """The space of an attack name: :class:`~torchrl_abs.morphology.BodyShapeSpace` for a shape kind,
+    :class:`PhysicsSpace` for one physics family, :class:`PerturbationSpace` for several."""
+    families = attack_families(attack)
+    if len(families) == 1 and families[0] in SHAPE_KINDS:
+        return BodyShapeSpace(robot, families[0], eps)
+    if len(families) == 1:
+        return PhysicsSpace(robot, families[0], eps)
+    return PerturbationSpace(robot, attack, eps)

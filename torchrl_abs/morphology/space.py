@@ -24,7 +24,7 @@ from torchrl_abs.morphology.export import spec_to_xml, write_model
 from torchrl_abs.morphology.models import body_model
 from torchrl_abs.robots import Robot
 
-__all__ = ["ATTACKS", "BodyShapeSpace"]
+__all__ = ["ATTACKS", "BodyShapeSpace", "check_delta"]
 
 #: the attack kinds: which attribute of the parts ``delta`` scales.
 
@@ -94,24 +94,9 @@ class BodyShapeSpace:
             ValueError: wrong shape, non-finite values, a component <= -1, or
                 ``|delta| > eps``; the message names ``delta`` and the allowed values.
         """
-        try:
-            arr = np.asarray(delta.detach().cpu().numpy() if hasattr(delta, "detach") else delta, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"delta must be an array of numbers, got {type(delta).__name__}") from None
-        want = f"(N, {self.dim})" if batch else f"({self.dim},)"
-        if (batch and (arr.ndim != 2 or arr.shape[1] != self.dim)) or (not batch and arr.shape != (self.dim,)):
-            raise ValueError(
-                f"delta must have shape {want} for {self.attack} attack on {self.robot.name} "
-                f"(parts: {self.names}), got shape {tuple(arr.shape)}"
-            )
-        if not np.all(np.isfinite(arr)):
-            raise ValueError("delta must be finite (no NaN or inf)")
-        if np.any(arr <= -1.0):
-            raise ValueError(f"delta must be > -1 (a part cannot shrink to zero), got min {arr.min():.6g}")
-        worst = float(np.max(np.abs(arr))) if arr.size else 0.0
-        if worst > self.eps * (1.0 + 1e-6):  # slack for float32 inputs such as torch.full(..., eps)
-            raise ValueError(f"delta must satisfy |delta| <= eps = {self.eps}, got max |delta| = {worst:.6g}")
-        return arr
+        return check_delta(
+            delta, self.dim, self.eps, batch=batch, what=f"{self.attack} attack on {self.robot.name}", names=self.names
+        )
 
     # ------------------------------------------------------------------ the map
     def values(self, delta) -> np.ndarray:
@@ -169,3 +154,23 @@ class BodyShapeSpace:
             {"part": name, "nominal": float(b), "perturbed": float(b * (1 + x)), "delta_percent": float(100 * x)}
             for name, b, x in zip(self.names, self.nominal, d, strict=True)
         ]
+
+
+def check_delta(delta, dim: int, eps: float, *, batch: bool, what: str, names) -> np.ndarray:
+    """``delta`` as float64, ``(dim,)`` (``(N, dim)`` with ``batch``), inside the box of ``eps``
+    (with slack for float32 inputs), each component > -1; ValueError naming ``delta`` otherwise."""
+    try:
+        arr = np.asarray(delta.detach().cpu().numpy() if hasattr(delta, "detach") else delta, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"delta must be an array of numbers, got {type(delta).__name__}") from None
+    want = f"(N, {dim})" if batch else f"({dim},)"
+    if (batch and (arr.ndim != 2 or arr.shape[1] != dim)) or (not batch and arr.shape != (dim,)):
+        raise ValueError(f"delta must have shape {want} for {what} (parts: {names}), got shape {tuple(arr.shape)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("delta must be finite (no NaN or inf)")
+    if np.any(arr <= -1.0):
+        raise ValueError(f"delta must be > -1 (a part cannot shrink to zero), got min {arr.min():.6g}")
+    worst = float(np.max(np.abs(arr))) if arr.size else 0.0
+    if worst > eps * (1.0 + 1e-6):  # slack for float32 inputs such as torch.full(..., eps)
+        raise ValueError(f"delta must satisfy |delta| <= eps = {eps}, got max |delta| = {worst:.6g}")
+    return arr
