@@ -174,3 +174,23 @@ def test_composite_names_are_checked(attack, message):
 
     with pytest.raises(ValueError, match=message):
         perturbation_space("walker2d", attack, 0.05)
+
+
+def test_an_attack_searches_a_physics_family_and_a_composite(tmp_path):
+    """The attack runs on any attack name: its table and exported body carry the families."""
+    import mujoco as mj
+
+    from torchrl_abs.attack import AttackConfig, run_attack
+
+    tiny = dict(generations=1, episodes=2, repeats=1, pop_size=4, max_episode_steps=60, render=False, select_top=0)
+    result = run_attack(AttackConfig(attack="mass", eps=0.2, **tiny), out=tmp_path / "mass")
+    assert result.attack == "mass" and len(result.delta_best) == 7
+    table = (tmp_path / "mass" / "table.md").read_text()
+    assert "| torso mass |" in table
+    composite = run_attack(AttackConfig(attack="length,actuator", eps=0.05, **tiny), out=tmp_path / "both")
+    assert len(composite.delta_best) == 7 + 6
+    exported = mj.MjModel.from_xml_path(str(tmp_path / "both" / "adversarial_body.xml"))
+    space = PhysicsSpace("walker2d", "actuator", 0.05)
+    want = [p.value(x) for p, x in zip(space.parameters, composite.delta_best[7:], strict=True)]
+    np.testing.assert_allclose(space.measure(exported), want, rtol=1e-12)
+    assert "| thigh joint strength |" in (tmp_path / "both" / "table.md").read_text()

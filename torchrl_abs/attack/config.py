@@ -22,7 +22,7 @@ from typing import Any
 from torchrl_abs.choices import BACKENDS, BOUNDS, ENVS, INITS, STRATEGIES, TARGETS
 from torchrl_abs.evolution import OPTIMIZERS
 from torchrl_abs.mjcf import MISSING_MESHES
-from torchrl_abs.morphology import ATTACKS, BodyShapeSpace
+from torchrl_abs.morphology.physics import attack_families, perturbation_space
 from torchrl_abs.robots import get_robot, simulated_robots
 from torchrl_abs.seeds import ATTACK_MAX_SEED as MAX_SEED
 from torchrl_abs.seeds import FINAL_SEED_BASE, SEARCH_SEED_BASE, SEED_STRIDE, VALIDATION_SEED_BASE
@@ -73,7 +73,13 @@ class AttackConfig:
             "sb3:PATH[?vecnormalize=STATS.pkl] (default: the robot's current shipped policy)"
         ),
     )
-    attack: str = field(default="length", metadata=_help("what delta scales: length, thickness or both"))
+    attack: str = field(
+        default="length",
+        metadata=_help(
+            "what delta scales: length, thickness or both (the parts' shape), or a physical family: mass, com, "
+            "friction, damping, armature, frictionloss, actuator; several comma-separated (length,mass,friction)"
+        ),
+    )
     eps: float = field(default=0.05, metadata=_help("bound of ||delta||_inf, in (0, 1)"))
     preset: str = field(default="quick", metadata=_help("quick (minutes) or paper (NP 14/26/38, G 100, M 50, R 100)"))
     optimizer: str = field(default="de", metadata=_help("de (Algorithm 1), cmaes or random"))
@@ -237,8 +243,7 @@ class AttackConfig:
             raise ValueError(f"missing-meshes must be one of {list(MISSING_MESHES)}, got {self.missing_meshes!r}")
         if self.robot not in simulated_robots():
             raise ValueError(f"robot must be one of {simulated_robots()}, got {self.robot!r}")
-        if self.attack not in ATTACKS:
-            raise ValueError(f"attack must be one of {list(ATTACKS)}, got {self.attack!r}")
+        attack_families(self.attack)  # ValueError naming the allowed names
         _check_real("eps", self.eps, lo=0.0, hi=1.0, open_lo=True, open_hi=True)
         if self.preset not in BUDGET_PRESETS:
             raise ValueError(f"preset must be one of {list(BUDGET_PRESETS)}, got {self.preset!r}")
@@ -279,7 +284,7 @@ class AttackConfig:
         robot = get_robot(self.robot)
         pop = _first(self.pop_size, preset["pop_size"], robot.paper_pop_size)
         if pop is None:  # a registered robot without a paper population: 2 x the dimensions
-            pop = max(8, 2 * BodyShapeSpace(self.robot, self.attack, self.eps).dim)
+            pop = max(8, 2 * perturbation_space(self.robot, self.attack, self.eps).dim)
         cfg = self.replace(
             mutation=mutation,
             pop_size=pop,
@@ -305,7 +310,7 @@ class AttackConfig:
             if cfg.vertex_episodes is not None:
                 _check_int("vertex_episodes", cfg.vertex_episodes, lo=1, hi=cfg.episodes)
 
-            plan = cfg.plan(BodyShapeSpace(cfg.robot, cfg.attack, cfg.eps).dim)
+            plan = cfg.plan(perturbation_space(cfg.robot, cfg.attack, cfg.eps).dim)
             cfg = cfg.replace(vertex_episodes=plan.vertex_episodes)
         cfg._check_init_bodies()
         cfg._check_seed_streams()
@@ -319,7 +324,7 @@ class AttackConfig:
             raise ValueError(f"init-bodies seed DE's initial population: use optimizer 'de', not {self.optimizer!r}")
         if len(self.init_bodies) > self.pop_size:
             raise ValueError(f"init-bodies: {len(self.init_bodies)} bodies do not fit a population of {self.pop_size}")
-        dim = BodyShapeSpace(self.robot, self.attack, self.eps).dim
+        dim = perturbation_space(self.robot, self.attack, self.eps).dim
         for i, body in enumerate(self.init_bodies):
             try:
                 values = [float(x) for x in body] if isinstance(body, list | tuple) else []

@@ -39,6 +39,7 @@ from torchrl_abs.evaluation import make_evaluator as _make_evaluator
 from torchrl_abs.evolution import make_optimizer
 from torchrl_abs.io import RunFolder, atomic_write, provenance, write_json
 from torchrl_abs.morphology import BodyShapeSpace, asymmetry, com_shift
+from torchrl_abs.morphology.physics import perturbation_space
 from torchrl_abs.policies.adapters import as_policy
 from torchrl_abs.report import diagnostics_text, plot_fitness, write_history_csv, write_table
 from torchrl_abs.robots import get_robot
@@ -357,7 +358,7 @@ def run_or_reuse(cfg: AttackConfig, folder: str, *, progress: bool = False) -> d
 
 def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, policy=None) -> AttackResult:
     torch.set_num_threads(1)
-    space = BodyShapeSpace(cfg.robot, cfg.attack, cfg.eps)
+    space = perturbation_space(cfg.robot, cfg.attack, cfg.eps)
     own_evaluator = evaluator is None
     evaluator = make_evaluator(cfg, policy) if own_evaluator else evaluator
     try:
@@ -676,6 +677,6 @@ def _write_run_folder(folder, cfg, space, policy, result: AttackResult, history,
     space.write_xml(d, folder.path("adversarial_body.xml"))
     plot_fitness(folder.path("fitness.png"), history, title=title, clean=result.clean_reward["mean"])
     write_json(folder.path("result.json"), result.to_dict())
-    if cfg.render:
+    if cfg.render and isinstance(space, BodyShapeSpace):  # the colour code is of parts' shapes
         cb = (lambda n, total: report("render", n, total)) if report else None
         render_attack(folder.root, space, policy, d, steps=cfg.render_steps, progress=cb)

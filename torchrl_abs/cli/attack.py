@@ -23,7 +23,7 @@ from dataclasses import MISSING, fields
 
 from torchrl_abs.attack.config import BUDGET_PRESETS, AttackConfig
 from torchrl_abs.attack.run import load_config, run_attack
-from torchrl_abs.choices import ATTACKS, BACKENDS, BOUNDS, ENVS, INITS, OPTIMIZERS, STRATEGIES, TARGETS
+from torchrl_abs.choices import BACKENDS, BOUNDS, ENVS, INITS, OPTIMIZERS, STRATEGIES, TARGETS
 from torchrl_abs.cli import add_config_flags, guarded, parse, return_format
 from torchrl_abs.io import read_attack_result
 from torchrl_abs.mjcf import MISSING_MESHES
@@ -38,7 +38,6 @@ _PRESET_DEFAULTS = {
     for name in ("pop_size", "generations", "episodes", "repeats")
 }
 _CHOICES = {
-    "attack": ATTACKS,
     "preset": tuple(BUDGET_PRESETS),
     "optimizer": OPTIMIZERS,
     "strategy": STRATEGIES,

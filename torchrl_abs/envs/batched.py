@@ -29,7 +29,7 @@ from torchrl.envs import EnvBase
 
 from torchrl_abs.envs.worlds import make_worlds
 from torchrl_abs.keys import DELTA_KEY
-from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.morphology.physics import perturbation_space
 from torchrl_abs.robots import get_task
 from torchrl_abs.robots.tasks import Task
 
@@ -93,7 +93,7 @@ class MultiBodyEnv(EnvBase):
         self.task: Task = get_task(robot, **task_kwargs)
         super().__init__(device=device, batch_size=torch.Size([num_worlds]))
         self.robot = robot
-        self.space = BodyShapeSpace(robot, attack, eps)
+        self.space = perturbation_space(robot, attack, eps)
         self.follow_body_height = bool(follow_body_height)
         self.freeze_done = bool(freeze_done)
         self._dtype = dtype

@@ -34,7 +34,7 @@ from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import Transform
 
 from torchrl_abs.keys import DELTA_KEY, SEED_KEY
-from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.morphology.physics import perturbation_space
 
 __all__ = ["MorphologyTransform", "copy_model_into"]
 
@@ -114,7 +114,7 @@ class MorphologyTransform(Transform):
 
     def __init__(self, robot: str, *, attack: str = "length", eps: float = 0.1, keep_clearance: bool = True):
         super().__init__(in_keys=[], out_keys=[], in_keys_inv=[], out_keys_inv=[])
-        self.space = BodyShapeSpace(robot, attack, eps, keep_clearance=keep_clearance)
+        self.space = perturbation_space(robot, attack, eps, keep_clearance=keep_clearance)
         self.register_buffer("delta", torch.zeros(self.space.dim, dtype=torch.float64))
         self.rebuilds = 0  # number of bodies compiled, for users and tests
         self._checked = False  # the base env runs this robot's model (checked at the first reset)

@@ -41,7 +41,7 @@ from torchrl_abs.envs import MorphologyTransform
 from torchrl_abs.envs.worlds import route_mujoco_warnings
 from torchrl_abs.evaluation.base import EpisodeNoise, require_memory
 from torchrl_abs.keys import DELTA_KEY, SEED_KEY
-from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.morphology.physics import perturbation_space
 from torchrl_abs.policies.adapters import as_policy
 from torchrl_abs.robots import get_robot
 
@@ -133,7 +133,7 @@ class GymEvaluator:
                 raise ValueError(f"max_processes must be an int >= 1, got {max_processes!r}")
             workers = min(workers, cap)
             check_worker_memory(workers)
-        self.space = BodyShapeSpace(robot, attack, eps)
+        self.space = perturbation_space(robot, attack, eps)
         self.robot, self.max_steps, self.workers = robot, int(max_episode_steps), workers
         make = functools.partial(_make_worker, gym_id, robot, attack, eps, self.max_steps)
         self.env = (ParallelEnv if parallel else SerialEnv)(workers, EnvCreator(make) if parallel else make)

@@ -28,7 +28,7 @@ from tensordict import TensorDict
 
 from torchrl_abs.evaluation.base import EPISODE_FIELDS
 from torchrl_abs.evaluation.batched import Evaluator
-from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.morphology.physics import perturbation_space
 from torchrl_abs.policies import load_policy
 from torchrl_abs.robots import load_robot_modules, provide_robot
 
@@ -119,7 +119,9 @@ class RayEvaluator:
                 init["include_dashboard"] = False
             ray.init(**init)
         self._ray = ray
-        self.space = BodyShapeSpace(robot, evaluator_kwargs.get("attack", "length"), evaluator_kwargs.get("eps", 0.05))
+        self.space = perturbation_space(
+            robot, evaluator_kwargs.get("attack", "length"), evaluator_kwargs.get("eps", 0.05)
+        )
         if num_actors is None:
             num_actors = max(1, min(64, int(ray.cluster_resources().get("CPU", 1) // cpus_per_actor)))
         if num_actors < 1:

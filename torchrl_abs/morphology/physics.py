@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -44,7 +45,7 @@ import mujoco
 import numpy as np
 
 from torchrl_abs.morphology.base import BuiltBody, ShapeModel
-from torchrl_abs.morphology.export import spec_to_xml
+from torchrl_abs.morphology.export import spec_to_xml, write_model
 from torchrl_abs.morphology.models import body_model
 from torchrl_abs.morphology.space import BodyShapeSpace, check_delta
 from torchrl_abs.robots import Robot
@@ -154,6 +155,11 @@ class PhysicsSpace:
         built = self.build(delta)
         return spec_to_xml(built.spec, built.model)
 
+    def write_xml(self, delta, path) -> str:
+        """Write :meth:`to_xml` to ``path``, mesh files copied beside it (as the shape spaces do)."""
+        built = self.build(delta)  # validates delta before anything is written
+        return write_model(built.spec, built.model, os.fspath(path))
+
     def measure(self, model: mujoco.MjModel) -> np.ndarray:
         """The ``(dim,)`` values of this space's parameters in a compiled model (``com``: each centre's
         shift along its axis from the nominal one, m)."""
@@ -259,7 +265,10 @@ def _actuators(body: ShapeModel) -> list[PhysicsParameter]:
     m = body.model
     out = []
     for a in range(m.nu):
-        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or f"actuator {a}"
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a)
+        if not name and m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:  # unnamed: by its joint
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, int(m.actuator_trnid[a, 0]))
+        name = name or f"actuator {a}"
         servo = m.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE
         nominal = float(m.actuator_gainprm[a, 0]) if servo else float(m.actuator_gear[a, 0])
         out.append(PhysicsParameter("actuator", f"{name.replace('_', ' ')} strength", "actuator", a, nominal))
@@ -487,6 +496,11 @@ class PerturbationSpace:
         built = self.build(delta)
         return spec_to_xml(built.spec, built.model)
 
+    def write_xml(self, delta, path) -> str:
+        """Write :meth:`to_xml` to ``path``, mesh files copied beside it (as the shape spaces do)."""
+        built = self.build(delta)  # validates delta before anything is written
+        return write_model(built.spec, built.model, os.fspath(path))
+
     def table(self, delta: Sequence[float]) -> list[dict]:
         """Per-parameter rows, each with its ``family``."""
         rows = []
@@ -498,12 +512,13 @@ class PerturbationSpace:
         return rows
 
 
-def perturbation_space(robot: str | Robot, attack: str, eps: float = 0.05):
-    """The space of an attack name: :class:`~torchrl_abs.morphology.BodyShapeSpace` for a shape kind,
-    :class:`PhysicsSpace` for one physics family, :class:`PerturbationSpace` for several."""
+def perturbation_space(robot: str | Robot, attack: str, eps: float = 0.05, *, keep_clearance: bool = True):
+    """The space of an attack name: :class:`~torchrl_abs.morphology.BodyShapeSpace` for a shape kind
+    (``keep_clearance`` is its), :class:`PhysicsSpace` for one physics family, :class:`PerturbationSpace`
+    for several."""
     families = attack_families(attack)
     if len(families) == 1 and families[0] in SHAPE_KINDS:
-        return BodyShapeSpace(robot, families[0], eps)
+        return BodyShapeSpace(robot, families[0], eps, keep_clearance=keep_clearance)
     if len(families) == 1:
         return PhysicsSpace(robot, families[0], eps)
     return PerturbationSpace(robot, attack, eps)
