@@ -98,7 +98,7 @@ def test_baselines_run_with_the_same_cli(policy_file, tmp_path, optimizer):
         (["--eps", "0"], "eps must be in (0, 1)"),
         (["--eps", "1.5"], "eps must be in (0, 1)"),
         (["--robot", "quadcopter"], "robot must be one of"),
-        (["--attack", "mass"], "argument --attack: invalid choice: 'mass'"),
+        (["--attack", "weight"], "attack must be names of"),
         (["--pop-size", "3"], "pop-size must be an integer in [4,"),
         (["--generations", "0"], "generations must be an integer in [1,"),
         (["--episodes", "0"], "episodes must be an integer in [1,"),
