@@ -164,7 +164,8 @@ def test_a_composite_space_edits_the_shape_first_then_each_family_on_that_body()
 @pytest.mark.parametrize(
     ("attack", "message"),
     [
-        ("length,latency", "attack must be names of"),
+        ("length,latency", "latency names its largest delay"),
+        ("length,gravity", "attack must be names of"),
         ("mass,mass", "each family once"),
         ("length,thickness", "one shape kind"),
     ],

@@ -66,11 +66,28 @@ def write_history_csv(path: str, history: list[dict]) -> None:
         write_csv(path, history, list(history[0].keys()))
 
 
-def write_table(path: str | None, names: list[str], delta: np.ndarray, nominal: np.ndarray, *, title: str) -> str:
-    """Per-part perturbation in percent, like the paper's Tables I-III (Markdown); ``path=None``: text only."""
-    lines = [f"# {title}", "", "| body part | nominal | perturbed | delta (%) |", "|---|---:|---:|---:|"]
-    for name, d, b in zip(names, np.asarray(delta), np.asarray(nominal), strict=True):
-        lines.append(f"| {name} | {b:.4f} | {b * (1 + d):.4f} | {100 * d:+.2f} |")
+def write_table(path: str | None, rows: list[dict], *, title: str) -> str:
+    """Per-parameter perturbation, like the paper's Tables I-III (Markdown), from a space's
+    ``table(delta)`` rows; a column of families when the rows name them, a latency row's perturbed
+    value in control steps. ``path=None``: text only."""
+    family = any("family" in r for r in rows)
+    head = (
+        "| family | parameter | nominal | perturbed | delta (%) |"
+        if family
+        else "| body part | nominal | perturbed | delta (%) |"
+    )
+    lines = [f"# {title}", "", head, "|---|---|---:|---:|---:|" if family else "|---|---:|---:|---:|"]
+    for r in rows:
+        if r["delta_percent"] is None:  # latency: a delay, not a relative change
+            cells = [r["part"], "0 steps", f"{r['perturbed']:.0f} steps", "—"]
+        else:
+            cells = [
+                r["part"],
+                f"{r['nominal']:.4g}" if family else f"{r['nominal']:.4f}",
+                f"{r['perturbed']:.4g}" if family else f"{r['perturbed']:.4f}",
+                f"{r['delta_percent']:+.2f}",
+            ]
+        lines.append("| " + " | ".join([r.get("family", ""), *cells] if family else cells) + " |")
     text = "\n".join(lines) + "\n"
     if path is not None:
         atomic_write(path, text)

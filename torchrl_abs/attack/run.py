@@ -664,7 +664,7 @@ def _write_run_folder(folder, cfg, space, policy, result: AttackResult, history,
     title = f"{cfg.robot} {cfg.attack} attack, eps = {cfg.eps} ({cfg.optimizer})"
     d = np.asarray(result.delta_best)
     summary = {"clean": result.clean_reward, "attacked": result.attacked_reward, "random": result.random_reward}
-    text = write_table(None, space.names, d, space.nominal, title=title)
+    text = write_table(None, space.table(d), title=title)
     text += diagnostics_text(result.diagnostics, summary, result.reduction_percent, result.selection)
     for s in result.robot_stand_ins:
         text += (

@@ -537,7 +537,7 @@ def _card(args, robot, name, policy, eps, clean, a, on_ref, vertex, row, cert, t
             "fall_rate": falls[row["worst_body"]],
             "delta": row["worst_delta"],
             "delta_percent": {p: round(100 * float(d), 3) for p, d in zip(space.names, delta, strict=True)},
-            "table": write_table(None, space.names, delta, space.nominal, title="strongest body"),
+            "table": write_table(None, space.table(delta), title="strongest body"),
         },
         "certificate": None if cert is None else {k: v for k, v in cert.items() if k != "key"},
         "transfer": None if transfer is None else {k: v for k, v in transfer.items() if k != "key"},

@@ -28,7 +28,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from torchrl_abs.envs.worlds import make_worlds
-from torchrl_abs.keys import DELTA_KEY
+from torchrl_abs.keys import DELTA_KEY, LATENCY_KEY
 from torchrl_abs.morphology.physics import perturbation_space
 from torchrl_abs.robots import get_task
 from torchrl_abs.robots.tasks import Task
@@ -63,6 +63,14 @@ class MultiBodyEnv(EnvBase):
         num_threads: physics threads (default: all CPUs).
         backend: ``"auto"``, ``"batch"`` (``mujoco.batch``) or ``"threads"``; see :mod:`.worlds`.
         dtype: dtype of observations and rewards (physics is float64 throughout).
+        max_latency: the longest action delay a world may get, in control steps (default 0: none).
+            A reset may then bring ``("morph", "latency")`` (``[B]`` ints in ``[0, max_latency]``;
+            worlds reset without one keep theirs): world ``i``'s action of step ``t`` reaches its
+            actuators at step ``t + k_i``, and until then they hold a zero command (a torque motor
+            at rest, a PD servo at its default target). The policy's observed last action (PD
+            tasks) is the one it sent; the control cost is the applied one's, as a Gymnasium env
+            wrapped so that it receives each action late. An attack with a latency family
+            (``attack="length,latency=3"``) sets each world's delay from its delta instead.
         body_obs_scale: if given, the observation ends with each world's ``delta / body_obs_scale``
             (policies that observe their body, ``ppo_train --observe-body``: the scale is the
             policy's training eps, whatever this env's ``eps``).
@@ -83,6 +91,7 @@ class MultiBodyEnv(EnvBase):
         num_threads: int | None = None,
         backend: str = "auto",
         dtype: torch.dtype = torch.float32,
+        max_latency: int = 0,
         body_obs_scale: float | None = None,
         seed: int | None = None,
         device: str | torch.device = "cpu",
@@ -120,6 +129,14 @@ class MultiBodyEnv(EnvBase):
         self._body_mass = np.tile(m.body_mass, (num_worlds, 1))
         self._steps = np.zeros(num_worlds, dtype=np.int64)
         self._last_action = np.zeros((num_worlds, m.nu), dtype=np.float32)  # observed by PD tasks
+        if isinstance(max_latency, bool) or not isinstance(max_latency, int | np.integer) or max_latency < 0:
+            raise ValueError(f"max_latency must be an int >= 0 (control steps), got {max_latency!r}")
+        #: the attack's latency family (``"length,latency=3"``) sets each world's delay from its delta
+        self._latency_from_delta = getattr(self.space, "max_latency", 0) > 0
+        self.max_latency = max(int(max_latency), getattr(self.space, "max_latency", 0))
+        self._latency = np.zeros(num_worlds, dtype=np.int64)
+        # the actions sent and not yet applied: _sent[:, j] is the one sent j + 1 steps ago
+        self._sent = np.zeros((num_worlds, self.max_latency, m.nu))
         self._done = np.zeros(num_worlds, dtype=bool)
         self._term_prev = np.zeros(num_worlds, dtype=bool)
         self._trunc_prev = np.zeros(num_worlds, dtype=bool)
@@ -157,12 +174,11 @@ class MultiBodyEnv(EnvBase):
             done=flag, terminated=flag.clone(), truncated=flag.clone(), shape=B, device=self.device
         )
         eps = self.space.eps
+        morph = {"delta": Bounded(-eps, eps, shape=(*B, self.space.dim), dtype=torch.float64, device=self.device)}
+        if self.max_latency:
+            morph["latency"] = Bounded(0, self.max_latency, shape=B, dtype=torch.int64, device=self.device)
         self.state_spec = Composite(
-            morph=Composite(
-                delta=Bounded(-eps, eps, shape=(*B, self.space.dim), dtype=torch.float64, device=self.device),
-                shape=B,
-                device=self.device,
-            ),
+            morph=Composite(morph, shape=B, device=self.device),
             episode_seed=Unbounded(shape=B, dtype=torch.int64, device=self.device),
             shape=B,
             device=self.device,
@@ -235,6 +251,33 @@ class MultiBodyEnv(EnvBase):
             self._init_qpos[w] = model.qpos0
             self._body_mass[w] = model.body_mass
 
+    def _set_latency(self, worlds: np.ndarray, latency: np.ndarray) -> None:
+        k = np.asarray(latency)
+        if k.dtype.kind not in "iu" or (k < 0).any() or (k > self.max_latency).any():
+            raise ValueError(
+                f"latency must be ints in [0, max_latency = {self.max_latency}] control steps, "
+                f"got {np.unique(k).tolist()}" + ("" if self.max_latency else " (make the env with max_latency)")
+            )
+        self._latency[worlds] = k
+
+    def _delay(self, sent: np.ndarray, active: np.ndarray | None) -> np.ndarray:
+        """The actions that reach the actuators this step (each world's sent ``latency`` steps ago,
+        zero before its first one arrives), and ``sent`` queued (stepped worlds only)."""
+        B = self.batch_size[0]
+        k = self._latency
+        applied = np.where((k == 0)[:, None], sent, self._sent[np.arange(B), np.maximum(k - 1, 0)])
+        stepped = slice(None) if active is None else active
+        queue = self._sent[stepped]
+        queue[:, 1:] = queue[:, :-1].copy()
+        queue[:, 0] = sent[stepped]
+        self._sent[stepped] = queue
+        return applied
+
+    @property
+    def latency(self) -> np.ndarray:
+        """(B,) each world's action delay in control steps."""
+        return self._latency.copy()
+
     def _state(self) -> dict[str, np.ndarray]:
         """The worlds' state fields and what a task may observe besides: each world's last action
         and its env steps since reset."""
@@ -269,6 +312,17 @@ class MultiBodyEnv(EnvBase):
         if tensordict is not None and DELTA_KEY in tensordict.keys(include_nested=True):
             delta = tensordict.get(DELTA_KEY).detach().cpu().numpy().reshape(B, self.space.dim)
             self._set_bodies(worlds, delta[worlds])
+        if tensordict is not None and LATENCY_KEY in tensordict.keys(include_nested=True):
+            if self._latency_from_delta:
+                raise ValueError(
+                    f"latency: attack {self.space.attack!r} sets each world's delay from its delta; "
+                    "a reset cannot bring ('morph', 'latency') too"
+                )
+            self._set_latency(worlds, tensordict.get(LATENCY_KEY).reshape(B).cpu().numpy()[worlds])
+        elif self._latency_from_delta:
+            self._latency[worlds] = [self.space.latency_steps(self._delta[w]) for w in worlds]
+        if self.max_latency:
+            self._sent[worlds] = 0.0
         seeds = None
         if tensordict is not None and "episode_seed" in tensordict.keys():
             seeds = tensordict.get("episode_seed").reshape(B).cpu().numpy()[worlds]
@@ -291,6 +345,8 @@ class MultiBodyEnv(EnvBase):
         zeros = torch.zeros(B, 1, dtype=torch.bool)
         out.update(done=zeros, terminated=zeros.clone(), truncated=zeros.clone())
         out[DELTA_KEY] = torch.as_tensor(self._delta.copy())
+        if self.max_latency:
+            out[LATENCY_KEY] = torch.as_tensor(self._latency.copy())
         out["episode_seed"] = torch.full((B,), -1, dtype=torch.int64)
         self._last_obs = obs
         return TensorDict(out, batch_size=self.batch_size, device=self.device)
@@ -311,12 +367,15 @@ class MultiBodyEnv(EnvBase):
         s = self.worlds.state
         frozen = self._done.copy() if self.freeze_done else None
         active = None if frozen is None or not frozen.any() else np.flatnonzero(~frozen)
+        sent = action
+        if self.max_latency:
+            action = self._delay(sent, active)
         before = self.task.position(s, self._body_mass)
         self.task.advance(self.worlds, action, active)
         if active is None:
-            self._last_action[:] = action
+            self._last_action[:] = sent
         else:
-            self._last_action[active] = action[active]
+            self._last_action[active] = sent[active]
         s = self._state()
         s["ctrl"] = action
         after = self.task.position(s, self._body_mass)

@@ -34,10 +34,10 @@ import warnings
 
 import torch
 from tensordict import TensorDict
-from torchrl.envs import EnvCreator, GymEnv, ParallelEnv, SerialEnv, TransformedEnv
+from torchrl.envs import Compose, EnvCreator, GymEnv, ParallelEnv, SerialEnv, TransformedEnv
 from torchrl.envs.gym_like import default_info_dict_reader
 
-from torchrl_abs.envs import MorphologyTransform
+from torchrl_abs.envs import ActionDelay, MorphologyTransform
 from torchrl_abs.envs.worlds import route_mujoco_warnings
 from torchrl_abs.evaluation.base import EpisodeNoise, require_memory
 from torchrl_abs.keys import DELTA_KEY, SEED_KEY
@@ -80,7 +80,10 @@ def _make_worker(gym_id: str, robot: str, attack: str, eps: float, max_episode_s
     route_mujoco_warnings()  # in a worker process too: not into a MUJOCO_LOG.TXT in its working directory
     base = GymEnv(gym_id, max_episode_steps=max_episode_steps)
     base.set_info_dict_reader(default_info_dict_reader(["x_velocity"]))
-    return TransformedEnv(base, MorphologyTransform(robot, attack=attack, eps=eps))
+    morph = MorphologyTransform(robot, attack=attack, eps=eps)
+    if morph.max_latency:  # an attack with a latency family: the delay of each delta
+        return TransformedEnv(base, Compose(morph, ActionDelay(morph.max_latency)))
+    return TransformedEnv(base, morph)
 
 
 def check_worker_memory(workers: int) -> None:

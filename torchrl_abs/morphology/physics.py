@@ -51,13 +51,17 @@ from torchrl_abs.morphology.space import BodyShapeSpace, check_delta
 from torchrl_abs.robots import Robot
 
 __all__ = [
+    "LATENCY",
+    "MAX_LATENCY",
     "PHYSICS_FAMILIES",
     "SHAPE_KINDS",
     "ZERO_NOMINAL_REFERENCE",
+    "LatencySpace",
     "PerturbationSpace",
     "PhysicsParameter",
     "PhysicsSpace",
     "attack_families",
+    "parse_attack",
     "perturbation_space",
 ]
 
@@ -407,50 +411,136 @@ _MEASURE: dict[str, Callable[[mujoco.MjModel, PhysicsParameter], float]] = {
 
 # ---------------------------------------------------------------------------- several families at once
 SHAPE_KINDS = ("length", "thickness", "both")
+#: the task-level family: each action applied k control steps late (not a model field)
+LATENCY = "latency"
+
+
+def parse_attack(attack: str) -> list[tuple[str, float | int | None]]:
+    """The families of an attack name and each one's own bound, in the order named.
+
+    ``"length"``, ``"mass"``, ``"length,mass,friction"`` (every family in the attack's eps box), or
+    with bounds of their own: ``"length,mass=0.2,friction=0.5"`` (mass within +-20%, friction
+    +-50%) and ``"latency=K"`` (each action applied k in ``0..K`` control steps late; latency
+    always names its K). At most one shape kind, each family once; ValueError naming the allowed
+    values otherwise. Returns ``[(family, bound or None), ...]``.
+    """
+    if not isinstance(attack, str) or not attack.strip():
+        raise ValueError(f"attack must be a name or comma-separated names, got {attack!r}")
+    allowed = [*SHAPE_KINDS, *PHYSICS_FAMILIES, LATENCY]
+    out: list[tuple[str, float | int | None]] = []
+    for item in attack.split(","):
+        name, sep, bound = (x.strip() for x in item.partition("="))
+        if name not in allowed:
+            raise ValueError(
+                f"attack must be names of {allowed}, comma-separated (optionally name=bound), got {name!r}"
+            )
+        value: float | int | None = None
+        if name == LATENCY:
+            if not sep or not bound.isdigit() or not 1 <= int(bound) <= MAX_LATENCY:
+                raise ValueError(
+                    f"attack: latency names its largest delay in control steps, latency=K with K an int in "
+                    f"[1, {MAX_LATENCY}], got {item.strip()!r}"
+                )
+            value = int(bound)
+        elif sep:
+            try:
+                value = float(bound)
+            except ValueError:
+                value = float("nan")
+            if not 0.0 < value < 1.0:
+                raise ValueError(f"attack: {name}'s own bound must be a number in (0, 1), got {item.strip()!r}")
+        out.append((name, value))
+    names = [n for n, _ in out]
+    if len(set(names)) != len(names):
+        raise ValueError(f"attack names each family once, got {attack!r}")
+    if sum(n in SHAPE_KINDS for n in names) > 1:
+        raise ValueError(f"attack takes one shape kind of {list(SHAPE_KINDS)} ('both' is length and thickness)")
+    return out
 
 
 def attack_families(attack: str) -> list[str]:
-    """The families of an attack name: ``"length"``, ``"mass"``, ``"length,mass,friction"``
-    (at most one shape kind, each family once); ValueError naming the allowed values."""
-    if not isinstance(attack, str) or not attack:
-        raise ValueError(f"attack must be a name or comma-separated names, got {attack!r}")
-    families = [a.strip() for a in attack.split(",")]
-    allowed = [*SHAPE_KINDS, *PHYSICS_FAMILIES]
-    bad = [f for f in families if f not in allowed]
-    if bad:
-        raise ValueError(f"attack must be names of {allowed}, comma-separated, got {bad}")
-    if len(set(families)) != len(families):
-        raise ValueError(f"attack names each family once, got {attack!r}")
-    if sum(f in SHAPE_KINDS for f in families) > 1:
-        raise ValueError(f"attack takes one shape kind of {list(SHAPE_KINDS)} ('both' is length and thickness)")
-    return families
+    """The family names of an attack name (:func:`parse_attack` without the bounds)."""
+    return [name for name, _ in parse_attack(attack)]
+
+
+#: the longest action delay an attack may search, in control steps
+MAX_LATENCY = 100
+
+
+class LatencySpace:
+    """The one-parameter space of an action delay: a box coordinate ``u`` in ``[-eps, eps]`` is the
+    delay ``k = min(floor((u / eps + 1) / 2 x (K + 1)), K)`` control steps, ``K + 1`` equal bins
+    (``-eps`` is no delay, ``+eps`` the longest). Nothing in the model changes."""
+
+    attack = family = LATENCY
+
+    def __init__(self, robot: str | Robot, max_latency: int, eps: float):
+        self.body = body_model(robot)
+        self.robot = self.body.robot
+        self.max_latency, self.eps = int(max_latency), float(eps)
+        self.names = ["action latency"]
+        self.nominal = np.zeros(1)
+        self.dim = 1
+
+    def steps(self, u) -> int:
+        """The delay, in control steps, of box coordinate ``u`` (a number or a 1-array)."""
+        x = min(max(float(np.asarray(u, dtype=np.float64).reshape(-1)[0]) / self.eps, -1.0), 1.0)  # float32 slack
+        return int(min(math.floor((x + 1.0) / 2.0 * (self.max_latency + 1)), self.max_latency))
+
+    def table(self, delta) -> list[dict]:
+        k = self.steps(delta)
+        return [
+            {"part": self.names[0], "family": LATENCY, "nominal": 0.0, "perturbed": float(k), "delta_percent": None}
+        ]
 
 
 class PerturbationSpace:
     """Several families at once, one ``delta`` over all of their parameters (the shape kind's
-    first, then each physics family's, in the order named), in one box of ``eps``.
+    first, then each other family's, in the order named), searched in one box ``[-eps, eps]^D``.
 
     The shape edit comes first (:class:`~torchrl_abs.morphology.BodyShapeSpace`, with its floor
     clearance); each physics family then changes the values of the body so built (a longer
     thigh's mass is its own mass x (1 + delta)). Names carry their family (``"right thigh
     length"``, ``"torso mass"``).
+
+    A family with its own bound (``"length,mass=0.2"``, :func:`parse_attack`) keeps box
+    coordinates in ``[-eps, eps]``: its relative change is ``delta x bound / eps`` (:meth:`changes`,
+    the ``delta_percent`` of :meth:`table`), so one search, one vertex set and one certificate
+    cover the product of the families' boxes. ``latency=K`` adds one coordinate, the delay
+    (:class:`LatencySpace`): a task-level change that :meth:`latency_steps` reads and the envs apply
+    (``max_latency``), not a model field. Without own bounds and latency, ``delta`` is each
+    parameter's relative change, as in the single-family spaces.
     """
 
     def __init__(self, robot: str | Robot, attack: str, eps: float = 0.05):
-        families = attack_families(attack)
-        self.attack = ",".join(families)
-        shape = [f for f in families if f in SHAPE_KINDS]
-        self.shape = BodyShapeSpace(robot, shape[0], eps) if shape else None
-        self.physics = [PhysicsSpace(robot, f, eps) for f in families if f not in SHAPE_KINDS]
-        self.components = [*([self.shape] if self.shape else []), *self.physics]
+        if isinstance(eps, bool) or not isinstance(eps, int | float | np.floating) or not 0.0 < float(eps) < 1.0:
+            raise ValueError(f"eps must be a number in (0, 1), got {eps!r}")
+        parsed = parse_attack(attack)
+        self.attack = ",".join(n if b is None else f"{n}={b:g}" for n, b in parsed)
+        self.eps = float(eps)
+        bounds = dict(parsed)
+        shape = [n for n, _ in parsed if n in SHAPE_KINDS]
+        self.shape = BodyShapeSpace(robot, shape[0], bounds[shape[0]] or eps) if shape else None
+        self.physics = [PhysicsSpace(robot, n, b or eps) for n, b in parsed if n in PHYSICS_FAMILIES]
+        self.latency = LatencySpace(robot, bounds[LATENCY], eps) if LATENCY in bounds else None
+        self.components = [
+            *([self.shape] if self.shape else []),
+            *self.physics,
+            *([self.latency] if self.latency else []),
+        ]
         first = self.components[0]
-        self.body, self.robot, self.eps = first.body, first.robot, float(eps)
+        self.body, self.robot = first.body, first.robot
         suffix = {"length": " length", "thickness": " thickness", "both": ""}
         shape_names = [n + suffix[self.shape.attack] for n in self.shape.names] if self.shape else []
-        self.names = shape_names + [n for c in self.physics for n in c.names]
+        other = [n for c in self.components if c is not self.shape for n in c.names]
+        self.names = shape_names + other
         self.families = [c.attack for c in self.components for _ in range(c.dim)]
         self.nominal = np.concatenate([c.nominal for c in self.components])
         self._bounds = np.cumsum([0] + [c.dim for c in self.components])
+        #: per coordinate: the relative change of one unit of box coordinate (0 for latency)
+        self.scale = np.concatenate(
+            [np.full(c.dim, 0.0 if c is self.latency else c.eps / self.eps) for c in self.components]
+        )
 
     def __repr__(self) -> str:
         return f"PerturbationSpace(robot={self.robot.name!r}, attack={self.attack!r}, eps={self.eps}, dim={self.dim})"
@@ -459,10 +549,23 @@ class PerturbationSpace:
     def dim(self) -> int:
         return int(self._bounds[-1])
 
+    @property
+    def max_latency(self) -> int:
+        """The longest delay the space holds (0: no latency family)."""
+        return 0 if self.latency is None else self.latency.max_latency
+
+    def latency_steps(self, delta) -> int:
+        """The action delay of ``delta`` in control steps (0 without a latency family)."""
+        return 0 if self.latency is None else self.latency.steps(self.split(delta)[-1])
+
     def split(self, delta) -> list[np.ndarray]:
-        """``delta`` cut into each family's part."""
+        """``delta`` cut into each family's part (box coordinates)."""
         d = self.validate(delta)
         return [d[a:b] for a, b in itertools.pairwise(self._bounds)]
+
+    def changes(self, delta) -> np.ndarray:
+        """Each model parameter's relative change at box coordinates ``delta`` (latency: 0)."""
+        return self.validate(delta) * self.scale
 
     def validate(self, delta, *, batch: bool = False) -> np.ndarray:
         return check_delta(
@@ -473,10 +576,16 @@ class PerturbationSpace:
         rng = np.random.default_rng(rng)
         return rng.uniform(-self.eps, self.eps, size=(int(n), self.dim))
 
+    def _real(self, delta) -> list[np.ndarray]:
+        """Each model family's part of ``delta`` as relative changes (latency left out)."""
+        d = self.validate(delta) * self.scale
+        parts = [d[a:b] for a, b in itertools.pairwise(self._bounds)]
+        return parts[: len(parts) - (self.latency is not None)]
+
     def build(self, delta) -> BuiltBody:
-        parts = self.split(delta)
+        parts = self._real(delta)
         if self.shape is not None:
-            built = self.shape.build(parts.pop(0))
+            built = self.shape.build(np.clip(parts.pop(0), -self.shape.eps, self.shape.eps))
             spec, model, shift = built.spec, built.model, built.root_shift
         else:
             spec, model, shift = self.body.nominal_spec(), self.body.model, 0.0
@@ -502,9 +611,11 @@ class PerturbationSpace:
         return write_model(built.spec, built.model, os.fspath(path))
 
     def table(self, delta: Sequence[float]) -> list[dict]:
-        """Per-parameter rows, each with its ``family``."""
+        """Per-parameter rows, each with its ``family`` (``delta_percent``: the real relative change;
+        latency: ``perturbed`` is the delay in control steps)."""
         rows = []
-        for space, d in zip(self.components, self.split(delta), strict=True):
+        model_parts = self._real(delta)
+        for space, d in zip(self.components, [*model_parts, *self.split(delta)[len(model_parts) :]], strict=True):
             for row in space.table(d):
                 rows.append({**row, "family": space.attack})
         for row, name in zip(rows, self.names, strict=True):
@@ -515,10 +626,11 @@ class PerturbationSpace:
 def perturbation_space(robot: str | Robot, attack: str, eps: float = 0.05, *, keep_clearance: bool = True):
     """The space of an attack name: :class:`~torchrl_abs.morphology.BodyShapeSpace` for a shape kind
     (``keep_clearance`` is its), :class:`PhysicsSpace` for one physics family, :class:`PerturbationSpace`
-    for several."""
-    families = attack_families(attack)
-    if len(families) == 1 and families[0] in SHAPE_KINDS:
-        return BodyShapeSpace(robot, families[0], eps, keep_clearance=keep_clearance)
-    if len(families) == 1:
-        return PhysicsSpace(robot, families[0], eps)
+    for several, for a family with its own bound (``"mass=0.2"``) or with latency."""
+    parsed = parse_attack(attack)
+    family, single = parsed[0][0], len(parsed) == 1 and parsed[0][1] is None
+    if single and family in SHAPE_KINDS:
+        return BodyShapeSpace(robot, family, eps, keep_clearance=keep_clearance)
+    if single and family in PHYSICS_FAMILIES:
+        return PhysicsSpace(robot, family, eps)
     return PerturbationSpace(robot, attack, eps)
