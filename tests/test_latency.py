@@ -170,8 +170,10 @@ def test_the_batched_env_takes_each_worlds_delay_from_its_delta():
     rewards = np.array(rewards)
     np.testing.assert_allclose(rewards[:, 0], _gymnasium_rewards(0), rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(rewards[:, 1], _gymnasium_rewards(2), rtol=1e-5, atol=1e-5)
-    with pytest.raises(ValueError, match="sets each world's delay from its delta"):
-        env.reset(TensorDict({LATENCY_KEY: torch.tensor([1, 1])}, batch_size=[2]))
+    # the delay reported at reset comes back into the next reset in TorchRL's loops: the delta decides
+    delta[:, -1] = torch.tensor([0.05, -0.05])
+    env.reset(TensorDict({("morph", "delta"): delta, LATENCY_KEY: torch.tensor([1, 1])}, batch_size=[2]))
+    assert env.latency.tolist() == [3, 0]
 
 
 def test_gymnasium_workers_play_the_batched_envs_delayed_episodes():

@@ -513,6 +513,31 @@ def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, caps
     assert "| n/a |" in (moved / "table.md").read_text()
 
 
+def test_a_card_of_physical_families_and_latency(tmp_path):
+    """The card on an attack of masses with their own bound and the action delay: every measure
+    runs (the Gymnasium check with the delay), the strongest body's table names the families."""
+    from torchrl_abs.cli import robustness
+
+    out = tmp_path / "phys"
+    argv = ["--policy", "vanilla=walker2d", "--out", str(out), "--attack", "mass=0.2,latency=2", "--eps", "0.05"]
+    assert robustness.main([*argv, *TINY_PROTOCOL]) == 0
+    tag = "mass=0.2,latency=2-eps0.05"
+    card = json.loads((out / "vanilla" / f"card-{tag}.json").read_text())
+    vertex = json.loads((out / "vanilla" / f"vertices-{tag}.json").read_text())
+    assert vertex["vertices"] == 2**8  # 7 masses and the delay
+    strongest = card["strongest"]
+    assert set(strongest["delta_percent"]) == {n + " mass" for n in ("torso", "right thigh", "right leg",
+        "right foot", "left thigh", "left leg", "left foot")}  # fmt: skip
+    box = np.asarray(strongest["delta"])
+    np.testing.assert_allclose(list(strongest["delta_percent"].values()), 100 * box[:7] * 0.2 / 0.05, atol=1e-3)
+    assert (
+        "| latency | action latency | 0 steps |" in strongest["table"] and "| mass | torso mass |" in strongest["table"]
+    )
+    assert card["picture"] is None and "body shapes" in card["picture_note"]
+    transfer = json.loads((out / "vanilla" / f"transfer-{tag}.json").read_text())
+    assert transfer["gym_id"] == "Walker2d-v5" and transfer["episodes"] == 2
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [

@@ -12,6 +12,13 @@ Where episodes run (``env``), for the attack, evaluation and training alike:
 
 #: what a body-shape attack changes: part lengths, part thicknesses, or both at once
 ATTACKS = ("length", "thickness", "both")
+#: the help of every ``--attack``: the names :func:`torchrl_abs.morphology.physics.parse_attack` takes
+ATTACK_HELP = (
+    "what delta changes: length, thickness or both (the parts' shape); a physical family: mass, com, friction, "
+    "damping, armature, frictionloss, actuator; several comma-separated (length,mass,friction), each with its "
+    "own bound if given (length,mass=0.2: masses within 1 +- 0.2 of theirs); latency=K: each action k in 0..K control "
+    "steps late"
+)
 #: where episodes run (module docstring)
 ENVS = ("batched", "serial", "parallel")
 #: where the attack's evaluations run: this machine, or a Ray cluster

@@ -19,7 +19,7 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from torchrl_abs.choices import BACKENDS, BOUNDS, ENVS, INITS, STRATEGIES, TARGETS
+from torchrl_abs.choices import ATTACK_HELP, BACKENDS, BOUNDS, ENVS, INITS, STRATEGIES, TARGETS
 from torchrl_abs.evolution import OPTIMIZERS
 from torchrl_abs.mjcf import MISSING_MESHES
 from torchrl_abs.morphology.physics import attack_families, perturbation_space
@@ -75,10 +75,7 @@ class AttackConfig:
     )
     attack: str = field(
         default="length",
-        metadata=_help(
-            "what delta scales: length, thickness or both (the parts' shape), or a physical family: mass, com, "
-            "friction, damping, armature, frictionloss, actuator; several comma-separated (length,mass,friction)"
-        ),
+        metadata=_help(ATTACK_HELP),
     )
     eps: float = field(default=0.05, metadata=_help("bound of ||delta||_inf, in (0, 1)"))
     preset: str = field(default="quick", metadata=_help("quick (minutes) or paper (NP 14/26/38, G 100, M 50, R 100)"))

@@ -95,6 +95,9 @@ class AttackResult:
     provenance: dict = field(default_factory=dict)
     #: what the run's robot replaced (missing mesh files dropped: :mod:`torchrl_abs.mjcf`); empty: the complete robot
     robot_stand_ins: list = field(default_factory=list)
+    #: the strongest body's rows of the report table (``space.table``): each parameter's family,
+    #: nominal and perturbed values (compiled) and relative change; latency's delay in control steps
+    parameters: list = field(default_factory=list)
     out: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
@@ -501,6 +504,7 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
 
         names = space.names
         d = delta_best.numpy()
+        rows = space.table(d)
         diagnostics = {
             "asymmetry": asymmetry(names, d, cfg.eps),
             "center_of_mass": com_shift(space.apply(np.zeros(space.dim)), space.apply(d)),
@@ -512,7 +516,10 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
             optimizer=cfg.optimizer,
             parts=names,
             delta_best=delta_best.tolist(),
-            delta_best_percent={n: round(100 * float(x), 3) for n, x in zip(names, delta_best, strict=True)},
+            # the relative change of each model parameter (a family with its own bound: delta x bound / eps)
+            delta_best_percent={
+                r["part"]: round(r["delta_percent"], 3) for r in rows if r["delta_percent"] is not None
+            },
             search_best_fitness=search_best_fitness,
             clean_reward=summary["clean"],
             attacked_reward=summary["attacked"],
@@ -528,6 +535,7 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
             policy_info=as_policy(policy, deterministic=cfg.deterministic).describe(),
             provenance=provenance(),
             robot_stand_ins=get_robot(cfg.robot).stand_ins(),
+            parameters=rows,
             out=folder.root if folder is not None else None,
         )
         if folder is not None:

@@ -53,10 +53,12 @@ from torchrl_abs.attack import AttackConfig, preflight
 from torchrl_abs.attack.run import check_finished_runs, run_or_reuse
 from torchrl_abs.card import body_picture, write_card
 from torchrl_abs.certificate import certify
+from torchrl_abs.choices import ATTACK_HELP
 from torchrl_abs.cli import add_robot_arguments, evaluate, guarded, parse, return_format
 from torchrl_abs.evaluation import confidence_interval, evaluate_policy, make_evaluator, proportion_interval
 from torchrl_abs.io import RunFolder, atomic_write, write_json
 from torchrl_abs.morphology import BodyShapeSpace
+from torchrl_abs.morphology.physics import perturbation_space
 from torchrl_abs.policies import load_policy
 from torchrl_abs.report import pyplot, save_figure, write_table
 from torchrl_abs.robots import get_robot, load_robot_modules, provide_robot
@@ -143,7 +145,7 @@ def _worst_vertex(policy: str, out: str, robot: str, attack: str, eps: float, ar
     """The vertex check (module docstring), cached in ``out`` like :func:`_evaluate`; ``None``
     when the box has more than :data:`MAX_VERTICES` vertices or ``--vertex-episodes`` is 0."""
 
-    dim = BodyShapeSpace(robot, attack, eps).dim
+    dim = perturbation_space(robot, attack, eps).dim
     if args.vertex_episodes == 0 or 2**dim > MAX_VERTICES:
         return None
     key = {
@@ -481,7 +483,7 @@ def run_protocol(args) -> dict:
 def _card(args, robot, name, policy, eps, clean, a, on_ref, vertex, row, cert, transfer) -> dict:
     """Write the policy's robustness card (:mod:`torchrl_abs.card`) for this eps."""
 
-    space = BodyShapeSpace(robot, args.attack, eps)
+    space = perturbation_space(robot, args.attack, eps)
     folder = os.path.join(args.out, name)
     delta = np.asarray(row["worst_delta"])
     n = clean["episodes"]
@@ -493,7 +495,9 @@ def _card(args, robot, name, policy, eps, clean, a, on_ref, vertex, row, cert, t
         falls["vertex"] = vertex["fall_rate"]
     source = {"own": "the fresh attack's body", "reference": "the reference's body", "vertex": "the worst vertex"}
     picture, why = None, "turned off (--no-pictures)"
-    if not args.no_pictures:
+    if not isinstance(space, BodyShapeSpace):  # the picture colours parts by their change of shape
+        why = f"pictures show body shapes: attack {args.attack!r} changes more than a shape"
+    elif not args.no_pictures:
         picture, why = body_picture(space, delta, os.path.join(folder, f"card-{args.attack}-eps{eps:g}-body.png"))
     card = {
         "policy": name,
@@ -536,7 +540,9 @@ def _card(args, robot, name, policy, eps, clean, a, on_ref, vertex, row, cert, t
             "share_of_clean": row["worst_share_of_clean"],
             "fall_rate": falls[row["worst_body"]],
             "delta": row["worst_delta"],
-            "delta_percent": {p: round(100 * float(d), 3) for p, d in zip(space.names, delta, strict=True)},
+            "delta_percent": {
+                r["part"]: round(r["delta_percent"], 3) for r in space.table(delta) if r["delta_percent"] is not None
+            },
             "table": write_table(None, space.table(delta), title="strongest body"),
         },
         "certificate": None if cert is None else {k: v for k, v in cert.items() if k != "key"},
@@ -706,8 +712,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--attack",
         default="length",
-        choices=["length", "thickness", "both"],
-        help="what delta scales (default: length)",
+        help=ATTACK_HELP + " (default: length)",
     )
     p.add_argument(
         "--eps", type=float, nargs="+", default=[0.05, 0.1], help="the eps boxes of the attacks (default: 0.05 0.1)"

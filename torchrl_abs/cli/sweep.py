@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from torchrl_abs.choices import ATTACKS
+from torchrl_abs.choices import ATTACK_HELP
 from torchrl_abs.cli import guarded, parse
 from torchrl_abs.cli.attack import config_from_args
 from torchrl_abs.cli.attack import make_parser as attack_parser
@@ -38,8 +38,7 @@ def make_parser() -> argparse.ArgumentParser:
         "--attacks",
         nargs="+",
         default=["length", "thickness"],
-        choices=ATTACKS,
-        help="attack kinds (default: length thickness)",
+        help="the attacks, each as --attack of de_attack.py: " + ATTACK_HELP + " (default: length thickness)",
     )
     p.add_argument("--out", default=None, help="sweep folder (default: runs/sweep-<robot>)")
     p.add_argument(

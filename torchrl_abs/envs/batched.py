@@ -70,7 +70,9 @@ class MultiBodyEnv(EnvBase):
             at rest, a PD servo at its default target). The policy's observed last action (PD
             tasks) is the one it sent; the control cost is the applied one's, as a Gymnasium env
             wrapped so that it receives each action late. An attack with a latency family
-            (``attack="length,latency=3"``) sets each world's delay from its delta instead.
+            (``attack="length,latency=3"``) sets each world's delay from its delta instead (a
+            ``("morph", "latency")`` in the reset is then ignored: TorchRL's loops carry the one
+            the env reported back into the next reset).
         body_obs_scale: if given, the observation ends with each world's ``delta / body_obs_scale``
             (policies that observe their body, ``ppo_train --observe-body``: the scale is the
             policy's training eps, whatever this env's ``eps``).
@@ -312,15 +314,10 @@ class MultiBodyEnv(EnvBase):
         if tensordict is not None and DELTA_KEY in tensordict.keys(include_nested=True):
             delta = tensordict.get(DELTA_KEY).detach().cpu().numpy().reshape(B, self.space.dim)
             self._set_bodies(worlds, delta[worlds])
-        if tensordict is not None and LATENCY_KEY in tensordict.keys(include_nested=True):
-            if self._latency_from_delta:
-                raise ValueError(
-                    f"latency: attack {self.space.attack!r} sets each world's delay from its delta; "
-                    "a reset cannot bring ('morph', 'latency') too"
-                )
-            self._set_latency(worlds, tensordict.get(LATENCY_KEY).reshape(B).cpu().numpy()[worlds])
-        elif self._latency_from_delta:
+        if self._latency_from_delta:  # the delta decides (a ("morph", "latency") the env reported is ignored)
             self._latency[worlds] = [self.space.latency_steps(self._delta[w]) for w in worlds]
+        elif tensordict is not None and LATENCY_KEY in tensordict.keys(include_nested=True):
+            self._set_latency(worlds, tensordict.get(LATENCY_KEY).reshape(B).cpu().numpy()[worlds])
         if self.max_latency:
             self._sent[worlds] = 0.0
         seeds = None

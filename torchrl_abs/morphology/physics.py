@@ -583,17 +583,24 @@ class PerturbationSpace:
         return parts[: len(parts) - (self.latency is not None)]
 
     def build(self, delta) -> BuiltBody:
+        return self._build(delta)[0]
+
+    def _build(self, delta) -> tuple[BuiltBody, list[tuple[np.ndarray, np.ndarray]]]:
+        """The body, and each physics family's parameter values before and after its edit."""
         parts = self._real(delta)
         if self.shape is not None:
             built = self.shape.build(np.clip(parts.pop(0), -self.shape.eps, self.shape.eps))
             spec, model, shift = built.spec, built.model, built.root_shift
         else:
             spec, model, shift = self.body.nominal_spec(), self.body.model, 0.0
+        values = []
         for space, d in zip(self.physics, parts, strict=True):
+            before = space.measure(model)
             if np.any(d):
                 space.edit(spec, model, d)
                 model = spec.compile()
-        return BuiltBody(spec=spec, model=model, root_shift=shift)
+            values.append((before, space.measure(model)))
+        return BuiltBody(spec=spec, model=model, root_shift=shift), values
 
     def apply(self, delta) -> mujoco.MjModel:
         return self.build(delta).model
@@ -611,13 +618,30 @@ class PerturbationSpace:
         return write_model(built.spec, built.model, os.fspath(path))
 
     def table(self, delta: Sequence[float]) -> list[dict]:
-        """Per-parameter rows, each with its ``family`` (``delta_percent``: the real relative change;
-        latency: ``perturbed`` is the delay in control steps)."""
+        """Per-parameter rows, each with its ``family``: ``nominal`` and ``perturbed`` as compiled, a
+        physics parameter's nominal being its value on the body the shape edit built (a longer
+        thigh is heavier before its mass changes; ``com``: the shift in m); ``delta_percent`` the
+        relative change; latency's ``perturbed`` the delay in control steps."""
         rows = []
-        model_parts = self._real(delta)
-        for space, d in zip(self.components, [*model_parts, *self.split(delta)[len(model_parts) :]], strict=True):
-            for row in space.table(d):
-                rows.append({**row, "family": space.attack})
+        if self.shape is not None:
+            rows += [{**r, "family": self.shape.attack} for r in self.shape.table(self._real(delta)[0])]
+        _, values = self._build(delta)
+        for space, (before, after), d in zip(
+            self.physics, values, self._real(delta)[self.shape is not None :], strict=True
+        ):
+            for p, b, a, x in zip(space.parameters, before, after, d, strict=True):
+                nominal, perturbed = (0.0, float(a - b)) if p.family == "com" else (float(b), float(a))
+                rows.append(
+                    {
+                        "part": p.name,
+                        "family": p.family,
+                        "nominal": nominal,
+                        "perturbed": perturbed,
+                        "delta_percent": float(100 * x),
+                    }
+                )
+        if self.latency is not None:
+            rows += self.latency.table(self.split(delta)[-1])
         for row, name in zip(rows, self.names, strict=True):
             row["part"] = name
         return rows
