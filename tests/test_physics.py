@@ -195,3 +195,42 @@ def test_an_attack_searches_a_physics_family_and_a_composite(tmp_path):
     want = [p.value(x) for p, x in zip(space.parameters, composite.delta_best[7:], strict=True)]
     np.testing.assert_allclose(space.measure(exported), want, rtol=1e-12)
     assert "| thigh joint strength |" in (tmp_path / "both" / "table.md").read_text()
+
+
+def test_a_software_pd_robots_actuator_family_is_its_kp_and_kd(unitree_root):
+    """On the Unitree H1 (its task computes PD torques), actuator delta = the task's kp and kd x
+    (1 + delta): the episode of the edited model is the one of the nominal model with those gains."""
+    import torch
+
+    from torchrl_abs.envs import MultiBodyEnv
+    from torchrl_abs.policies.adapters import load_torchscript
+    from torchrl_abs.robots import get_task
+    from torchrl_abs.robots.unitree import register_unitree, unitree_paths
+
+    register_unitree(unitree_root, "h1")
+    space = PhysicsSpace("h1", "actuator", 0.2)
+    assert space.names[0].endswith("PD gains")
+    delta = np.random.default_rng(3).uniform(-0.2, 0.2, space.dim)
+    task = get_task("h1")
+    gains = dict(
+        kp=tuple(np.float32(task.kp) * np.float32(1 + delta)), kd=tuple(np.float32(task.kd) * np.float32(1 + delta))
+    )
+    policy = load_torchscript(unitree_paths(unitree_root, "h1")["policy"], exact=True)
+    returns = []
+    runs = [(delta, {}), (np.zeros(space.dim), gains), (np.zeros(space.dim), {})]  # the last: nominal
+    for body, overrides in runs:
+        env = MultiBodyEnv("h1", 1, attack="actuator", eps=0.2, reset_noise_scale=0.0, **overrides)
+        body = torch.as_tensor(body)[None]
+        policy.reset(torch.arange(1), 1)
+        td, total = env.reset(env.reset_with_delta(body)), 0.0
+        for _ in range(60):
+            td["action"] = policy.actions(td["observation"], None)
+            td = env.step(td)
+            total += float(td["next", "reward"])
+            td = td["next"]
+        returns.append(total)
+    assert returns[0] == pytest.approx(returns[1], rel=1e-4, abs=1e-5)
+    assert returns[0] != pytest.approx(returns[2], rel=1e-3)  # the gains change the episode
+    nominal = PhysicsSpace("h1", "actuator", 0.2).apply(np.zeros(space.dim))
+    edited = space.apply(delta)
+    np.testing.assert_allclose(edited.actuator_gear[:, 0], nominal.actuator_gear[:, 0] * (1 + delta))

@@ -22,7 +22,8 @@ family            what changes                                                  
 ``armature``      each joint's armature x (1 + delta)                                  ``dof_armature``
 ``frictionloss``  each joint's dry friction x (1 + delta)                              ``dof_frictionloss``
 ``actuator``      each actuator's strength x (1 + delta): gear (motors), kp and kd      ``actuator_gear``, ``gainprm``,
-                  (position servos)                                                    ``biasprm``
+                  (position servos); a task's software PD (the Unitree humanoids):      ``biasprm``, ``ctrlrange``,
+                  its kp and kd, as gear x (1 + delta) within the nominal torque limits ``forcerange``
 ================  ===================================================================  =====================
 
 A joint parameter whose nominal value is zero (MuJoCo's default) has no scale to change: there it
@@ -49,6 +50,7 @@ from torchrl_abs.morphology.export import spec_to_xml, write_model
 from torchrl_abs.morphology.models import body_model
 from torchrl_abs.morphology.space import BodyShapeSpace, check_delta
 from torchrl_abs.robots import Robot
+from torchrl_abs.robots.tasks import PDTask
 
 __all__ = [
     "LATENCY",
@@ -63,6 +65,7 @@ __all__ = [
     "attack_families",
     "parse_attack",
     "perturbation_space",
+    "software_pd",
 ]
 
 #: the families of physical parameters (module docstring)
@@ -265,17 +268,25 @@ def _joints(family: str) -> Callable[[ShapeModel], list[PhysicsParameter]]:
     return find
 
 
+def software_pd(robot: Robot) -> bool:
+    """Whether the robot's task computes PD torques itself (:class:`~torchrl_abs.robots.tasks.PDTask`,
+    the Unitree humanoids): its motors' ``gear`` times the task's kp and kd are its gains."""
+    return robot.task is not None and isinstance(robot.make_task(), PDTask)
+
+
 def _actuators(body: ShapeModel) -> list[PhysicsParameter]:
     m = body.model
+    pd = software_pd(body.robot)
     out = []
     for a in range(m.nu):
         name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a)
         if not name and m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:  # unnamed: by its joint
             name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, int(m.actuator_trnid[a, 0]))
-        name = name or f"actuator {a}"
+        name = (name or f"actuator {a}").replace("_", " ")
         servo = m.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE
         nominal = float(m.actuator_gainprm[a, 0]) if servo else float(m.actuator_gear[a, 0])
-        out.append(PhysicsParameter("actuator", f"{name.replace('_', ' ')} strength", "actuator", a, nominal))
+        label = f"{name} PD gains" if pd or servo else f"{name} strength"
+        out.append(PhysicsParameter("actuator", label, "actuator", a, nominal))
     return out
 
 
@@ -366,6 +377,10 @@ def _edit_joints(attr: str):
 
 
 def _edit_actuators(spec: mujoco.MjSpec, m: mujoco.MjModel, params, d) -> None:
+    """Motors: gear x s. Position servos: kp and kd x s. A software PD task's motors (the Unitree
+    humanoids): gear x s with the control and force ranges / s, so that the joint torque is
+    ``clip(s x (kp e - kd qd))`` within the nominal limits: the task's kp and kd x s, exactly (a
+    joint's ``actuatorfrcrange``, the H1-2's and G1's torque limits, is in joint space: unchanged)."""
     for p, x in zip(params, d, strict=True):
         s = 1.0 + float(x)
         act = spec.actuators[p.index]
@@ -375,10 +390,15 @@ def _edit_actuators(spec: mujoco.MjSpec, m: mujoco.MjModel, params, d) -> None:
             bias[1] *= s
             bias[2] *= s
             act.gainprm, act.biasprm = gain, bias
-        else:
-            gear = np.array(act.gear)
-            gear[0] *= s
-            act.gear = gear
+            continue
+        gear = np.array(act.gear)
+        gear[0] *= s
+        act.gear = gear
+        if p.name.endswith(" PD gains") and s != 1.0:  # keep the torque limits of the nominal motor
+            if m.actuator_ctrllimited[p.index]:
+                act.ctrlrange = np.array(m.actuator_ctrlrange[p.index]) / s
+            if m.actuator_forcelimited[p.index]:
+                act.forcerange = np.array(m.actuator_forcerange[p.index]) / s
 
 
 _EDIT = {
