@@ -69,17 +69,17 @@ def _help(main) -> str:
 
 
 def test_every_recipe_help_shows_real_defaults():
-    from torchrl_abs.cli import adapt, attack, evaluate, robustness, sweep
+    from torchrl_abs.cli import adapt, attack, diagnose, evaluate, robustness, sweep
     from torchrl_abs.cli import train as training
 
-    for main in (attack.main, evaluate.main, training.main, sweep.main, robustness.main, adapt.main):
+    for main in (attack.main, evaluate.main, training.main, sweep.main, robustness.main, adapt.main, diagnose.main):
         text = _help(main)
         assert "default: None" not in text and "(default: None" not in text, main.__module__
     import argparse
 
     from torchrl_abs.cli import attack as attack_cli
 
-    for module in (attack_cli, evaluate, training, sweep, robustness):  # every optional option says its default
+    for module in (attack_cli, evaluate, training, sweep, robustness, diagnose):  # every optional option: its default
         for action in module.make_parser()._actions:
             if action.option_strings and not action.required and not isinstance(action, argparse._HelpAction):
                 assert "default" in (action.help or ""), (module.__name__, action.option_strings)
@@ -127,11 +127,12 @@ def test_every_documented_command_parses():
     import io
     import shlex
 
-    from torchrl_abs.cli import adapt, attack, evaluate, robustness, sweep, train
+    from torchrl_abs.cli import adapt, attack, diagnose, evaluate, robustness, sweep, train
 
     parsers = {
         "adapt_train.py": adapt.make_parser,
         "de_attack.py": attack.make_parser,
+        "diagnose.py": diagnose.make_parser,
         "evaluate.py": evaluate.make_parser,
         "ppo_train.py": train.make_parser,
         "robustness.py": robustness.make_parser,
@@ -157,7 +158,7 @@ def test_every_documented_command_parses():
         err = io.StringIO()
         try:
             with contextlib.redirect_stderr(err):
-                if script == "sweep.py":  # the sweep passes the attack's options on
+                if script in ("sweep.py", "diagnose.py"):  # these pass the attack's options on
                     _, rest = parsers[script]().parse_known_args(argv[2:])
                     attack.make_parser().parse_args(rest)
                 else:

@@ -8,6 +8,7 @@
     torchrl-abs adapt --teacher walker2d-robust --out runs/a   # recipes/adapt_train.py
     torchrl-abs robustness --quick --policy vanilla=walker2d --eps 0.05 --out runs/card
     torchrl-abs sweep --help
+    torchrl-abs diagnose --families mass friction latency   # recipes/diagnose.py
 
 Works from any folder (the recipes need the repository); the resume commands the recipes print
 after Ctrl-C are of this form, with the run folder's full path.
@@ -33,6 +34,7 @@ COMMANDS = {
     ),
     "robustness": ("torchrl_abs.cli.robustness", "policies compared, robustness cards (recipes/robustness.py)"),
     "sweep": ("torchrl_abs.cli.sweep", "the eps sweep (recipes/sweep.py)"),
+    "diagnose": ("torchrl_abs.cli.diagnose", "which physical mismatch fells a policy first (recipes/diagnose.py)"),
 }
 
 
