@@ -118,8 +118,8 @@ def test_a_latency_coordinate_is_a_delay_in_equal_bins_and_changes_no_model_fiel
     assert space.names[-1] == "action latency" and space.families[-1] == "latency"
     grid = np.linspace(-0.05, 0.05, 8001)
     steps = [space.latency_steps([0.0] * 7 + [u]) for u in grid]
-    assert steps[0] == 0 and steps[-1] == 3
-    np.testing.assert_allclose(np.bincount(steps) / len(grid), 0.25, atol=1e-3)  # K + 1 equal bins
+    assert steps[0] == steps[-1] == 3 and steps[len(grid) // 2] == 0  # the nominal 0 is no delay
+    np.testing.assert_allclose(np.bincount(steps) / len(grid), 0.25, atol=1e-3)  # K + 1 equal bins of |u|
     nominal = BodyShapeSpace_model()
     for u in (-0.05, 0.0, 0.05):
         model = space.apply([0.0] * 7 + [u])
@@ -158,7 +158,7 @@ def test_the_batched_env_takes_each_worlds_delay_from_its_delta():
     env = MultiBodyEnv("walker2d", 2, attack="length,latency=3", eps=0.05)
     assert env.max_latency == 3
     delta = torch.zeros(2, 8, dtype=torch.float64)
-    delta[:, -1] = torch.tensor([-0.05, 0.02])  # k = 0 and k = 2
+    delta[:, -1] = torch.tensor([0.0, -0.03])  # k = 0 and k = floor(0.6 x 4) = 2
     td = env.reset(TensorDict({("morph", "delta"): delta, SEED_KEY: torch.full((2,), SEED)}, batch_size=[2]))
     assert env.latency.tolist() == [0, 2] and td["morph", "latency"].tolist() == [0, 2]
     acts, rewards = _actions(), []
@@ -171,7 +171,7 @@ def test_the_batched_env_takes_each_worlds_delay_from_its_delta():
     np.testing.assert_allclose(rewards[:, 0], _gymnasium_rewards(0), rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(rewards[:, 1], _gymnasium_rewards(2), rtol=1e-5, atol=1e-5)
     # the delay reported at reset comes back into the next reset in TorchRL's loops: the delta decides
-    delta[:, -1] = torch.tensor([0.05, -0.05])
+    delta[:, -1] = torch.tensor([0.05, 0.0])
     env.reset(TensorDict({("morph", "delta"): delta, LATENCY_KEY: torch.tensor([1, 1])}, batch_size=[2]))
     assert env.latency.tolist() == [3, 0]
 
@@ -182,6 +182,7 @@ def test_gymnasium_workers_play_the_batched_envs_delayed_episodes():
 
     policy = load_policy("walker2d")
     deltas = torch.as_tensor(np.random.default_rng(1).uniform(-0.05, 0.05, (2, 8)))
+    deltas[:, -1] = torch.tensor([0.05, -0.03])  # delays of 2 and 1 control steps
     seeds = torch.tensor([[40], [41]])
     kwargs = dict(attack="length,latency=2", eps=0.05, max_episode_steps=80)
     batched = Evaluator("walker2d", policy, num_worlds=2, num_threads=1, **kwargs).evaluate(deltas, 1, seeds=seeds)

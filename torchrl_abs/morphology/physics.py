@@ -489,8 +489,8 @@ MAX_LATENCY = 100
 
 class LatencySpace:
     """The one-parameter space of an action delay: a box coordinate ``u`` in ``[-eps, eps]`` is the
-    delay ``k = min(floor((u / eps + 1) / 2 x (K + 1)), K)`` control steps, ``K + 1`` equal bins
-    (``-eps`` is no delay, ``+eps`` the longest). Nothing in the model changes."""
+    delay ``k = min(floor(|u| / eps x (K + 1)), K)`` control steps: ``K + 1`` equal bins of ``|u|``,
+    no delay at the nominal ``u = 0``, the longest at the box's faces. Nothing in the model changes."""
 
     attack = family = LATENCY
 
@@ -504,8 +504,8 @@ class LatencySpace:
 
     def steps(self, u) -> int:
         """The delay, in control steps, of box coordinate ``u`` (a number or a 1-array)."""
-        x = min(max(float(np.asarray(u, dtype=np.float64).reshape(-1)[0]) / self.eps, -1.0), 1.0)  # float32 slack
-        return int(min(math.floor((x + 1.0) / 2.0 * (self.max_latency + 1)), self.max_latency))
+        x = min(abs(float(np.asarray(u, dtype=np.float64).reshape(-1)[0])) / self.eps, 1.0)  # float32 slack
+        return int(min(math.floor(x * (self.max_latency + 1)), self.max_latency))
 
     def table(self, delta) -> list[dict]:
         k = self.steps(delta)
