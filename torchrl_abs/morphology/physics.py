@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -46,9 +45,8 @@ import mujoco
 import numpy as np
 
 from torchrl_abs.morphology.base import BuiltBody, ShapeModel
-from torchrl_abs.morphology.export import spec_to_xml, write_model
 from torchrl_abs.morphology.models import body_model
-from torchrl_abs.morphology.space import BodyShapeSpace, check_delta
+from torchrl_abs.morphology.space import BodyShapeSpace, ModelSpace, check_delta
 from torchrl_abs.robots import Robot
 from torchrl_abs.robots.tasks import PDTask
 
@@ -96,7 +94,7 @@ class PhysicsParameter:
         return self.nominal * (1.0 + delta)
 
 
-class PhysicsSpace:
+class PhysicsSpace(ModelSpace):
     """The box ``||delta||_inf <= eps`` of one family of physical parameters of a robot.
 
     Same interface as :class:`~torchrl_abs.morphology.BodyShapeSpace`: ``dim``, ``names``,
@@ -150,22 +148,6 @@ class PhysicsSpace:
         """Apply ``delta`` to ``spec`` in place; ``model``: ``spec`` compiled as it is now (the values
         the relative changes start from, e.g. after a shape edit of a composite space)."""
         _EDIT[self.family](spec, model, self.parameters, np.asarray(delta, dtype=np.float64))
-
-    def apply(self, delta) -> mujoco.MjModel:
-        return self.build(delta).model
-
-    def apply_batch(self, deltas) -> list[mujoco.MjModel]:
-        return [self.build(d).model for d in self.validate(deltas, batch=True)]
-
-    def to_xml(self, delta) -> str:
-        """Standalone MJCF text of the perturbed robot (reloads as :meth:`apply`)."""
-        built = self.build(delta)
-        return spec_to_xml(built.spec, built.model)
-
-    def write_xml(self, delta, path) -> str:
-        """Write :meth:`to_xml` to ``path``, mesh files copied beside it (as the shape spaces do)."""
-        built = self.build(delta)  # validates delta before anything is written
-        return write_model(built.spec, built.model, os.fspath(path))
 
     def measure(self, model: mujoco.MjModel) -> np.ndarray:
         """The ``(dim,)`` values of this space's parameters in a compiled model (``com``: each centre's
@@ -514,7 +496,7 @@ class LatencySpace:
         ]
 
 
-class PerturbationSpace:
+class PerturbationSpace(ModelSpace):
     """Several families at once, one ``delta`` over all of their parameters (the shape kind's
     first, then each other family's, in the order named), searched in one box ``[-eps, eps]^D``.
 
@@ -621,21 +603,6 @@ class PerturbationSpace:
                 model = spec.compile()
             values.append((before, space.measure(model)))
         return BuiltBody(spec=spec, model=model, root_shift=shift), values
-
-    def apply(self, delta) -> mujoco.MjModel:
-        return self.build(delta).model
-
-    def apply_batch(self, deltas) -> list[mujoco.MjModel]:
-        return [self.build(d).model for d in self.validate(deltas, batch=True)]
-
-    def to_xml(self, delta) -> str:
-        built = self.build(delta)
-        return spec_to_xml(built.spec, built.model)
-
-    def write_xml(self, delta, path) -> str:
-        """Write :meth:`to_xml` to ``path``, mesh files copied beside it (as the shape spaces do)."""
-        built = self.build(delta)  # validates delta before anything is written
-        return write_model(built.spec, built.model, os.fspath(path))
 
     def table(self, delta: Sequence[float]) -> list[dict]:
         """Per-parameter rows, each with its ``family``: ``nominal`` and ``perturbed`` as compiled, a

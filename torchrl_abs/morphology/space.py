@@ -24,12 +24,37 @@ from torchrl_abs.morphology.export import spec_to_xml, write_model
 from torchrl_abs.morphology.models import body_model
 from torchrl_abs.robots import Robot
 
-__all__ = ["ATTACKS", "BodyShapeSpace", "check_delta"]
+__all__ = ["ATTACKS", "BodyShapeSpace", "ModelSpace", "check_delta"]
 
 #: the attack kinds: which attribute of the parts ``delta`` scales.
 
 
-class BodyShapeSpace:
+class ModelSpace:
+    """What every space builds from its :meth:`build` (``delta`` -> :class:`BuiltBody`): compiled
+    models, one or a batch, and the standalone MJCF. A space defines ``build`` and ``validate``."""
+
+    def apply(self, delta) -> mujoco.MjModel:
+        """The compiled ``MjModel`` of ``delta``, built from the unmodified MJCF."""
+        return self.build(delta).model
+
+    def apply_batch(self, deltas) -> list[mujoco.MjModel]:
+        """One compiled model per row of ``deltas`` (N, D)."""
+        return [self.build(d).model for d in self.validate(deltas, batch=True)]
+
+    def to_xml(self, delta) -> str:
+        """Standalone MJCF text of the body, at full precision (reloads as :meth:`apply`)."""
+        built = self.build(delta)
+        return spec_to_xml(built.spec, built.model)
+
+    def write_xml(self, delta, path: str | os.PathLike) -> str:
+        """Write :meth:`to_xml` to ``path`` (loadable by ``gymnasium.make(..., xml_file=path)``). A
+        robot with mesh files (the H1) gets them copied into ``meshes/`` beside ``path``, so that the
+        file loads on its own with ``mujoco.MjModel.from_xml_path``."""
+        built = self.build(delta)  # validates delta before anything is written
+        return write_model(built.spec, built.model, os.fspath(path))
+
+
+class BodyShapeSpace(ModelSpace):
     """The space of body-shape perturbations of one robot for one attack kind.
 
     Args:
@@ -117,26 +142,6 @@ class BodyShapeSpace:
         if self.attack == "thickness":
             return self.body.build(None, d, keep_clearance=self.keep_clearance)
         return self.body.build(d[:nl], d[nl:], keep_clearance=self.keep_clearance)
-
-    def apply(self, delta) -> mujoco.MjModel:
-        """The compiled ``MjModel`` of the body ``(1 + delta) * b``, built from the unmodified MJCF."""
-        return self.build(delta).model
-
-    def apply_batch(self, deltas) -> list[mujoco.MjModel]:
-        """One compiled model per row of ``deltas`` (N, D)."""
-        return [self.build(d).model for d in self.validate(deltas, batch=True)]
-
-    def to_xml(self, delta) -> str:
-        """Standalone MJCF text of the body, at full precision (reloads as :meth:`apply`)."""
-        built = self.build(delta)
-        return spec_to_xml(built.spec, built.model)
-
-    def write_xml(self, delta, path: str | os.PathLike) -> str:
-        """Write :meth:`to_xml` to ``path`` (loadable by ``gymnasium.make(..., xml_file=path)``). A
-        robot with mesh files (the H1) gets them copied into ``meshes/`` beside ``path``, so that the
-        file loads on its own with ``mujoco.MjModel.from_xml_path``."""
-        built = self.build(delta)  # validates delta before anything is written
-        return write_model(built.spec, built.model, os.fspath(path))
 
     def measure(self, model: mujoco.MjModel) -> np.ndarray:
         """The (D,) lengths / radii of this space's parts in a compiled model."""
