@@ -28,7 +28,7 @@ from torchrl_abs.cli import add_config_flags, guarded, parse, return_format
 from torchrl_abs.io import read_attack_result
 from torchrl_abs.mjcf import MISSING_MESHES
 
-__all__ = ["config_from_args", "main", "make_parser"]
+__all__ = ["config_from_args", "main", "make_parser", "passthrough_config"]
 
 #: flags whose default the preset decides, and what it is
 _PRESET_DEFAULTS = {
@@ -116,6 +116,15 @@ def make_parser() -> argparse.ArgumentParser:
         help="continue the run in DIR with its recorded settings (default: a new run)",
     )
     return p
+
+
+def passthrough_config(argv: list[str], robot: str, owner: str) -> AttackConfig:
+    """The attack settings a sweep-like command passes on to each of its attacks (``argv``: the
+    flags it does not know itself), for ``robot``; ``owner`` names the command in the error."""
+    args = make_parser().parse_args(argv)
+    if any(k in vars(args) for k in ("out", "resume", "attack", "eps", "robot")):
+        raise ValueError(f"--out, --resume, --attack, --eps and --robot are {owner}'s own options")
+    return config_from_args(args).replace(robot=robot)
 
 
 def config_from_args(args: argparse.Namespace) -> AttackConfig:

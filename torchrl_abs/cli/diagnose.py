@@ -11,8 +11,7 @@ import argparse
 import os
 
 from torchrl_abs.cli import guarded, parse
-from torchrl_abs.cli.attack import config_from_args
-from torchrl_abs.cli.attack import make_parser as attack_parser
+from torchrl_abs.cli.attack import passthrough_config
 from torchrl_abs.diagnosis import run_diagnosis
 from torchrl_abs.morphology.physics import LATENCY, PHYSICS_FAMILIES
 
@@ -72,10 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     args, passthrough = parsed
 
     def work() -> int:
-        attack_args = attack_parser().parse_args(passthrough)
-        if any(k in vars(attack_args) for k in ("out", "resume", "attack", "eps", "robot")):
-            raise ValueError("--out, --resume, --attack, --eps and --robot are the diagnosis's own options")
-        base = config_from_args(attack_args).replace(robot=args.robot, render=False)
+        base = passthrough_config(passthrough, args.robot, "the diagnosis").replace(render=False)
         out = args.out or os.path.join("runs", f"diagnose-{args.robot}")
         report = run_diagnosis(
             base,

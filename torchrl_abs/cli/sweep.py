@@ -12,8 +12,7 @@ import os
 
 from torchrl_abs.choices import ATTACK_HELP
 from torchrl_abs.cli import guarded, parse
-from torchrl_abs.cli.attack import config_from_args
-from torchrl_abs.cli.attack import make_parser as attack_parser
+from torchrl_abs.cli.attack import passthrough_config
 from torchrl_abs.sweep import run_sweep
 
 __all__ = ["main", "make_parser"]
@@ -55,10 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     args, passthrough = parsed
 
     def work() -> int:
-        attack_args = attack_parser().parse_args(passthrough)
-        if any(k in vars(attack_args) for k in ("out", "resume", "attack", "eps", "robot")):
-            raise ValueError("--out, --resume, --attack, --eps and --robot are the sweep's own options")
-        base = config_from_args(attack_args).replace(robot=args.robot)
+        base = passthrough_config(passthrough, args.robot, "the sweep")
         out = args.out or os.path.join("runs", f"sweep-{args.robot}")
         rows = run_sweep(
             base,
