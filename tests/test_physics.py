@@ -76,6 +76,20 @@ def test_zero_delta_is_the_nominal_model_bit_for_bit(family):
         np.testing.assert_array_equal(value, getattr(nominal, name), err_msg=name)
 
 
+@pytest.mark.parametrize("attack", ["length,mass=0.2,com,friction,latency=2", "damping,armature,frictionloss,actuator"])
+def test_a_composite_zero_delta_is_the_nominal_model_bit_for_bit(attack):
+    from torchrl_abs.morphology.physics import perturbation_space
+
+    space = perturbation_space("walker2d", attack, 0.05)
+    nominal = BodyShapeSpace("walker2d", "length", 0.05).apply(np.zeros(7))
+    model = space.apply(np.zeros(space.dim))
+    for name in dir(nominal):  # every array of the compiled model
+        value = getattr(nominal, name)
+        if not name.startswith("_") and isinstance(value, np.ndarray):
+            np.testing.assert_array_equal(getattr(model, name), value, err_msg=name)
+    assert space.latency_steps(np.zeros(space.dim)) == 0
+
+
 @pytest.mark.parametrize("family", PHYSICS_FAMILIES)
 def test_the_exported_mjcf_reloads_to_the_same_fields(family, tmp_path):
     space = PhysicsSpace("walker2d", family, eps=0.1)
