@@ -195,3 +195,17 @@ def test_the_card_picture_shows_the_nominal_beside_the_strongest_body(tmp_path):
     space = BodyShapeSpace("walker2d", "length", 0.05)
     path, why = body_picture(space, [0.05, -0.05, 0.05, -0.05, 0.05, -0.05, 0.05], str(tmp_path / "body.png"))
     assert why is None and path == str(tmp_path / "body.png") and (tmp_path / "body.png").stat().st_size > 1000
+
+
+def test_the_sweep_runs_physical_families_and_latency(tmp_path):
+    from torchrl_abs.cli import sweep
+
+    out = tmp_path / "physics"
+    tiny = ["--pop-size", "4", "--generations", "1", "--episodes", "1", "--repeats", "2", "--max-episode-steps", "30"]
+    argv = ["--attacks", "mass", "friction=0.5,latency=2", "--eps", "0", "0.1", "--out", str(out), "--no-render", *tiny]
+    assert sweep.main(argv) == 0
+    rows = (out / "sweep.csv").read_text().splitlines()
+    assert rows[0].startswith("attack,eps") and len(rows) == 1 + 4
+    result = json.loads((out / "friction=0.5,latency=2-eps0.1" / "result.json").read_text())
+    assert [p["family"] for p in result["parameters"]][-2:] == ["friction", "latency"]
+    assert (out / "sweep.png").is_file()
