@@ -45,10 +45,20 @@ def test_each_family_stops_at_the_first_strength_that_fells_the_policy(tmp_path,
     assert report["combined"]["fall_rate"] == 0.9 and report["combined"]["strongest"][0]["part"] == "torso mass"
     table = (tmp_path / "d" / "table.md").read_text()
     assert "| mass | 0.3 | 60% | 40.0 (40.0%) | — |" in table
-    assert "| friction | not up to 0.3 | 40% |" in table and "| latency | 1 step | 50% |" in table
+    assert "| friction | not felled up to 0.3 | 40% |" in table and "| latency | 1 step | 50% |" in table
     assert "All families at once (`mass,friction,latency=1`, eps 0.05)" in table
     assert json.loads((tmp_path / "d" / "diagnosis.json").read_text())["rows"][0]["tried"][0]["strength"] == 0.1
     assert (tmp_path / "d" / "diagnosis.png").stat().st_size > 1000
+
+    # felled at the first strength tried: the smallest strength that fells it is at most that one
+    ran.clear()
+    again = diagnosis.run_diagnosis(
+        AttackConfig(**TINY), str(tmp_path / "d"), families=["mass"], eps_values=[0.3], combined_eps=None,
+    )  # fmt: skip
+    assert ran == [("mass", 0.3)] and again["rows"][0]["at_most"]
+    assert "| mass | ≤ 0.3 | 60% |" in (tmp_path / "d" / "table.md").read_text()
+    # the folder's settings are the last call's, which the report is of
+    assert json.loads((tmp_path / "d" / "config.json").read_text())["eps"] == [0.3]
 
 
 def test_unitree_rows_name_what_upstream_training_randomised():

@@ -292,7 +292,7 @@ def _make_worker(robot_gym_id=("walker2d", "Walker2d-v5")):
     return TransformedEnv(GymEnv(gym_id), MorphologyTransform(robot, attack="length", eps=0.1))
 
 
-@pytest.mark.parametrize("kind", [SerialEnv, ParallelEnv])
+@pytest.mark.parametrize("kind", [SerialEnv, pytest.param(ParallelEnv, marks=pytest.mark.slow)])
 def test_transform_one_body_per_worker(kind):
     env = kind(2, _make_worker, mp_start_method="spawn") if kind is ParallelEnv else kind(2, _make_worker)
     try:

@@ -472,6 +472,7 @@ def test_the_memory_check_says_what_it_compares_with(monkeypatch):
         base.check_memory(100_000, 1000, 6)
 
 
+@pytest.mark.slow  # a fresh interpreter that renders
 def test_the_library_renders_headless_without_mujoco_gl(tmp_path):
     """The README's "From Python" block on a machine without a display and without MUJOCO_GL:
     importing the package picks egl, so an attack with pictures passes its rendering check."""

@@ -11,6 +11,7 @@ from torchrl_abs.evaluation import Evaluator, GymEvaluator
 from torchrl_abs.policies import load_policy
 
 
+@pytest.mark.slow  # worker processes; the serial workers' test below runs in the fast tier
 def test_parallel_env_workers_play_the_batched_envs_episodes():
     policy = load_policy("walker2d")
     deltas = torch.as_tensor(np.random.default_rng(0).uniform(-0.05, 0.05, (3, 7)))

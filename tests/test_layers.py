@@ -33,7 +33,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("evaluation", "gym_evaluation", "distributed"),  # the evaluators
     ("viz", "card"),  # pictures, videos and cards of evaluated bodies
     ("attack",),  # the attack as a library
-    ("robust", "ppo", "training", "sweep"),  # robust training, PPO, the eps sweep
+    ("robust", "ppo", "training", "sweep", "diagnosis"),  # robust training, PPO, the eps sweep, the diagnosis
     ("cli", "__main__"),  # the command lines
 ]
 

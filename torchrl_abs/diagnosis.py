@@ -103,19 +103,20 @@ def run_diagnosis(
     new = folder.is_empty()
     if not new and folder.recorded_kind() != DIAGNOSIS_KIND:
         folder.check_new()  # raises, naming what the folder holds
+    settings = {
+        "robot": base.robot,
+        "policy": policy,
+        "families": families,
+        "eps": eps_values,
+        "latencies": latencies,
+        "combined_eps": combined_eps,
+        "fall_threshold": fall_threshold,
+    }
     with folder.lock():
         if new:
-            folder.create(
-                {
-                    "robot": base.robot,
-                    "policy": policy,
-                    "families": families,
-                    "eps": eps_values,
-                    "latencies": latencies,
-                    "combined_eps": combined_eps,
-                    "fall_threshold": fall_threshold,
-                }
-            )
+            folder.create(settings)
+        else:  # a later call (more strengths, other families) reuses the attacks; its settings are the report's
+            write_json(folder.path("config.json"), settings)
         check_finished_runs({runs[key]: cfg for key, cfg in requests.items()})
         rows, clean = [], None
         for family in families:
@@ -143,6 +144,8 @@ def run_diagnosis(
                     "family": family,
                     "unit": "control steps" if family == LATENCY else "eps",
                     "felled_at": tried[-1]["strength"] if felled else None,
+                    # felled at the first strength tried: the smallest that fells it may be below
+                    "at_most": felled and len(tried) == 1 and not (family == LATENCY and tried[0]["strength"] == 1),
                     "largest_tried": tried[-1]["strength"],
                     "fall_rate": tried[-1]["fall_rate"],
                     "return_mean": tried[-1]["return_mean"],
@@ -191,6 +194,21 @@ def _unit(row: dict) -> str:
     return " step" if (row["felled_at"] or row["largest_tried"]) == 1 else " steps"
 
 
+def _short(policy: str) -> str:
+    """A policy file's spec as its last folder and name (``torchscript:.../h1/motion.pt``); a
+    registered name as it is. diagnosis.json keeps the whole spec."""
+    kind, sep, path = policy.rpartition(":")
+    parts = path.replace(os.sep, "/").split("/")
+    return policy if len(parts) <= 2 else f"{kind}{sep}.../{'/'.join(parts[-2:])}"
+
+
+def _felled_text(row: dict, unit: str) -> str:
+    """``0.1``, ``≤ 0.05`` (felled at the first strength tried), ``not up to 0.5``."""
+    if row["felled_at"] is None:
+        return f"not felled up to {row['largest_tried']:g}{unit}"
+    return f"{'≤ ' if row.get('at_most') else ''}{row['felled_at']:g}{unit}"
+
+
 def _shape_first(families: list[str]) -> list[str]:
     return [f for f in families if f in SHAPE_KINDS] + [f for f in families if f not in SHAPE_KINDS]
 
@@ -200,7 +218,7 @@ def markdown_table(report: dict) -> str:
     pct = 100 * report["fall_threshold"]
     clean = report["clean"]
     lines = [
-        f"# Which mismatch fells `{report['policy']}` on {report['robot']} first",
+        f"# Which mismatch fells `{_short(report['policy'])}` on {report['robot']} first",
         "",
         f"Clean: {clean['mean']:.1f} [{clean['ci95'][0]:.1f}, {clean['ci95'][1]:.1f}], "
         f"falls {100 * clean['fall_rate']:.0f}%.",
@@ -211,7 +229,7 @@ def markdown_table(report: dict) -> str:
     ]
     for r in report["rows"]:
         unit = _unit(r)
-        at = f"{r['felled_at']:g}{unit}" if r["felled_at"] is not None else f"not up to {r['largest_tried']:g}{unit}"
+        at = _felled_text(r, unit)
         lines.append(
             f"| {r['family']} | {at} | {100 * r['fall_rate']:.0f}% | {r['return_mean']:.1f} "
             f"({100 * r['share_of_clean']:.1f}%) | {r['trained_on'] or '—'} |"
@@ -239,24 +257,19 @@ def plot_diagnosis(path: str, report: dict) -> None:
     clean), red where it fells the policy, and the fall rate at each strength tried."""
     plt = pyplot()
     rows = report["rows"]
-    fig, ax = plt.subplots(figsize=(7.5, 0.55 * len(rows) + 1.6))
+    fig, ax = plt.subplots(figsize=(10, 0.55 * len(rows) + 1.6))
     y = np.arange(len(rows))[::-1]
     for yi, r in zip(y, rows, strict=True):
         shares = [t["return_mean"] / report["clean"]["mean"] for t in r["tried"]]
-        label = "felled" if r["felled_at"] is not None else "not felled"
         ax.barh(yi, 100 * shares[-1], color="tab:red" if r["felled_at"] is not None else "tab:green", alpha=0.8)
-        unit = _unit(r)
-        text = (
-            f"{label} at {r['felled_at']:g}{unit}"
-            if r["felled_at"] is not None
-            else f"{label} up to {r['largest_tried']:g}{unit}"
-        )
+        text = ("felled at " if r["felled_at"] is not None else "") + _felled_text(r, _unit(r))
         ladder = ", ".join(f"{t['strength']:g}: {100 * t['fall_rate']:.0f}%" for t in r["tried"])
-        ax.text(100 * shares[-1] + 1, yi, f"{text} (falls {ladder})", va="center", fontsize=8)
+        ax.text(max(100 * shares[-1], 0.0) + 1, yi, f"{text} (falls {ladder})", va="center", fontsize=8)
     ax.set_yticks(y, [r["family"] for r in rows])
-    ax.set_xlim(0, 160)
+    lowest = min(100 * r["tried"][-1]["return_mean"] / report["clean"]["mean"] for r in rows)
+    ax.set_xlim(min(0.0, lowest - 5), 200)  # room for the text; a return may be negative
     ax.set_xlabel("return on the strongest perturbation found, % of clean")
-    ax.set_title(f"{report['robot']}: which mismatch fells {report['policy']} first", fontsize=10)
+    ax.set_title(f"{report['robot']}: which mismatch fells the policy {_short(report['policy'])} first", fontsize=10)
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
     save_figure(fig, path, dpi=120)
