@@ -79,7 +79,7 @@ def write_table(path: str | None, rows: list[dict], *, title: str) -> str:
     lines = [f"# {title}", "", head, "|---|---|---:|---:|---:|" if family else "|---|---:|---:|---:|"]
     for r in rows:
         if r["delta_percent"] is None:  # latency: a delay, not a relative change
-            cells = [r["part"], "0 steps", f"{r['perturbed']:.0f} steps", "—"]
+            cells = [r["part"], "0 steps", f"{r['perturbed']:.0f} step{'' if r['perturbed'] == 1 else 's'}", "—"]
         else:
             cells = [
                 r["part"],
