@@ -82,6 +82,11 @@ def test_the_command_line_runs_real_attacks_and_reuses_them(tmp_path, capsys):
     assert diagnose_cli.main(argv) == 0  # a second run reuses every attack
     assert (out / "mass-eps0.1" / "result.json").stat().st_mtime_ns == stamp
     assert "families fell it" in capsys.readouterr().out
+    # another budget would reuse attacks of this one: refused before the folder's settings change
+    settings = (out / "config.json").read_text()
+    assert diagnose_cli.main([*argv, "--eps", "0.1", "0.2", "--episodes", "2"]) == 2
+    assert "holds another attack than requested" in capsys.readouterr().err
+    assert (out / "config.json").read_text() == settings
 
 
 @pytest.mark.parametrize(

@@ -113,11 +113,11 @@ def run_diagnosis(
         "fall_threshold": fall_threshold,
     }
     with folder.lock():
+        check_finished_runs({runs[key]: cfg for key, cfg in requests.items()})  # before writing anything
         if new:
             folder.create(settings)
         else:  # a later call (more strengths, other families) reuses the attacks; its settings are the report's
             write_json(folder.path("config.json"), settings)
-        check_finished_runs({runs[key]: cfg for key, cfg in requests.items()})
         rows, clean = [], None
         for family in families:
             tried = []
