@@ -25,6 +25,8 @@ import hashlib
 import itertools
 import math
 import os
+import pickle
+import re
 from dataclasses import dataclass
 from importlib import resources
 from typing import Any
@@ -250,6 +252,17 @@ def spec_record(spec: PolicySpec) -> dict:
     }
 
 
+def _unsafe_file_message(path: str, error: Exception) -> str:
+    """One line for a file that ``torch.load(weights_only=True)`` refuses: it names the file and
+    what it would have unpickled, and recommends no unsafe load."""
+    found = re.search(r"GLOBAL ([\w.]+)", str(error))
+    what = f" ({found.group(1)})" if found else ""
+    return (
+        f"policy file {path} holds pickled code or objects{what}, not only tensors and plain values: refused, "
+        "policy files are read with torch.load(weights_only=True), which runs no code from them"
+    )
+
+
 def load_policy_file(path: str | os.PathLike) -> dict[str, Any]:
     """Read and check a policy file; ``ValueError`` naming the problem if it is not one."""
     path = os.fspath(path)
@@ -257,8 +270,11 @@ def load_policy_file(path: str | os.PathLike) -> dict[str, Any]:
         raise ValueError(f"policy file not found: {path}")
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as e:  # weights_only met a class or function: never run, never advised
+        raise ValueError(_unsafe_file_message(path, e)) from None
     except Exception as e:  # a truncated or foreign file
-        raise ValueError(f"policy file {path} is corrupt or not a torchrl-abs policy: {e}") from None
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ValueError(f"policy file {path} is corrupt or not a torchrl-abs policy: {first[:200]}") from None
     if not isinstance(payload, dict) or payload.get("format") != POLICY_FORMAT:
         raise ValueError(f"{path} is not a torchrl-abs policy file (format != {POLICY_FORMAT!r})")
     if payload.get("version") not in (POLICY_VERSION, ADAPTIVE_VERSION):

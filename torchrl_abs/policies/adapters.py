@@ -22,7 +22,9 @@ a deterministic one ignores the noise (``noise == "none"``). Results record whic
 - a plain callable on numpy arrays, ``(B, obs) -> (B, act)``.
 
 Files load by a prefix in the policy name (``--policy`` of every recipe): ``torchscript:PATH``,
-``sb3:PATH`` (``sb3:PATH?vecnormalize=STATS.pkl``), or a project policy file / shipped name.
+``sb3:PATH`` (``sb3:PATH?vecnormalize=STATS.pkl``; an RL Zoo agent folder, or a zip beside its
+``<env>/`` folder, brings its statistics and observation wrappers: :mod:`torchrl_abs.policies.zoo`),
+or a project policy file / shipped name.
 Other policies than the project's own give the same result on every batch layout up to float
 rounding (their matrix products round with the batch size); Ray runs of them agree with local
 runs to that rounding, not bit for bit.
@@ -46,6 +48,7 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl_abs.io import atomic_write
 from torchrl_abs.policies.actor import LOG_STD_RANGE, GaussianHead
 from torchrl_abs.policies.sb3_files import read_sb3_model, read_vecnormalize
+from torchrl_abs.policies.zoo import find_zoo_agent
 
 __all__ = [
     "ActorAdapter",
@@ -336,11 +339,24 @@ class SB3Adapter(PolicyAdapter):
     ``clip((obs - mean) / sqrt(var + epsilon), -clip_obs, clip_obs)``). PPO: the Gaussian's mean
     (deterministic) or mean + std x the episode's noise, clipped to the action bounds; SAC:
     tanh of its squashed Gaussian, mapped to the bounds; TD3: its deterministic actor.
+
+    ``time_feature`` (``{"max_steps": T, "test_mode": bool}``, an RL Zoo agent's
+    ``TimeFeatureWrapper``): each world's observation gets ``1 - t / T`` appended before the
+    normalisation, ``t`` the steps its episode has taken (1.0 throughout in test mode), in the
+    model's observation dtype as sb3_contrib writes it; the robot's observation is then one entry
+    shorter than the model's.
     """
 
     kind = "sb3"
 
-    def __init__(self, model, *, normalize: dict | None = None, deterministic: bool = False):
+    def __init__(
+        self,
+        model,
+        *,
+        normalize: dict | None = None,
+        deterministic: bool = False,
+        time_feature: dict | None = None,
+    ):
         self.model, self.policy = model, model.policy
         self.algo = getattr(model, "algo_name", type(model).__name__)  # sb3_files.SafeSB3Model names it
         if self.algo not in ("PPO", "A2C", "SAC", "TD3", "DDPG"):
@@ -357,11 +373,41 @@ class SB3Adapter(PolicyAdapter):
         self.high = torch.as_tensor(space.high, dtype=torch.float32)
         self.obs_dim, self.act_dim = int(np.prod(model.observation_space.shape)), int(np.prod(space.shape))
         self.normalize = normalize
+        self.time_feature = None if time_feature is None else dict(time_feature)
+        if self.time_feature is not None:
+            self.obs_dim -= 1  # the feature is the model's last observation entry
+        self._feature_dtype = torch.float64 if model.observation_space.dtype == np.float64 else torch.float32
+        self._steps = torch.zeros(0, dtype=torch.long)  # steps taken in each world's episode
+        self.zoo_env: str | None = None
         self.deterministic = bool(deterministic) or self.algo in ("TD3", "DDPG")
         self.noise = "none" if self.deterministic else "episode"
 
+    def reset(self, worlds, num_worlds):
+        self._ensure_steps(int(num_worlds))
+        self._steps[torch.as_tensor(worlds, dtype=torch.long)] = 0
+
+    def _ensure_steps(self, num_worlds: int) -> None:
+        if len(self._steps) != num_worlds:
+            self._steps = torch.zeros(num_worlds, dtype=torch.long)
+
+    def describe(self) -> dict:
+        info = super().describe()
+        if self.time_feature is not None:
+            info["wrappers"] = [{"TimeFeatureWrapper": dict(self.time_feature)}]
+        if self.zoo_env is not None:
+            info["zoo_env"] = self.zoo_env
+        return info
+
     def _obs(self, observation: torch.Tensor) -> torch.Tensor:
         x = observation.to(torch.float64)
+        if self.time_feature is not None:  # sb3_contrib: np.append(obs, np.array(1 - t / T, dtype))
+            self._ensure_steps(len(x))
+            T = self.time_feature["max_steps"]
+            left = torch.ones(len(x), dtype=torch.float64)
+            if not self.time_feature["test_mode"]:
+                left = 1 - self._steps.to(torch.float64) / T
+            x = torch.cat([x, left.to(self._feature_dtype).to(torch.float64).unsqueeze(1)], dim=1)
+            self._steps = self._steps + 1
         n = self.normalize
         if n is not None:
             x = ((x - n["mean"]) / torch.sqrt(n["var"] + n["epsilon"])).clamp(-n["clip_obs"], n["clip_obs"])
@@ -444,6 +490,11 @@ def load_sb3(
 ) -> SB3Adapter:
     """A Stable-Baselines3 model file (``model.save``), with its ``VecNormalize`` statistics file.
 
+    ``path`` may be an RL Zoo agent (:func:`~torchrl_abs.policies.zoo.find_zoo_agent`: its run
+    folder, its ``<env>/`` folder, or a zip beside that folder): its ``vecnormalize.pkl`` is then
+    read when its ``config.yml`` sets ``normalize`` (unless ``vecnormalize`` names another file)
+    and its ``TimeFeatureWrapper`` applied; SB3 1.x files on ``gym`` spaces read as others.
+
     By default neither file runs code (:mod:`torchrl_abs.policies.sb3_files`: the policy is built from the
     model's description and its weights read with ``weights_only``; the statistics through an
     unpickler that admits numpy's arrays only). ``trust=True`` (``sb3:PATH?trust=1``) reads them
@@ -455,6 +506,12 @@ def load_sb3(
         import stable_baselines3 as sb3  # noqa: PLC0415 (optional extra: only with trust=1)
     except ImportError:
         raise ValueError("sb3: policies need Stable-Baselines3: pip install -e '.[sb3]'") from None
+    if not os.path.exists(path):
+        raise ValueError(f"SB3 model not found: {path}")
+    agent = find_zoo_agent(path)  # None: a plain SB3 zip
+    if agent is not None:
+        path = agent.model
+        vecnormalize = vecnormalize or agent.vecnormalize
     if not os.path.isfile(path):
         raise ValueError(f"SB3 model not found: {path}")
 
@@ -511,7 +568,15 @@ def load_sb3(
                 "clip_obs": float(stats["clip_obs"]),
             }
         files.append(vecnormalize)
-    adapter = SB3Adapter(model, normalize=normalize, deterministic=deterministic)
+    time_feature = None if agent is None else agent.time_feature
+    if time_feature is not None and len(model.observation_space.shape) != 1:
+        raise ValueError(
+            f"{path}: TimeFeatureWrapper needs a flat observation, the model's is {model.observation_space}"
+        )
+    if agent is not None and agent.config is not None:
+        files.append(agent.config)  # its wrappers are part of the policy
+    adapter = SB3Adapter(model, normalize=normalize, deterministic=deterministic, time_feature=time_feature)
+    adapter.zoo_env = None if agent is None else agent.env
     adapter.path, adapter.sha256 = path, file_digest(*files)
     return adapter
 

@@ -1,5 +1,6 @@
 """One loader for every policy: a shipped name, a project policy file, ``torchscript:PATH`` or
-``sb3:PATH[?vecnormalize=FILE][&trust=1]`` (files are also recognised by their content)."""
+``sb3:PATH[?vecnormalize=FILE][&trust=1]`` (files are also recognised by their content, and an
+RL Zoo agent folder as an SB3 policy)."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from torchrl_abs.morphology import body_model
 from torchrl_abs.policies.actor import load_actor, load_policy_file, shipped_policies
 from torchrl_abs.policies.adapters import load_sb3, load_torchscript
 from torchrl_abs.policies.adaptive import load_adaptive
+from torchrl_abs.policies.zoo import is_zoo_folder
 from torchrl_abs.robots import get_task
 
 __all__ = ["POLICY_PREFIXES", "canonical_policy_name", "load_policy", "parse_policy_name"]
@@ -21,7 +23,8 @@ __all__ = ["POLICY_PREFIXES", "canonical_policy_name", "load_policy", "parse_pol
 def parse_policy_name(name: str) -> tuple[str, str, dict[str, str]]:
     """``(kind, path, options)`` of a policy name: ``torchscript:PATH``, ``sb3:PATH[?vecnormalize=FILE][&trust=1]``,
     or a project policy file / shipped name (kind ``"torchrl-abs"``). Files are also recognised by
-    their content: an SB3 zip (``policy.pth`` inside) or a TorchScript archive (``constants.pkl``)."""
+    their content: an SB3 zip (``policy.pth`` inside) or a TorchScript archive (``constants.pkl``),
+    and an RL Zoo agent folder (``<env>.zip`` beside ``<env>/``, or that ``<env>/`` folder) as SB3."""
     name = os.fspath(name)
     for prefix in POLICY_PREFIXES:
         if name.startswith(prefix + ":"):
@@ -32,6 +35,8 @@ def parse_policy_name(name: str) -> tuple[str, str, dict[str, str]]:
             if unknown:
                 raise ValueError(f"policy {name!r}: unknown option(s) {unknown}")
             return prefix, path, options
+    if is_zoo_folder(name):
+        return "sb3", name, {}
     if os.path.isfile(name):
         if zipfile.is_zipfile(name):
             with zipfile.ZipFile(name) as z:
@@ -64,6 +69,10 @@ def _load_foreign(kind: str, path: str, options: dict, *, robot: str | None, det
             path, vecnormalize=options.get("vecnormalize"), deterministic=deterministic, trust=trust == "1"
         )
     adapter.robot = robot
+    if robot is not None and getattr(adapter, "time_feature", None) is not None:
+        # TimeFeatureWrapper counts down over its env's TimeLimit (env.spec.max_episode_steps) before
+        # its own max_steps argument: the robot's episode length here
+        adapter.time_feature["max_steps"] = int(get_task(robot).max_episode_steps)
     if robot is not None:
         model = body_model(robot).model
         adapter.check_sizes(get_task(robot).obs_dim(model.nq, model.nv, model.nbody), model.nu, robot)

@@ -12,6 +12,12 @@ needs and nothing else:
 - the VecNormalize statistics: through an unpickler that admits only numpy's array and random
   state constructors and records SB3's own objects as plain attributes, without their code.
 
+Files of SB3 1.x (the RL Zoo's agents) describe their spaces as ``gym.spaces.box.Box``: read
+from the same plain-text fields (``dtype``, ``shape`` (gym 0.19) or ``_shape`` (gym 0.21+,
+Gymnasium), ``low``, ``high``), so neither the pickle nor the ``gym`` module is needed; their
+VecNormalize pickles name ``gym``'s Box too, kept as a record like Gymnasium's. SB3 1.x's
+``net_arch=[dict(pi=..., vf=...)]`` is read as SB3 2.x's ``dict(pi=..., vf=...)``.
+
 A file that cannot be read this way is refused with a message that names what stood in the
 way; ``sb3:PATH?trust=1`` asks for SB3's own loader instead (only for files you trust).
 """
@@ -55,6 +61,8 @@ _LITERAL_KWARGS = (
 )
 _IGNORED_KWARGS = ("optimizer_class", "optimizer_kwargs")  # training only
 _FLATTEN = "<class 'stable_baselines3.common.torch_layers.FlattenExtractor'>"
+#: the Box classes whose readable fields this reader takes (Gymnasium's; gym's in SB3 1.x files)
+BOX_TYPES = ("<class 'gymnasium.spaces.box.Box'>", "<class 'gym.spaces.box.Box'>")
 TRUST_HINT = "or, for a file you trust, load it with SB3's own loader: sb3:PATH?trust=1"
 
 
@@ -78,19 +86,31 @@ def _array(text, dtype: str, path: str, what: str) -> np.ndarray:
         raise ValueError(f"{path}: cannot read the {what} of its space ({text[:60]!r}); {TRUST_HINT}") from None
 
 
+def _bound(entry: dict, key: str, dtype: str, shape: tuple, path: str, what: str) -> np.ndarray:
+    """A Box bound from its text; Gymnasium's ``low_repr`` (one number for an even bound) where
+    numpy's text of the array is cut short with "..."."""
+    text, short = entry.get(key), entry.get(f"{key}_repr")
+    if isinstance(text, str) and "..." in text and isinstance(short, str) and "..." not in short:
+        value = _array(short, dtype, path, what)
+        if value.size == 1:
+            return np.full(shape, value[0], dtype=dtype)
+    return _array(text, dtype, path, what)
+
+
 def _box(entry, path: str, name: str):
-    if not isinstance(entry, dict) or entry.get(":type:") != "<class 'gymnasium.spaces.box.Box'>":
+    if not isinstance(entry, dict) or entry.get(":type:") not in BOX_TYPES:
         kind = entry.get(":type:") if isinstance(entry, dict) else type(entry).__name__
-        raise ValueError(f"{path}: {name} is {kind}, not a gymnasium Box; {TRUST_HINT}")
+        raise ValueError(f"{path}: {name} is {kind}, not a Box (gymnasium's or gym's); {TRUST_HINT}")
     dtype = entry.get("dtype")
     if dtype not in ("float32", "float64"):
         raise ValueError(f"{path}: {name} has dtype {dtype!r}; {TRUST_HINT}")
-    raw = entry.get("_shape")
+    raw = entry.get("_shape", entry.get("shape"))  # gym 0.19 wrote "shape", gym 0.21+ and Gymnasium "_shape"
     try:
         shape = tuple(int(n) for n in (json.loads(raw) if isinstance(raw, str) else raw))
     except (TypeError, ValueError):
         raise ValueError(f"{path}: the shape of {name} is not described ({raw!r}); {TRUST_HINT}") from None
-    low, high = _array(entry["low"], dtype, path, "low bound"), _array(entry["high"], dtype, path, "high bound")
+    low = _bound(entry, "low", dtype, shape, path, "low bound")
+    high = _bound(entry, "high", dtype, shape, path, "high bound")
     if low.size != int(np.prod(shape)) or high.size != low.size:
         raise ValueError(f"{path}: the bounds of {name} do not have its shape {shape}; {TRUST_HINT}")
     return gymnasium.spaces.Box(low.reshape(shape), high.reshape(shape), shape=shape, dtype=dtype)
@@ -117,12 +137,27 @@ def _policy_kwargs(entry, path: str) -> dict:
                 raise ValueError(f"{path}: features_extractor_class {text} is not FlattenExtractor; {TRUST_HINT}")
         elif key in _LITERAL_KWARGS:
             try:
-                out[key] = ast.literal_eval(str(text))
+                out[key] = ast.literal_eval(str(text)) if isinstance(text, str) else text
             except (ValueError, SyntaxError):
                 raise ValueError(f"{path}: policy_kwargs {key}={str(text)[:60]!r} is not a plain value") from None
+            if key == "net_arch":
+                out[key] = _net_arch(out[key], path)
         else:
             raise ValueError(f"{path}: policy_kwargs {key!r} is not read by this loader; {TRUST_HINT}")
     return out
+
+
+def _net_arch(arch, path: str):
+    """SB3 1.x's ``[dict(pi=..., vf=...)]`` as SB3 2.x's ``dict(pi=..., vf=...)``; layers shared by
+    the policy and the value function (1.x's ``[64, dict(...)]``) no longer exist in SB3 2.x."""
+    if isinstance(arch, list) and any(isinstance(a, dict) for a in arch):
+        if len(arch) == 1:
+            return arch[0]
+        raise ValueError(
+            f"{path}: net_arch {arch} has layers shared by the policy and the value function (SB3 1.x), "
+            "which SB3 2.x does not build"
+        )
+    return arch
 
 
 def read_sb3_model(path: str, algo: str, data: dict) -> SafeSB3Model:
@@ -177,8 +212,8 @@ def _record(*args, **kwargs):
 
 
 class _StatisticsUnpickler(pickle.Unpickler):
-    """numpy's constructors of arrays, dtypes and random states; SB3's and Gymnasium's objects as
-    records; anything else refused."""
+    """numpy's constructors of arrays, dtypes and random states; SB3's, Gymnasium's and gym's
+    objects as records; anything else refused."""
 
     NUMPY = frozenset(
         {
@@ -196,6 +231,9 @@ class _StatisticsUnpickler(pickle.Unpickler):
             ("stable_baselines3.common.running_mean_std", "RunningMeanStd"),
             ("gymnasium.spaces.box", "Box"),
             ("gymnasium.spaces.dict", "Dict"),
+            ("gym.spaces.box", "Box"),  # SB3 1.x (the RL Zoo's agents): kept as records, gym never imported
+            ("gym.spaces.dict", "Dict"),
+            ("numpy.random._mt19937", "MT19937"),
             ("numpy.random._pickle", "__generator_ctor"),
             ("numpy.random._pickle", "__bit_generator_ctor"),
             ("numpy.random._pickle", "__randomstate_ctor"),

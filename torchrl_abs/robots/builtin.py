@@ -1,5 +1,7 @@
 """The built-in robots: Gymnasium v5's Walker2d, Ant, Humanoid, Hopper and HalfCheetah, and
-dm_control's walker, registered when :mod:`torchrl_abs.robots` is imported.
+dm_control's walker, registered when :mod:`torchrl_abs.robots` is imported; and, for the RL Zoo's
+agents trained on gym's MuJoCo v3 envs, ``walker2d-v3`` and ``hopper-v3`` (Gymnasium's v4 envs,
+which are gym's v3 on the ``mujoco`` bindings: the same XMLs, observations and rewards).
 
 Their MJCF files are read where the installed ``gymnasium`` and ``dm_control`` packages keep
 them (found without importing those packages), never copied or modified.
@@ -10,19 +12,26 @@ from __future__ import annotations
 import importlib.util
 import os
 from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
 
 from torchrl_abs.robots.registry import Robot, register_robot
-from torchrl_abs.robots.tasks import GYMNASIUM_TASKS, DMCWalkerTask, gymnasium_task
+from torchrl_abs.robots.tasks import GYMNASIUM_TASKS, DMCWalkerTask, LocomotionTask, gymnasium_task
 
 __all__ = [
     "ANT",
     "BUILTIN_ARENA_BYTES",
     "BUILTIN_ROBOTS",
     "DMC_WALKER",
+    "GYMNASIUM_V4_TASKS",
     "HALF_CHEETAH",
     "HOPPER",
+    "HOPPER_V3",
     "HUMANOID",
     "WALKER2D",
+    "WALKER2D_V3",
+    "V4LocomotionTask",
 ]
 
 
@@ -184,8 +193,95 @@ HALF_CHEETAH = Robot(
     arena_bytes=BUILTIN_ARENA_BYTES,
 )
 
+
+@dataclass
+class V4LocomotionTask(LocomotionTask):
+    """A :class:`LocomotionTask` rewarded as Gymnasium's v4 envs (and gym's v3) reward it: with
+    ``terminate_when_unhealthy`` the healthy reward comes on every step, the one that ends the
+    episode included (``float(is_healthy or terminate_when_unhealthy) * healthy_reward``; v5
+    gives it only while healthy, so a v4 episode that falls earns ``healthy_reward`` more)."""
+
+    def reward(self, s, action, velocity, healthy):
+        if self.terminate_when_unhealthy:
+            healthy = np.ones_like(healthy)
+        return super().reward(s, action, velocity, healthy)
+
+
+#: Gymnasium's Walker2d-v4 and Hopper-v4 (gym's v3 envs on the mujoco bindings) as configurations of
+#: :class:`V4LocomotionTask`; the source of every value is the v4 env's ``__init__``, ``is_healthy``,
+#: ``_get_obs`` and ``reset_model`` (the same values as v5's: what differs is the reward of the
+#: falling step and, for Walker2d, the XML: walker2d.xml's right foot has friction 0.9, v5's 1.9)
+GYMNASIUM_V4_TASKS: dict[str, dict] = {
+    "Walker2d-v4": dict(
+        frame_skip=4,
+        skip_qpos=1,
+        qvel_clip=10.0,
+        ctrl_cost_weight=1e-3,
+        healthy_reward=1.0,
+        healthy_z_range=(0.8, 2.0),
+        z_index=1,
+        angle_index=2,
+        healthy_angle_range=(-1.0, 1.0),
+        reset_noise_scale=5e-3,
+    ),
+    "Hopper-v4": dict(
+        frame_skip=4,
+        skip_qpos=1,
+        qvel_clip=10.0,
+        ctrl_cost_weight=1e-3,
+        healthy_reward=1.0,
+        healthy_z_range=(0.7, np.inf),
+        z_index=1,
+        angle_index=2,
+        healthy_angle_range=(-0.2, 0.2),
+        healthy_state_range=(-100.0, 100.0),
+        reset_noise_scale=5e-3,
+    ),
+}
+
+
+def _v4_task(name: str) -> Callable[..., object]:
+    """The task factory of a Gymnasium v4 id of :data:`GYMNASIUM_V4_TASKS`."""
+
+    def make(**overrides):
+        return V4LocomotionTask(**{**GYMNASIUM_V4_TASKS[name], **overrides})
+
+    make.__qualname__ = name
+    return make
+
+
+# The RL Zoo's Walker2d-v3 / Hopper-v3 agents: gym's v3 envs ran these XMLs through mujoco-py
+# (MuJoCo 2.x); Gymnasium's v4 envs run them through the mujoco bindings, as these robots do
+WALKER2D_V3 = Robot(
+    name="walker2d-v3",
+    xml_path=_gymnasium_asset("walker2d.xml"),
+    gym_id="Walker2d-v4",
+    task=_v4_task("Walker2d-v4"),
+    paper_pop_size=14,
+    part_names=dict(WALKER2D.part_names),
+    arena_bytes=BUILTIN_ARENA_BYTES,
+)
+
+HOPPER_V3 = Robot(
+    name="hopper-v3",
+    xml_path=_gymnasium_asset("hopper.xml"),
+    gym_id="Hopper-v4",
+    task=_v4_task("Hopper-v4"),
+    part_names=dict(HOPPER.part_names),
+    arena_bytes=BUILTIN_ARENA_BYTES,
+)
+
 #: the built-in robots, in the order ``robot_names()`` lists them
-BUILTIN_ROBOTS: tuple[Robot, ...] = (WALKER2D, ANT, HUMANOID, DMC_WALKER, HOPPER, HALF_CHEETAH)
+BUILTIN_ROBOTS: tuple[Robot, ...] = (
+    WALKER2D,
+    ANT,
+    HUMANOID,
+    DMC_WALKER,
+    HOPPER,
+    HALF_CHEETAH,
+    WALKER2D_V3,
+    HOPPER_V3,
+)
 
 for _robot in BUILTIN_ROBOTS:
     register_robot(_robot, validate=False)  # their files are the installed packages' own: checked by the tests
