@@ -444,9 +444,8 @@ def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, caps
         assert chosen["signs"] == vertex["signs"] and chosen["selection_return"] == vertex["selection_return"]
         np.testing.assert_allclose(vertex["delta"], r["eps"] * signs)
         assert r["vertex"] == vertex["return_mean"] and r["vertex_falls"] == vertex["fall_rate"]
-        bodies = {"own": r["attacked"], "vertex": r["vertex"]}
-        if r["policy"] != "vanilla":  # vanilla's reference body is its own
-            bodies["reference"] = r["reference"]
+        # every body measured counts (vanilla's reference body is its own, on other episodes)
+        bodies = {"own": r["attacked"], "reference": r["reference"], "vertex": r["vertex"]}
         assert r["worst"] == min(bodies.values()) and bodies[r["worst_body"]] == r["worst"]
         assert r["worst_share_of_clean"] == r["worst"] / r["clean"]
         # the card: the certificate over the box, the strongest body in plain Gymnasium, its table
@@ -511,6 +510,89 @@ def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, caps
     rows = json.loads((moved / "protocol.json").read_text())["rows"]
     assert [(r["policy"], r["eps"], r["vertex"]) for r in rows] == [("vanilla", 0.1, None)]
     assert "| n/a |" in (moved / "table.md").read_text()
+
+
+def _stub_protocol(monkeypatch, reference_body: dict[str, float]):
+    """recipes/robustness.py with every attack and evaluation replaced by fixed numbers: each
+    policy's attack returns 436.4 on its body, the clean body 500, the reference's body
+    ``reference_body[name]`` (the numbers of the finding: the reference policy's own body at 392.6
+    on its --body-episodes)."""
+    from torchrl_abs.cli import robustness
+
+    def attack(cfg, folder, progress=False):
+        name = os.path.basename(os.path.dirname(folder))
+        os.makedirs(folder)  # the attack's run folder, inside the policy's
+        reward = {"mean": 436.4, "ci95": [430.0, 440.0], "fall_rate": 0.1}
+        return {
+            "attacked_reward": reward,
+            "random_reward": {"mean": 480.0, "ci95": [470.0, 490.0], "fall_rate": 0.0},
+            "delta_best": [0.05 if name == "vanilla" else -0.05] * 7,
+            "budget": {"strategy": "corners", "episodes": 40},
+        }
+
+    def evaluate(policy, out, episodes, body, max_steps, robot, robot_argv=()):
+        name = os.path.basename(os.path.dirname(out))
+        mean = 500.0 if body is None else reference_body[name]
+        return {"return_mean": mean, "return_ci95": [mean - 5, mean + 5], "fall_rate": 0.2, "episodes": episodes}
+
+    monkeypatch.setattr(robustness, "run_or_reuse", attack)
+    monkeypatch.setattr(robustness, "_evaluate", evaluate)
+    return robustness
+
+
+NO_CHECKS = ["--vertex-episodes", "0", "--certify-bodies", "0", "--transfer-episodes", "0", "--no-pictures"]
+
+
+def test_the_cards_worst_is_the_lowest_of_every_body_it_measured(tmp_path, monkeypatch):
+    """The reference policy's reference body is its own attack's body on --body-episodes more
+    episodes: when that is lower (392.6 against the attack's 436.4), it is the worst."""
+    robustness = _stub_protocol(monkeypatch, {"vanilla": 392.6, "v1": 450.0})
+    out = tmp_path / "cards"
+    argv = ["--policy", "vanilla=walker2d", "--policy", "v1=walker2d-v1", "--out", str(out), "--eps", "0.05"]
+    assert robustness.main([*argv, *TINY_PROTOCOL, *NO_CHECKS]) == 0
+    rows = {r["policy"]: r for r in json.loads((out / "protocol.json").read_text())["rows"]}
+    vanilla, v1 = rows["vanilla"], rows["v1"]
+    assert (vanilla["reference"], vanilla["worst"], vanilla["worst_body"]) == (392.6, 392.6, "reference")
+    assert vanilla["worst_share_of_clean"] == 392.6 / 500 and vanilla["worst_delta"] == [0.05] * 7
+    assert (v1["worst"], v1["worst_body"], v1["worst_delta"]) == (436.4, "own", [-0.05] * 7)  # its own is lower
+    card = json.loads((out / "vanilla" / "card-length-eps0.05.json").read_text())
+    assert card["strongest"]["return_mean"] == 392.6 and card["strongest"]["delta"] == [0.05] * 7
+    assert card["strongest"]["source"] == "the fresh attack's body, on other episodes"
+    assert card["reference"] == {
+        "return_mean": 392.6,
+        "fall_rate": 0.2,
+        "episodes": 3,
+        "policy": "vanilla",
+        "own": True,
+    }
+    page = (out / "vanilla" / "card-length-eps0.05.md").read_text()
+    assert "| the fresh attack's body again (3 episodes) | 392.6 | 78.5% |" in page
+    assert "| **strongest body** (the fresh attack's body, on other episodes) | **392.6** | **78.5%** |" in page
+    page = (out / "v1" / "card-length-eps0.05.md").read_text()
+    assert "| the reference's adversarial body (vanilla's, 3 episodes) | 450 | 90.0% |" in page
+    assert "| **strongest body** (the fresh attack's body) | **436.4** | **87.3%** |" in page
+    assert "the lowest of the fresh attack's body and vanilla's adversarial body; no vertex check ran." in page
+
+
+def test_the_card_says_only_what_ran(tmp_path, monkeypatch):
+    """--vertex-episodes 0 --certify-bodies 0: no vertex check and no certificate on the page."""
+    robustness = _stub_protocol(monkeypatch, {"vanilla": 470.0})
+    out = tmp_path / "card"
+    argv = ["--policy", "vanilla=walker2d", "--out", str(out), "--eps", "0.05", *TINY_PROTOCOL, *NO_CHECKS]
+    assert robustness.main(argv) == 0
+    card = json.loads((out / "vanilla" / "card-length-eps0.05.json").read_text())
+    assert card["vertex"] is None and card["certificate"] is None and card["transfer"] is None
+    page = (out / "vanilla" / "card-length-eps0.05.md").read_text()
+    assert "vertex check ran" in page and "the vertex check" not in page and "worst vertex" not in page
+    assert "ertificate" not in page and "Gymnasium" not in page
+    said = "the lowest of the fresh attack's body, in the attack's evaluation and on 3 more episodes"
+    assert f"{said}; no vertex check ran." in page
+    # with the vertex check, the page names it
+    from torchrl_abs.card import card_markdown
+
+    card["vertex"] = {"return_mean": 300.0, "return_ci95": [290, 310], "fall_rate": 1.0, "vertices": 128, "signs": []}
+    assert "| worst vertex of 128 | 300 | 60.0% | 100.0% |" in card_markdown(card)
+    assert "on 3 more episodes and the worst of the box's 128 vertices." in card_markdown(card)
 
 
 def test_a_card_of_physical_families_and_latency(tmp_path):

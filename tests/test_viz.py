@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -69,6 +70,7 @@ def test_animation_has_the_expected_frames(tmp_path):
     )
     assert len(frames) == 10 and frames[0].shape == (48, 64, 3)
     assert info["fell_at"] is None or 1 <= info["fell_at"] <= 20
+    assert info["dt"] == pytest.approx(0.002 * 4)  # Walker2d: 2 ms physics steps, frame skip 4
     viz.write_video(frames, str(tmp_path / "a.gif"), fps=10)
     viz.write_video(frames, str(tmp_path / "a.mp4"), fps=10)
     assert iio.imread(tmp_path / "a.gif").shape[0] == 10
@@ -209,3 +211,158 @@ def test_the_sweep_runs_physical_families_and_latency(tmp_path):
     result = json.loads((out / "friction=0.5,latency=2-eps0.1" / "result.json").read_text())
     assert [p["family"] for p in result["parameters"]][-2:] == ["friction", "latency"]
     assert (out / "sweep.png").is_file()
+
+
+# ---------------------------------------------------------------- the keys of the pictures
+def _strip_rows(n=20):
+    """Two rows of n coloured frames (no rendering needed): a red-blue gradient, not grey."""
+    frame = np.zeros((12, 16, 3), np.uint8)
+    frame[..., 0] = np.linspace(40, 250, 16, dtype=np.uint8)
+    frame[..., 2] = 200
+    return [[frame.copy() for _ in range(n)] for _ in range(2)]
+
+
+def _texts(fig):
+    from matplotlib.text import Text
+
+    return [t.get_text() for t in fig.findobj(Text)]
+
+
+def _grey(img):
+    return bool((img[..., 0] == img[..., 1]).all() and (img[..., 1] == img[..., 2]).all())
+
+
+def test_the_filmstrip_greys_the_frames_after_the_fall_and_explains_its_colours():
+    rows = _strip_rows()
+    # 20 frames every 2 steps, the first after step 1: frames 0, 5, 10, 14, 19 show steps 1, 11, 21, 29, 39
+    fig = viz.filmstrip_figure(
+        rows, ["nominal body", "adversarial body"], frames=5, steps_per_frame=2, first_step=1,
+        fell_at=[None, 11], dt=0.008, legend_eps=0.05, attack="length",
+    )  # fmt: skip
+    try:
+        axes = np.array(fig.axes[:10]).reshape(2, 5)
+        assert [ax.get_xlabel() for ax in axes[1]] == [
+            f"step {s} ({s * 0.008:.2f} s)" for s in (1, 11, 21, 29, 39)
+        ]  # fmt: skip
+        # the nominal body never fell: every frame as recorded; the adversarial one from step 11 on greyed
+        assert [_grey(ax.images[0].get_array()) for ax in axes[0]] == [False] * 5
+        assert [_grey(ax.images[0].get_array()) for ax in axes[1]] == [False, True, True, True, True]
+        assert [any(t.get_text() == "fallen" for t in ax.texts) for ax in axes[1]] == [False] + [True] * 4
+        assert not any(ax.texts for ax in axes[0])
+        assert axes[1, 1].get_title() == "fell at t = 0.09 s (step 11)" and axes[1, 2].get_title() == ""
+        # the key: what the colours of the parts mean, and what the pale frames are
+        legend = [t.get_text() for t in fig.legends[0].get_texts()]
+        assert legend == [
+            "grey: unchanged part (the nominal body is all grey)",
+            "blue: longer, up to +0.05 (paler: less)",
+            "red: shorter, up to -0.05 (paler: less)",
+            'pale frame, "fallen": after the fall',
+        ]
+        assert [ax.get_ylabel() for ax in axes[:, 0]] == ["nominal body", "adversarial body"]
+    finally:
+        viz.pyplot().close(fig)
+    # no fall and no colour key asked: no legend, no greyed frame
+    fig = viz.filmstrip_figure(rows, ["a", "b"], frames=4)
+    try:
+        assert not fig.legends and not any(_grey(ax.images[0].get_array()) for ax in fig.axes)
+        assert "fallen" not in _texts(fig)
+    finally:
+        viz.pyplot().close(fig)
+    thick = viz.filmstrip_figure(rows, ["a", "b"], frames=4, legend_eps=0.1, attack="thickness")
+    assert "blue: thicker, up to +0.1 (paler: less)" in [t.get_text() for t in thick.legends[0].get_texts()]
+    viz.pyplot().close(thick)
+    with pytest.raises(ValueError, match="fell_at: one per row"):
+        viz.filmstrip_figure(rows, ["a", "b"], fell_at=[3])
+
+
+def test_the_attack_filmstrip_gets_the_falls_and_the_key(tmp_path, monkeypatch):
+    """render_attack hands the recorded falls, the control step and the colour code to the filmstrip."""
+    space = BodyShapeSpace("walker2d", "length", 0.05)
+    falls = {0: None, 1: 31}
+    calls = []
+
+    def record(robot, policy, delta, **kwargs):
+        k = int(np.any(delta))
+        return _strip_rows(4)[0], {"fell_at": falls[k], "return": 1.0, "dt": 0.008}
+
+    monkeypatch.setattr(viz, "record_episode", record)
+    monkeypatch.setattr(viz, "compare_bodies", lambda *a, **k: None)
+    monkeypatch.setattr(viz, "write_video", lambda *a, **k: None)
+    monkeypatch.setattr(viz, "filmstrip", lambda rows, labels, path, **kw: calls.append((labels, path, kw)))
+    viz.render_attack(str(tmp_path), space, None, np.full(7, 0.05), steps=12)
+    ((labels, path, kw),) = calls
+    assert labels == ["nominal body", "adversarial body\n(length, eps 0.05)"] and path.endswith("filmstrip.png")
+    assert kw == {
+        "steps_per_frame": 3, "first_step": viz.FIRST_FRAME_STEP, "fell_at": [None, 31], "dt": 0.008,
+        "legend_eps": 0.05, "attack": "length",
+    }  # fmt: skip
+
+
+def _corners_history(generations=6):
+    """history.csv of a corners run: the vertex stage (generation -1), DE's initial population (0),
+    then its generations."""
+    rows = [{"stage": "vertices", "generation": -1, "best": 300.0, "mean": 900.0, "std": 200.0}]
+    for g in range(generations + 1):
+        rows.append({"stage": "search", "generation": g, "best": 250.0 - g, "mean": 600.0 - g, "std": 50.0})
+    return rows
+
+
+def test_the_fitness_plot_names_the_vertex_stage_and_how_the_budget_went():
+    from torchrl_abs.report import fitness_figure
+
+    fig = fitness_figure(_corners_history(6), title="walker2d", clean=1000.0, generations=10, vertices=(128, 2))
+    try:
+        ax = fig.axes[0]
+        fig.canvas.draw()
+        ticks = [t.get_text() for t in ax.get_xticklabels()]
+        assert ticks == ["vertex\nstage", *map(str, range(7))]  # every round the budget ran, no "-1"
+        assert ax.get_xlabel() == "generation (0: DE's initial population)"
+        assert ax.get_title() == (
+            "walker2d\nvertex stage (128 bodies x 2 episodes) + initial population + 6 generations:\n"
+            "the episode budget of 10 generations of Algorithm 1"
+        )
+        assert list(ax.lines[0].get_xdata()) == list(range(-1, 7))
+    finally:
+        viz.pyplot().close(fig)
+    # Algorithm 1 alone (no stage column): the generations it was given, no note
+    paper = [{k: v for k, v in row.items() if k != "stage"} for row in _corners_history(3)[1:]]
+    fig = fitness_figure(paper, title="walker2d", generations=3)
+    try:
+        fig.canvas.draw()
+        assert [t.get_text() for t in fig.axes[0].get_xticklabels()] == ["0", "1", "2", "3"]
+        assert fig.axes[0].get_title() == "walker2d"
+    finally:
+        viz.pyplot().close(fig)
+
+
+def test_the_fitness_plot_of_a_run_says_what_its_plan_spent(tmp_path, monkeypatch):
+    """The quick preset on the Walker2d: the vertex stage takes its share of the budget of 10
+    generations and DE runs the rest (5, by design, not a lost generation); the run's
+    fitness.png is told both."""
+    from torchrl_abs.attack import AttackConfig
+    from torchrl_abs.attack import run as attack_run
+
+    cfg = AttackConfig(robot="walker2d", preset="quick").resolved().replace(render=False)
+    plan = cfg.plan(7)
+    assert (cfg.generations, plan.generations, plan.vertices, plan.vertex_episodes) == (10, 5, 128, 5)
+    seen = {}
+    monkeypatch.setattr(attack_run, "plot_fitness", lambda path, history, **kw: seen.update(kw, path=path))
+
+    class Folder:
+        root = str(tmp_path)
+
+        def path(self, name):
+            return str(tmp_path / name)
+
+    reward = {"mean": 1.0, "ci95": [1.0, 1.0], "fall_rate": 0.0}
+    result = SimpleNamespace(
+        delta_best=np.zeros(7), clean_reward=reward, attacked_reward=reward, random_reward=reward,
+        diagnostics={
+            "asymmetry": {"index": None, "pairs": {}},
+            "center_of_mass": {"shift_m": [0.0, 0.0, 0.0], "mass_clean_kg": 1.0, "mass_perturbed_kg": 1.0},
+        },
+        reduction_percent=0.0, selection=None, robot_stand_ins=[], to_dict=dict,
+    )  # fmt: skip
+    space = BodyShapeSpace("walker2d", "length", cfg.eps)
+    attack_run._write_run_folder(Folder(), cfg, space, None, result, _corners_history(5), None)
+    assert seen["generations"] == 10 and seen["vertices"] == (128, 5) and seen["path"].endswith("fitness.png")

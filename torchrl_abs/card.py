@@ -4,9 +4,11 @@ One markdown page, its JSON and one chart per (policy, attack, ε), written by
 ``recipes/robustness.py`` from what it measured:
 
 - the clean return (full episodes on the nominal body, with the fall rate's interval);
-- the strongest body measured against the policy: the lowest of the fresh attack's body, the
-  reference policy's adversarial body and the worst vertex of the box, with its per-part table;
-  its return is an *upper bound* on the worst case within ε;
+- the strongest body measured against the policy: the lowest of every body it was evaluated on
+  (the fresh attack's body, the reference policy's adversarial body, for the reference itself
+  its own attack's body on other episodes, and the worst vertex of the box when the vertex check
+  ran), with its per-part table; its return is an *upper bound* on the worst case within ε, and
+  the page names only the measures that ran;
 - the certificate over the box (:mod:`torchrl_abs.certificate`): the distribution of the return
   of uniform bodies and the exact bound on the share of the box that keeps the threshold;
 - the transfer of the strongest body to the plain Gymnasium env (robots with a Gymnasium twin),
@@ -38,7 +40,8 @@ def body_picture(space, delta, path: str) -> tuple[str | None, str | None]:
 
 def plot_card(path: str, card: dict) -> None:
     """The certificate's distribution of body returns, with the clean return, the threshold, the
-    fresh attack, the worst vertex and the strongest body marked."""
+    fresh attack, the reference's body, the worst vertex and the strongest body marked (those
+    that ran)."""
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 3.8))
@@ -49,6 +52,7 @@ def plot_card(path: str, card: dict) -> None:
         ("clean", card["clean"]["return_mean"], "black", "-"),
         ("threshold", cert["threshold_return"] if cert else None, "black", ":"),
         ("fresh attack", card["search"]["return_mean"], "tab:red", "--"),
+        ("reference's body", (card.get("reference") or {}).get("return_mean"), "tab:orange", "--"),
         ("worst vertex", (card.get("vertex") or {}).get("return_mean"), "tab:purple", "--"),
         ("strongest body", card["strongest"]["return_mean"], "tab:red", "-"),
     ]
@@ -93,11 +97,21 @@ def card_markdown(card: dict) -> str:
         f"| fresh attack ({a['strategy']}, {a['episodes']} search episodes) | {a['return_mean']:.4g} "
         f"| {_pct(a['return_mean'] / c['return_mean'])} | {_pct(a['fall_rate'])} |"
     )
+    measured = ["the fresh attack's body"]  # what ran, for the sentence under the table
     if card.get("reference"):
         r = card["reference"]
+        episodes = f"{r['episodes']} episodes" if r.get("episodes") else "other episodes"
+        if r.get("own"):  # the reference policy: its reference body is its own attack's
+            label = f"the fresh attack's body again ({episodes})"
+            more = f"{r['episodes']} more episodes" if r.get("episodes") else "more episodes"
+            measured = [f"the fresh attack's body, in the attack's evaluation and on {more}"]
+        else:
+            owner = f"{r['policy']}'s" if r.get("policy") else "the reference's"
+            label = f"the reference's adversarial body ({owner}, {episodes})"
+            measured.append(f"{owner} adversarial body")
         lines.append(
-            f"| the reference's adversarial body | {r['return_mean']:.4g} "
-            f"| {_pct(r['return_mean'] / c['return_mean'])} | {_pct(r['fall_rate'])} |"
+            f"| {label} | {r['return_mean']:.4g} | {_pct(r['return_mean'] / c['return_mean'])} "
+            f"| {_pct(r['fall_rate'])} |"
         )
     if card.get("vertex"):
         v = card["vertex"]
@@ -105,13 +119,16 @@ def card_markdown(card: dict) -> str:
             f"| worst vertex of {v['vertices']} | {v['return_mean']:.4g} | {_pct(v['return_mean'] / c['return_mean'])} "
             f"| {_pct(v['fall_rate'])} |"
         )
+        measured.append(f"the worst of the box's {v['vertices']} vertices")
+    found = ", ".join(measured[:-1]) + f" and {measured[-1]}" if len(measured) > 1 else measured[0]
     lines += [
         f"| **strongest body** ({s['source']}) | **{s['return_mean']:.4g}** | **{_pct(s['share_of_clean'])}** "
         f"| {_pct(s['fall_rate'])} |",
         "",
         f"The worst body within ε = {card['eps']:g} returns at most {s['return_mean']:.4g} "
-        f"({_pct(s['share_of_clean'])} of clean): an upper bound on the worst case, found by the search, the "
-        "reference's body and the vertex check.",
+        f"({_pct(s['share_of_clean'])} of clean): an upper bound on the worst case, the lowest of {found}"
+        + ("" if card.get("vertex") else "; no vertex check ran")
+        + ".",
         "",
     ]
     cert = card.get("certificate")
@@ -129,6 +146,9 @@ def card_markdown(card: dict) -> str:
             f"(at least {_pct(cert['keep_share_lower'])} of the box keeps it, "
             f"{100 * cert['confidence']:.0f}% confidence)",
             f"- falling in more than half of their episodes: {cert['falling_bodies']} of {cert['bodies']}",
+            f"- the lowest of them (min above) is not a candidate for the strongest body: it is chosen by the same "
+            f"{cert['episodes']} episode{'' if cert['episodes'] == 1 else 's'} per body that measure it, so its "
+            "return is biased low",
             "",
         ]
     t = card.get("transfer")
@@ -147,7 +167,8 @@ def card_markdown(card: dict) -> str:
         lines += [f"![nominal and strongest body]({os.path.basename(card['picture'])})", ""]
     elif card.get("picture_note"):
         lines += [f"No picture: {card['picture_note']}.", ""]
-    lines += [f"![certificate and the bodies found]({os.path.basename(card['chart'])})", ""]
+    alt = "certificate and the bodies found" if cert else "the bodies found"
+    lines += [f"![{alt}]({os.path.basename(card['chart'])})", ""]
     return "\n".join(lines)
 
 

@@ -12,6 +12,7 @@ from torchrl_abs.io import atomic_write, write_json
 
 __all__ = [
     "diagnostics_text",
+    "fitness_figure",
     "plot_fitness",
     "pyplot",
     "save_figure",
@@ -127,25 +128,87 @@ def diagnostics_text(diag: dict, summary: dict, reduction: float, selection: dic
     return "\n".join(lines) + "\n"
 
 
-def plot_fitness(path: str, history: list[dict], *, title: str, clean: float | None = None) -> None:
+def fitness_figure(
+    history: list[dict],
+    *,
+    title: str,
+    clean: float | None = None,
+    generations: int | None = None,
+    vertices: tuple[int, int] | None = None,
+):
+    """The figure of :func:`plot_fitness` (open: the caller saves and closes it).
+
+    The x axis is the search's rounds: the vertex stage (``stage == "vertices"``, its row's
+    ``generation`` is -1) is labelled "vertex stage", round 0 is DE's initial population, then
+    the optimiser's generations. ``generations``: the G of the episode budget (the config's);
+    ``vertices``: ``(bodies, episodes each)`` of the vertex stage. With them the title says how
+    the budget was spent, e.g. "vertex stage (128 bodies x 5 episodes) + initial population + 6
+    generations: the episode budget of 10 generations of Algorithm 1".
+    """
+    from matplotlib.ticker import FixedLocator, FuncFormatter  # noqa: PLC0415 (plotting, after pyplot)
+
     plt = pyplot()
     g = [h["generation"] for h in history]
-    fig, ax = plt.subplots(figsize=(7, 4))
+    vertex_stage = any(h.get("stage") == "vertices" for h in history)
+    fig, ax = plt.subplots(figsize=(7, 4.3))
     ax.plot(g, [h["best"] for h in history], "o-", label="best so far (G_min)")
     mean = np.array([h["mean"] for h in history])
     std = np.array([h["std"] for h in history])
-    ax.plot(g, mean, label="population mean")
+    ax.plot(g, mean, label="population mean (vertex stage: all its bodies)" if vertex_stage else "population mean")
     ax.fill_between(g, mean - std, mean + std, alpha=0.2, label="population ± std")
+    if vertex_stage:
+        ax.axvspan(-1.5, -0.5, color="tab:purple", alpha=0.08, lw=0)
     if clean is not None:
         ax.axhline(clean, color="k", ls="--", lw=1, label="clean body")
         lo, hi = ax.get_ylim()  # keep the reference line inside the axes, not on their edge
         top = max(hi, clean)
         ax.set_ylim(min(lo, 0.0), top + 0.08 * (top - min(lo, 0.0)))
-    ax.set_xlabel("generation")
+    searched = sorted({int(x) for x, h in zip(g, history, strict=True) if h.get("stage") != "vertices"})
+    ticks = searched if len(searched) <= 16 else [int(t) for t in np.linspace(searched[0], searched[-1], 11).round()]
+    ax.xaxis.set_major_locator(FixedLocator(([-1] if vertex_stage else []) + ticks))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _pos: "vertex\nstage" if round(x) == -1 else f"{x:.0f}"))
+    initial = any(h["generation"] == 0 and h.get("stage") != "vertices" for h in history)
+    ax.set_xlabel("generation" + (" (0: DE's initial population)" if initial else ""))
     ax.set_ylabel("mean return of M episodes (fitness)")
-    ax.set_title(title)
+    ran = sum(1 for h in history if h.get("stage") != "vertices" and h["generation"] >= 1)
+    note = None
+    if vertex_stage or (generations is not None and ran != generations):
+        parts = []
+        if vertex_stage:
+            size = f" ({_n(vertices[0], 'body')} x {_n(vertices[1], 'episode')})" if vertices else ""
+            parts.append("vertex stage" + size)
+        if initial:
+            parts.append("initial population")
+        parts.append(_n(ran, "generation"))
+        note = " + ".join(parts)
+        if generations is not None and ran != generations:
+            note += f":\nthe episode budget of {_n(generations, 'generation')} of Algorithm 1"
+    ax.set_title(title if note is None else f"{title}\n{note}", fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=8)
     fig.tight_layout()
+    return fig
+
+
+def _n(count: int, word: str) -> str:
+    """``1 body``, ``2 bodies``, ``3 generations``."""
+    if count == 1:
+        return f"1 {word}"
+    return f"{count} {word[:-1] + 'ies' if word.endswith('y') else word + 's'}"
+
+
+def plot_fitness(
+    path: str,
+    history: list[dict],
+    *,
+    title: str,
+    clean: float | None = None,
+    generations: int | None = None,
+    vertices: tuple[int, int] | None = None,
+) -> None:
+    """fitness.png of an attack: the best fitness so far and the population per round of the
+    search, with the clean return (:func:`fitness_figure` says what the axis and title show)."""
+    plt = pyplot()
+    fig = fitness_figure(history, title=title, clean=clean, generations=generations, vertices=vertices)
     save_figure(fig, path, dpi=120)
     plt.close(fig)

@@ -29,7 +29,7 @@ from torchrl_abs.attack.run import check_finished_runs, run_or_reuse
 from torchrl_abs.io import RunFolder
 from torchrl_abs.policies import load_policy
 from torchrl_abs.report import pyplot, save_figure, write_csv
-from torchrl_abs.viz import check_rendering, filmstrip, record_episode, write_video
+from torchrl_abs.viz import FIRST_FRAME_STEP, check_rendering, filmstrip, record_episode, write_video
 
 __all__ = ["SWEEP_KIND", "plot_sweep", "render_comparison", "run_sweep"]
 
@@ -44,6 +44,7 @@ def run_sweep(
     ``base`` carries every setting but ``attack`` and ``eps`` (its ``render`` is ignored: the
     sweep renders one comparison of all attacks instead).
     """
+    RunFolder(out, SWEEP_KIND).check_path()  # a file, or under one: said first, before any attack is checked
     if any(not 0 <= e < 1 for e in eps_values):
         raise ValueError(f"eps values must be in [0, 1), got {list(eps_values)}")
     strengths = sorted({e for e in eps_values if e > 0})
@@ -118,16 +119,19 @@ def plot_sweep(path, rows, attacks, eps_values, robot) -> None:
 def render_comparison(out, robot, results, attacks, strengths, steps) -> None:
     check_rendering()
     eps = 0.05 if 0.05 in strengths else max(strengths)
-    rows, labels = [], []
+    rows, labels, falls = [], [], []
     first = results[(attacks[0], eps)]
     policy = load_policy(first["policy"], robot=robot)
     every = 3
-    bodies = [("clean", attacks[0], np.zeros(len(first["delta_best"])))]
+    bodies = [("nominal body", attacks[0], np.zeros(len(first["delta_best"])))]
     bodies += [(f"{a} attack", a, np.array(results[(a, eps)]["delta_best"])) for a in attacks]
     for name, attack, delta in bodies:
         frames, info = record_episode(robot, policy, delta, attack=attack, eps=eps, seed=0, steps=steps, every=every)
         rows.append(frames)
-        labels.append(name + (f" (falls at {info['fell_at']})" if info["fell_at"] else ""))
-    filmstrip(rows, labels, os.path.join(out, "filmstrip.png"), steps_per_frame=every)
+        labels.append(name)
+        falls.append(info["fell_at"])
+    key = {"fell_at": falls, "dt": info["dt"], "first_step": FIRST_FRAME_STEP, "legend_eps": eps}
+    key["attack"] = attacks[0] if len(attacks) == 1 else "both"  # the key's words: lengths, thicknesses or both
+    filmstrip(rows, labels, os.path.join(out, "filmstrip.png"), steps_per_frame=every, **key)
     stacked = [np.concatenate(frames, axis=0) for frames in zip(*rows, strict=True)]
     write_video(stacked, os.path.join(out, "walk.mp4"), fps=20)

@@ -8,7 +8,9 @@ and ``mujoco`` was not imported before it. Without a working backend :func:`chec
 raises a ``RuntimeError`` naming the fix; nothing else in the project needs OpenGL.
 
 Colour code (the paper's Figs. 3, 5, 7): a part that the attack made longer or thicker is blue,
-shorter or thinner red, with intensity ``|delta| / eps``; untouched parts are grey.
+shorter or thinner red, with intensity ``|delta| / eps``; untouched parts are grey. The pictures
+carry that key: body.png a colour scale, filmstrip.png a legend under the frames, which also
+names the greyed frames (those after the robot's fall, the first titled with its time).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ __all__ = [
     "check_rendering",
     "colour_body",
     "filmstrip",
+    "filmstrip_figure",
     "part_colours",
     "record_episode",
     "render_attack",
@@ -47,6 +50,8 @@ GL_HELP = (
 NEUTRAL = np.array([0.72, 0.72, 0.72, 1.0])
 BLUE = np.array([0.05, 0.25, 0.95, 1.0])
 RED = np.array([0.95, 0.1, 0.05, 1.0])
+#: the steps simulated when :func:`record_episode` draws its first frame (it draws after a step)
+FIRST_FRAME_STEP = 1
 
 
 def check_rendering() -> None:
@@ -162,31 +167,97 @@ def side_by_side(
     return out
 
 
-def filmstrip(
-    rows: list[list[np.ndarray]], labels: list[str], path: str, *, frames: int = 8, steps_per_frame: int = 1
-) -> np.ndarray:
-    """Evenly spaced frames of each animation, one row per animation (paper Figs. 3c, 5c, 7c)."""
+def filmstrip_figure(
+    rows: list[list[np.ndarray]],
+    labels: list[str],
+    *,
+    frames: int = 8,
+    steps_per_frame: int = 1,
+    first_step: int = 0,
+    fell_at: list[int | None] | None = None,
+    dt: float | None = None,
+    legend_eps: float | None = None,
+    attack: str = "length",
+):
+    """The figure of :func:`filmstrip` (open: the caller saves and closes it).
+
+    Frame ``i`` of a row shows the state after ``first_step + i * steps_per_frame`` steps.
+    ``fell_at``: per row, the step of its fall (:func:`record_episode`'s ``info["fell_at"]``) or
+    None; the frames from that step on are drawn greyed and marked "fallen", the first of them
+    titled with the time of the fall (in seconds with ``dt``, the control step). ``legend_eps``: a key under the strip
+    of the colour code of :func:`colour_body` (grey unchanged, blue longer or thicker, red
+    shorter or thinner; full colour at ``|delta| = eps``); the key also names the greyed frames.
+    """
+    from matplotlib.patches import Patch  # noqa: PLC0415 (plotting, after report.pyplot)
 
     plt = pyplot()
-
-    fig, axes = plt.subplots(len(rows), frames, figsize=(1.6 * frames, 1.8 * len(rows)), squeeze=False)
-    for r, (seq, label) in enumerate(zip(rows, labels, strict=True)):
+    fell_at = list(fell_at) if fell_at is not None else [None] * len(rows)
+    if len(fell_at) != len(rows):
+        raise ValueError(f"fell_at: one per row ({len(rows)}), got {len(fell_at)}")
+    handles = []
+    if legend_eps:
+        words = {"length": ("longer", "shorter"), "thickness": ("thicker", "thinner")}.get(
+            attack, ("longer / thicker", "shorter / thinner")
+        )
+        handles += [
+            Patch(color=NEUTRAL[:3], label="grey: unchanged part (the nominal body is all grey)"),
+            Patch(color=BLUE[:3], label=f"blue: {words[0]}, up to +{legend_eps:g} (paler: less)"),
+            Patch(color=RED[:3], label=f"red: {words[1]}, up to -{legend_eps:g} (paler: less)"),
+        ]
+    if any(f is not None for f in fell_at):
+        handles.append(Patch(facecolor="0.88", edgecolor="0.35", label='pale frame, "fallen": after the fall'))
+    ncol = len(handles) if frames >= 8 else min(2, len(handles))  # the key fits the strip's width
+    key_height = 0.22 * -(-len(handles) // ncol) + 0.15 if handles else 0.0
+    fig, axes = plt.subplots(len(rows), frames, figsize=(1.6 * frames, 1.8 * len(rows) + key_height), squeeze=False)
+    for r, (seq, label, fall) in enumerate(zip(rows, labels, fell_at, strict=True)):
         idx = np.linspace(0, len(seq) - 1, frames).round().astype(int)
+        marked = False
         for c, i in enumerate(idx):
             ax = axes[r, c]
-            ax.imshow(seq[i])
+            step = first_step + int(i) * steps_per_frame
+            after = fall is not None and step >= fall
+            ax.imshow(_faded(seq[i]) if after else seq[i])
+            if after:
+                ax.text(0.5, 0.5, "fallen", transform=ax.transAxes, ha="center", va="center", fontsize=9,
+                        color="0.25", fontweight="bold")  # fmt: skip
+                if not marked:  # the first frame after the fall says when it came
+                    when = f"t = {fall * dt:.2f} s (step {fall})" if dt else f"step {fall}"
+                    ax.set_title(f"fell at {when}", fontsize=7, color="tab:red")
+                    marked = True
             ax.set_xticks([])
             ax.set_yticks([])
             if c == 0:
                 ax.set_ylabel(label, fontsize=8)
             if r == len(rows) - 1:
-                ax.set_xlabel(f"step {i * steps_per_frame}", fontsize=7)
-    fig.tight_layout()
+                ax.set_xlabel(f"step {step}" + (f" ({step * dt:.2f} s)" if dt else ""), fontsize=7)
+    if handles:
+        fig.legend(handles=handles, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
+        fig.tight_layout(rect=(0, key_height / (1.8 * len(rows) + key_height), 1, 1))
+    else:
+        fig.tight_layout()
+    return fig
+
+
+def filmstrip(
+    rows: list[list[np.ndarray]], labels: list[str], path: str, *, frames: int = 8, steps_per_frame: int = 1, **key
+) -> np.ndarray:
+    """Evenly spaced frames of each animation, one row per animation (paper Figs. 3c, 5c, 7c),
+    written to ``path``; returns the picture. ``key``: the falls and the colour key of
+    :func:`filmstrip_figure` (``first_step``, ``fell_at``, ``dt``, ``legend_eps``, ``attack``)."""
+
+    plt = pyplot()
+    fig = filmstrip_figure(rows, labels, frames=frames, steps_per_frame=steps_per_frame, **key)
     save_figure(fig, path, dpi=100, photo=True)
     fig.canvas.draw()
     out = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
     plt.close(fig)
     return out
+
+
+def _faded(image: np.ndarray) -> np.ndarray:
+    """``image`` in pale grey: a frame after the fall."""
+    grey = image[..., :3].astype(np.float64) @ np.array([0.299, 0.587, 0.114])
+    return np.repeat((0.45 * grey + 0.55 * 255.0)[..., None], 3, axis=-1).round().astype(np.uint8)
 
 
 def write_video(frames: list[np.ndarray], path: str, fps: int = 30) -> str:
@@ -258,10 +329,12 @@ def record_episode(
 
     The episode runs on the :class:`~torchrl_abs.evaluation.Evaluator` (the same loop, reset
     noise and action noise as an attack's episode of that seed), for ``steps`` env steps even
-    after a fall, so that the fall is seen; a frame is rendered every ``every`` steps.
-    Returns ``(frames, info)`` with ``info["fell_at"]`` (step of the first unhealthy state or
-    None) and ``info["return"]`` (return up to that step or the end). ``progress(done, total)``
-    is called with the steps simulated.
+    after a fall, so that the fall is seen; a frame is rendered every ``every`` steps, after the
+    step (frame ``k`` shows the state after ``k * every + 1`` steps: :data:`FIRST_FRAME_STEP`).
+    Returns ``(frames, info)`` with ``info["fell_at"]`` (the number of steps up to the first
+    unhealthy state, or None: the env's own health rule, checked after every step),
+    ``info["return"]`` (return up to that step or the end) and ``info["dt"]`` (seconds per step).
+    ``progress(done, total)`` is called with the steps simulated.
     """
 
     ev = Evaluator(
@@ -272,10 +345,11 @@ def record_episode(
         num_worlds=1,
         max_episode_steps=steps,
         num_threads=1,
+        render_assets=True,
         terminate_when_unhealthy=False,
     )
     frames: list[np.ndarray] = []
-    state = {"t": 0, "fell_at": None, "return": 0.0, "renderer": None, "model": None}
+    state = {"t": 0, "fell_at": None, "return": 0.0, "renderer": None, "model": None, "dt": None}
     cam = BodyCamera(distance=None)
 
     def on_step(env, td) -> None:
@@ -284,6 +358,8 @@ def record_episode(
             state["return"] += float(td["next", "reward"].reshape(-1)[0])
             if not env.healthy()[0] or bool(td["next", "terminated"].reshape(-1)[0]):
                 state["fell_at"] = t + 1
+        if state["dt"] is None:
+            state["dt"] = float(env.worlds.models[0].opt.timestep * env.task.frame_skip)
         if t % every == 0:
             model = env.worlds.models[0]
             if state["renderer"] is None:
@@ -306,7 +382,7 @@ def record_episode(
         if state["renderer"] is not None:
             state["renderer"].close()
         ev.close()
-    return frames, {"fell_at": state["fell_at"], "return": state["return"]}
+    return frames, {"fell_at": state["fell_at"], "return": state["return"], "dt": state["dt"]}
 
 
 def compare_bodies(space, delta, path: str, *, names: tuple[str, str]) -> None:
@@ -344,14 +420,16 @@ def render_attack(out: str, space, policy, delta, *, steps: int = 300, seed: int
     clean_frames, clean_info = record_episode(space.robot.name, policy, zero, progress=report(0), **kwargs)
     adv_frames, adv_info = record_episode(space.robot.name, policy, delta, progress=report(1), **kwargs)
 
-    def label(name, info):
-        return f"{name}" + (f" (falls at {info['fell_at']})" if info["fell_at"] else "")
-
     filmstrip(
         [clean_frames, adv_frames],
-        [label("clean", clean_info), label("attacked", adv_info)],
+        ["nominal body", f"adversarial body\n({attack}, eps {eps:g})"],
         os.path.join(out, "filmstrip.png"),
         steps_per_frame=every,
+        first_step=FIRST_FRAME_STEP,
+        fell_at=[clean_info["fell_at"], adv_info["fell_at"]],
+        dt=clean_info["dt"],
+        legend_eps=eps,
+        attack=attack,
     )
     both = [np.concatenate([a, b], axis=1) for a, b in zip(clean_frames, adv_frames, strict=True)]
     write_video(both, os.path.join(out, "walk.mp4"), fps=20)

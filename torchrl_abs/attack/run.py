@@ -683,7 +683,15 @@ def _write_run_folder(folder, cfg, space, policy, result: AttackResult, history,
 
     atomic_write(folder.path("table.md"), text)
     space.write_xml(d, folder.path("adversarial_body.xml"))
-    plot_fitness(folder.path("fitness.png"), history, title=title, clean=result.clean_reward["mean"])
+    plan = cfg.plan(space.dim)  # the title says how the budget went: vertex stage, then G' of G generations
+    plot_fitness(
+        folder.path("fitness.png"),
+        history,
+        title=title,
+        clean=result.clean_reward["mean"],
+        generations=cfg.generations,
+        vertices=(plan.vertices, plan.vertex_episodes) if plan.vertices else None,
+    )
     write_json(folder.path("result.json"), result.to_dict())
     if cfg.render and isinstance(space, BodyShapeSpace):  # the colour code is of parts' shapes
         cb = (lambda n, total: report("render", n, total)) if report else None
