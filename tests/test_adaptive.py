@@ -27,6 +27,7 @@ from torchrl_abs.policies import (
     save_adaptive,
     save_policy,
 )
+from torchrl_abs.training import adaptive
 from torchrl_abs.training.adaptive import AdaptConfig, train_adaptive
 
 H = 40  # steps of history in these tests (the shortest the convolutions take)
@@ -234,6 +235,24 @@ def test_a_run_stopped_after_a_checkpoint_resumes_where_it_stopped(teacher_file,
         train_adaptive(AdaptConfig(), out, resume=True, iterations=1)
     with pytest.raises(ValueError, match=r"exists and is not empty"):
         train_adaptive(tiny(teacher_file), out)
+
+
+def test_every_evaluation_of_a_run_has_its_episode_length_and_records_it(teacher_file, tmp_path, monkeypatch):
+    """The rollouts, the vertex checks and the final evaluation all run max_episode_steps (25) steps at most."""
+    lengths = []
+
+    class Recording(adaptive.Evaluator):
+        def __init__(self, *args, **kw):
+            lengths.append(kw.get("max_episode_steps", "the default"))
+            super().__init__(*args, **kw)
+
+    monkeypatch.setattr(adaptive, "Evaluator", Recording)
+    out = tmp_path / "run"
+    result = train_adaptive(tiny(teacher_file, iterations=1, eval_every=0, final_episodes=3), str(out))
+    assert lengths == [25] * 3  # the rollouts, the final evaluation, the vertex check (as every vertex check)
+    results = json.loads((out / "results.json").read_text())
+    assert results["max_episode_steps"] == 25 and 1 <= results["length_mean"] <= 25
+    assert result.metrics["max_episode_steps"] == load_policy(str(out / "policy.pt")).results["max_episode_steps"]
 
 
 @pytest.mark.parametrize(

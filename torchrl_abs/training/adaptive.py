@@ -19,6 +19,8 @@ true``), stays frozen. Each iteration:
 
 Every ``eval_every`` iterations and at the end, the vertex check: every vertex of the box,
 ``vertex_episodes`` episodes each, on common seeds (its worst vertex is the number to watch).
+Every episode of a run, training, vertex checks and the final evaluation alike, lasts at most
+``max_episode_steps`` steps (``results.json`` records it).
 The run folder is like a PPO run's: ``config.json``, ``checkpoint.pt`` (every iteration and on
 Ctrl-C: the estimator, its optimiser, the sampler and archive; the data set is not kept, so a
 resumed run collects afresh), ``history.csv``, ``curve.png``, ``policy.pt`` and ``results.json``.
@@ -28,12 +30,11 @@ from __future__ import annotations
 
 import contextlib
 import copy
-import dataclasses
 import math
 import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -47,132 +48,16 @@ from torchrl_abs.morphology import BodyShapeSpace
 from torchrl_abs.morphology.diagnostics import paired_parts
 from torchrl_abs.policies import load_policy
 from torchrl_abs.policies.adapters import PolicyAdapter
-from torchrl_abs.policies.adaptive import AdaptiveAdapter, AdaptivePolicy, min_history, save_adaptive
+from torchrl_abs.policies.adaptive import AdaptiveAdapter, AdaptivePolicy, save_adaptive
 from torchrl_abs.report import pyplot, save_figure, write_csv
 from torchrl_abs.robust import BodyArchive, BodySampler, sweep_vertices
-from torchrl_abs.training.config import read_archive_body
+from torchrl_abs.training.config import AdaptConfig, read_archive_body
 from torchrl_abs.training.loop import _StopRequest
 
 __all__ = ["ADAPT_RUN_KIND", "AdaptConfig", "AdaptResult", "train_adaptive"]
 
 #: the kind recorded in an adaptation run folder
 ADAPT_RUN_KIND = "adapt"
-
-
-#: what a run's config.json records besides its settings: taken from the teacher
-_DERIVED = ("robot", "attack", "eps")
-
-
-def _s(default, help: str, *, factory: bool = False):
-    if factory:
-        return field(default_factory=lambda: default, metadata={"help": help})
-    return field(default=default, metadata={"help": help})
-
-
-@dataclass
-class AdaptConfig:
-    """Settings of an adaptation run (``recipes/adapt_train.py``: one flag each)."""
-
-    teacher: str = _s("walker2d-robust", "the policy that observes its body (a policy file or shipped name)")
-    history: int = _s(128, "H: control steps of observations and actions the estimator reads (at least 40)")
-    channels: int = _s(32, "width of the estimator's embedding and temporal convolutions")
-    estimate_every: int = _s(
-        4, "control steps between two estimates (RMA runs its estimator at a tenth of the policy's rate)"
-    )
-    iterations: int = _s(30, "rounds of collect, fit, archive")
-    bodies: int = _s(64, "bodies drawn per iteration")
-    episodes: int = _s(4, "episodes of each body per iteration")
-    num_worlds: int = _s(256, "worlds simulated at once")
-    max_episode_steps: int = _s(1000, "episode length")
-    keep: float = _s(0.25, "share of the running worlds' steps kept for the data set, in (0, 1]")
-    buffer: int = _s(200_000, "steps held in the data set (the most recent; H x (obs + act) float16 each)")
-    epochs: int = _s(1, "passes over the data set per iteration")
-    batch_size: int = _s(512, "minibatch of the estimator's fit")
-    lr: float = _s(1e-3, "Adam learning rate of the estimator")
-    action_weight: float = _s(
-        0.0, "weight of the action loss: the student's mean action against the teacher's on the true body"
-    )
-    head_lr: float = _s(
-        0.0, "learning rate of the policy head acting on the estimate (a copy of the teacher's; 0: frozen, pure RMA)"
-    )
-    oracle_iterations: int = _s(2, "first iterations acting on the true body (the teacher's own gait)")
-    vertices: float = _s(0.5, "share of the box draws at a random vertex of the box")
-    share: float = _s(0.25, "share of the bodies drawn from the archive of the worst bodies found")
-    archive: int = _s(32, "bodies the archive holds (the most recent)")
-    top: int = _s(4, "bodies with the lowest return per iteration that join the archive")
-    mirror: bool = _s(True, "each archived body joins with its mirror image (right and left swapped)")
-    init_bodies: tuple[str, ...] = _s(
-        (), "attack results (result.json or run folders) the archive starts with", factory=True
-    )
-    eval_every: int = _s(5, "iterations between vertex checks (0: only the final one)")
-    vertex_episodes: int = _s(2, "episodes per vertex in a vertex check (0: none)")
-    final_episodes: int = _s(50, "episodes on the nominal body in the final evaluation")
-    seed: int = _s(0, "seed of the bodies, the episodes and the estimator's initial weights")
-    threads: int = _s(0, "torch threads (0: torch's default)")
-
-    def validate(self) -> AdaptConfig:
-        """Check every setting (ValueError naming it and its allowed values); returns self."""
-        ints = {
-            "history": (min_history(), 1000),
-            "channels": (1, 1024),
-            "estimate_every": (1, 1000),
-            "iterations": (1, 100_000),
-            "bodies": (1, 100_000),
-            "episodes": (1, 10_000),
-            "num_worlds": (1, 65_536),
-            "max_episode_steps": (1, 1_000_000),
-            "buffer": (1, 100_000_000),
-            "epochs": (0, 1000),
-            "batch_size": (1, 1_000_000),
-            "oracle_iterations": (0, 100_000),
-            "archive": (1, 100_000),
-            "top": (0, 100_000),
-            "eval_every": (0, 100_000),
-            "vertex_episodes": (0, 10_000),
-            "final_episodes": (1, 100_000),
-            "seed": (0, 2**31 - 1),
-            "threads": (0, 1024),
-        }
-        for name, (lo, hi) in ints.items():
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-                raise ValueError(f"{name} must be an int in [{lo}, {hi}], got {v!r}")
-        for name in ("keep", "vertices", "share"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not 0.0 <= float(v) <= 1.0:
-                raise ValueError(f"{name} must be a number in [0, 1], got {v!r}")
-        if not 0.0 < float(self.keep):
-            raise ValueError(f"keep must be in (0, 1], got {self.keep!r}")
-        if isinstance(self.lr, bool) or not isinstance(self.lr, int | float) or not 0.0 < float(self.lr) < 1.0:
-            raise ValueError(f"lr must be a number in (0, 1), got {self.lr!r}")
-        for name in ("action_weight", "head_lr"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not 0.0 <= float(v) < 1e6:
-                raise ValueError(f"{name} must be a number >= 0, got {v!r}")
-        if float(self.head_lr) >= 1.0:
-            raise ValueError(f"head_lr must be a number in [0, 1), got {self.head_lr!r}")
-        if not isinstance(self.teacher, str) or not self.teacher:
-            raise ValueError(f"teacher must be a policy file or shipped policy name, got {self.teacher!r}")
-        if not isinstance(self.mirror, bool):
-            raise ValueError(f"mirror must be true or false, got {self.mirror!r}")
-        self.init_bodies = tuple(self.init_bodies)
-        return self
-
-    def to_dict(self) -> dict:
-        d = dataclasses.asdict(self)
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
-
-    @classmethod
-    def from_dict(cls, d: dict) -> AdaptConfig:
-        names = {f.name for f in dataclasses.fields(cls)}
-        d = {k: v for k, v in d.items() if k not in _DERIVED}
-        unknown = sorted(set(d) - names)
-        if unknown:
-            raise ValueError(f"unknown adaptation settings {unknown}; known: {sorted(names)}")
-        d = dict(d)
-        if "init_bodies" in d:
-            d["init_bodies"] = tuple(d["init_bodies"])
-        return cls(**d)
 
 
 @dataclass
@@ -425,7 +310,14 @@ def _train(cfg, out, resume, iterations, progress, progress_fn) -> AdaptResult:
         # ---- final: the nominal body (stochastic policy, as the attack evaluates), the vertex check
         policy.eval()
         policy.requires_grad_(False)
-        final = Evaluator(robot, policy, attack=attack, eps=eps, num_worlds=min(cfg.num_worlds, cfg.final_episodes))
+        final = Evaluator(
+            robot,
+            policy,
+            attack=attack,
+            eps=eps,
+            num_worlds=min(cfg.num_worlds, cfg.final_episodes),
+            max_episode_steps=cfg.max_episode_steps,  # the run's episodes, as in training and the vertex checks
+        )
         seeds = (2**31 - 1 - torch.arange(cfg.final_episodes)).reshape(1, -1)
         clean = final.evaluate(torch.zeros(1, space.dim), cfg.final_episodes, seeds=seeds)
         final.close()
@@ -436,6 +328,8 @@ def _train(cfg, out, resume, iterations, progress, progress_fn) -> AdaptResult:
             "fall_rate": falls / cfg.final_episodes,
             "fall_rate_ci95": list(proportion_interval(falls, cfg.final_episodes)[1:]),
             "episodes": cfg.final_episodes,
+            "length_mean": float(clean["length"].float().mean()),
+            "max_episode_steps": cfg.max_episode_steps,  # of every episode above and in the vertex checks
             "iterations": cfg.iterations,
             "teacher": cfg.teacher,
             "teacher_sha256": getattr(teacher, "sha256", None),
@@ -528,7 +422,9 @@ def _fit(policy, reference, optimizer, data, cfg: AdaptConfig, generator) -> dic
 def _vertex_check(policy, robot, attack, eps, cfg: AdaptConfig, seed: int) -> dict:
     """Every vertex of the box on common seeds, and the nominal body on the same seeds."""
     adapter = AdaptiveAdapter(policy, rowwise=False)
-    with Evaluator(robot, adapter, attack=attack, eps=eps, num_worlds=cfg.num_worlds) as ev:
+    with Evaluator(
+        robot, adapter, attack=attack, eps=eps, num_worlds=cfg.num_worlds, max_episode_steps=cfg.max_episode_steps
+    ) as ev:
         signs, returns = sweep_vertices(ev, eps, cfg.vertex_episodes, seed=seed)
         seeds = (seed + torch.arange(cfg.vertex_episodes * 4)).reshape(1, -1)
         clean = ev.evaluate(torch.zeros(1, signs.shape[1]), cfg.vertex_episodes * 4, seeds=seeds)

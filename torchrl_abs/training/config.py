@@ -6,28 +6,30 @@ Each field has one flag on the command line (``--lr``, ``--num-worlds``, ``--mor
 *flat name*, the name a config of an earlier release used for it. :meth:`PPOConfig.from_flat`
 builds a config from flat names, :meth:`PPOConfig.from_dict` reads either layout (a run folder's
 ``config.json``, a checkpoint, a policy file), :meth:`PPOConfig.to_dict` writes the grouped one.
+
+The module itself imports only the choice lists, the seeds and the file helpers: the command line
+is built from these fields before anything heavy loads; the registry, the body-shape spaces
+(MuJoCo) and the policy's limits (torch) are imported by the checks that need them.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import importlib
+import logging
 import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
 from torchrl_abs.choices import ATTACKS, ENVS, INITS, MORPH_OPTIMIZERS, MORPHS
 from torchrl_abs.io import read_attack_result
-from torchrl_abs.morphology import BodyShapeSpace
-from torchrl_abs.morphology.diagnostics import paired_parts
-from torchrl_abs.policies.actor import LOG_STD_RANGE
-from torchrl_abs.robots import get_robot, simulated_robots
-from torchrl_abs.robust import MAX_VERTICES
 from torchrl_abs.seeds import TRAINING_MAX_SEED as MAX_SEED
 
 __all__ = [
     "GROUPS",
     "HYPERPARAMETER_PRESETS",
     "PAPER_HYPERPARAMETERS",
+    "AdaptConfig",
     "EnvSettings",
     "MorphSettings",
     "PPOConfig",
@@ -37,12 +39,20 @@ __all__ = [
     "read_archive_body",
 ]
 
+log = logging.getLogger(__name__)
+
 
 @dataclass
 class PPOSettings:
     """The PPO update and the networks it trains."""
 
-    total_frames: int = field(default=20_000_000, metadata={"help": "environment steps to train for"})
+    total_frames: int = field(
+        default=20_000_000,
+        metadata={
+            "help": "environment steps to train for: whole batches of num_worlds * rollout_steps (at least one; "
+            "rounded down to a multiple of the batch)"
+        },
+    )
     rollout_steps: int = field(default=128, metadata={"help": "steps per world per collection (horizon)"})
     epochs: int = field(default=5, metadata={"help": "passes over each collected batch"})
     minibatch_size: int = field(default=4096, metadata={"help": "frames per gradient step"})
@@ -198,6 +208,12 @@ class MorphSettings:
     )
 
 
+def _space(robot: str, attack: str, eps: float):
+    """The robot's body-shape space (:class:`~torchrl_abs.morphology.BodyShapeSpace`), imported by
+    the checks that need it (MuJoCo), not by the parser."""
+    return importlib.import_module("torchrl_abs.morphology").BodyShapeSpace(robot, attack, eps)
+
+
 #: the groups of :class:`PPOConfig`: attribute -> settings class
 GROUPS: dict[str, type] = {"ppo": PPOSettings, "env": EnvSettings, "morph": MorphSettings}
 
@@ -324,8 +340,8 @@ class PPOConfig:
         if isinstance(self.register, str) or not all(isinstance(m, str) for m in self.register):
             raise ValueError(f"register must be module names, got {self.register!r}")
         self.register = tuple(self.register)
-        if self.robot not in simulated_robots():
-            raise ValueError(f"robot must be one of {simulated_robots()}, got {self.robot!r}")
+        robots = importlib.import_module("torchrl_abs.robots")  # MuJoCo: imported by the checks, not the parser
+        robots.get_task(self.robot)  # ValueError: the robots with a task, the provided ones, the closest
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed <= MAX_SEED:
             raise ValueError(f"seed must be an integer in [0, {MAX_SEED}], got {self.seed!r}")
         if self.preset not in HYPERPARAMETER_PRESETS:
@@ -334,7 +350,7 @@ class PPOConfig:
             self.env.kind, self.env.num_worlds = "serial", 1
         if self.env.kind not in ENVS:
             raise ValueError(f"env must be one of {list(ENVS)}, got {self.env.kind!r}")
-        if self.env.kind != "batched" and get_robot(self.robot).gym_id is None:
+        if self.env.kind != "batched" and robots.get_robot(self.robot).gym_id is None:
             raise ValueError(
                 f"env {self.env.kind!r} needs a Gymnasium task: robot {self.robot!r} trains with env 'batched'"
             )
@@ -348,13 +364,14 @@ class PPOConfig:
                 f"minibatch_size ({self.ppo.minibatch_size}) must be <= the frames per batch, "
                 f"num_worlds * rollout_steps ({self.frames_per_batch})"
             )
+        self._round_total_frames()
         if not 0 < self.ppo.lr < 1:
             raise ValueError(f"lr must be in (0, 1), got {self.ppo.lr}")
         if not (0 < self.ppo.gamma <= 1 and 0 <= self.ppo.gae_lambda <= 1):
             raise ValueError("gamma must be in (0, 1] and gae_lambda in [0, 1]")
         if self.logger not in ("csv", "tensorboard", "wandb"):
             raise ValueError(f"logger must be one of ['csv', 'tensorboard', 'wandb'], got {self.logger!r}")
-        lo, hi = LOG_STD_RANGE
+        lo, hi = importlib.import_module("torchrl_abs.policies.actor").LOG_STD_RANGE
         if self.ppo.final_log_std is not None and not lo <= self.ppo.final_log_std <= hi:
             raise ValueError(
                 f"final_log_std must be in [{lo:g}, {hi:g}] (the policy's log std range), got {self.ppo.final_log_std}"
@@ -371,6 +388,33 @@ class PPOConfig:
             raise ValueError(f"init_from must be a training run folder, got {self.init_from!r}")
         self._validate_morph()
         return self
+
+    def _round_total_frames(self) -> None:
+        """A run collects whole batches: a budget under one batch is refused, one between two
+        multiples of the batch is rounded down to the lower (said on the ``torchrl_abs`` logger;
+        the config then records the frames the run trains, as its results do). TorchRL's collector
+        would round up instead, and collect frames beyond the budget."""
+        frames, batch = self.ppo.total_frames, self.frames_per_batch
+        if isinstance(frames, bool) or not isinstance(frames, int):
+            raise ValueError(f"total_frames must be an integer, got {frames!r}")
+        if frames < batch:
+            raise ValueError(
+                f"total_frames ({frames}) is less than one batch: frames_per_batch = num_worlds * rollout_steps "
+                f"= {self.env.num_worlds} * {self.ppo.rollout_steps} = {batch}; give total_frames >= {batch} "
+                "or a smaller num_worlds / rollout_steps"
+            )
+        whole = frames // batch * batch
+        if whole != frames:
+            log.info(
+                "total_frames %d is not a multiple of frames_per_batch %d (num_worlds * rollout_steps): "
+                "the run trains %d frames, %d whole batches (total_frames rounded down to %d)",
+                frames,
+                batch,
+                whole,
+                whole // batch,
+                whole,
+            )
+            self.ppo.total_frames = whole
 
     def _validate_morph(self) -> None:
         if self.morph.mode not in MORPHS:
@@ -412,11 +456,12 @@ class PPOConfig:
                 "morph_top worst vertices"
             )
         if self.morph.optimizer == "vertices":
-            dim = BodyShapeSpace(self.robot, self.morph.attack, self.morph.eps).dim
-            if 2**dim > MAX_VERTICES:
+            dim = _space(self.robot, self.morph.attack, self.morph.eps).dim
+            most = importlib.import_module("torchrl_abs.attack.vertices").MAX_VERTICES
+            if 2**dim > most:
                 raise ValueError(
                     f"morph_optimizer 'vertices': the {self.morph.attack} box of {self.robot!r} has 2^{dim} vertices, "
-                    f"more than {MAX_VERTICES}: use de or cmaes"
+                    f"more than {most}: use de or cmaes"
                 )
             if top > 2**dim:
                 raise ValueError(f"morph_top must be at most the box's 2^{dim} = {2**dim} vertices, got {top}")
@@ -434,8 +479,8 @@ class PPOConfig:
             if self.morph.mode != "adversarial":
                 raise ValueError(f"morph_mirror mirrors the archive of morph 'adversarial', not {self.morph.mode!r}")
 
-            names = BodyShapeSpace(self.robot, self.morph.attack, self.morph.eps).names
-            if not paired_parts(names):
+            names = _space(self.robot, self.morph.attack, self.morph.eps).names
+            if not importlib.import_module("torchrl_abs.morphology.diagnostics").paired_parts(names):
                 raise ValueError(f"morph_mirror: robot {self.robot!r} has no right/left pairs of parts ({names})")
         if not isinstance(self.morph.observe_body, bool):
             raise ValueError(f"observe_body must be true or false, got {self.morph.observe_body!r}")
@@ -459,7 +504,7 @@ class PPOConfig:
         if len(bodies) > self.morph.archive:
             raise ValueError(f"morph_init_bodies: {len(bodies)} bodies do not fit morph_archive {self.morph.archive}")
 
-        dim = BodyShapeSpace(self.robot, self.morph.attack, self.morph.eps).dim
+        dim = _space(self.robot, self.morph.attack, self.morph.eps).dim
         for i, body in enumerate(bodies):
             ok = isinstance(body, dict) and isinstance(body.get("delta"), list | tuple)
             delta = [float(x) for x in body["delta"]] if ok else []
@@ -526,3 +571,120 @@ def preset_values(preset: str, robot: str) -> dict:
     if preset == "paper":
         return dict(PAPER_HYPERPARAMETERS)
     return dict(HYPERPARAMETER_PRESETS[preset].get(robot, {}))
+
+
+#: what a run's config.json records besides its settings: taken from the teacher
+_DERIVED = ("robot", "attack", "eps")
+
+
+def _s(default, help: str, *, factory: bool = False):
+    if factory:
+        return field(default_factory=lambda: default, metadata={"help": help})
+    return field(default=default, metadata={"help": help})
+
+
+@dataclass
+class AdaptConfig:
+    """Settings of an adaptation run (``recipes/adapt_train.py``: one flag each; the run is
+    :func:`torchrl_abs.training.adaptive.train_adaptive`)."""
+
+    teacher: str = _s("walker2d-robust", "the policy that observes its body (a policy file or shipped name)")
+    history: int = _s(128, "H: control steps of observations and actions the estimator reads (at least 40)")
+    channels: int = _s(32, "width of the estimator's embedding and temporal convolutions")
+    estimate_every: int = _s(
+        4, "control steps between two estimates (RMA runs its estimator at a tenth of the policy's rate)"
+    )
+    iterations: int = _s(30, "rounds of collect, fit, archive")
+    bodies: int = _s(64, "bodies drawn per iteration")
+    episodes: int = _s(4, "episodes of each body per iteration")
+    num_worlds: int = _s(256, "worlds simulated at once")
+    max_episode_steps: int = _s(1000, "episode length")
+    keep: float = _s(0.25, "share of the running worlds' steps kept for the data set, in (0, 1]")
+    buffer: int = _s(200_000, "steps held in the data set (the most recent; H x (obs + act) float16 each)")
+    epochs: int = _s(1, "passes over the data set per iteration")
+    batch_size: int = _s(512, "minibatch of the estimator's fit")
+    lr: float = _s(1e-3, "Adam learning rate of the estimator")
+    action_weight: float = _s(
+        0.0, "weight of the action loss: the student's mean action against the teacher's on the true body"
+    )
+    head_lr: float = _s(
+        0.0, "learning rate of the policy head acting on the estimate (a copy of the teacher's; 0: frozen, pure RMA)"
+    )
+    oracle_iterations: int = _s(2, "first iterations acting on the true body (the teacher's own gait)")
+    vertices: float = _s(0.5, "share of the box draws at a random vertex of the box")
+    share: float = _s(0.25, "share of the bodies drawn from the archive of the worst bodies found")
+    archive: int = _s(32, "bodies the archive holds (the most recent)")
+    top: int = _s(4, "bodies with the lowest return per iteration that join the archive")
+    mirror: bool = _s(True, "each archived body joins with its mirror image (right and left swapped)")
+    init_bodies: tuple[str, ...] = _s(
+        (), "attack results (result.json or run folders) the archive starts with", factory=True
+    )
+    eval_every: int = _s(5, "iterations between vertex checks (0: only the final one)")
+    vertex_episodes: int = _s(2, "episodes per vertex in a vertex check (0: none)")
+    final_episodes: int = _s(50, "episodes on the nominal body in the final evaluation")
+    seed: int = _s(0, "seed of the bodies, the episodes and the estimator's initial weights")
+    threads: int = _s(0, "torch threads (0: torch's default)")
+
+    def validate(self) -> AdaptConfig:
+        """Check every setting (ValueError naming it and its allowed values); returns self."""
+        ints = {
+            "history": (importlib.import_module("torchrl_abs.policies.adaptive").min_history(), 1000),
+            "channels": (1, 1024),
+            "estimate_every": (1, 1000),
+            "iterations": (1, 100_000),
+            "bodies": (1, 100_000),
+            "episodes": (1, 10_000),
+            "num_worlds": (1, 65_536),
+            "max_episode_steps": (1, 1_000_000),
+            "buffer": (1, 100_000_000),
+            "epochs": (0, 1000),
+            "batch_size": (1, 1_000_000),
+            "oracle_iterations": (0, 100_000),
+            "archive": (1, 100_000),
+            "top": (0, 100_000),
+            "eval_every": (0, 100_000),
+            "vertex_episodes": (0, 10_000),
+            "final_episodes": (1, 100_000),
+            "seed": (0, 2**31 - 1),
+            "threads": (0, 1024),
+        }
+        for name, (lo, hi) in ints.items():
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise ValueError(f"{name} must be an int in [{lo}, {hi}], got {v!r}")
+        for name in ("keep", "vertices", "share"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not 0.0 <= float(v) <= 1.0:
+                raise ValueError(f"{name} must be a number in [0, 1], got {v!r}")
+        if not 0.0 < float(self.keep):
+            raise ValueError(f"keep must be in (0, 1], got {self.keep!r}")
+        if isinstance(self.lr, bool) or not isinstance(self.lr, int | float) or not 0.0 < float(self.lr) < 1.0:
+            raise ValueError(f"lr must be a number in (0, 1), got {self.lr!r}")
+        for name in ("action_weight", "head_lr"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not 0.0 <= float(v) < 1e6:
+                raise ValueError(f"{name} must be a number >= 0, got {v!r}")
+        if float(self.head_lr) >= 1.0:
+            raise ValueError(f"head_lr must be a number in [0, 1), got {self.head_lr!r}")
+        if not isinstance(self.teacher, str) or not self.teacher:
+            raise ValueError(f"teacher must be a policy file or shipped policy name, got {self.teacher!r}")
+        if not isinstance(self.mirror, bool):
+            raise ValueError(f"mirror must be true or false, got {self.mirror!r}")
+        self.init_bodies = tuple(self.init_bodies)
+        return self
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> AdaptConfig:
+        names = {f.name for f in dataclasses.fields(cls)}
+        d = {k: v for k, v in d.items() if k not in _DERIVED}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"unknown adaptation settings {unknown}; known: {sorted(names)}")
+        d = dict(d)
+        if "init_bodies" in d:
+            d["init_bodies"] = tuple(d["init_bodies"])
+        return cls(**d)

@@ -38,6 +38,7 @@ from torchrl_abs.seeds import EVAL_SEED_OFFSET, FINAL_SEED_OFFSET, MORPH_SEED_OF
 from torchrl_abs.training.adversary import make_adversary
 from torchrl_abs.training.config import PPOConfig
 from torchrl_abs.training.envs import body_settings, make_train_env
+from torchrl_abs.training.resume import load_rollout_state, rollout_state
 
 __all__ = ["DEFAULT", "ReturnScaler", "TrainResult", "make_sampler", "run_training", "widen_inputs"]
 
@@ -54,7 +55,9 @@ class TrainResult:
         critic: its value network.
         spec: the policy's architecture (:class:`~torchrl_abs.policies.PolicySpec`).
         metrics: the final evaluation (``return_mean``, ``fall_rate``, ...) with ``frames``,
-            ``wall_time_s``, ``iterations``, ``resumes`` (and ``init_from``).
+            ``wall_time_s``, ``iterations``, ``resumes`` (settings changed by a resume),
+            ``max_episode_steps`` (of every evaluation), ``resumed_at`` (each resume's iteration,
+            frames and whether it continued the episodes in flight exactly) and ``init_from``.
         history: one row per iteration (training, evaluation, timing, morph metrics).
         config: the settings it ran with.
         policy_path: the policy file, when the run had a folder.
@@ -91,7 +94,9 @@ def run_training(
     weights to start from; ``sampler`` and ``adversary``: the body sampler and the in-training adversary
     (default: :func:`make_sampler` and :func:`~torchrl_abs.training.adversary.make_adversary` of ``cfg``;
     ``None``: none). On SIGINT/SIGTERM the finished iterations are checkpointed and
-    ``KeyboardInterrupt`` raised. The torch thread count is restored when it returns.
+    ``KeyboardInterrupt`` raised; a checkpoint of the batched env holds its episodes in flight
+    (:mod:`~torchrl_abs.training.resume`), so that a run resumed from it is the uninterrupted run
+    bit for bit. The torch thread count is restored when it returns.
     """
     threads_before = torch.get_num_threads()
     try:
@@ -169,17 +174,19 @@ def _run(cfg, state, changes, init, sampler, adversary, checkpoint_fn, logger, p
     optim = torch.optim.Adam(loss_module.parameters(), lr=cfg.ppo.lr, eps=1e-5)
     scaler = ReturnScaler(cfg.env_rows, cfg.ppo.gamma)
 
-    iteration, frames, wall, history = 0, 0, 0.0, []
+    iteration, frames, wall, history, resumed = 0, 0, 0.0, [], []
     if state is not None:
         actor.load_state_dict(state["actor"])
         critic.load_state_dict(state["critic"])
         optim.load_state_dict(state["optim"])
         scaler.load_state_dict(state["scaler"])
         iteration, frames, wall, history = state["iteration"], state["frames"], state["wall"], list(state["history"])
-        torch.set_rng_state(state["torch_rng"])
-        if sampler is not None:  # the same stream of bodies and the same archive
-            sampler.load_state_dict(state["morph"])
-        base_env.set_seed(cfg.seed + iteration)
+        resumed = list(state.get("resumed", []))
+        if state.get("rollout") is None:  # TorchRL's envs (or an older checkpoint): new episodes
+            torch.set_rng_state(state["torch_rng"])
+            if sampler is not None:  # the same stream of bodies and the same archive
+                sampler.load_state_dict(state["morph"])
+            base_env.set_seed(cfg.seed + iteration)
         bound = cfg.log_std_bound(iteration)
         if bound is not None:  # a lowered cap holds from the resumed iteration on (also for a finished run)
             with torch.no_grad():
@@ -199,7 +206,7 @@ def _run(cfg, state, changes, init, sampler, adversary, checkpoint_fn, logger, p
     else:
         init_info = None
 
-    def checkpoint() -> None:
+    def checkpoint(rollout: dict | None) -> None:
         payload = {
             "config": cfg.to_dict(),
             "actor": actor.state_dict(),
@@ -214,6 +221,8 @@ def _run(cfg, state, changes, init, sampler, adversary, checkpoint_fn, logger, p
             "torch_rng": torch.get_rng_state(),
             "morph": None if sampler is None else sampler.state_dict(),
             "init_from": init_info,
+            "rollout": rollout,  # the episodes in flight: a resumed run continues them
+            "resumed": resumed,
         }
         if checkpoint_fn is not None:
             checkpoint_fn(payload)
@@ -227,6 +236,14 @@ def _run(cfg, state, changes, init, sampler, adversary, checkpoint_fn, logger, p
         batch_size=cfg.ppo.minibatch_size,
     )
     updates_per_epoch = cfg.frames_per_batch // cfg.ppo.minibatch_size
+    exact = False  # whether the episodes in flight at the checkpoint continue bit for bit
+    if state is not None and state.get("rollout") is not None:  # the batched env: after the collector's reset
+        exact = load_rollout_state(env, collector, buffer, state["rollout"])
+        torch.set_rng_state(state["torch_rng"])
+        if sampler is not None:  # the same stream of bodies and the same archive
+            sampler.load_state_dict(state["morph"])
+    if state is not None and iteration < cfg.iterations:  # where this run was resumed, and how
+        resumed.append({"iteration": iteration, "frames": frames, "exact": exact})
 
     bar = tqdm(total=cfg.iterations, initial=iteration, desc=f"ppo {cfg.robot}", unit="it", disable=not progress)
     t_start = time.perf_counter() - wall
@@ -314,10 +331,9 @@ def _run(cfg, state, changes, init, sampler, adversary, checkpoint_fn, logger, p
                 eval=f"{_latest(history, 'eval/return_mean'):.0f}",
                 fps=f"{data.numel() / (t_collect + t_update):.0f}",
             )
-            if iteration % cfg.checkpoint_every == 0:
-                checkpoint()
-            if stop.requested:  # Ctrl-C / SIGTERM: keep the finished iterations, then stop
-                checkpoint()
+            if iteration % cfg.checkpoint_every == 0 or stop.requested:  # Ctrl-C / SIGTERM: keep them, then stop
+                checkpoint(rollout_state(env, collector, buffer))
+            if stop.requested:
                 bar.close()
                 collector.shutdown()
                 raise KeyboardInterrupt
@@ -326,8 +342,9 @@ def _run(cfg, state, changes, init, sampler, adversary, checkpoint_fn, logger, p
             collector.update_policy_weights_()
             collect_t0 = time.perf_counter()
     bar.close()
+    rollout = rollout_state(env, collector, buffer)
     collector.shutdown()
-    checkpoint()
+    checkpoint(rollout)
 
     # ---- final evaluation (stochastic policy, full episodes) and the policy file
     actor.eval()
@@ -352,6 +369,9 @@ def _run(cfg, state, changes, init, sampler, adversary, checkpoint_fn, logger, p
     # settings changed by --resume (iteration: where the change took effect): with them the
     # config above reproduces the run
     results = {**final, "frames": frames, "wall_time_s": wall, "iterations": iteration, "resumes": changes}
+    # every evaluation of the run is of episodes of this length; the resumes from a checkpoint
+    # (exact: the episodes in flight continued bit for bit, see docs/training.md)
+    results.update(max_episode_steps=cfg.env.max_episode_steps, resumed_at=resumed)
     if init_info is not None:  # frames and wall time above are this run's own
         results["init_from"] = init_info
     return TrainResult(actor=actor, critic=critic, spec=spec, metrics=results, history=history, config=cfg)

@@ -61,8 +61,8 @@ def train(
             cfg, init=init, sampler=sampler, adversary=adversary, progress_fn=progress_fn, progress=progress
         )
     folder = RunFolder(out, RUN_KIND)
-    cfg = cfg.validate()
-    if not resume:
+    if not resume:  # a resumed run has the settings of its checkpoint (or config.json)
+        cfg = cfg.validate()
         init = load_init_state(cfg, out)  # before anything is written
         folder.check_new()  # writes nothing: the lock is not left in a folder of someone else's
     with folder.lock():  # before anything of the run is read or written
@@ -77,15 +77,18 @@ def train(
                 state = load_checkpoint(folder, "checkpoint.pt")
                 cfg = PPOConfig.from_dict(state["config"])
                 changes = list(state.get("changes", []))
+            before = {}
             for name, new in (overrides or {}).items():  # the settings a resumed run may change; each is recorded
                 if name not in RESUMABLE:
                     raise ValueError(f"resume may change only {list(RESUMABLE)}, not {name!r}")
-                old = cfg.get(name)
-                if new is not None and new != old:
-                    it = state["iteration"] if state is not None else 0
-                    changes.append({"iteration": it, "setting": name, "from": old, "to": new})
+                if new is not None and new != cfg.get(name):
+                    before[name] = cfg.get(name)
                     cfg.set(name, new)
             cfg.validate()
+            it = state["iteration"] if state is not None else 0
+            for name, old in before.items():  # as validated (total_frames in whole batches)
+                if cfg.get(name) != old:
+                    changes.append({"iteration": it, "setting": name, "from": old, "to": cfg.get(name)})
             write_json(os.path.join(out, "config.json"), cfg.to_dict())
             init = load_init_state(cfg, out) if state is None else None
 
@@ -110,6 +113,7 @@ def train(
             result.policy_path, result.actor, result.spec, robot=cfg.robot, config=cfg.to_dict(), results=result.metrics
         )
         write_json(os.path.join(out, "results.json"), result.metrics)
+        write_history(out, result.history, result.metrics)  # the curve with its final evaluation
         return result
 
 
@@ -182,7 +186,10 @@ def load_init_state(cfg: PPOConfig, out: str | None) -> dict | None:
     }
 
 
-def write_history(out: str, history: list[dict]) -> None:
+def write_history(out: str, history: list[dict], final: dict | None = None) -> None:
+    """``history.csv`` and ``curve.png``: the training episodes' returns, the periodic evaluations
+    and, given the run's results (``final``), its final evaluation, marked apart: the number the
+    command line prints and ``results.json`` holds (the periodic ones run fewer episodes)."""
     write_csv(os.path.join(out, "history.csv"), history, sorted({k for row in history for k in row}))
     plt = pyplot()
 
@@ -193,7 +200,19 @@ def write_history(out: str, history: list[dict]) -> None:
         ax.plot(*zip(*train, strict=True), label="training episodes (mean return)", alpha=0.7)
     if evals:
         f_, m_, s_ = (np.array(v) for v in zip(*evals, strict=True))
-        ax.errorbar(f_, m_, yerr=s_, fmt="o-", capsize=3, label="evaluation (stochastic policy)")
+        each = next((f" of {r['eval/episodes']} episodes" for r in reversed(history) if "eval/episodes" in r), "")
+        ax.errorbar(f_, m_, yerr=s_, fmt="o-", capsize=3, label=f"periodic evaluations{each} (stochastic policy)")
+    if final is not None:
+        ax.errorbar(
+            [final["frames"]],
+            [final["return_mean"]],
+            yerr=[final["return_std"]],
+            fmt="*",
+            markersize=14,
+            color="C3",
+            capsize=3,
+            label=f"final evaluation, {final['episodes']} episodes: {final['return_mean']:.0f} (results.json)",
+        )
     ax.set_xlabel("environment steps")
     ax.set_ylabel("episode return")
     ax.set_title(os.path.basename(os.path.abspath(out)))
