@@ -132,7 +132,7 @@ def test_archive_groups_repeated_evaluations():
 def test_run_folders_refuse_other_kinds_and_concurrent_use(policy_file, tmp_path):
     ppo = tmp_path / "ppo"
     RunFolder(ppo, "ppo").create({"robot": "walker2d"})
-    with pytest.raises(ValueError, match="holds a ppo run, not a attack run"):
+    with pytest.raises(ValueError, match="holds a ppo run, not an attack run"):
         run_attack(AttackConfig(policy=str(policy_file), **TINY), out=ppo)
     with pytest.raises(ValueError, match="is not a resumable attack run"):
         run_attack(AttackConfig(policy=str(policy_file), **TINY), out=ppo, resume=True)
@@ -290,7 +290,7 @@ def test_a_run_stopped_before_its_first_checkpoint_can_start_again(policy_file, 
     assert RunFolder(out, "attack").restartable()
     run_attack(cfg, out=out, resume=True)  # resume: from scratch, with the recorded config
     assert (out / "result.json").is_file() and not RunFolder(out, "attack").restartable()
-    with pytest.raises(ValueError, match="holds a attack run: continue it with resume"):
+    with pytest.raises(ValueError, match="holds an attack run: continue it with resume"):
         run_attack(cfg, out=out)  # a finished run is not overwritten
     again = tmp_path / "again"
     RunFolder(again, "attack").create({})

@@ -1,5 +1,10 @@
 """The package's modules import one way: no circle between them, the layers in order, and no import
-inside a function but the allowed optional extras (ruff's PLC0415 flags any other in CI)."""
+inside a function but the allowed optional extras (ruff's PLC0415 flags any other in CI).
+
+A module may defer one of the package's own modules with ``importlib.import_module("torchrl_abs...")``
+(a literal name): the command lines do, so that ``--help`` parses before TorchRL, torch or MuJoCo
+load. Such a lazy import goes down the layers like any other; it cannot close an import circle
+(it runs after every module involved is imported), so the circle check leaves it out."""
 
 from __future__ import annotations
 
@@ -64,8 +69,30 @@ def _resolve(name: str) -> str:
     return name
 
 
-def _imports(module: str) -> list[tuple[str, bool, int]]:
-    """``(imported module, at module level, line)`` for every import of the package in ``module``."""
+def _lazy_imports(tree: ast.AST) -> list[tuple[str, int]]:
+    """``(module, line)`` of every ``importlib.import_module("torchrl_abs...")`` with a literal name."""
+    out = []
+    for node in ast.walk(tree):
+        if (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Attribute)
+            and node.func.attr == "import_module"
+            and isinstance(node.func.value, ast.Name)
+            and node.func.value.id == "importlib"
+            and node.args
+            and isinstance(node.args[0], ast.Constant)
+            and isinstance(node.args[0].value, str)
+        ):
+            name = node.args[0].value
+            if name == PACKAGE or name.startswith(PACKAGE + "."):
+                out.append((name, node.lineno))
+    return out
+
+
+def _imports(module: str, *, lazy: bool = False) -> list[tuple[str, bool, int]]:
+    """``(imported module, at module level, line)`` for every import of the package in ``module``;
+    with ``lazy``, its ``importlib.import_module`` calls of the package's modules too (not at
+    module level)."""
     path = MODULES[module]
     tree = ast.parse(open(path).read())
     package = module if path.endswith("__init__.py") else module.rsplit(".", 1)[0]
@@ -88,6 +115,10 @@ def _imports(module: str) -> list[tuple[str, bool, int]]:
         for name in names:
             if name == PACKAGE or name.startswith(PACKAGE + "."):
                 out.append((_resolve(name), id(node) in top, node.lineno))
+    if lazy:
+        for name, line in _lazy_imports(tree):
+            assert name in MODULES, f"{path}:{line}: importlib.import_module({name!r}): no such module"
+            out.append((name, False, line))
     return out
 
 
@@ -140,7 +171,7 @@ def test_the_modules_import_each_other_without_a_circle():
 def test_every_import_goes_down_the_layers():
     wrong = []
     for module in sorted(MODULES):
-        for target, _, line in _imports(module):
+        for target, _, line in _imports(module, lazy=True):
             if _layer(target) > _layer(module):
                 wrong.append(
                     f"{MODULES[module]}:{line}: {module} (layer {_layer(module)}) imports {target} "
@@ -195,3 +226,8 @@ def test_the_checks_find_what_they_look_for(tmp_path):
     planted = tmp_path / "m.py"
     planted.write_text("def f():\n    import json\n    import ray  # noqa: PLC0415 (optional)\n")
     assert [m for _, m, _ in _function_level_imports(str(planted))] == ["json", "ray"]
+    lazy = "def f():\n    return importlib.import_module('torchrl_abs.attack.run'), importlib.import_module(x)\n"
+    assert _lazy_imports(ast.parse(lazy)) == [("torchrl_abs.attack.run", 2)]
+    # the command lines' lazy imports are seen, and checked against the layers
+    seen = {(m, top) for m, top, _ in _imports("torchrl_abs.cli.attack", lazy=True)}
+    assert ("torchrl_abs.attack.run", False) in seen

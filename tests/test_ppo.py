@@ -287,7 +287,7 @@ def test_training_refuses_a_folder_that_is_not_its_own(tmp_path, capsys):
     (attack / "config.json").write_text("{}")
     (attack / "state.pt").write_bytes(b"x")
     assert _recipe().main([*TINY, "--out", str(attack)]) == 2
-    assert "holds a attack run, not a ppo run" in capsys.readouterr().err
+    assert "holds an attack run, not a ppo run" in capsys.readouterr().err
     assert sorted(os.listdir(attack)) == ["config.json", "state.pt"]
 
 

@@ -1,7 +1,8 @@
 """torchrl-abs: adversarial body-shape search for legged robots, on TorchRL.
 
-The body-shape model imports eagerly (it needs only MuJoCo); the TorchRL parts (envs,
-policies, evaluation, optimisers) load on first use, so ``import torchrl_abs`` stays light.
+Every name loads on first use (the body-shape model and the robots MuJoCo, the envs, policies,
+evaluation and optimisers TorchRL), so ``import torchrl_abs`` and every command's ``--help``
+stay light.
 """
 
 from __future__ import annotations
@@ -16,11 +17,17 @@ import sys
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY") and "mujoco" not in sys.modules:
     os.environ["MUJOCO_GL"] = "egl"
 
-from torchrl_abs.morphology import ATTACKS, BodyShapeSpace, Part, body_model
-from torchrl_abs.robots import Robot, get_robot, register_robot, robot_names
 from torchrl_abs.version import __version__
 
 _LAZY = {
+    "ATTACKS": "torchrl_abs.morphology",
+    "BodyShapeSpace": "torchrl_abs.morphology",
+    "Part": "torchrl_abs.morphology",
+    "body_model": "torchrl_abs.morphology",
+    "Robot": "torchrl_abs.robots",
+    "get_robot": "torchrl_abs.robots",
+    "register_robot": "torchrl_abs.robots",
+    "robot_names": "torchrl_abs.robots",
     "load_policy": "torchrl_abs.policies",
     "save_policy": "torchrl_abs.policies",
     "MultiBodyEnv": "torchrl_abs.envs",
@@ -61,4 +68,14 @@ __all__ = [
 def __getattr__(name: str):
     if name in _LAZY:
         return getattr(importlib.import_module(_LAZY[name]), name)
+    if not name.startswith("_"):  # a subpackage not imported yet: torchrl_abs.robots, ...
+        try:
+            return importlib.import_module(f"{__name__}.{name}")
+        except ModuleNotFoundError as e:
+            if e.name != f"{__name__}.{name}":
+                raise
     raise AttributeError(f"module 'torchrl_abs' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -10,6 +10,11 @@ Where episodes run (``env``), for the attack, evaluation and training alike:
 - ``"parallel"``: the same workers in subprocesses (a TorchRL ``ParallelEnv``).
 """
 
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
 #: what a body-shape attack changes: part lengths, part thicknesses, or both at once
 ATTACKS = ("length", "thickness", "both")
 #: the help of every ``--attack``: the names :func:`torchrl_abs.morphology.physics.parse_attack` takes
@@ -45,6 +50,26 @@ MISSING_MESHES = ("error", "drop")
 NOISE_KINDS = ("episode", "own", "none")
 #: prefixes of policy names that are not the project's own files
 POLICY_PREFIXES = ("torchscript", "sb3")
+#: the families of physical parameters an attack can change (:mod:`torchrl_abs.morphology.physics`)
+PHYSICS_FAMILIES = ("mass", "com", "friction", "damping", "armature", "frictionloss", "actuator")
+#: the task-level family: each action applied k control steps late (not a model field)
+LATENCY = "latency"
+
+
+def not_one_of(what: str, name: object, known: Iterable[str], *, also: dict[str, Iterable[str]] | None = None) -> str:
+    """The message for a ``name`` that is none of the ``known`` ones: ``"robot must be one of
+    [...], got 'walkr2d' (did you mean 'walker2d'?)"``. ``also``: more names a user may give, by
+    how they are had (e.g. the robots read from their upstream repository); the closest of all
+    names is suggested when one is close."""
+    known = list(known)
+    text = f"{what} must be one of {known}"
+    for how, names in (also or {}).items():
+        text += f" or {list(names)} ({how})"
+    text += f", got {name!r}"
+    everything = [*known, *(n for names in (also or {}).values() for n in names)]
+    close = difflib.get_close_matches(name, everything, n=1) if isinstance(name, str) else []
+    return text + (f" (did you mean {close[0]!r}?)" if close else "")
+
 
 __all__ = [
     "ATTACKS",
@@ -52,12 +77,15 @@ __all__ = [
     "BOUNDS",
     "ENVS",
     "INITS",
+    "LATENCY",
     "MISSING_MESHES",
     "MORPHS",
     "MORPH_OPTIMIZERS",
     "NOISE_KINDS",
     "OPTIMIZERS",
+    "PHYSICS_FAMILIES",
     "POLICY_PREFIXES",
     "STRATEGIES",
     "TARGETS",
+    "not_one_of",
 ]

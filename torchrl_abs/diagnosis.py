@@ -63,6 +63,7 @@ def run_diagnosis(
 ) -> dict:
     """Run (or reuse, or resume) the diagnosis of ``base.policy`` in ``out``; returns what
     ``diagnosis.json`` holds. ``base`` carries every setting but ``attack`` and ``eps``."""
+    RunFolder(out, DIAGNOSIS_KIND).check_path()  # a file, or under one: said first, before any attack is checked
     families = list(families)
     if not families:
         raise ValueError("families: name at least one")

@@ -20,7 +20,7 @@ from typing import Any
 
 from torchrl_abs.version import __version__
 
-__all__ = ["RunFolder", "atomic_write", "provenance", "write_json"]
+__all__ = ["RunFolder", "atomic_write", "check_output_file", "check_output_folder", "provenance", "write_json"]
 
 RUN_FILE = "run.json"
 LOCK_FILE = ".lock"
@@ -56,6 +56,28 @@ def check_output_file(path: str | os.PathLike, flag: str) -> str:
     path = os.path.abspath(os.fspath(path))
     if os.path.isdir(path):
         raise ValueError(f"{flag}: {path} is a folder; give a file name")
+    _check_writable_above(path, flag)
+    return path
+
+
+def check_output_folder(path: str | os.PathLike, flag: str = "out") -> str:
+    """``path`` (absolute) if a run folder can be made or used there, else ValueError naming
+    ``flag``, the path and why: it is a file, it lies under a file, or this process may not write
+    into it (or into the first existing folder above it). Writes nothing: every command calls it
+    (through :meth:`RunFolder.check_path`) before its long work."""
+    full = os.path.abspath(os.fspath(path))
+    if os.path.exists(full) and not os.path.isdir(full):
+        raise ValueError(f"{flag} {os.fspath(path)} is a file, not a folder: give a folder")
+    if os.path.isdir(full):
+        if not os.access(full, os.W_OK | os.X_OK):
+            raise ValueError(f"{flag}: cannot write into {full} (permission denied)")
+    else:
+        _check_writable_above(full, flag)
+    return full
+
+
+def _check_writable_above(path: str, flag: str) -> None:
+    """The first existing folder above the absolute ``path`` is a folder this process may write."""
     parent = os.path.dirname(path)
     while not os.path.exists(parent):
         parent = os.path.dirname(parent)
@@ -63,7 +85,6 @@ def check_output_file(path: str | os.PathLike, flag: str) -> str:
         raise ValueError(f"{flag}: {path} lies under {parent}, which is a file")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise ValueError(f"{flag}: cannot write into {parent} (permission denied)")
-    return path
 
 
 def _umask() -> int:
@@ -155,21 +176,28 @@ class RunFolder:
         return set(os.listdir(self.root)) <= {RUN_FILE, "config.json", LOCK_FILE, "logs", "history.csv", "curve.png"}
 
     def is_empty(self) -> bool:
-        """No folder, or nothing in it but a lock (a run that is being created)."""
+        """No folder, or nothing in it but a lock (a run that is being created); ValueError naming
+        the path for one that cannot be a folder (a file, or under one)."""
+        if os.path.exists(self.root) and not os.path.isdir(self.root):
+            self.check_path()
         return not os.path.exists(self.root) or not [f for f in os.listdir(self.root) if f != LOCK_FILE]
+
+    def check_path(self) -> None:
+        """Raise (ValueError naming the path and why) unless a run folder can be made or used at
+        :attr:`root` (:func:`check_output_folder`). Writes nothing: the commands call it first."""
+        check_output_folder(self.root, "out")
 
     def check_new(self) -> None:
         """Raise (ValueError naming the folder) unless a new run may start here: the folder is
         missing, empty, or holds a run of this kind that computed nothing yet. Writes nothing:
         call it before :meth:`lock`, which must not leave a lock in someone else's folder."""
-        if os.path.exists(self.root) and not os.path.isdir(self.root):
-            raise ValueError(f"out {self.root} is a file, not a folder")
+        self.check_path()
         if not self.is_empty() and not self.restartable():
             kind = self.recorded_kind()
             if kind == self.kind:
-                hint = f"it holds a {kind} run: continue it with resume (--resume {self.root}) or choose another out"
+                hint = f"it holds {_a(kind)} run: continue it with resume (--resume {self.root}) or choose another out"
             elif kind is not None:
-                hint = f"it holds a {kind} run, not a {self.kind} run: choose another out"
+                hint = f"it holds {_a(kind)} run, not {_a(self.kind)} run: choose another out"
             else:
                 hint = "it is not a run folder: choose another out"
             raise ValueError(f"out folder {self.root} exists and is not empty ({hint})")
@@ -189,11 +217,13 @@ class RunFolder:
 
     def read_config(self) -> dict:
         """``config.json`` of an existing run of this kind (ValueError naming the folder or file)."""
+        if os.path.exists(self.root) and not os.path.isdir(self.root):
+            raise ValueError(f"{self.root} is not a resumable {self.kind} run (it is a file, not a folder)")
         if not os.path.isdir(self.root):
             raise ValueError(f"{self.root} is not a resumable {self.kind} run (no such folder)")
         kind = self.recorded_kind()
         if kind != self.kind:
-            what = f"a {kind} run" if kind else "not a run folder"
+            what = f"{_a(kind)} run" if kind else "not a run folder"
             raise ValueError(f"{self.root} is not a resumable {self.kind} run (it is {what})")
         path = self.path("config.json")
         try:
@@ -241,3 +271,8 @@ class RunFolder:
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(path)  # while still holding it: a newcomer locks a new file
             f.close()
+
+
+def _a(kind: str) -> str:
+    """``kind`` with its article: "an attack", "a sweep"."""
+    return f"{'an' if kind[:1].lower() in 'aeiou' else 'a'} {kind}"

@@ -14,19 +14,26 @@ reported body on held-out seeds, evaluates it (Eq. 9) and writes the run folder;
 :func:`final_evaluation` is the Eq. 9 evaluation on its own.
 """
 
-from torchrl_abs.attack.checks import Checked, preflight
-from torchrl_abs.attack.config import BUDGET_PRESETS, AttackConfig
-from torchrl_abs.attack.run import (
-    RUN_KIND,
-    AttackResult,
-    episode_seeds,
-    final_evaluation,
-    load_config,
-    make_evaluator,
-    reduction,
-    run_attack,
-)
-from torchrl_abs.attack.selection import Archive, select_heldout
+import importlib
+
+#: where each name lives, imported on first use: the config alone (``torchrl_abs.attack.config``,
+#: what the command line is built from) loads without the search, TorchRL or MuJoCo
+_LAZY = {
+    "Checked": "checks",
+    "preflight": "checks",
+    "BUDGET_PRESETS": "config",
+    "AttackConfig": "config",
+    "RUN_KIND": "run",
+    "AttackResult": "run",
+    "episode_seeds": "run",
+    "final_evaluation": "run",
+    "load_config": "run",
+    "make_evaluator": "run",
+    "reduction": "run",
+    "run_attack": "run",
+    "Archive": "selection",
+    "select_heldout": "selection",
+}
 
 __all__ = [
     "BUDGET_PRESETS",
@@ -44,3 +51,13 @@ __all__ = [
     "run_attack",
     "select_heldout",
 ]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        return getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

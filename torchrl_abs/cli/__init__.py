@@ -1,18 +1,35 @@
-"""Command lines of the recipes (``recipes/*.py`` are thin wrappers around these)."""
+"""Command lines of the recipes (``recipes/*.py`` are thin wrappers around these).
+
+Each command parses its arguments before anything heavy loads: its module imports the standard
+library, the choice lists and the settings dataclasses only, and the work (TorchRL, torch,
+MuJoCo) is imported with :func:`importlib.import_module` once the arguments are parsed, so that
+``--help`` and a wrong argument answer in about a second. ``tests/test_layers.py`` holds those
+lazy imports to the layers too, and ``tests/test_cli_messages.py`` checks that ``--help``
+imports none of the heavy libraries.
+"""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib
 import logging
 import os
 import sys
 from collections.abc import Callable, Iterable
 
-from torchrl_abs.envs.worlds import route_mujoco_warnings
-from torchrl_abs.mjcf import MISSING_MESHES
+from torchrl_abs.choices import MISSING_MESHES
 
-__all__ = ["add_config_flags", "add_robot_arguments", "guarded", "parse", "resume_hint", "return_format"]
+__all__ = [
+    "add_config_flags",
+    "add_robot_arguments",
+    "failure_text",
+    "guarded",
+    "parse",
+    "quiet_library_logs",
+    "resume_hint",
+    "return_format",
+]
 
 
 def return_format(reference: float) -> Callable[[float], str]:
@@ -112,6 +129,19 @@ def show_progress_messages() -> None:
         logger.setLevel(logging.INFO)
 
 
+def quiet_library_logs() -> None:
+    """TorchRL's own console lines on the commands' normal path: its INFO notes (``Initialized
+    LazyTensorStorage ...``) off unless ``RL_LOGGING_LEVEL`` asks for them, and no ANSI colour
+    codes where its stream is not a terminal (a log file, a pipe, CI)."""
+    logger = logging.getLogger("torchrl")
+    if "RL_LOGGING_LEVEL" not in os.environ:
+        logger.setLevel(logging.WARNING)
+    for handler in logger.handlers:
+        stream = getattr(handler, "stream", None)
+        if isinstance(handler, logging.StreamHandler) and not (hasattr(stream, "isatty") and stream.isatty()):
+            handler.setFormatter(logging.Formatter("%(asctime)s [%(name)s][%(levelname)s] %(message)s"))
+
+
 def resume_hint(out: str | None, command: str) -> str:
     """What to do after Ctrl-C of a run in ``out``: resume it from its checkpoint, or start again."""
     if out is None:
@@ -121,13 +151,29 @@ def resume_hint(out: str | None, command: str) -> str:
     return f"{what} with  python -m torchrl_abs {command} --out {os.path.abspath(out)} --resume"
 
 
+def failure_text(e: BaseException) -> str:
+    """A failure of the disk, a worker or the cluster in words, without the exception's class:
+    what went wrong and, for a file, which path (``OSError.filename``)."""
+    if isinstance(e, OSError) and e.filename is not None:
+        what = e.strerror or str(e)
+        path = f"{e.filename} -> {e.filename2}" if e.filename2 is not None else str(e.filename)
+        return f"{what[:1].lower()}{what[1:]}: {path}"
+    if isinstance(e, OSError) and e.strerror:
+        return e.strerror
+    text = str(e).strip()
+    return text if text else f"{type(e).__name__} (no message)"
+
+
 def guarded(work: Callable[[], int], *, interrupted: Callable[[], str] | str = "") -> int:
     """Run a command's work and map its failures to exit codes, said in one line on stderr:
     2 for a bad setting (``ValueError``), 1 for the disk, a worker or the cluster (``OSError``,
-    ``RuntimeError``; the run folder is kept), 130 for Ctrl-C (``interrupted``: what to do next,
-    e.g. the resume command)."""
+    ``RuntimeError``; the run folder is kept; :func:`failure_text`), 130 for Ctrl-C
+    (``interrupted``: what to do next, e.g. the resume command)."""
 
-    route_mujoco_warnings()  # not into a MUJOCO_LOG.TXT in the working directory
+    # MuJoCo's warnings not into a MUJOCO_LOG.TXT in the working directory (the env module is
+    # imported here, after the arguments are parsed: it loads MuJoCo and TorchRL)
+    importlib.import_module("torchrl_abs.envs.worlds").route_mujoco_warnings()
+    quiet_library_logs()
     show_progress_messages()
     try:
         return work()
@@ -135,7 +181,7 @@ def guarded(work: Callable[[], int], *, interrupted: Callable[[], str] | str = "
         print(f"error: {e}", file=sys.stderr)
         return 2
     except (OSError, RuntimeError) as e:
-        print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
+        print(f"error: {failure_text(e)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         hint = interrupted() if callable(interrupted) else interrupted

@@ -1,5 +1,5 @@
 """Command line of adaptation (``recipes/adapt_train.py``): a policy blind to its body, from a
-teacher that observes it, one flag per :class:`~torchrl_abs.training.adaptive.AdaptConfig` setting.
+teacher that observes it, one flag per :class:`~torchrl_abs.training.config.AdaptConfig` setting.
 
     python recipes/adapt_train.py --teacher walker2d-robust --out runs/walker2d-adaptive
     python recipes/adapt_train.py --out runs/walker2d-adaptive --resume     # continue a killed run
@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib
 import os
 
 from torchrl_abs.cli import add_config_flags, guarded, parse, resume_hint
-from torchrl_abs.training.adaptive import AdaptConfig, train_adaptive
+from torchrl_abs.training.config import AdaptConfig
 
 __all__ = ["config_from_args", "main", "make_parser"]
 
@@ -89,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
         name = os.path.basename(cfg.teacher).removesuffix(".pt")
         out = where["out"] = args.out or os.path.join("runs", f"adapt-{name}-{cfg.seed}")
         more = args.iterations if args.resume else None
-        r = train_adaptive(cfg, out, resume=args.resume, iterations=more, progress=True)
+        adaptive = importlib.import_module("torchrl_abs.training.adaptive")  # torch, TorchRL, MuJoCo
+        r = adaptive.train_adaptive(cfg, out, resume=args.resume, iterations=more, progress=True)
         m = r.metrics
         worst = (
             f", worst vertex {m['vertex_worst_return']:.0f} ({m['vertex_worst_share']:.0%} of the nominal body)"
@@ -97,7 +99,8 @@ def main(argv: list[str] | None = None) -> int:
             else ""
         )
         print(
-            f"{r.policy.robot}: return {m['return_mean']:.0f} ± {m['return_std']:.0f} over {m['episodes']} episodes, "
+            f"{r.policy.robot}: return {m['return_mean']:.0f} ± {m['return_std']:.0f} over {m['episodes']} episodes "
+            f"of at most {m['max_episode_steps']} steps, "
             f"fall rate {m['fall_rate']:.0%}{worst}, {m['wall_time_s'] / 60:.1f} min -> {r.policy_path}"
         )
         return 0

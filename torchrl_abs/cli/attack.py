@@ -16,17 +16,16 @@ result.json, table.md, adversarial_body.xml, fitness.png, body.png, filmstrip.pn
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import sys
 from dataclasses import MISSING, fields
 
 from torchrl_abs.attack.config import BUDGET_PRESETS, AttackConfig
-from torchrl_abs.attack.run import load_config, run_attack
-from torchrl_abs.choices import BACKENDS, BOUNDS, ENVS, INITS, OPTIMIZERS, STRATEGIES, TARGETS
+from torchrl_abs.choices import BACKENDS, BOUNDS, ENVS, INITS, MISSING_MESHES, OPTIMIZERS, STRATEGIES, TARGETS
 from torchrl_abs.cli import add_config_flags, guarded, parse, return_format
 from torchrl_abs.io import read_attack_result
-from torchrl_abs.mjcf import MISSING_MESHES
 
 __all__ = ["config_from_args", "main", "make_parser", "passthrough_config"]
 
@@ -180,6 +179,7 @@ def main(argv: list[str] | None = None) -> int:
     where = {"out": getattr(args, "resume", None) or getattr(args, "out", None)}
 
     def work() -> int:
+        run = importlib.import_module("torchrl_abs.attack.run")  # the search: TorchRL, MuJoCo
         if getattr(args, "resume", None):
             if given:
                 flags = ", ".join("--" + k.replace("_", "-") for k in given)
@@ -187,14 +187,14 @@ def main(argv: list[str] | None = None) -> int:
                     f"--resume continues the run with its recorded settings and takes no other option (got {flags}); "
                     "start a new run with another --out to change them"
                 )
-            cfg, resume = load_config(args.resume), True
+            cfg, resume = run.load_config(args.resume), True
             if os.path.isfile(os.path.join(args.resume, "result.json")):
                 print(f"{args.resume} is finished: nothing to resume, nothing changed", file=sys.stderr)
         else:
             cfg, resume = config_from_args(args), False  # run_attack checks it (preflight) before writing
             where["out"] = getattr(args, "out", None) or default_out(cfg)
         out = where["out"]
-        result = run_attack(cfg, out, resume=resume, progress=True)
+        result = run.run_attack(cfg, out, resume=resume, progress=True)
         title = f"{result.robot} {result.attack} attack, eps = {result.eps} ({result.optimizer})"
         num = return_format(result.clean_reward["mean"])
         print(

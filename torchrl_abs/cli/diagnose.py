@@ -8,12 +8,12 @@ over the families and strengths given; every other option passes to each attack.
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 
+from torchrl_abs.choices import LATENCY, PHYSICS_FAMILIES
 from torchrl_abs.cli import guarded, parse
 from torchrl_abs.cli.attack import passthrough_config
-from torchrl_abs.diagnosis import run_diagnosis
-from torchrl_abs.morphology.physics import LATENCY, PHYSICS_FAMILIES
 
 __all__ = ["main", "make_parser"]
 
@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     def work() -> int:
         base = passthrough_config(passthrough, args.robot, "the diagnosis").replace(render=False)
         out = args.out or os.path.join("runs", f"diagnose-{args.robot}")
-        report = run_diagnosis(
+        report = importlib.import_module("torchrl_abs.diagnosis").run_diagnosis(
             base,
             out,
             families=args.families,

@@ -1,6 +1,7 @@
 """``torchrl-abs`` (or ``python -m torchrl_abs``): every recipe from anywhere, and what is available.
 
     torchrl-abs robots                 # the registered robots and the parts each attack changes
+    torchrl-abs robots --robot NAME    # one robot: its control step, what ends an episode, its parts
     torchrl-abs policies               # the shipped policies: robot, observation, what they are
     torchrl-abs attack --help          # recipes/de_attack.py
     torchrl-abs evaluate --policy walker2d --episodes 100
@@ -16,55 +17,97 @@ after Ctrl-C are of this form, with the run folder's full path.
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import sys
 
-from torchrl_abs.cli import guarded
-from torchrl_abs.morphology import BodyShapeSpace
-from torchrl_abs.policies import load_policy, shipped_policies
-from torchrl_abs.robots import PROVIDED_ROBOTS, get_robot, load_robot_modules, simulated_robots
+from torchrl_abs.cli import add_robot_arguments, guarded, parse
 
+#: each command's module (imported when it is run: none of them imports a heavy library before
+#: its arguments are parsed) and what it does
 COMMANDS = {
     "attack": ("torchrl_abs.cli.attack", "the body-shape attack (recipes/de_attack.py)"),
-    "evaluate": ("torchrl_abs.cli.evaluate", "a policy's return and fall rate (recipes/evaluate.py)"),
+    "evaluate": ("torchrl_abs.cli.evaluate_command", "a policy's return and fall rate (recipes/evaluate.py)"),
     "train": ("torchrl_abs.cli.train", "PPO training (recipes/ppo_train.py)"),
     "adapt": (
         "torchrl_abs.cli.adapt",
         "a policy blind to its body, from a teacher that sees it (recipes/adapt_train.py)",
     ),
-    "robustness": ("torchrl_abs.cli.robustness", "policies compared, robustness cards (recipes/robustness.py)"),
+    "robustness": (
+        "torchrl_abs.cli.robustness_command",
+        "policies compared, robustness cards (recipes/robustness.py)",
+    ),
     "sweep": ("torchrl_abs.cli.sweep", "the eps sweep (recipes/sweep.py)"),
     "diagnose": ("torchrl_abs.cli.diagnose", "which physical mismatch fells a policy first (recipes/diagnose.py)"),
 }
 
 
+def _robots():
+    """:mod:`torchrl_abs.robots` (MuJoCo), imported by the listings, not by the other commands."""
+    return importlib.import_module("torchrl_abs.robots")
+
+
+def _morphology():
+    """:mod:`torchrl_abs.morphology` (MuJoCo), imported by the listings."""
+    return importlib.import_module("torchrl_abs.morphology")
+
+
+def _policies():
+    """:mod:`torchrl_abs.policies` (torch), imported by the listing of the shipped policies."""
+    return importlib.import_module("torchrl_abs.policies")
+
+
 def list_robots(register=()) -> str:
     """Every registered robot with a task: its Gymnasium id and the parts of each attack."""
 
-    load_robot_modules(tuple(register))
+    robots = _robots()
+    robots.load_robot_modules(tuple(register))
     lines = []
-    for name in simulated_robots():
-        robot = get_robot(name)
+    for name in robots.simulated_robots():
+        robot = robots.get_robot(name)
         lines.append(f"{name}" + (f" (Gymnasium: {robot.gym_id})" if robot.gym_id else ""))
         for attack in ("length", "thickness"):
             try:
-                parts = BodyShapeSpace(name, attack, 0.05).names
+                parts = _morphology().BodyShapeSpace(name, attack, 0.05).names
             except ValueError as e:
                 lines.append(f"  {attack}: not available ({e})")
                 continue
             lines.append(f"  {attack} ({len(parts)} parts): {', '.join(parts)}")
-    for name, (_, env, get) in sorted(PROVIDED_ROBOTS.items()):
-        if name not in simulated_robots():
+    for name, (_, env, get) in sorted(robots.PROVIDED_ROBOTS.items()):
+        if name not in robots.simulated_robots():
             lines.append(f"{name} (read from a clone of its upstream repository: --asset-root DIR or ${env}; {get})")
     return "\n".join(lines)
+
+
+def robots_command(argv: list[str]) -> int:
+    """``torchrl-abs robots [--robot NAME] [--register MODULE ...] [--asset-root DIR]``."""
+    p = argparse.ArgumentParser(prog="torchrl-abs robots", description="The registered robots and their parts.")
+    p.add_argument("--robot", default=None, help="one robot in detail: its file, control step, episode end, parts")
+    add_robot_arguments(p)
+    args = parse(p, argv)
+    if isinstance(args, int):
+        return args
+
+    def work() -> int:
+        robots = _robots()
+        robots.load_robot_modules(tuple(args.register))
+        if args.robot is None:
+            print(list_robots())
+            return 0
+        robots.provide_robot(args.robot, args.asset_root, missing_meshes=args.missing_meshes)
+        print(importlib.import_module("torchrl_abs.morphology.models").describe_robot(args.robot))
+        return 0
+
+    return guarded(work)
 
 
 def list_policies() -> str:
     """Every shipped policy: its robot and, for a policy that observes its body, the space."""
 
+    policies = _policies()
     lines = []
-    for name in sorted(shipped_policies()):
-        policy = load_policy(name)
+    for name in sorted(policies.shipped_policies()):
+        policy = policies.load_policy(name)
         body = policy.policy_spec.body_observation
         seen = f", observes its body's {body[0]} deltas (eps {body[1]:g})" if body else ""
         if hasattr(policy, "teacher_spec"):
@@ -84,8 +127,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     command, rest = argv[0], argv[1:]
     if command == "robots":
-        register = rest[rest.index("--register") + 1 :] if "--register" in rest else []
-        return guarded(lambda: print(list_robots(register)) or 0)
+        return robots_command(rest)
     if command == "policies":
         return guarded(lambda: print(list_policies()) or 0)
     if command not in COMMANDS:

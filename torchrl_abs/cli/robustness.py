@@ -1,46 +1,12 @@
-"""Do robust policies survive the body-shape attack? Policies compared under attack, side by side.
-
-    python recipes/robustness.py --policy vanilla=walker2d \\
-        --policy uniform=training/ppo-walker2d-uniform-0/policy.pt \\
-        --policy adversarial=training/ppo-walker2d-adversarial-0/policy.pt --out results/robust-walker2d
-
-For every policy (the first one is the reference, e.g. the vanilla policy), at each ``--eps``:
-
-  clean       full episodes on the nominal body (``--clean-episodes``, 500: the fall rate's interval)
-  random      the attack's Eq. 9 evaluation of random bodies in the eps box
-  attacked    a fresh attack on this policy (``--pop-size 14 --generations 15 --episodes 20
-              --repeats 20``, held-out selection): the attacked return and its fall rate
-  reference   the reference policy's adversarial body (from its attack above) applied to this
-              policy (``--body-episodes``): does it survive the body that felled the reference?
-  vertex      every vertex of the eps box (each part at +-eps; the corners where attacks find
-              their bodies), ``--vertex-episodes`` each on common seeds; the ``--vertex-top``
-              worst again on ``--episodes`` (M) other episodes, and the worst of those
-              evaluated on ``--body-episodes`` more (held out from the choice, as the attack's
-              selection); skipped above 4096 vertices (12 parts)
-  worst       the lowest of attacked, reference and vertex, as a share of clean: the strongest
-              body measured against this policy (a small search on a robust policy can miss a
-              body that the reference's attack or the enumeration found)
-  certificate ``--certify-bodies`` (299) bodies uniform in the box, ``--certify-episodes`` each on
-              held-out seeds: the return over the box and, with 95% confidence, the share of the
-              box that keeps half of the clean return (exact Clopper-Pearson bound)
-  transfer    the strongest body in the plain Gymnasium env (robots with a Gymnasium id, policies
-              that do not observe their body), ``--transfer-episodes`` on it and on the nominal body
-
-Each policy gets a robustness card per eps, ``<out>/<name>/card-<attack>-eps<eps>.md`` with its
-JSON and chart: the measures above, the strongest body's per-part table and its picture.
-``--quick`` sets a small budget for every measure (a Walker2d card in under two minutes on 2
-cores, measured 1 min 53 s); flags given explicitly override it.
-
-Each attack is a run folder under ``--out/<name>/<attack>-eps<eps>`` and is resumed, not rerun,
-when the script runs again with the same settings; each evaluation is a JSON file next to it.
-The script writes ``table.md``, ``protocol.json`` and ``protocol.png`` (a bar chart) in ``--out``;
-rows of an earlier run in the folder with the same settings stay in them (a policy added at one
-eps does not drop the others from the table).
+"""The protocol of ``recipes/robustness.py``: policies compared under body-shape attack, their
+robustness cards, ``table.md``, ``protocol.json`` and ``protocol.png`` (:func:`run_protocol`).
+What it measures, and its budgets, are in the help of its command line,
+:mod:`torchrl_abs.cli.robustness_command` (light: it imports this module once the arguments are
+parsed); :func:`main` and :func:`make_parser` are re-exported here.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import time
@@ -53,17 +19,32 @@ from torchrl_abs.attack import AttackConfig, preflight
 from torchrl_abs.attack.run import check_finished_runs, run_or_reuse
 from torchrl_abs.card import body_picture, write_card
 from torchrl_abs.certificate import certify
-from torchrl_abs.choices import ATTACK_HELP
-from torchrl_abs.cli import add_robot_arguments, evaluate, guarded, parse, return_format
+from torchrl_abs.cli import evaluate, return_format
+from torchrl_abs.cli.robustness_command import FULL, QUICK, fill_budget, main, make_parser
 from torchrl_abs.evaluation import confidence_interval, evaluate_policy, make_evaluator, proportion_interval
 from torchrl_abs.io import RunFolder, atomic_write, write_json
 from torchrl_abs.morphology import BodyShapeSpace
 from torchrl_abs.morphology.physics import perturbation_space
 from torchrl_abs.policies import load_policy
 from torchrl_abs.report import pyplot, save_figure, write_table
-from torchrl_abs.robots import get_robot, load_robot_modules, provide_robot
+from torchrl_abs.robots import get_robot, get_task, load_robot_modules, provide_robot
 from torchrl_abs.robust import MAX_VERTICES, sweep_vertices
 from torchrl_abs.seeds import EVALUATE_SEED, VERTEX_RECHECK_SEED, VERTEX_SELECTION_SEED
+
+__all__ = [
+    "FULL",
+    "KINDS",
+    "LABELS",
+    "QUICK",
+    "RUN_KIND",
+    "fill_budget",
+    "main",
+    "make_parser",
+    "markdown_table",
+    "parse_policies",
+    "plot",
+    "run_protocol",
+]
 
 KINDS = ("clean", "random", "attacked", "reference", "vertex")
 LABELS = {
@@ -296,6 +277,7 @@ def _attack_folder(out: str, name: str, attack: str, eps: float) -> str:
 def run_protocol(args) -> dict:
     """Every check first (settings, policies, finished runs), then the attacks and evaluations."""
 
+    RunFolder(args.out, RUN_KIND).check_path()  # a file, or under one: said first
     policies = parse_policies(args.policy)
     for name in policies:
         if os.sep in name or name in (".", ".."):
@@ -324,6 +306,8 @@ def run_protocol(args) -> dict:
     asset_root = (
         provide_robot(given, args.asset_root, missing_meshes=args.missing_meshes) if given is not None else None
     )
+    if given is not None:  # the robot named first (every one, the closest name), before a policy is blamed
+        get_task(given)
     robot_argv = [*(["--register", *args.register] if args.register else [])]
     robot_argv += ["--asset-root", asset_root] if asset_root else []
     robot_argv += ["--missing-meshes", args.missing_meshes] if args.missing_meshes != "error" else []
@@ -396,14 +380,12 @@ def run_protocol(args) -> dict:
                     args,
                 )
                 a = attacks[name]
-                # the strongest body measured against this policy: its own attack's, the
-                # reference's (a small search can miss a body that another found; the
-                # reference's body is its own) or the worst vertex; ties go to the attack
-                bodies = {"own": a["attacked_reward"]["mean"]}
-                deltas = {"own": a["delta_best"]}
-                if name != reference:
-                    bodies["reference"] = on_ref["return_mean"]
-                    deltas["reference"] = attacks[reference]["delta_best"]
+                # the strongest body measured against this policy, the lowest of every body it
+                # was evaluated on: its own attack's, the reference's (a small search can miss a
+                # body that another found; for the reference itself, its own body again on the
+                # --body-episodes episodes) or the worst vertex; ties go to the attack
+                bodies = {"own": a["attacked_reward"]["mean"], "reference": on_ref["return_mean"]}
+                deltas = {"own": a["delta_best"], "reference": attacks[reference]["delta_best"]}
                 if vertex is not None:
                     bodies["vertex"] = vertex["return_mean"]
                     deltas["vertex"] = vertex["delta"]
@@ -449,9 +431,8 @@ def run_protocol(args) -> dict:
                         "transfer_share_of_clean": None if transfer is None else transfer["share_of_clean"],
                     }
                 )
-                on_ref_row = None if name == reference else on_ref  # the reference's own body is its attack's
                 cards.append(
-                    _card(args, robot, name, policy, eps, clean, a, on_ref_row, vertex, rows[-1], cert, transfer)
+                    _card(args, robot, name, policy, eps, clean, a, on_ref, vertex, rows[-1], cert, transfer, reference)
                 )
         summary = {
             "robot": robot,
@@ -480,20 +461,24 @@ def run_protocol(args) -> dict:
     return summary
 
 
-def _card(args, robot, name, policy, eps, clean, a, on_ref, vertex, row, cert, transfer) -> dict:
-    """Write the policy's robustness card (:mod:`torchrl_abs.card`) for this eps."""
+def _card(args, robot, name, policy, eps, clean, a, on_ref, vertex, row, cert, transfer, reference) -> dict:
+    """Write the policy's robustness card (:mod:`torchrl_abs.card`) for this eps: every body it
+    was evaluated on, and the lowest of them as its strongest body (``row["worst_body"]``)."""
 
     space = perturbation_space(robot, args.attack, eps)
     folder = os.path.join(args.out, name)
     delta = np.asarray(row["worst_delta"])
     n = clean["episodes"]
     _, lo, hi = proportion_interval(round(clean["fall_rate"] * n), n)
-    falls = {"own": a["attacked_reward"]["fall_rate"]}
-    if on_ref is not None:  # None for the reference policy itself
-        falls["reference"] = on_ref["fall_rate"]
+    own = name == reference  # the reference's body is this policy's own attack's body
+    falls = {"own": a["attacked_reward"]["fall_rate"], "reference": on_ref["fall_rate"]}
     if vertex is not None:
         falls["vertex"] = vertex["fall_rate"]
-    source = {"own": "the fresh attack's body", "reference": "the reference's body", "vertex": "the worst vertex"}
+    source = {
+        "own": "the fresh attack's body",
+        "reference": "the fresh attack's body, on other episodes" if own else "the reference's body",
+        "vertex": "the worst vertex",
+    }
     picture, why = None, "turned off (--no-pictures)"
     if not isinstance(space, BodyShapeSpace):  # the picture colours parts by their change of shape
         why = f"pictures show body shapes: attack {args.attack!r} changes more than a shape"
@@ -522,9 +507,13 @@ def _card(args, robot, name, policy, eps, clean, a, on_ref, vertex, row, cert, t
             "episodes": a["budget"]["episodes"],
             "delta": a["delta_best"],
         },
-        "reference": None
-        if on_ref is None
-        else {"return_mean": on_ref["return_mean"], "fall_rate": on_ref["fall_rate"]},
+        "reference": {
+            "return_mean": on_ref["return_mean"],
+            "fall_rate": on_ref["fall_rate"],
+            "episodes": on_ref["episodes"],
+            "policy": reference,
+            "own": own,
+        },
         "vertex": None
         if vertex is None
         else {
@@ -648,127 +637,3 @@ def plot(path: str, summary: dict) -> None:
     fig.tight_layout(rect=(0, 0.035 * rows_of_legend * 2 / len(eps_values), 1, 1))  # room for the legend below
     save_figure(fig, path, dpi=120, bbox_inches="tight")
     plt.close(fig)
-
-
-#: the budget of every measure, and the quick one (--quick)
-FULL = {
-    "pop_size": 14,
-    "generations": 15,
-    "episodes": 20,
-    "repeats": 20,
-    "clean_episodes": 500,
-    "body_episodes": 200,
-    "vertex_episodes": 2,
-    "vertex_top": 8,
-    "certify_bodies": 299,
-    "certify_episodes": 8,
-    "transfer_episodes": 50,
-}
-QUICK = {
-    "pop_size": 8,
-    "generations": 10,
-    "episodes": 8,
-    "repeats": 10,
-    "clean_episodes": 100,
-    "body_episodes": 50,
-    "vertex_episodes": 2,
-    "vertex_top": 4,
-    "certify_bodies": 299,
-    "certify_episodes": 2,
-    "transfer_episodes": 10,
-}
-
-
-def fill_budget(args) -> argparse.Namespace:
-    """Every budget flag not given: from :data:`QUICK` with ``--quick``, else :data:`FULL`."""
-    preset = QUICK if args.quick else FULL
-    for name, value in preset.items():
-        if getattr(args, name, None) is None:
-            setattr(args, name, value)
-    return args
-
-
-def make_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="robustness.py", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    p.add_argument(
-        "--policy",
-        action="append",
-        required=True,
-        default=argparse.SUPPRESS,
-        metavar="NAME=POLICY",
-        help="a policy to compare (a shipped name or a file), repeated; the first is the reference",
-    )
-    p.add_argument(
-        "--robot",
-        default=argparse.SUPPRESS,
-        help="the robot (default: the policy files' own; needed for torchscript: and sb3:)",
-    )
-    p.add_argument(
-        "--out", required=True, default=argparse.SUPPRESS, help="folder of the attacks, evaluations, table and chart"
-    )
-    add_robot_arguments(p)
-    p.add_argument(
-        "--attack",
-        default="length",
-        help=ATTACK_HELP + " (default: length)",
-    )
-    p.add_argument(
-        "--eps", type=float, nargs="+", default=[0.05, 0.1], help="the eps boxes of the attacks (default: 0.05 0.1)"
-    )
-    p.add_argument(
-        "--quick",
-        action="store_true",
-        help="the quick budget for every measure not given explicitly: "
-        + ", ".join(f"--{k.replace('_', '-')} {v}" for k, v in QUICK.items())
-        + " (default: the full budget, each flag's default)",
-    )
-
-    def budget(flag: str, help: str, kind=int) -> None:
-        name = flag[2:].replace("-", "_")
-        p.add_argument(flag, type=kind, default=None, help=f"{help} (default: {FULL[name]}; --quick: {QUICK[name]})")
-
-    budget("--pop-size", "NP of the attacks")
-    budget("--generations", "generations of the attacks' budget")
-    budget("--episodes", "M, episodes per fitness of the attacks")
-    budget("--repeats", "R of the attacks' final evaluation")
-    budget("--clean-episodes", "episodes on the nominal body")
-    budget("--body-episodes", "episodes on the reference's adversarial body and on the worst vertex")
-    budget("--vertex-episodes", "episodes per vertex of the eps box in the vertex check, 0: no vertex check")
-    budget("--vertex-top", "the worst vertices run again on --episodes (M) episodes before the worst is chosen")
-    budget("--certify-bodies", "uniform bodies of the certificate over the box, 0: no certificate")
-    budget("--certify-episodes", "episodes per body of the certificate")
-    budget("--transfer-episodes", "episodes of the strongest body in plain Gymnasium, 0: no transfer")
-    p.add_argument(
-        "--certify-threshold",
-        type=float,
-        default=0.5,
-        help="a certificate body fails below this share of the clean return (default: 0.5)",
-    )
-    p.add_argument(
-        "--strategy",
-        default="corners",
-        choices=["corners", "paper"],
-        help="the attacks' search: corners (vertex stage, then DE) or paper (Algorithm 1 alone) (default: corners)",
-    )
-    p.add_argument(
-        "--no-pictures", action="store_true", help="no picture of the strongest body on the cards (default: one)"
-    )
-    p.add_argument("--max-episode-steps", type=int, default=1000, help="episode length (default: 1000)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the attacks (default: 0)")
-    p.add_argument("--render", action="store_true", help="pictures and animations of every attack (default: off)")
-    return p
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = parse(make_parser(), argv)
-    if isinstance(args, int):
-        return args
-    fill_budget(args)
-
-    def work() -> int:
-        print(markdown_table(run_protocol(args)))
-        return 0
-
-    return guarded(work, interrupted="run the same command again: finished attacks are reused, a killed one resumed")

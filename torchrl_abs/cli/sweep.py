@@ -8,12 +8,12 @@ the attacks and strengths given; every other option passes to each attack.
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 
 from torchrl_abs.choices import ATTACK_HELP
 from torchrl_abs.cli import guarded, parse
 from torchrl_abs.cli.attack import passthrough_config
-from torchrl_abs.sweep import run_sweep
 
 __all__ = ["main", "make_parser"]
 
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     def work() -> int:
         base = passthrough_config(passthrough, args.robot, "the sweep")
         out = args.out or os.path.join("runs", f"sweep-{args.robot}")
-        rows = run_sweep(
+        rows = importlib.import_module("torchrl_abs.sweep").run_sweep(
             base,
             out,
             eps_values=args.eps,

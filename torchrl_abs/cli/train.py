@@ -15,22 +15,20 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib
 import json
 import os
 
 from torchrl_abs.choices import ATTACKS, ENVS, INITS, MORPH_OPTIMIZERS, MORPHS
 from torchrl_abs.cli import add_config_flags, guarded, parse, resume_hint
-from torchrl_abs.robots import load_robot_modules, simulated_robots
-from torchrl_abs.training import (
+from torchrl_abs.training.config import (
     HYPERPARAMETER_PRESETS,
     PAPER_HYPERPARAMETERS,
-    RESUMABLE,
     PPOConfig,
+    flat_fields,
     preset_values,
     read_archive_body,
-    train_ppo,
 )
-from torchrl_abs.training.config import flat_fields
 
 __all__ = ["config_from_args", "main", "make_parser"]
 
@@ -104,8 +102,8 @@ def config_from_args(args: argparse.Namespace) -> PPOConfig:
     preset = args.preset or PPOConfig.preset
     if preset not in HYPERPARAMETER_PRESETS:
         raise ValueError(f"preset must be one of {list(HYPERPARAMETER_PRESETS)}, got {preset!r}")
-    if robot not in simulated_robots():
-        raise ValueError(f"robot must be one of {simulated_robots()}, got {robot!r}")
+    # ValueError: the robots with a task, the provided ones, the closest name (MuJoCo: after the parse)
+    importlib.import_module("torchrl_abs.robots").get_task(robot)
     values = preset_values(preset, robot)
     for name in flat_fields():
         v = getattr(args, name, None)
@@ -127,28 +125,35 @@ def main(argv: list[str] | None = None) -> int:
     where = {"out": args.out}
 
     def work() -> int:
-        load_robot_modules(getattr(args, "register", None) or ())
+        robots = importlib.import_module("torchrl_abs.robots")  # MuJoCo
+        run = importlib.import_module("torchrl_abs.training.run")  # TorchRL, torch
+        robots.load_robot_modules(getattr(args, "register", None) or ())
         if args.resume and args.out and os.path.isfile(os.path.join(args.out, "config.json")):
             with open(os.path.join(args.out, "config.json")) as f:  # the modules the run was started with
                 recorded = json.load(f)
-            load_robot_modules(tuple(recorded.get("register", ())) if isinstance(recorded, dict) else ())
+            robots.load_robot_modules(tuple(recorded.get("register", ())) if isinstance(recorded, dict) else ())
         if args.resume:
             others = sorted(
-                k for k, v in vars(args).items() if v is not None and k not in ("out", "resume", "register", *RESUMABLE)
+                k
+                for k, v in vars(args).items()
+                if v is not None and k not in ("out", "resume", "register", *run.RESUMABLE)
             )
             if others:
                 flags = ", ".join("--" + k.replace("_", "-") for k in others)
                 raise ValueError(
                     f"--resume continues the run with its recorded settings; it may change only "
-                    f"{', '.join('--' + k.replace('_', '-') for k in RESUMABLE)}, not {flags}"
+                    f"{', '.join('--' + k.replace('_', '-') for k in run.RESUMABLE)}, not {flags}"
                 )
-        cfg = config_from_args(args)
+        # a resumed run's settings are its recorded ones, and the resumable ones given apply to
+        # those (overrides below), not to the defaults: nothing to check here
+        cfg = PPOConfig() if args.resume else config_from_args(args)
         out = where["out"] = args.out or os.path.join("runs", f"ppo-{cfg.robot}-{cfg.seed}")
-        overrides = {name: getattr(args, name) for name in RESUMABLE if getattr(args, name, None) is not None}
-        r = train_ppo(cfg, out, resume=args.resume, overrides=overrides, progress=True)
+        overrides = {name: getattr(args, name) for name in run.RESUMABLE if getattr(args, name, None) is not None}
+        r = run.train_ppo(cfg, out, resume=args.resume, overrides=overrides, progress=True)
         print(
-            f"{r['robot']}: return {r['return_mean']:.0f} ± {r['return_std']:.0f} "
-            f"over {r['episodes']} episodes, velocity {r['velocity_mean']:.2f} m/s, "
+            f"{r['robot']}: final evaluation, return {r['return_mean']:.0f} ± {r['return_std']:.0f} "
+            f"over {r['episodes']} episodes of at most {r['max_episode_steps']} steps, "
+            f"velocity {r['velocity_mean']:.2f} m/s, "
             f"fall rate {r['fall_rate']:.0%}, {r['frames']} frames in {r['wall_time_s'] / 60:.1f} min -> "
             f"{r['policy_path']}"
         )

@@ -13,21 +13,40 @@ run folder; the body sampler and the in-training adversary are pluggable parts.
 Its command line is ``recipes/ppo_train.py`` (:mod:`torchrl_abs.cli.train`).
 """
 
-from torchrl_abs.training.adaptive import AdaptConfig, AdaptResult, train_adaptive
-from torchrl_abs.training.adversary import Adversary, attack_config, make_adversary
-from torchrl_abs.training.config import (
-    HYPERPARAMETER_PRESETS,
-    PAPER_HYPERPARAMETERS,
-    EnvSettings,
-    MorphSettings,
-    PPOConfig,
-    PPOSettings,
-    preset_values,
-    read_archive_body,
-)
-from torchrl_abs.training.envs import body_settings, make_logger, make_train_env
-from torchrl_abs.training.loop import ReturnScaler, TrainResult, make_sampler, run_training, widen_inputs
-from torchrl_abs.training.run import RESUMABLE, RUN_KIND, load_init_state, train, train_ppo, write_history
+import importlib
+
+#: where each name lives, imported on first use: the settings (:mod:`.config`, what the command
+#: lines are built from) load without TorchRL, torch or MuJoCo
+_LAZY = {
+    "AdaptConfig": "config",
+    "AdaptResult": "adaptive",
+    "train_adaptive": "adaptive",
+    "Adversary": "adversary",
+    "attack_config": "adversary",
+    "make_adversary": "adversary",
+    "HYPERPARAMETER_PRESETS": "config",
+    "PAPER_HYPERPARAMETERS": "config",
+    "EnvSettings": "config",
+    "MorphSettings": "config",
+    "PPOConfig": "config",
+    "PPOSettings": "config",
+    "preset_values": "config",
+    "read_archive_body": "config",
+    "body_settings": "envs",
+    "make_logger": "envs",
+    "make_train_env": "envs",
+    "ReturnScaler": "loop",
+    "TrainResult": "loop",
+    "make_sampler": "loop",
+    "run_training": "loop",
+    "widen_inputs": "loop",
+    "RESUMABLE": "run",
+    "RUN_KIND": "run",
+    "load_init_state": "run",
+    "train": "run",
+    "train_ppo": "run",
+    "write_history": "run",
+}
 
 __all__ = [
     "HYPERPARAMETER_PRESETS",
@@ -59,3 +78,13 @@ __all__ = [
     "widen_inputs",
     "write_history",
 ]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        return getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
