@@ -209,7 +209,7 @@ BAD_INPUTS = [
 def test_bad_input_is_refused_before_anything_is_written(tmp_path, capsys, recipe, extra, message):
     out = tmp_path / "out"
     main, argv = recipe(*extra)
-    if main.__module__ != "torchrl_abs.cli.evaluate":
+    if not main.__module__.startswith("torchrl_abs.cli.evaluate"):
         argv += ["--out", str(out)]
     assert main(argv) == 2
     assert message in capsys.readouterr().err
@@ -460,8 +460,11 @@ def test_type_errors_become_messages_naming_the_argument(policy_file):
     with pytest.raises(ValueError, match="xml_path must be the path of its MJCF file"):
         register_robot(Robot(name="nofile", xml_path=None))
     bad = AttackConfig(policy=str(policy_file), init_bodies=((0.01j,) * 7,), render=False)
-    with pytest.raises(ValueError, match="init-bodies: body 0 must be 7 finite length deltas"):
+    with pytest.raises(ValueError, match="init-bodies must be a list of lists of numbers, got tuple"):
         bad.resolved()
+    wrong_width = AttackConfig(policy=str(policy_file), init_bodies=((0.01,) * 6,), render=False)
+    with pytest.raises(ValueError, match="init-bodies: body 0 must be 7 finite length deltas"):
+        wrong_width.resolved()
 
 
 def test_the_memory_check_says_what_it_compares_with(monkeypatch):
@@ -518,12 +521,13 @@ def test_the_command_lists_robots_and_policies_and_runs_the_recipes(capsys):
 def test_resume_hints_work_from_any_folder(policy_file, tmp_path, capsys, monkeypatch):
     import os
 
+    from torchrl_abs.attack import run as attack_run
     from torchrl_abs.cli import attack
 
     def interrupt(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(attack, "run_attack", interrupt)  # where the command line finds it
+    monkeypatch.setattr(attack_run, "run_attack", interrupt)  # where the command line finds it, once parsed
     monkeypatch.chdir(tmp_path)
     assert attack.main(["--policy", str(policy_file), "--no-render", "--out", "rel/run"]) == 130
     err = capsys.readouterr().err

@@ -12,14 +12,22 @@ it records :func:`stand_in_record` so nobody mistakes it for the complete robot.
 from __future__ import annotations
 
 import os
+import warnings
 
 import mujoco
 
 from torchrl_abs.choices import MISSING_MESHES
 
+# Gymnasium's HalfCheetah sets <compiler settotalmass="14">, and the project compiles it as
+# Gymnasium does (its edited bodies rescaled to 14 kg; the mass family keeps the total it sets):
+# recent MuJoCo releases warn on every compile and XML export of such a spec, a warning about Gymnasium's
+# file that no user can act on. Only that message is silenced; any other warning still shows.
+warnings.filterwarnings("ignore", message="compiler attribute 'settotalmass' is deprecated", category=UserWarning)
+
 __all__ = [
     "MISSING_MESHES",
     "drop_missing_meshes",
+    "drop_render_assets",
     "mesh_files",
     "missing_meshes",
     "missing_meshes_error",
@@ -28,6 +36,23 @@ __all__ = [
 
 #: what to do with a mesh file that is absent or empty: ``error`` (default) names it and stops;
 #: ``drop`` removes the geoms that use it (and the mesh), recorded in the run's config and result
+
+
+def drop_render_assets(spec: mujoco.MjSpec) -> int:
+    """Remove what only a renderer reads from ``spec``, in place: its textures (a skybox, a floor's
+    grid), with the materials' references to them. The physics is untouched (no compiled field that
+    ``mj_step`` reads depends on a texture), and so is every geom's colour; a picture of the compiled
+    model shows flat materials. Returns how many textures were removed.
+
+    dm_control's suite (``common/skybox.xml``) gives every robot an 800 x 800 gradient skybox: 11.5 MB
+    in every compiled copy of the model, 100 times the walker's physics, so that a cache of compiled
+    bodies or a batch of worlds with a body each would hold gigabytes of pictures."""
+    textures = list(spec.textures)
+    for texture in textures:
+        spec.delete(texture)
+    for material in spec.materials:
+        material.textures = [""] * len(material.textures)
+    return len(textures)
 
 
 def mesh_files(spec: mujoco.MjSpec) -> dict[str, str]:

@@ -10,20 +10,31 @@ the held-out selection), checks every value and the seed streams, and returns a 
 whose every field is concrete: the one written to ``config.json`` and used by the run. It reads
 nothing but the robot registry: :func:`~torchrl_abs.attack.preflight` adds the checks against
 this machine (robot modules and files, memory, Ray, the policy file and its digest, OpenGL).
+
+The module itself imports only the choice lists and the seeds: every command line is built from
+these fields before anything heavy loads (``--help`` in about a second); the registry and the
+perturbation spaces (MuJoCo) are imported by the checks that need them.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from torchrl_abs.choices import ATTACK_HELP, BACKENDS, BOUNDS, ENVS, INITS, STRATEGIES, TARGETS
-from torchrl_abs.evolution import OPTIMIZERS
-from torchrl_abs.mjcf import MISSING_MESHES
-from torchrl_abs.morphology.physics import attack_families, perturbation_space
-from torchrl_abs.robots import get_robot, simulated_robots
+from torchrl_abs.choices import (
+    ATTACK_HELP,
+    BACKENDS,
+    BOUNDS,
+    ENVS,
+    INITS,
+    MISSING_MESHES,
+    OPTIMIZERS,
+    STRATEGIES,
+    TARGETS,
+)
 from torchrl_abs.seeds import ATTACK_MAX_SEED as MAX_SEED
 from torchrl_abs.seeds import FINAL_SEED_BASE, SEARCH_SEED_BASE, SEED_STRIDE, VALIDATION_SEED_BASE
 
@@ -39,6 +50,16 @@ BUDGET_PRESETS: dict[str, dict[str, int | None]] = {
 
 def _help(text: str) -> dict:
     return {"help": text}
+
+
+def _robots():
+    """:mod:`torchrl_abs.robots`, imported by the checks (it loads MuJoCo; the parsers do not)."""
+    return importlib.import_module("torchrl_abs.robots")
+
+
+def _physics():
+    """:mod:`torchrl_abs.morphology.physics`: the perturbation spaces, imported by the checks."""
+    return importlib.import_module("torchrl_abs.morphology.physics")
 
 
 @dataclass(frozen=True)
@@ -231,16 +252,29 @@ class AttackConfig:
         return self.pop_size * (2 if self.optimizer == "de" and self.target == "reevaluate" else 1)
 
     # ------------------------------------------------------------------ checks
+    def _check_types(self) -> None:
+        """ValueError naming the first field whose value is not of its declared type (before any value
+        is used: ``register="json"`` is a module name, not the modules ``j``, ``s``, ``o``, ``n``)."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            kinds = [k.strip() for k in str(f.type).split("|")]
+            if value is None and "None" in kinds:
+                continue
+            if not any(_is_kind(value, kind) for kind in kinds if kind != "None"):
+                flag = f.name.replace("_", "-")
+                want = " or ".join(_KIND_TEXT.get(k, k) for k in kinds)
+                raise ValueError(f"{flag} must be {want}, got {type(value).__name__} {value!r}")
+
     def resolved(self) -> AttackConfig:
         """The concrete config: preset values filled in, every value and the seed streams checked
         (ValueError names the setting). Pure: it reads only the robot registry (the robot must be
         registered: :func:`~torchrl_abs.attack.preflight` registers one read from its upstream
         repository, and checks what depends on this machine)."""
+        self._check_types()
         if self.missing_meshes not in MISSING_MESHES:
             raise ValueError(f"missing-meshes must be one of {list(MISSING_MESHES)}, got {self.missing_meshes!r}")
-        if self.robot not in simulated_robots():
-            raise ValueError(f"robot must be one of {simulated_robots()}, got {self.robot!r}")
-        attack_families(self.attack)  # ValueError naming the allowed names
+        _robots().get_task(self.robot)  # ValueError: the robots with a task, the provided ones, the closest
+        _physics().attack_families(self.attack)  # ValueError naming the allowed names
         _check_real("eps", self.eps, lo=0.0, hi=1.0, open_lo=True, open_hi=True)
         if self.preset not in BUDGET_PRESETS:
             raise ValueError(f"preset must be one of {list(BUDGET_PRESETS)}, got {self.preset!r}")
@@ -263,7 +297,7 @@ class AttackConfig:
             raise ValueError(f"backend must be one of {list(BACKENDS)}, got {self.backend!r}")
         if self.env not in ENVS:
             raise ValueError(f"env must be one of {list(ENVS)}, got {self.env!r}")
-        if self.env != "batched" and get_robot(self.robot).gym_id is None:
+        if self.env != "batched" and _robots().get_robot(self.robot).gym_id is None:
             raise ValueError(f"env {self.env!r} runs Gymnasium workers: robot {self.robot!r} has no Gymnasium id")
         if self.env != "batched" and self.backend == "ray":
             raise ValueError("backend 'ray' runs the batched env on every actor: use env 'batched' with it")
@@ -278,10 +312,10 @@ class AttackConfig:
         _check_int("seed", self.seed, lo=0, hi=MAX_SEED)
 
         preset = BUDGET_PRESETS[self.preset]
-        robot = get_robot(self.robot)
+        robot = _robots().get_robot(self.robot)
         pop = _first(self.pop_size, preset["pop_size"], robot.paper_pop_size)
         if pop is None:  # a registered robot without a paper population: 2 x the dimensions
-            pop = max(8, 2 * perturbation_space(self.robot, self.attack, self.eps).dim)
+            pop = max(8, 2 * _physics().perturbation_space(self.robot, self.attack, self.eps).dim)
         cfg = self.replace(
             mutation=mutation,
             pop_size=pop,
@@ -307,7 +341,7 @@ class AttackConfig:
             if cfg.vertex_episodes is not None:
                 _check_int("vertex_episodes", cfg.vertex_episodes, lo=1, hi=cfg.episodes)
 
-            plan = cfg.plan(perturbation_space(cfg.robot, cfg.attack, cfg.eps).dim)
+            plan = cfg.plan(_physics().perturbation_space(cfg.robot, cfg.attack, cfg.eps).dim)
             cfg = cfg.replace(vertex_episodes=plan.vertex_episodes)
         cfg._check_init_bodies()
         cfg._check_seed_streams()
@@ -321,7 +355,7 @@ class AttackConfig:
             raise ValueError(f"init-bodies seed DE's initial population: use optimizer 'de', not {self.optimizer!r}")
         if len(self.init_bodies) > self.pop_size:
             raise ValueError(f"init-bodies: {len(self.init_bodies)} bodies do not fit a population of {self.pop_size}")
-        dim = perturbation_space(self.robot, self.attack, self.eps).dim
+        dim = _physics().perturbation_space(self.robot, self.attack, self.eps).dim
         for i, body in enumerate(self.init_bodies):
             try:
                 values = [float(x) for x in body] if isinstance(body, list | tuple) else []
@@ -366,6 +400,42 @@ class SearchPlan:
     vertex_episodes: int
     generations: int
     rounds: int
+
+
+_KIND_TEXT = {
+    "str": "a string",
+    "int": "an integer",
+    "float": "a number",
+    "bool": "True or False",
+    "None": "None",
+    "tuple[str, ...]": "a list of strings",
+    "tuple[float, ...]": "a list of numbers",
+    "tuple[tuple[float, ...], ...]": "a list of lists of numbers",
+}
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _is_kind(value, kind: str) -> bool:
+    """Whether ``value`` is of the annotation ``kind`` (the config's own: str, int, float, bool, tuples)."""
+    sequence = isinstance(value, list | tuple)
+    if kind == "str":
+        return isinstance(value, str)
+    if kind == "int":
+        return isinstance(value, int) and not isinstance(value, bool)
+    if kind == "float":
+        return _is_number(value)
+    if kind == "bool":
+        return isinstance(value, bool)
+    if kind == "tuple[str, ...]":
+        return sequence and all(isinstance(v, str) for v in value)
+    if kind == "tuple[float, ...]":  # mutation: F alone is accepted too
+        return _is_number(value) or (sequence and all(_is_number(v) for v in value))
+    if kind == "tuple[tuple[float, ...], ...]":
+        return sequence and all(isinstance(b, list | tuple) and all(_is_number(v) for v in b) for b in value)
+    return True  # a type this check does not know: the value checks below decide
 
 
 def _first(*values):

@@ -30,7 +30,7 @@ from torchrl.envs import EnvBase
 from torchrl_abs.envs.worlds import make_worlds
 from torchrl_abs.keys import DELTA_KEY, LATENCY_KEY
 from torchrl_abs.morphology.physics import perturbation_space
-from torchrl_abs.robots import get_task
+from torchrl_abs.robots import check_initial_health, get_task
 from torchrl_abs.robots.tasks import Task
 
 __all__ = ["MultiBodyEnv"]
@@ -73,6 +73,9 @@ class MultiBodyEnv(EnvBase):
             (``attack="length,latency=3"``) sets each world's delay from its delta instead (a
             ``("morph", "latency")`` in the reset is then ignored: TorchRL's loops carry the one
             the env reported back into the next reset).
+        render_assets: keep the MJCF's textures in the worlds' models (default False: every world's
+            body is compiled without them, the same physics in less memory; :func:`torchrl_abs.viz.record_episode`
+            turns them on to draw the worlds).
         body_obs_scale: if given, the observation ends with each world's ``delta / body_obs_scale``
             (policies that observe their body, ``ppo_train --observe-body``: the scale is the
             policy's training eps, whatever this env's ``eps``).
@@ -94,6 +97,7 @@ class MultiBodyEnv(EnvBase):
         backend: str = "auto",
         dtype: torch.dtype = torch.float32,
         max_latency: int = 0,
+        render_assets: bool = False,
         body_obs_scale: float | None = None,
         seed: int | None = None,
         device: str | torch.device = "cpu",
@@ -104,7 +108,7 @@ class MultiBodyEnv(EnvBase):
         self.task: Task = get_task(robot, **task_kwargs)
         super().__init__(device=device, batch_size=torch.Size([num_worlds]))
         self.robot = robot
-        self.space = perturbation_space(robot, attack, eps)
+        self.space = perturbation_space(robot, attack, eps, render_assets=render_assets)
         self.follow_body_height = bool(follow_body_height)
         self.freeze_done = bool(freeze_done)
         self._dtype = dtype
@@ -120,6 +124,8 @@ class MultiBodyEnv(EnvBase):
         )
         m = nominal.model
         self.task.check_model(m)
+        # before the first episode: a robot unhealthy at reset would end every episode at its first step
+        check_initial_health(self.task, m, f"robot {getattr(robot, 'name', robot)!r}")
         self.nq, self.nv, self.nu = m.nq, m.nv, m.nu
         if body_obs_scale is not None and not 0 < float(body_obs_scale) < 1:
             raise ValueError(f"body_obs_scale must be in (0, 1) (a training eps), got {body_obs_scale!r}")
@@ -188,9 +194,21 @@ class MultiBodyEnv(EnvBase):
 
     # ------------------------------------------------------------------ helpers
     def reset_with_delta(self, delta: torch.Tensor) -> TensorDict:
-        """A reset TensorDict that gives world ``i`` the body ``delta[i]`` ((B, D))."""
+        """A reset TensorDict that gives world ``i`` the body ``delta[i]`` ((B, D)); ValueError naming
+        the shape expected (with the parts) for any other."""
         delta = torch.as_tensor(delta, dtype=torch.float64, device=self.device)
+        self._check_width(delta)
         return TensorDict({DELTA_KEY: delta}, batch_size=self.batch_size, device=self.device)
+
+    def _check_width(self, delta):
+        """``delta`` if it holds one row of the space's width per world; ValueError naming both shapes."""
+        B, D = self.batch_size[0], self.space.dim
+        if tuple(delta.shape) not in ((B, D), (B, 1, D)):
+            raise ValueError(
+                f"delta must have shape ({B}, {D}): one row per world ({B} worlds) of the {self.space.attack} space "
+                f"of {self.robot} ({D} parameters: {', '.join(self.space.names)}), got shape {tuple(delta.shape)}"
+            )
+        return delta
 
     def set_idle(self, worlds) -> None:
         """Mark worlds as done so that, with ``freeze_done``, they are not simulated until reset (they
@@ -312,8 +330,8 @@ class MultiBodyEnv(EnvBase):
             mask = tensordict.get("_reset").reshape(B).cpu().numpy().astype(bool)
         worlds = np.arange(B) if mask is None else np.flatnonzero(mask)
         if tensordict is not None and DELTA_KEY in tensordict.keys(include_nested=True):
-            delta = tensordict.get(DELTA_KEY).detach().cpu().numpy().reshape(B, self.space.dim)
-            self._set_bodies(worlds, delta[worlds])
+            delta = tensordict.get(DELTA_KEY).detach().cpu().numpy()
+            self._set_bodies(worlds, self._check_width(delta).reshape(B, self.space.dim)[worlds])
         if self._latency_from_delta:  # the delta decides (a ("morph", "latency") the env reported is ignored)
             self._latency[worlds] = [self.space.latency_steps(self._delta[w]) for w in worlds]
         elif tensordict is not None and LATENCY_KEY in tensordict.keys(include_nested=True):

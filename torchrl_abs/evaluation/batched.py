@@ -47,7 +47,7 @@ class Evaluator:
         deterministic: act with the policy's mode instead of sampling (default: sample, as
             the paper evaluates the stochastic policy).
         max_episode_steps: episode length.
-        num_threads, backend, follow_body_height, task_kwargs: passed to the env (e.g.
+        num_threads, backend, follow_body_height, render_assets, task_kwargs: passed to the env (e.g.
             ``terminate_when_unhealthy=False`` to keep simulating after a fall, as the videos do).
 
     This is the project's one episode loop: the attack, the held-out selection, the final
@@ -68,10 +68,11 @@ class Evaluator:
         num_threads: int | None = None,
         backend: str = "auto",
         follow_body_height: bool = False,
+        render_assets: bool = False,
         **task_kwargs,
     ):
 
-        check_memory(num_worlds, max_episode_steps, body_model(robot).model.nu)
+        check_memory(num_worlds, max_episode_steps, body_model(robot, render_assets=False).model.nu)
         self.policy = as_policy(policy, deterministic=deterministic)
         if self.policy.robot is not None and self.policy.robot != robot:
             raise ValueError(f"policy is for robot {self.policy.robot!r}, the evaluator for {robot!r}")
@@ -90,6 +91,7 @@ class Evaluator:
             num_threads=num_threads,
             backend=backend,
             follow_body_height=follow_body_height,
+            render_assets=render_assets,
             max_episode_steps=max_episode_steps,
             body_obs_scale=None if body is None else body[1],
             **task_kwargs,

@@ -75,8 +75,17 @@ def die_with_parent() -> None:
         os._exit(1)
 
 
+def deaf_to_ctrl_c() -> None:
+    """In a worker process: ignore SIGINT. A terminal's Ctrl-C reaches the whole process group; the
+    main process stops its workers itself (a worker that died of it first would print its own
+    ``KeyboardInterrupt`` traceback and take the step it ran down with it). Not in the main process."""
+    if multiprocessing.parent_process() is not None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _make_worker(gym_id: str, robot: str, attack: str, eps: float, max_episode_steps: int):
     die_with_parent()
+    deaf_to_ctrl_c()
     route_mujoco_warnings()  # in a worker process too: not into a MUJOCO_LOG.TXT in its working directory
     base = GymEnv(gym_id, max_episode_steps=max_episode_steps)
     base.set_info_dict_reader(default_info_dict_reader(["x_velocity"]))

@@ -11,6 +11,7 @@ from typing import Protocol, runtime_checkable
 import mujoco
 import numpy as np
 
+from torchrl_abs.mjcf import drop_render_assets
 from torchrl_abs.morphology.geometry import lowest_point
 from torchrl_abs.robots import Robot
 
@@ -124,10 +125,14 @@ class ShapeModel(Protocol):
         ...
 
 
-def load_model_spec(robot: Robot) -> tuple[str, mujoco.MjSpec]:
-    """The robot's MJCF path and a fresh spec of it, with its world arena (``Robot.arena_bytes``)."""
+def load_model_spec(robot: Robot, *, render_assets: bool = True) -> tuple[str, mujoco.MjSpec]:
+    """The robot's MJCF path and a fresh spec of it, with its world arena (``Robot.arena_bytes``);
+    without ``render_assets``, its textures removed (:func:`torchrl_abs.mjcf.drop_render_assets`:
+    the bodies that worlds simulate and nobody draws)."""
     path = robot.resolve_xml_path()
     spec = robot.load_spec()
+    if not render_assets:
+        drop_render_assets(spec)
     if robot.arena_bytes is not None:  # every world's MjData arena (see Robot.arena_bytes)
         spec.memory = int(robot.arena_bytes)
         spec.nstack = -1  # the older way to size it (HalfCheetah's MJCF): one of the two

@@ -73,9 +73,11 @@ class BodyModel:
     Use :func:`body_model` to get a cached instance per robot.
     """
 
-    def __init__(self, robot: str | Robot):
+    def __init__(self, robot: str | Robot, *, render_assets: bool = True):
         self.robot = get_robot(robot)
-        self.xml_path, self._spec = load_model_spec(self.robot)  # the spec is never edited
+        self.render_assets = bool(render_assets)
+        # the spec is never edited
+        self.xml_path, self._spec = load_model_spec(self.robot, render_assets=self.render_assets)
         self.model = self._spec.copy().compile()
         self._check_supported()
         self.parts = self._find_parts()

@@ -138,11 +138,13 @@ class LinkBodyModel:
     :func:`~torchrl_abs.morphology.body_model`, which picks this model for robots with links.
     """
 
-    def __init__(self, robot: str | Robot):
+    def __init__(self, robot: str | Robot, *, render_assets: bool = True):
         self.robot = get_robot(robot)
         if not self.robot.links:
             raise ValueError(f"robot {self.robot.name!r} has no links (Robot.links) for a mesh-link body model")
-        self.xml_path, self._spec = load_model_spec(self.robot)  # never edited after __init__
+        self.render_assets = bool(render_assets)
+        # never edited after __init__
+        self.xml_path, self._spec = load_model_spec(self.robot, render_assets=self.render_assets)
         self.model = self._spec.copy().compile()
         self._mesh_cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # see _mesh_data
         self._links = self._find_links()

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from torchrl_abs.choices import LATENCY, PHYSICS_FAMILIES
 from torchrl_abs.morphology.base import BuiltBody, ShapeModel
 from torchrl_abs.morphology.models import body_model
 from torchrl_abs.morphology.space import BodyShapeSpace, ModelSpace, check_delta
@@ -66,8 +67,6 @@ __all__ = [
     "software_pd",
 ]
 
-#: the families of physical parameters (module docstring)
-PHYSICS_FAMILIES = ("mass", "com", "friction", "damping", "armature", "frictionloss", "actuator")
 #: a joint parameter whose nominal is zero becomes ``reference x |delta|`` (SI units)
 ZERO_NOMINAL_REFERENCE = {"damping": 10.0, "armature": 1.0, "frictionloss": 10.0}
 
@@ -102,12 +101,12 @@ class PhysicsSpace(ModelSpace):
     :meth:`measure`, :meth:`table`.
     """
 
-    def __init__(self, robot: str | Robot, family: str = "mass", eps: float = 0.1):
+    def __init__(self, robot: str | Robot, family: str = "mass", eps: float = 0.1, *, render_assets: bool = True):
         if family not in PHYSICS_FAMILIES:
             raise ValueError(f"family must be one of {list(PHYSICS_FAMILIES)}, got {family!r}")
         if isinstance(eps, bool) or not isinstance(eps, int | float | np.floating) or not 0.0 < float(eps) < 1.0:
             raise ValueError(f"eps must be a number in (0, 1), got {eps!r}")
-        self.body: ShapeModel = body_model(robot)
+        self.body: ShapeModel = body_model(robot, render_assets=render_assets)
         self.robot = self.body.robot
         self.attack = self.family = family
         self.eps = float(eps)
@@ -413,8 +412,6 @@ _MEASURE: dict[str, Callable[[mujoco.MjModel, PhysicsParameter], float]] = {
 
 # ---------------------------------------------------------------------------- several families at once
 SHAPE_KINDS = ("length", "thickness", "both")
-#: the task-level family: each action applied k control steps late (not a model field)
-LATENCY = "latency"
 
 
 def parse_attack(attack: str) -> list[tuple[str, float | int | None]]:
@@ -476,8 +473,8 @@ class LatencySpace:
 
     attack = family = LATENCY
 
-    def __init__(self, robot: str | Robot, max_latency: int, eps: float):
-        self.body = body_model(robot)
+    def __init__(self, robot: str | Robot, max_latency: int, eps: float, *, render_assets: bool = True):
+        self.body = body_model(robot, render_assets=render_assets)
         self.robot = self.body.robot
         self.max_latency, self.eps = int(max_latency), float(eps)
         self.names = ["action latency"]
@@ -514,7 +511,7 @@ class PerturbationSpace(ModelSpace):
     parameter's relative change, as in the single-family spaces.
     """
 
-    def __init__(self, robot: str | Robot, attack: str, eps: float = 0.05):
+    def __init__(self, robot: str | Robot, attack: str, eps: float = 0.05, *, render_assets: bool = True):
         if isinstance(eps, bool) or not isinstance(eps, int | float | np.floating) or not 0.0 < float(eps) < 1.0:
             raise ValueError(f"eps must be a number in (0, 1), got {eps!r}")
         parsed = parse_attack(attack)
@@ -522,9 +519,10 @@ class PerturbationSpace(ModelSpace):
         self.eps = float(eps)
         bounds = dict(parsed)
         shape = [n for n, _ in parsed if n in SHAPE_KINDS]
-        self.shape = BodyShapeSpace(robot, shape[0], bounds[shape[0]] or eps) if shape else None
-        self.physics = [PhysicsSpace(robot, n, b or eps) for n, b in parsed if n in PHYSICS_FAMILIES]
-        self.latency = LatencySpace(robot, bounds[LATENCY], eps) if LATENCY in bounds else None
+        r = {"render_assets": render_assets}
+        self.shape = BodyShapeSpace(robot, shape[0], bounds[shape[0]] or eps, **r) if shape else None
+        self.physics = [PhysicsSpace(robot, n, b or eps, **r) for n, b in parsed if n in PHYSICS_FAMILIES]
+        self.latency = LatencySpace(robot, bounds[LATENCY], eps, **r) if LATENCY in bounds else None
         self.components = [
             *([self.shape] if self.shape else []),
             *self.physics,
@@ -634,14 +632,18 @@ class PerturbationSpace(ModelSpace):
         return rows
 
 
-def perturbation_space(robot: str | Robot, attack: str, eps: float = 0.05, *, keep_clearance: bool = True):
+def perturbation_space(
+    robot: str | Robot, attack: str, eps: float = 0.05, *, keep_clearance: bool = True, render_assets: bool = True
+):
     """The space of an attack name: :class:`~torchrl_abs.morphology.BodyShapeSpace` for a shape kind
     (``keep_clearance`` is its), :class:`PhysicsSpace` for one physics family, :class:`PerturbationSpace`
-    for several, for a family with its own bound (``"mass=0.2"``) or with latency."""
+    for several, for a family with its own bound (``"mass=0.2"``) or with latency. ``render_assets=False``:
+    the bodies it builds carry no textures (simulated, never drawn: :func:`torchrl_abs.mjcf.drop_render_assets`)."""
     parsed = parse_attack(attack)
     family, single = parsed[0][0], len(parsed) == 1 and parsed[0][1] is None
+    r = {"render_assets": render_assets}
     if single and family in SHAPE_KINDS:
-        return BodyShapeSpace(robot, family, eps, keep_clearance=keep_clearance)
+        return BodyShapeSpace(robot, family, eps, keep_clearance=keep_clearance, **r)
     if single and family in PHYSICS_FAMILIES:
-        return PhysicsSpace(robot, family, eps)
-    return PerturbationSpace(robot, attack, eps)
+        return PhysicsSpace(robot, family, eps, **r)
+    return PerturbationSpace(robot, attack, eps, **r)

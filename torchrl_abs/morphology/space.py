@@ -65,6 +65,9 @@ class BodyShapeSpace(ModelSpace):
         keep_clearance: after an edit, shift the root so that the lowest point of the body
             keeps its nominal height above the floor (default True: no body starts inside
             the floor or in the air).
+        render_assets: keep the MJCF's textures in the bodies it builds (default True: they are
+            drawn); ``False`` for bodies that are only simulated (:class:`~torchrl_abs.envs.MultiBodyEnv`:
+            a dm_control robot's skybox is 11.5 MB in every compiled body).
 
     Attributes:
         parts: the parts ``delta`` acts on, one per dimension (for ``"both"``, the length
@@ -74,12 +77,20 @@ class BodyShapeSpace(ModelSpace):
         nominal: ``b``, (dim,) nominal lengths / radii in m.
     """
 
-    def __init__(self, robot: str | Robot, attack: str = "length", eps: float = 0.05, *, keep_clearance: bool = True):
+    def __init__(
+        self,
+        robot: str | Robot,
+        attack: str = "length",
+        eps: float = 0.05,
+        *,
+        keep_clearance: bool = True,
+        render_assets: bool = True,
+    ):
         if attack not in ATTACKS:
             raise ValueError(f"attack must be one of {list(ATTACKS)}, got {attack!r}")
         if isinstance(eps, bool) or not isinstance(eps, (int, float, np.floating)) or not (0.0 < float(eps) < 1.0):
             raise ValueError(f"eps must be a number in (0, 1), got {eps!r}")
-        self.body: ShapeModel = body_model(robot)
+        self.body: ShapeModel = body_model(robot, render_assets=render_assets)
         self.robot = self.body.robot
         self.attack = attack
         self.eps = float(eps)

@@ -270,8 +270,12 @@ def load_policy_file(path: str | os.PathLike) -> dict[str, Any]:
         raise ValueError(f"policy file not found: {path}")
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as e:  # weights_only met a class or function: never run, never advised
-        raise ValueError(_unsafe_file_message(path, e)) from None
+    except pickle.UnpicklingError as e:
+        if re.search(r"GLOBAL|Unsupported global", str(e)):  # a class or function to run: never run, never advised
+            raise ValueError(_unsafe_file_message(path, e)) from None
+        found = re.search(r"WeightsUnpickler error: \s*(.+)", str(e))  # bytes that are no pickle at all
+        reason = found.group(1).strip().splitlines()[0] if found else "not a PyTorch file"
+        raise ValueError(f"policy file {path} is corrupt or not a torchrl-abs policy: {reason[:200]}") from None
     except Exception as e:  # a truncated or foreign file
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise ValueError(f"policy file {path} is corrupt or not a torchrl-abs policy: {first[:200]}") from None

@@ -18,20 +18,27 @@ Adding a robot::
 from __future__ import annotations
 
 import importlib
+import importlib.util
+import logging
 import os
+import sys
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
 
 import mujoco
 
+from torchrl_abs.choices import not_one_of
 from torchrl_abs.mjcf import MISSING_MESHES, drop_missing_meshes, missing_meshes, missing_meshes_error, stand_in_record
+from torchrl_abs.robots.tasks import initial_health
 
 __all__ = [
     "PROVIDED_ROBOTS",
     "ROBOT_CHECKS",
     "Link",
     "Robot",
+    "check_initial_health",
     "get_robot",
     "get_task",
     "load_robot_modules",
@@ -172,15 +179,32 @@ def get_robot(name: str | Robot) -> Robot:
     try:
         return _REGISTRY[name]
     except (KeyError, TypeError):
-        raise ValueError(f"robot must be one of {robot_names()}, got {name!r}") from None
+        raise ValueError(_unknown_robot(name, robot_names())) from None
 
 
 def get_task(robot, **overrides):
     """The task of a registered robot (its :attr:`Robot.task`), with keyword overrides of its constants."""
+    if not isinstance(robot, Robot) and robot not in simulated_robots():
+        raise ValueError(_unknown_robot(robot, simulated_robots()))
     entry = get_robot(robot)
     if entry.task is None:
         raise ValueError(f"robot must be one of {simulated_robots()} for the batched env, got {entry.name!r}")
     return entry.make_task(**overrides)
+
+
+def _unknown_robot(name, known: list[str]) -> str:
+    """A name that is none of ``known``: every one of them, the robots read from their upstream
+    repository (:data:`PROVIDED_ROBOTS`) and the closest name; for a provided robot not read
+    yet, where to get it."""
+    if isinstance(name, str) and name in PROVIDED_ROBOTS and name not in _REGISTRY:
+        _, env, get = PROVIDED_ROBOTS[name]
+        return (
+            f"robot {name!r} is read from a clone of its upstream repository: {get}, then pass its folder "
+            f"as asset_root (--asset-root) or set {env}"
+        )
+    provided = [n for n in PROVIDED_ROBOTS if n not in known]
+    how = {"read from a clone of their upstream repository with --asset-root": provided} if provided else {}
+    return not_one_of("robot", name, known, also=how)
 
 
 def register_robot(robot: Robot, *, overwrite: bool = False, validate: bool = True) -> Robot:
@@ -188,9 +212,10 @@ def register_robot(robot: Robot, *, overwrite: bool = False, validate: bool = Tr
 
     With ``validate`` (default) the robot is checked first, with a message naming the robot and
     its file: the MJCF exists, parses and compiles; every geom named in ``part_names`` exists;
-    the checks of :data:`ROBOT_CHECKS` pass (the body-shape model finds its parts); and the task
+    the checks of :data:`ROBOT_CHECKS` pass (the body-shape model finds its parts); the task
     (if any) fits the model (its indices within ``qpos``, an observation and at least one
-    actuator).
+    actuator); and the untouched robot, reset as the task resets it, is healthy
+    (:func:`check_initial_health`: a message naming the rule, the value and what to set).
     """
     if not isinstance(robot, Robot):
         raise ValueError(f"robot must be a Robot, got {type(robot).__name__}")
@@ -198,20 +223,26 @@ def register_robot(robot: Robot, *, overwrite: bool = False, validate: bool = Tr
         raise ValueError(f"robot name must be a non-empty string, got {robot.name!r}")
     if robot.name in _REGISTRY and not overwrite:
         raise ValueError(f"robot {robot.name!r} is already registered (pass overwrite=True)")
-    if validate:
-        validate_robot(robot)
+    summary = validate_robot(robot) if validate else []
     _REGISTRY[robot.name] = robot
+    if summary:
+        _log.info("registered robot %r:\n%s", robot.name, "\n".join(summary))
     return robot
 
 
-#: checks that the layers above the registry add to :func:`validate_robot` (each raises ValueError):
-#: :mod:`torchrl_abs.morphology` adds the body-shape model's (its parts, links and their axes are found),
-#: so a robot it cannot model is refused at registration. The registry itself imports none of them.
-ROBOT_CHECKS: list[Callable[[Robot], None]] = []
+_log = logging.getLogger(__name__)
 
 
-def validate_robot(robot: Robot) -> None:
-    """ValueError naming the robot and its file if the robot cannot be built, simulated or attacked."""
+#: checks that the layers above the registry add to :func:`validate_robot` (each raises ValueError, and
+#: may return a line of text that registration logs): :mod:`torchrl_abs.morphology` adds the body-shape
+#: model's (its parts, links and their axes are found; it returns the parts of each attack), so a robot
+#: it cannot model is refused at registration. The registry itself imports none of them.
+ROBOT_CHECKS: list[Callable[[Robot], str | None]] = []
+
+
+def validate_robot(robot: Robot) -> list[str]:
+    """ValueError naming the robot and its file if the robot cannot be built, simulated or attacked;
+    else what registration logs: the control step and the parts of each attack (lines of text)."""
     try:
         path = robot.resolve_xml_path()
     except FileNotFoundError as e:
@@ -236,13 +267,16 @@ def validate_robot(robot: Robot) -> None:
     missing = sorted(set(robot.part_names) - geoms)
     if missing:
         raise ValueError(f"{where}: part_names names geoms the MJCF does not have: {missing}")
+    summary = []
     for check in ROBOT_CHECKS:
         try:
-            check(robot)
+            line = check(robot)
         except ValueError as e:
             raise ValueError(f"{where}: {e}") from None
+        if line:
+            summary.append(line)
     if robot.task is None:
-        return
+        return summary
     try:
         task = robot.make_task()
     except Exception as e:
@@ -255,10 +289,28 @@ def validate_robot(robot: Robot) -> None:
             raise ValueError(f"{where}: task {name} = {index} is outside qpos (nq = {model.nq})")
     try:
         dim = task.obs_dim(model.nq, model.nv, model.nbody)
+        task.check_model(model)
     except Exception as e:
         raise ValueError(f"{where}: the task does not fit the model: {type(e).__name__}: {e}") from None
     if dim < 1:
         raise ValueError(f"{where}: the task observes nothing (observation size {dim})")
+    check_initial_health(task, model, where)
+    dt = float(model.opt.timestep)
+    step = f"  control step {task.frame_skip * dt:g} s: frame_skip {task.frame_skip} x the MJCF's timestep {dt:g} s"
+    return [step, *summary]
+
+
+def check_initial_health(task, model: mujoco.MjModel, where: str) -> None:
+    """ValueError naming every healthy rule that the untouched robot, reset as its task resets it,
+    breaks (with the value and what to set): such a robot would end every episode at its first step."""
+    if not getattr(task, "terminate_when_unhealthy", True):
+        return
+    reasons = initial_health(task, model)
+    if reasons:
+        raise ValueError(
+            f"{where}: the untouched robot is unhealthy at reset, so every episode would end at its first "
+            "step: " + "; ".join(reasons)
+        )
 
 
 #: robots whose files the user supplies (a clone of their upstream repository, ``asset_root``):
@@ -306,11 +358,15 @@ def provide_robot(name: str, asset_root: str | None = None, *, missing_meshes: s
 
 
 def load_robot_modules(modules) -> list[str]:
-    """Import modules that register robots (``--register mypkg.robots``); ValueError naming a missing one.
+    """Import modules that register robots (``--register mypkg.robots``); ValueError naming the module
+    and what went wrong when one is missing, raises while it is imported (a robot it registers that
+    :func:`validate_robot` refuses, a typo, a ``SyntaxError``) or calls ``sys.exit``.
 
     Modules listed by installed packages under the entry-point group ``torchrl_abs.robots`` are
     imported too, once: a package that ships robots makes them available to every recipe.
     """
+    if isinstance(modules, str) or not all(isinstance(m, str) and m for m in modules):
+        raise ValueError(f"register must be a list of module names, got {modules!r}")
     loaded = []
     for name in [*_entry_point_modules(), *modules]:
         if name in _LOADED_MODULES:
@@ -319,9 +375,31 @@ def load_robot_modules(modules) -> list[str]:
             importlib.import_module(name)
         except ImportError as e:
             raise ValueError(f"register: cannot import module {name!r} ({e})") from None
+        except SystemExit as e:
+            sys.modules.pop(name, None)
+            raise ValueError(
+                f"register: module {name!r} called sys.exit({e.code!r}) while it was imported; a module that "
+                "registers robots must not exit"
+            ) from None
+        except Exception as e:  # the user's module: whatever it raises is named, with its place
+            sys.modules.pop(name, None)
+            where = _raised_at(e, name)
+            raise ValueError(f"register: importing module {name!r} raised {type(e).__name__}: {e}{where}") from None
         _LOADED_MODULES.add(name)
         loaded.append(name)
     return loaded
+
+
+def _raised_at(error: BaseException, module: str) -> str:
+    """`` (file:line)`` of the innermost frame of ``error`` in the user's module (or a SyntaxError's place)."""
+    if isinstance(error, SyntaxError) and error.filename:
+        return f" ({error.filename}:{error.lineno})"
+    spec = importlib.util.find_spec(module) if module not in sys.modules else None
+    origin = getattr(spec, "origin", None)
+    frames = traceback.extract_tb(error.__traceback__)
+    mine = [f for f in frames if origin and os.path.abspath(f.filename) == os.path.abspath(origin)]
+    last = (mine or frames[-1:] or [None])[-1]
+    return f" ({last.filename}:{last.lineno})" if last is not None else ""
 
 
 _LOADED_MODULES: set[str] = set()

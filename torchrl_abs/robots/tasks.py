@@ -14,7 +14,20 @@ import mujoco
 import numpy as np
 from dm_control.utils import rewards
 
-__all__ = ["GYMNASIUM_TASKS", "DMCWalkerTask", "LocomotionTask", "PDTask", "Task", "gymnasium_task"]
+__all__ = [
+    "GYMNASIUM_TASKS",
+    "STANDING_FRACTION",
+    "DMCWalkerTask",
+    "LocomotionTask",
+    "PDTask",
+    "Task",
+    "gymnasium_task",
+    "initial_health",
+]
+
+
+def _window(lo: float, hi: float) -> str:
+    return f"({lo:g}, {hi:g})"
 
 
 @dataclass
@@ -68,6 +81,11 @@ class Task:
     def healthy(self, s: dict[str, np.ndarray], z_range: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
+    def unhealthy_reasons(self, s: dict[str, np.ndarray], z_range: np.ndarray) -> list[str]:
+        """Why world 0 of the state ``s`` is not healthy: one sentence per rule it breaks, naming the
+        setting and the value (empty when it is healthy). A task of its own may say more."""
+        return [] if bool(np.asarray(self.healthy(s, z_range))[0]) else ["the task's healthy() is False"]
+
     def reward(self, s, action, velocity, healthy) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         raise NotImplementedError
 
@@ -82,6 +100,10 @@ class Task:
         noise_q, noise_v = self.reset_noise(rng, len(init_qpos), model.nq, model.nv)
         return init_qpos + noise_q, noise_v
 
+
+#: a PD robot's default fall height (:class:`PDTask` ``min_base_height``): this share of its base's
+#: standing height (the Unitree humanoids': 0.6 / 1.06 m for the H1s, 0.45 / 0.79 m for the G1)
+STANDING_FRACTION = 0.58
 
 #: MjData fields the observation terms read, in Gymnasium's order (bodies from 1: the world is left out)
 OBS_TERMS = ("cinert", "cvel", "qfrc_actuator", "cfrc_ext")
@@ -205,6 +227,36 @@ class LocomotionTask(Task):
             state = np.concatenate([qpos, qvel], axis=1)[:, 2:]  # Gymnasium's state_vector()[2:]
             ok &= ((lo < state) & (state < hi)).all(axis=1)
         return ok
+
+    def unhealthy_reasons(self, s, z_range):
+        qpos, qvel = s["qpos"][0], s["qvel"][0]
+        out = []
+        if self.require_finite and not (np.isfinite(qpos).all() and np.isfinite(qvel).all()):
+            out.append("the state has non-finite entries (require_finite)")
+        if self.z_index is not None:
+            z, (lo, hi) = qpos[self.z_index], z_range[0]
+            inside = lo <= z <= hi if self.z_inclusive else lo < z < hi
+            if not inside:
+                out.append(
+                    f"the root height qpos[{self.z_index}] = {z:.4g} is outside healthy_z_range {_window(lo, hi)}"
+                )
+        if self.angle_index is not None:
+            (lo, hi), angle = self.healthy_angle_range, qpos[self.angle_index]
+            if not lo < angle < hi:
+                out.append(
+                    f"the root angle qpos[{self.angle_index}] = {angle:.4g} rad is outside healthy_angle_range "
+                    f"{_window(lo, hi)}"
+                )
+        if self.healthy_state_range is not None:
+            lo, hi = self.healthy_state_range
+            state = np.concatenate([qpos, qvel])[2:]
+            bad = np.flatnonzero(~((lo < state) & (state < hi)))
+            if len(bad):
+                out.append(
+                    f"state_vector()[2:] entry {bad[0]} = {state[bad[0]]:.4g} is outside healthy_state_range "
+                    f"{_window(lo, hi)}"
+                )
+        return out
 
     def reward(self, s, action, velocity, healthy):
         forward = self.forward_reward_weight * velocity[:, 0]
@@ -393,6 +445,10 @@ class PDTask(Task):
     z axis tilted more than ``max_tilt`` rad from the vertical. Reset noise: uniform in
     ``[-reset_noise_scale, reset_noise_scale]`` on the joint angles and on every velocity (the
     base's position and orientation start as in the MJCF).
+
+    ``min_base_height=None`` (default): :data:`STANDING_FRACTION` (58%) of the base's height in the
+    model's initial pose, set by :meth:`check_model` (the Unitree humanoids give theirs: 0.6 m for the
+    H1s, 0.45 m for the G1, the same share of their standing pelvis).
     """
 
     kp: tuple[float, ...] = ()
@@ -407,7 +463,7 @@ class PDTask(Task):
     gait_period: float = 0.8
     physics_dt: float = 0.002
     decimation: int = 10
-    min_base_height: float = 0.6
+    min_base_height: float | None = None
     max_tilt: float = 1.0
     frame_skip: int = 10
     healthy_z_range: tuple[float, float] = (0.6, np.inf)
@@ -427,7 +483,8 @@ class PDTask(Task):
         if not self.physics_dt > 0 or not self.gait_period > 0:
             raise ValueError(f"physics_dt and gait_period must be > 0, got {self.physics_dt}, {self.gait_period}")
         self.frame_skip = self.decimation
-        self.healthy_z_range = (float(self.min_base_height), np.inf)
+        if self.min_base_height is not None:
+            self.healthy_z_range = (float(self.min_base_height), np.inf)
         # upstream's dtypes: the yaml's arrays as float32, the scales as Python floats
         self._kp = np.asarray(self.kp, dtype=np.float32)
         self._kd = np.asarray(self.kd, dtype=np.float32)
@@ -452,6 +509,9 @@ class PDTask(Task):
             raise ValueError(
                 f"the model's timestep {model.opt.timestep} is not the task's physics_dt {self.physics_dt}"
             )
+        if self.min_base_height is None:  # from the standing height: the base's z in the initial pose
+            self.min_base_height = round(STANDING_FRACTION * float(model.qpos0[2]), 4)
+            self.healthy_z_range = (self.min_base_height, np.inf)
 
     def _pd(self, worlds, target: np.ndarray, active: np.ndarray | None) -> None:
         s = worlds.state
@@ -516,6 +576,16 @@ class PDTask(Task):
     def healthy(self, s, z_range):
         return (s["qpos"][:, 2] > z_range[:, 0]) & (self.tilt(s) <= self.max_tilt)
 
+    def unhealthy_reasons(self, s, z_range):
+        out = []
+        z, lo = s["qpos"][0, 2], z_range[0, 0]
+        if not z > lo:
+            out.append(f"the base height qpos[2] = {z:.4g} m is not above min_base_height = {lo:g} m")
+        tilt = self.tilt(s)[0]
+        if not tilt <= self.max_tilt:
+            out.append(f"the base is tilted {tilt:.4g} rad from the vertical, more than max_tilt = {self.max_tilt:g}")
+        return out
+
     def reward(self, s, action, velocity, healthy):
         dt = self.physics_dt * self.decimation
         return velocity[:, 0] * dt, {"x_velocity": velocity[:, 0], "tilt": self.tilt(s)}
@@ -525,3 +595,52 @@ class PDTask(Task):
         qpos = init_qpos.copy()
         qpos[:, 7:] += rng.uniform(-sc, sc, size=(n, model.nq - 7))
         return qpos, rng.uniform(-sc, sc, size=(n, model.nv))
+
+
+def initial_health(task: Task, model: mujoco.MjModel, *, seed: int = 0) -> list[str]:
+    """Why the untouched robot is unhealthy the moment an episode starts: the task's reset state of
+    ``model`` (its reset noise drawn from ``seed``), one sentence per rule it breaks, each with the
+    value, the setting and what to set; empty when the robot starts healthy. Call it after
+    ``task.check_model(model)`` (which settles defaults that depend on the model)."""
+    qpos, qvel = task.reset_state(np.random.default_rng(seed), model.qpos0[None].copy(), model)
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:] = qpos[0], qvel[0]
+    mujoco.mj_forward(model, data)
+    s = {"qpos": qpos, "qvel": qvel, "step_count": np.zeros(1, dtype=np.int64)}
+    s["last_action"] = np.zeros((1, model.nu), dtype=np.float32)
+    for name in task.fields:
+        s[name] = np.asarray(getattr(data, name))[None].copy()
+    reasons = task.unhealthy_reasons(s, np.asarray(task.healthy_z_range, dtype=float)[None])
+    return [reason + _hint(task, model, data, reason) for reason in reasons]
+
+
+def _hint(task, model, data, reason: str) -> str:
+    """What to set for one broken rule of :func:`initial_health`."""
+    if reason.startswith("the root height"):
+        i = task.z_index
+        joint = next((j for j in range(model.njnt) if model.jnt_qposadr[j] == i), None)
+        slide = joint is not None and model.jnt_type[joint] == mujoco.mjtJoint.mjJNT_SLIDE
+        if slide:
+            offset = float(data.xpos[model.jnt_bodyid[joint], 2]) - float(data.qpos[i])
+            if abs(offset) > 1e-6:
+                lo, hi = task.healthy_z_range
+                name = model.joint(joint).name or f"#{joint}"
+                return (
+                    f": qpos[{i}] is the displacement of the slide joint {name!r} from where the MJCF places its "
+                    f"body (at z = {offset:.4g} m when qpos[{i}] = 0; a slide joint without ref starts at 0), "
+                    f'not its height: give the joint ref="{offset:.4g}" in the MJCF, or set healthy_z_range to '
+                    f"{_window(lo - offset, hi - offset)}"
+                )
+        return ": set healthy_z_range around the robot's standing height, or z_index to the qpos entry of its height"
+    if reason.startswith("the root angle"):
+        return ": set angle_index to the qpos entry of the root's pitch, or widen healthy_angle_range"
+    if reason.startswith("the base height"):
+        return (
+            f": set min_base_height below the base's standing height (default None: {STANDING_FRACTION:.0%} of the "
+            "height it starts at)"
+        )
+    if reason.startswith("the base is tilted"):
+        return ": start the robot upright (its free joint's quaternion in the MJCF or keyframe), or raise max_tilt"
+    if reason.startswith("state_vector"):
+        return ": widen healthy_state_range"
+    return ""
