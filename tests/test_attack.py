@@ -153,6 +153,7 @@ def test_existing_out_folder_is_refused(policy_file, tmp_path, capsys):
     assert sorted(os.listdir(out)) == ["notes.txt"]
 
 
+@pytest.mark.slow  # 8 s: a killed subprocess and a resumed attack (fast-tier budget)
 def test_resume_after_a_kill_gives_the_uninterrupted_result(policy_file, tmp_path):
     full = tmp_path / "full"
     argv = _tiny(policy_file, full)

@@ -52,6 +52,26 @@ def test_help_and_argument_errors_import_no_heavy_library(argv):
     assert not names & set(HEAVY), f"{' '.join(argv)} imported {sorted(names & set(HEAVY))} before parsing"
 
 
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["recipes/de_attack.py", "--eps", "2"], "error: eps must be in (0, 1), got 2.0"),
+        (["recipes/de_attack.py", "--worlds", "0"], "error: worlds must be an integer in [1, 10000000], got 0"),
+        (["recipes/ppo_train.py", "--total-frames", "50"], "error: total_frames (50) is less than one batch"),
+    ],
+    ids=lambda a: " ".join(a) if isinstance(a, list) else "",
+)
+def test_a_bad_value_is_refused_before_torch_loads(argv, message):
+    """A value out of range is a setting's check, not argparse's: refused before torch and TorchRL load
+    (MuJoCo may load: the robot registry is read to check the robot)."""
+    done = subprocess.run(
+        [sys.executable, "-X", "importtime", *argv], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
+    names = {line.rsplit("|", 1)[1].strip().split(".")[0] for line in done.stderr.splitlines() if line.count("|") == 2}
+    assert done.returncode == 2 and message in done.stderr
+    assert not names & {"torch", "torchrl", "tensordict", "matplotlib"}, sorted(names & set(HEAVY))
+
+
 def test_the_help_lists_the_shipped_policies_without_torch():
     from torchrl_abs.cli.evaluate_command import shipped_names
     from torchrl_abs.policies import shipped_policies

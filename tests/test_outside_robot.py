@@ -328,3 +328,36 @@ def test_the_attacks_gym_workers_ignore_ctrl_c_like_the_trainings(tmp_path):
     out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert "ignores SIGINT: True" in out.stdout and "main ignores SIGINT: False" in out.stdout
+
+
+def test_attack_config_takes_a_path_as_a_path(tmp_path):
+    import pathlib
+
+    from torchrl_abs.attack import AttackConfig
+
+    cfg = AttackConfig(policy=pathlib.Path(tmp_path) / "p.pt", asset_root=pathlib.Path(tmp_path))
+    assert cfg.policy == str(tmp_path / "p.pt") and cfg.asset_root == str(tmp_path)
+    cfg.check_settings()
+
+
+def test_registration_checks_the_body_model_whatever_was_imported_first(tmp_path):
+    """The package loads its modules lazily: a module that registers a robot after importing only the
+    registry still gets the body-shape model's check and its part lines (a fresh interpreter)."""
+    import subprocess
+    import sys
+
+    (tmp_path / "hopper.xml").write_text(HOPPER)
+    script = tmp_path / "register.py"
+    script.write_text(
+        "import functools, logging, sys\n"
+        "logging.basicConfig(level=logging.INFO, stream=sys.stdout, format='%(message)s')\n"
+        "from torchrl_abs.robots import Robot, register_robot\n"
+        "from torchrl_abs.robots.tasks import LocomotionTask\n"
+        "print('morphology imported:', 'torchrl_abs.morphology' in sys.modules)\n"
+        f"register_robot(Robot(name='h', xml_path={str(tmp_path / 'hopper.xml')!r}, task=functools.partial(\n"
+        "    LocomotionTask, frame_skip=4, healthy_z_range=(-0.3, float('inf')), z_index=1)))\n"
+    )
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "morphology imported: False" in done.stdout
+    assert "length (4 parts): torso, nose, thigh, calf" in done.stdout

@@ -291,7 +291,8 @@ def test_training_refuses_a_folder_that_is_not_its_own(tmp_path, capsys):
     assert sorted(os.listdir(attack)) == ["config.json", "state.pt"]
 
 
-@pytest.mark.parametrize("env", ["batched", pytest.param("parallel", marks=pytest.mark.slow)])
+@pytest.mark.slow  # a real SIGINT to a training subprocess; the fast tier resumes in-process (test_training_fixes)
+@pytest.mark.parametrize("env", ["batched", "parallel"])
 def test_ctrl_c_saves_a_checkpoint_and_prints_the_resume_command(tmp_path, env):
     """Ctrl-C as a terminal sends it: SIGINT to the whole process group (ParallelEnv workers included)."""
     import signal

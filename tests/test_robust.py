@@ -413,6 +413,7 @@ TINY_PROTOCOL += ["--clean-episodes", "3", "--body-episodes", "3", "--max-episod
 TINY_PROTOCOL += ["--certify-bodies", "5", "--certify-episodes", "1", "--transfer-episodes", "2", "--no-pictures"]
 
 
+@pytest.mark.slow  # 17 s of real attacks; the card's rules are checked fast with stubs below
 def test_robustness_compares_policies_and_reuses_finished_attacks(tmp_path, capsys):
     from torchrl_abs.cli import robustness
 

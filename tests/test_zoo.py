@@ -343,3 +343,17 @@ def test_v3_robots_match_gymnasiums_v4_envs(robot, gym_id, tmp_path):
             terminated_seen += terminated
         td = step_mdp(td)
     assert terminated_seen > 0  # the falling step's reward was compared too
+
+
+def test_a_plain_zip_takes_no_statistics_from_a_folder_beside_it(tmp_path):
+    """A user's own SB3 zip beside an unrelated run's folder of statistics (no config.yml, other name)
+    is a plain model: nothing of that folder is applied to it."""
+    from torchrl_abs.policies.zoo import find_zoo_agent, read_zoo_yaml
+
+    (tmp_path / "my_model.zip").write_bytes(b"PK\x05\x06" + b"\x00" * 18)  # an empty zip
+    (tmp_path / "other_run").mkdir()
+    (tmp_path / "other_run" / "vecnormalize.pkl").write_bytes(b"not ours")
+    assert find_zoo_agent(str(tmp_path / "my_model.zip")) is None
+    (tmp_path / "bad.yml").write_text("!!python/object/apply:collections.OrderedDict\n- [[[1, 2], 3]]\n")
+    with pytest.raises(ValueError, match="is not a zoo config this loader reads safely"):
+        read_zoo_yaml(str(tmp_path / "bad.yml"))

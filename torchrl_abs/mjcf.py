@@ -11,6 +11,7 @@ it records :func:`stand_in_record` so nobody mistakes it for the complete robot.
 
 from __future__ import annotations
 
+import logging
 import os
 import warnings
 
@@ -31,6 +32,7 @@ __all__ = [
     "mesh_files",
     "missing_meshes",
     "missing_meshes_error",
+    "route_mujoco_warnings",
     "stand_in_record",
 ]
 
@@ -128,3 +130,25 @@ def stand_in_record(dropped: list[dict]) -> list[dict]:
         {"stand_in": "drop", "mesh": m["mesh"], "file": m["file"], "geoms_dropped": m["geoms"], "bodies": m["bodies"]}
         for m in dropped
     ]
+
+
+_seen_warnings: set[str] = set()
+
+
+def _log_warning(message: str) -> None:
+    """MuJoCo's warning, logged: the first of each kind at WARNING, repeats at DEBUG (an attack's
+    unstable bodies warn once per episode; they are counted in its results anyway)."""
+    message = message.strip()
+    kind = message.split(".")[0]
+    level = logging.DEBUG if kind in _seen_warnings else logging.WARNING
+    _seen_warnings.add(kind)
+    logging.getLogger("mujoco").log(level, "MuJoCo: %s", message)
+
+
+def route_mujoco_warnings() -> None:
+    """Send MuJoCo's warnings to :mod:`logging` (the ``"mujoco"`` logger) instead of stdout and a
+    ``MUJOCO_LOG.TXT`` in the working directory, unless a hook is installed already. The recipes
+    and the Gymnasium workers call it; a world's arena overflow still raises
+    :class:`~torchrl_abs.envs.worlds.ArenaOverflowError`."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_log_warning)

@@ -172,7 +172,7 @@ def guarded(work: Callable[[], int], *, interrupted: Callable[[], str] | str = "
 
     # MuJoCo's warnings not into a MUJOCO_LOG.TXT in the working directory (the env module is
     # imported here, after the arguments are parsed: it loads MuJoCo and TorchRL)
-    importlib.import_module("torchrl_abs.envs.worlds").route_mujoco_warnings()
+    importlib.import_module("torchrl_abs.mjcf").route_mujoco_warnings()  # MuJoCo alone, not the envs
     quiet_library_logs()
     show_progress_messages()
     try:

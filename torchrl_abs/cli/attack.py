@@ -179,6 +179,8 @@ def main(argv: list[str] | None = None) -> int:
     where = {"out": getattr(args, "resume", None) or getattr(args, "out", None)}
 
     def work() -> int:
+        if not getattr(args, "resume", None):
+            config_from_args(args).check_settings()  # a bad value is refused before anything heavy loads
         run = importlib.import_module("torchrl_abs.attack.run")  # the search: TorchRL, MuJoCo
         if getattr(args, "resume", None):
             if given:

@@ -126,8 +126,10 @@ def main(argv: list[str] | None = None) -> int:
 
     def work() -> int:
         robots = importlib.import_module("torchrl_abs.robots")  # MuJoCo
-        run = importlib.import_module("torchrl_abs.training.run")  # TorchRL, torch
         robots.load_robot_modules(getattr(args, "register", None) or ())
+        # a bad value is refused before torch and TorchRL load; a resumed run's settings are its recorded ones
+        checked = None if args.resume else config_from_args(args).validate()
+        run = importlib.import_module("torchrl_abs.training.run")  # TorchRL, torch
         if args.resume and args.out and os.path.isfile(os.path.join(args.out, "config.json")):
             with open(os.path.join(args.out, "config.json")) as f:  # the modules the run was started with
                 recorded = json.load(f)
@@ -146,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
                 )
         # a resumed run's settings are its recorded ones, and the resumable ones given apply to
         # those (overrides below), not to the defaults: nothing to check here
-        cfg = PPOConfig() if args.resume else config_from_args(args)
+        cfg = PPOConfig() if args.resume else checked
         out = where["out"] = args.out or os.path.join("runs", f"ppo-{cfg.robot}-{cfg.seed}")
         overrides = {name: getattr(args, name) for name in run.RESUMABLE if getattr(args, name, None) is not None}
         r = run.train_ppo(cfg, out, resume=args.resume, overrides=overrides, progress=True)

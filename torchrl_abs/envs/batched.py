@@ -114,6 +114,9 @@ class MultiBodyEnv(EnvBase):
         self._dtype = dtype
         nominal = self.space.build(np.zeros(self.space.dim))
         self._nominal_model = nominal.model
+        self.task.check_model(nominal.model)
+        # before the first episode: a robot unhealthy at reset would end every episode at its first step
+        check_initial_health(self.task, nominal.model, f"robot {getattr(robot, 'name', robot)!r}")
         self.worlds = make_worlds(
             nominal.model,
             num_worlds,
@@ -123,9 +126,6 @@ class MultiBodyEnv(EnvBase):
             backend=backend,
         )
         m = nominal.model
-        self.task.check_model(m)
-        # before the first episode: a robot unhealthy at reset would end every episode at its first step
-        check_initial_health(self.task, m, f"robot {getattr(robot, 'name', robot)!r}")
         self.nq, self.nv, self.nu = m.nq, m.nv, m.nu
         if body_obs_scale is not None and not 0 < float(body_obs_scale) < 1:
             raise ValueError(f"body_obs_scale must be in (0, 1) (a training eps), got {body_obs_scale!r}")

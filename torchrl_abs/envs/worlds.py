@@ -29,6 +29,7 @@ import mujoco.batch
 import numpy as np
 
 from torchrl_abs.envs import _native
+from torchrl_abs.mjcf import route_mujoco_warnings  # re-exported: where the recipes and workers found it
 
 __all__ = ["ArenaOverflowError", "BatchWorlds", "ThreadWorlds", "WorldPool", "make_worlds", "route_mujoco_warnings"]
 
@@ -86,28 +87,6 @@ class _ArenaWatch:
     def check(self, models) -> None:
         if self.hits:
             raise _overflow(models, self.hits[0])
-
-
-_seen_warnings: set[str] = set()
-
-
-def _log_warning(message: str) -> None:
-    """MuJoCo's warning, logged: the first of each kind at WARNING, repeats at DEBUG (an attack's
-    unstable bodies warn once per episode; they are counted in its results anyway)."""
-    message = message.strip()
-    kind = message.split(".")[0]
-    level = logging.DEBUG if kind in _seen_warnings else logging.WARNING
-    _seen_warnings.add(kind)
-    logging.getLogger("mujoco").log(level, "MuJoCo: %s", message)
-
-
-def route_mujoco_warnings() -> None:
-    """Send MuJoCo's warnings to :mod:`logging` (the ``"mujoco"`` logger) instead of stdout and a
-    ``MUJOCO_LOG.TXT`` in the working directory, unless a hook is installed already. The recipes
-    and the Gymnasium workers call it; a world's arena overflow still raises
-    :class:`ArenaOverflowError`."""
-    if mujoco.get_mju_user_warning() is None:
-        mujoco.set_mju_user_warning(_log_warning)
 
 
 def _overflow(models, message: str) -> ArenaOverflowError:

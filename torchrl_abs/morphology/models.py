@@ -7,9 +7,8 @@ from torchrl_abs.morphology.base import ShapeModel
 from torchrl_abs.morphology.body import BodyModel
 from torchrl_abs.morphology.links import LinkBodyModel
 from torchrl_abs.robots import Robot, get_robot
-from torchrl_abs.robots.registry import ROBOT_CHECKS
 
-__all__ = ["body_model", "describe_robot", "make_body_model", "part_lines"]
+__all__ = ["body_model", "check_body_model", "describe_robot", "make_body_model", "part_lines"]
 
 _CACHE: dict[tuple[str, bool], ShapeModel] = {}
 
@@ -110,10 +109,7 @@ def _ending(task) -> str:
     return ", or ".join(rules) + ", or at the time limit"
 
 
-def _check_body_model(robot: Robot) -> str:
-    """The registry's check that this layer adds: the robot's body-shape model can be built; returns
-    its part lines (logged at registration)."""
+def check_body_model(robot: Robot) -> str:
+    """The registry's check that this layer adds (:data:`~torchrl_abs.robots.registry.ROBOT_CHECKS`):
+    the robot's body-shape model can be built; returns its part lines (logged at registration)."""
     return "\n".join(part_lines(make_body_model(robot)))
-
-
-ROBOT_CHECKS.append(_check_body_model)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import ast
 import os
+import re
 from dataclasses import dataclass
 
 import yaml
@@ -71,7 +72,9 @@ class _ZooLoader(yaml.SafeLoader):
 def _ordered_dict(loader: yaml.SafeLoader, node: yaml.Node) -> dict:
     args = loader.construct_sequence(node, deep=True)
     pairs = args[0] if len(args) == 1 else None
-    if not isinstance(pairs, list) or not all(isinstance(p, list) and len(p) == 2 for p in pairs):
+    if not isinstance(pairs, list) or not all(
+        isinstance(p, list) and len(p) == 2 and isinstance(p[0], str | int | float | bool) for p in pairs
+    ):
         raise yaml.constructor.ConstructorError(
             None, None, "an OrderedDict that is not a list of pairs", node.start_mark
         )
@@ -122,12 +125,21 @@ def is_zoo_folder(path: str) -> bool:
 
 
 def _stats_of_zip(path: str) -> str | None:
-    """The zoo folder of a model zip: ``<stem>/`` beside it, else the one ``<env>/`` folder of its run."""
+    """The zoo folder of a model zip: ``<stem>/`` beside it; for the zoo's other checkpoints of a run
+    (``best_model.zip``, ``rl_model_<n>_steps.zip``), the one ``<env>/`` folder beside them that holds
+    a ``config.yml`` (a folder of statistics alone is no evidence that they belong to this model)."""
     folder, stem = os.path.split(os.path.abspath(path))
-    own = os.path.join(folder, os.path.splitext(stem)[0])
+    name = os.path.splitext(stem)[0]
+    own = os.path.join(folder, name)
     if _is_stats(own):
         return own
-    others = [os.path.join(folder, n) for n in sorted(os.listdir(folder)) if _is_stats(os.path.join(folder, n))]
+    if name != "best_model" and not re.fullmatch(r"rl_model_\d+_steps", name):
+        return None
+    others = [
+        os.path.join(folder, n)
+        for n in sorted(os.listdir(folder))
+        if os.path.isfile(os.path.join(folder, n, "config.yml"))
+    ]
     return others[0] if len(others) == 1 else None
 
 

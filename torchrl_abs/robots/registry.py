@@ -234,10 +234,12 @@ _log = logging.getLogger(__name__)
 
 
 #: checks that the layers above the registry add to :func:`validate_robot` (each raises ValueError, and
-#: may return a line of text that registration logs): :mod:`torchrl_abs.morphology` adds the body-shape
-#: model's (its parts, links and their axes are found; it returns the parts of each attack), so a robot
-#: it cannot model is refused at registration. The registry itself imports none of them.
-ROBOT_CHECKS: list[Callable[[Robot], str | None]] = []
+#: may return a line of text that registration logs), as callables or ``"module:function"`` names
+#: imported when a robot is validated (as :data:`PROVIDED_ROBOTS` names its registering functions): the
+#: body-shape model's (its parts, links and their axes are found; it returns the parts of each
+#: attack), so a robot it cannot model is refused at registration, whatever else was imported first.
+#: The registry itself imports none of them at import.
+ROBOT_CHECKS: list[Callable[[Robot], str | None] | str] = ["torchrl_abs.morphology.models:check_body_model"]
 
 
 def validate_robot(robot: Robot) -> list[str]:
@@ -269,6 +271,9 @@ def validate_robot(robot: Robot) -> list[str]:
         raise ValueError(f"{where}: part_names names geoms the MJCF does not have: {missing}")
     summary = []
     for check in ROBOT_CHECKS:
+        if isinstance(check, str):  # "module:function" of a layer above, imported when first needed
+            module, function = check.split(":")
+            check = getattr(importlib.import_module(module), function)
         try:
             line = check(robot)
         except ValueError as e:
@@ -365,7 +370,10 @@ def load_robot_modules(modules) -> list[str]:
     Modules listed by installed packages under the entry-point group ``torchrl_abs.robots`` are
     imported too, once: a package that ships robots makes them available to every recipe.
     """
-    if isinstance(modules, str) or not all(isinstance(m, str) and m for m in modules):
+    if isinstance(modules, str):
+        raise ValueError(f"register must be a list of module names, got {modules!r}")
+    modules = list(modules)
+    if not all(isinstance(m, str) and m for m in modules):
         raise ValueError(f"register must be a list of module names, got {modules!r}")
     loaded = []
     for name in [*_entry_point_modules(), *modules]:
@@ -394,7 +402,10 @@ def _raised_at(error: BaseException, module: str) -> str:
     """`` (file:line)`` of the innermost frame of ``error`` in the user's module (or a SyntaxError's place)."""
     if isinstance(error, SyntaxError) and error.filename:
         return f" ({error.filename}:{error.lineno})"
-    spec = importlib.util.find_spec(module) if module not in sys.modules else None
+    try:
+        spec = importlib.util.find_spec(module) if module not in sys.modules else None
+    except Exception:  # its parent package raises on import too: the traceback's frames alone
+        spec = None
     origin = getattr(spec, "origin", None)
     frames = traceback.extract_tb(error.__traceback__)
     mine = [f for f in frames if origin and os.path.abspath(f.filename) == os.path.abspath(origin)]

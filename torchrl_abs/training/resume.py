@@ -52,7 +52,10 @@ def rollout_state(env, collector, buffer) -> dict | None:
     """The state a collection continues from, as tensors and text (a ``weights_only`` checkpoint
     reads it); ``None`` when ``env`` is not the batched env."""
     base = _base(env)
-    if base is None:
+    # TorchRL's collector keeps the observation each world acts on next in ``_carrier`` (torchrl 0.15);
+    # a version without it cannot hand its episodes over: the resume is then recorded as not exact
+    carrier = getattr(collector, "_carrier", None)
+    if base is None or carrier is None:
         return None
     worlds = base.worlds
     if isinstance(worlds, BatchWorlds):
@@ -64,7 +67,6 @@ def rollout_state(env, collector, buffer) -> dict | None:
             mujoco.mj_getState(m, d, row, _INTEGRATION)
             rows.append(row)
         physics = torch.as_tensor(np.stack(rows))
-    carrier = collector._carrier
     return {
         "env": {name: torch.as_tensor(np.array(getattr(base, name))) for name in _ENV_ARRAYS},
         "last_obs": None if base._last_obs is None else torch.as_tensor(np.array(base._last_obs)),
@@ -88,7 +90,8 @@ def load_rollout_state(env, collector, buffer, state: dict | None) -> bool:
     kept), the carrier lacks a key the env reports, or a world's observed fields do not come back
     bit for bit."""
     base = _base(env)
-    if base is None or state is None:
+    carrier = getattr(collector, "_carrier", None)
+    if base is None or state is None or carrier is None:
         return False
     worlds = base.worlds
     B = base.batch_size[0]
@@ -111,7 +114,6 @@ def load_rollout_state(env, collector, buffer, state: dict | None) -> bool:
     worlds._clock[...] = state["clock"].numpy()
     worlds.unstable[...] = state["unstable"].numpy()
     exact = all(np.array_equal(np.asarray(worlds.state[f]), v.numpy()) for f, v in state["fields"].items())
-    carrier = collector._carrier
     saved = {tuple(key): value for key, value in state["carrier"]}
     keys = {key if isinstance(key, tuple) else (key,) for key in carrier.keys(include_nested=True, leaves_only=True)}
     exact &= keys <= set(saved)  # the saved one also holds the last step's action (written anew)
