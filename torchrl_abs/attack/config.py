@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import math
+import os
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -90,8 +91,8 @@ class AttackConfig:
     policy: str | None = field(
         default=None,
         metadata=_help(
-            "policy: a shipped name such as walker2d-v1, a policy file, torchscript:PATH or "
-            "sb3:PATH[?vecnormalize=STATS.pkl] (default: the robot's current shipped policy)"
+            "policy: a shipped name such as walker2d-v1, a policy file, torchscript:PATH, onnx:PATH, "
+            "sb3:PATH[?vecnormalize=STATS.pkl] or an RL Zoo agent folder (default: the robot's current shipped policy)"
         ),
     )
     attack: str = field(
@@ -164,6 +165,12 @@ class AttackConfig:
     render: bool = field(default=True, metadata=_help("pictures and the walking animation of the result"))
     render_steps: int = field(default=300, metadata=_help("env steps of the walking animation"))
     policy_sha256: str | None = field(default=None, metadata=_help("filled by preflight(): the policy file's digest"))
+
+    def __post_init__(self):
+        for name in ("policy", "asset_root"):  # a pathlib.Path is a path: kept as its text
+            value = getattr(self, name)
+            if isinstance(value, os.PathLike):
+                object.__setattr__(self, name, os.fspath(value))
 
     # ------------------------------------------------------------------ dict form
     def to_dict(self) -> dict[str, Any]:
@@ -252,29 +259,13 @@ class AttackConfig:
         return self.pop_size * (2 if self.optimizer == "de" and self.target == "reevaluate" else 1)
 
     # ------------------------------------------------------------------ checks
-    def _check_types(self) -> None:
-        """ValueError naming the first field whose value is not of its declared type (before any value
-        is used: ``register="json"`` is a module name, not the modules ``j``, ``s``, ``o``, ``n``)."""
-        for f in fields(self):
-            value = getattr(self, f.name)
-            kinds = [k.strip() for k in str(f.type).split("|")]
-            if value is None and "None" in kinds:
-                continue
-            if not any(_is_kind(value, kind) for kind in kinds if kind != "None"):
-                flag = f.name.replace("_", "-")
-                want = " or ".join(_KIND_TEXT.get(k, k) for k in kinds)
-                raise ValueError(f"{flag} must be {want}, got {type(value).__name__} {value!r}")
-
-    def resolved(self) -> AttackConfig:
-        """The concrete config: preset values filled in, every value and the seed streams checked
-        (ValueError names the setting). Pure: it reads only the robot registry (the robot must be
-        registered: :func:`~torchrl_abs.attack.preflight` registers one read from its upstream
-        repository, and checks what depends on this machine)."""
+    def check_settings(self) -> None:
+        """The checks of :meth:`resolved` that need neither the robot registry nor MuJoCo: every field's
+        type and every value that is checked on its own (a command line runs them before it loads
+        anything heavy, so that ``--eps 2`` is refused at once). ValueError naming the setting."""
         self._check_types()
         if self.missing_meshes not in MISSING_MESHES:
             raise ValueError(f"missing-meshes must be one of {list(MISSING_MESHES)}, got {self.missing_meshes!r}")
-        _robots().get_task(self.robot)  # ValueError: the robots with a task, the provided ones, the closest
-        _physics().attack_families(self.attack)  # ValueError naming the allowed names
         _check_real("eps", self.eps, lo=0.0, hi=1.0, open_lo=True, open_hi=True)
         if self.preset not in BUDGET_PRESETS:
             raise ValueError(f"preset must be one of {list(BUDGET_PRESETS)}, got {self.preset!r}")
@@ -297,8 +288,6 @@ class AttackConfig:
             raise ValueError(f"backend must be one of {list(BACKENDS)}, got {self.backend!r}")
         if self.env not in ENVS:
             raise ValueError(f"env must be one of {list(ENVS)}, got {self.env!r}")
-        if self.env != "batched" and _robots().get_robot(self.robot).gym_id is None:
-            raise ValueError(f"env {self.env!r} runs Gymnasium workers: robot {self.robot!r} has no Gymnasium id")
         if self.env != "batched" and self.backend == "ray":
             raise ValueError("backend 'ray' runs the batched env on every actor: use env 'batched' with it")
         mutation = tuple(self.mutation) if isinstance(self.mutation, list | tuple) else (self.mutation,)
@@ -310,6 +299,38 @@ class AttackConfig:
             raise ValueError(f"mutation F_lo must be <= F_hi, got {list(mutation)}")
         _check_real("crossover", self.crossover, lo=0.0, hi=1.0)
         _check_int("seed", self.seed, lo=0, hi=MAX_SEED)
+        if self.pop_size is not None:
+            _check_int("pop_size", self.pop_size, lo=4, hi=100_000)
+        for name in ("generations", "episodes", "repeats", "worlds", "max_episode_steps"):
+            if getattr(self, name) is not None:
+                _check_int(name, getattr(self, name), lo=1, hi=10**7)
+        _check_int("threads", self.threads, lo=0, hi=4096)
+        _check_int("render_steps", self.render_steps, lo=1, hi=10**6)
+
+    def _check_types(self) -> None:
+        """ValueError naming the first field whose value is not of its declared type (before any value
+        is used: ``register="json"`` is a module name, not the modules ``j``, ``s``, ``o``, ``n``)."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            kinds = [k.strip() for k in str(f.type).split("|")]
+            if value is None and "None" in kinds:
+                continue
+            if not any(_is_kind(value, kind) for kind in kinds if kind != "None"):
+                flag = f.name.replace("_", "-")
+                want = " or ".join(_KIND_TEXT.get(k, k) for k in kinds)
+                raise ValueError(f"{flag} must be {want}, got {type(value).__name__} {value!r}")
+
+    def resolved(self) -> AttackConfig:
+        """The concrete config: preset values filled in, every value and the seed streams checked
+        (ValueError names the setting). Pure: it reads only the robot registry (the robot must be
+        registered: :func:`~torchrl_abs.attack.preflight` registers one read from its upstream
+        repository, and checks what depends on this machine)."""
+        self.check_settings()
+        _robots().get_task(self.robot)  # ValueError: the robots with a task, the provided ones, the closest
+        _physics().attack_families(self.attack)  # ValueError naming the allowed names
+        if self.env != "batched" and _robots().get_robot(self.robot).gym_id is None:
+            raise ValueError(f"env {self.env!r} runs Gymnasium workers: robot {self.robot!r} has no Gymnasium id")
+        mutation = tuple(self.mutation) if isinstance(self.mutation, list | tuple) else (self.mutation,)
 
         preset = BUDGET_PRESETS[self.preset]
         robot = _robots().get_robot(self.robot)
