@@ -18,9 +18,11 @@ BEGIN, END = "<!-- index: begin (python .ci/results_index.py) -->", "<!-- index:
 
 def reproduced() -> dict[str, str]:
     """The folders the test suite reruns from their config.json: ``"fast"`` (the default test
-    command) or ``"slow"`` (``pytest -m slow``), from results/reproduced.json."""
+    command) or ``"slow"`` (``pytest -m slow``), from results/reproduced.json (an entry is its tier,
+    or a record of its tier and the CPU kernels it reproduces under)."""
     path = os.path.join(RESULTS, "reproduced.json")
-    return _load(path) if os.path.isfile(path) else {}
+    listed = _load(path) if os.path.isfile(path) else {}
+    return {rel: entry["tier"] if isinstance(entry, dict) else entry for rel, entry in listed.items()}
 
 
 def _code(rel: str, path: str) -> str:

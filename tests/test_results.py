@@ -1,6 +1,12 @@
 """The committed run folders that today's code must reproduce (results/reproduced.json): each is
 rerun from its own config.json and compared with its result.json. The fast one is the
-reproducibility run (tests/test_attack_library.py); the others take minutes and are ``slow``."""
+reproducibility run (tests/test_attack_library.py); the others take minutes and are ``slow``.
+
+An entry is its tier (``"fast"``, ``"slow"``) or ``{"tier": ..., "cpu_capability": ...}``: the
+vector kernels torch dispatched on the machine that made the folder (its ``float_env``, recorded by
+runs since #46). Their last bits differ from another machine's kernels, and 1000-step episodes turn a
+last bit into another trajectory, so a folder is rerun where torch dispatches the same kernels and
+skipped, saying so, elsewhere."""
 
 from __future__ import annotations
 
@@ -16,21 +22,35 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RESULTS = os.path.join(ROOT, "results")
 
 
-def _listed(tier: str) -> list[str]:
+def _entries() -> dict[str, dict]:
     path = os.path.join(RESULTS, "reproduced.json")
     if not os.path.isfile(path):
-        return []
+        return {}
     with open(path) as f:
-        return [rel for rel, t in json.load(f).items() if t == tier]
+        listed = json.load(f)
+    return {rel: entry if isinstance(entry, dict) else {"tier": entry} for rel, entry in listed.items()}
+
+
+def _listed(tier: str) -> list[str]:
+    return [rel for rel, entry in _entries().items() if entry["tier"] == tier]
+
+
+def _made_with(rel: str) -> str | None:
+    """The CPU kernels the folder was made with: its entry's, else its own provenance's."""
+    entry = _entries()[rel]
+    if entry.get("cpu_capability"):
+        return entry["cpu_capability"]
+    with open(os.path.join(RESULTS, rel, "result.json")) as f:
+        return (json.load(f).get("provenance") or {}).get("float_env", {}).get("cpu_capability")
 
 
 def test_every_listed_folder_exists_and_is_an_attack():
     path = os.path.join(RESULTS, "reproduced.json")
     if not os.path.isfile(path):
         pytest.skip("results/ is not part of this checkout")
-    with open(path) as f:
-        listed = json.load(f)
-    assert set(listed.values()) <= {"fast", "slow"}
+    listed = _entries()
+    assert {entry["tier"] for entry in listed.values()} <= {"fast", "slow"}
+    assert all(set(entry) <= {"tier", "cpu_capability", "why"} for entry in listed.values())
     for rel in listed:
         assert os.path.isfile(os.path.join(RESULTS, rel, "config.json")), rel
         assert os.path.isfile(os.path.join(RESULTS, rel, "result.json")), rel
@@ -39,6 +59,11 @@ def test_every_listed_folder_exists_and_is_an_attack():
 @pytest.mark.slow
 @pytest.mark.parametrize("rel", _listed("slow"))
 def test_a_listed_folder_is_reproduced_by_todays_code(rel, request):
+    import torch
+
+    made, here = _made_with(rel), torch.backends.cpu.get_cpu_capability()
+    if made is not None and made != here:
+        pytest.skip(f"{rel} was made where torch ran {made} kernels; this machine runs {here} (other last bits)")
     folder = os.path.join(RESULTS, rel)
     with open(os.path.join(folder, "config.json")) as f:
         config = json.load(f)

@@ -14,13 +14,24 @@ import errno
 import fcntl
 import json
 import os
+import platform
 import subprocess
+import sys
 import tempfile
+from importlib import metadata
 from typing import Any
 
 from torchrl_abs.version import __version__
 
-__all__ = ["RunFolder", "atomic_write", "check_output_file", "check_output_folder", "provenance", "write_json"]
+__all__ = [
+    "RunFolder",
+    "atomic_write",
+    "check_output_file",
+    "check_output_folder",
+    "float_environment",
+    "provenance",
+    "write_json",
+]
 
 RUN_FILE = "run.json"
 LOCK_FILE = ".lock"
@@ -117,9 +128,30 @@ def read_attack_result(path: str, robot: str, attack: str, flag: str, take, hint
     return file, value
 
 
+def float_environment() -> dict:
+    """What decides a run's last floating-point bits besides the code and its seeds: the machine,
+    the vector kernels torch dispatches on its CPU (``AVX2``, ``AVX512``, ...: the policy's matrix
+    products round differently under each, and a 1000-step episode amplifies a last bit into another
+    trajectory), and the versions of the numeric libraries. Read without importing torch (``None``
+    where the run has not loaded it)."""
+    torch = sys.modules.get("torch")
+    info: dict[str, Any] = {
+        "machine": platform.machine(),
+        "cpu_capability": torch.backends.cpu.get_cpu_capability() if torch is not None else None,
+    }
+    for package in ("torch", "mujoco", "numpy"):
+        try:
+            info[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            info[package] = None
+    return info
+
+
 def provenance() -> dict:
-    """The project version and, from a git checkout, its commit and whether the tree was dirty."""
+    """The project version, the float environment (:func:`float_environment`) and, from a git
+    checkout, its commit and whether the tree was dirty."""
     info: dict[str, Any] = {"version": __version__, "git_commit": None, "git_dirty": None}
+    info["float_env"] = float_environment()
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     if not os.path.exists(os.path.join(root, ".git")):
         return info
