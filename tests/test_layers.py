@@ -44,7 +44,7 @@ LAYERS: list[tuple[str, ...]] = [
 
 #: modules a function may import: optional extras, and plotting / rendering libraries whose import
 #: has a side effect or a cost that a caller who never plots should not pay
-LAZY_ALLOWED = ("ray", "stable_baselines3", "matplotlib", "imageio", "scipy", "envpool")
+LAZY_ALLOWED = ("ray", "stable_baselines3", "onnxruntime", "onnx", "matplotlib", "imageio", "scipy", "envpool")
 
 
 def _modules() -> dict[str, str]:

@@ -49,7 +49,7 @@ MISSING_MESHES = ("error", "drop")
 #: where a policy's action noise comes from (:mod:`torchrl_abs.policies.adapters`)
 NOISE_KINDS = ("episode", "own", "none")
 #: prefixes of policy names that are not the project's own files
-POLICY_PREFIXES = ("torchscript", "sb3")
+POLICY_PREFIXES = ("torchscript", "sb3", "onnx")
 #: the families of physical parameters an attack can change (:mod:`torchrl_abs.morphology.physics`)
 PHYSICS_FAMILIES = ("mass", "com", "friction", "damping", "armature", "frictionloss", "actuator")
 #: the task-level family: each action applied k control steps late (not a model field)

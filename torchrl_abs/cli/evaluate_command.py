@@ -46,11 +46,13 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--policy",
         required=True,
-        help=f"a shipped policy name ({shipped_names()}), a policy file, torchscript:PATH or "
-        "sb3:PATH[?vecnormalize=STATS.pkl]",
+        help=f"a shipped policy name ({shipped_names()}), a policy file, torchscript:PATH, "
+        "sb3:PATH[?vecnormalize=STATS.pkl] or onnx:PATH[?output=NAME]",
     )
     p.add_argument(
-        "--robot", default=None, help="the robot (default: the policy file's own; needed for torchscript: and sb3:)"
+        "--robot",
+        default=None,
+        help="the robot (default: the policy file's own; needed for torchscript:, sb3: and onnx:)",
     )
     add_robot_arguments(p)
     p.add_argument("--episodes", type=int, default=500, help="episodes to run, >= 1 (default: 500)")

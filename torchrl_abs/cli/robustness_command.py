@@ -107,7 +107,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--robot",
         default=argparse.SUPPRESS,
-        help="the robot (default: the policy files' own; needed for torchscript: and sb3:)",
+        help="the robot (default: the policy files' own; needed for torchscript:, sb3: and onnx:)",
     )
     p.add_argument(
         "--out", required=True, default=argparse.SUPPRESS, help="folder of the attacks, evaluations, table and chart"

@@ -24,7 +24,8 @@ a deterministic one ignores the noise (``noise == "none"``). Results record whic
 Files load by a prefix in the policy name (``--policy`` of every recipe): ``torchscript:PATH``,
 ``sb3:PATH`` (``sb3:PATH?vecnormalize=STATS.pkl``; an RL Zoo agent folder, or a zip beside its
 ``<env>/`` folder, brings its statistics and observation wrappers: :mod:`torchrl_abs.policies.zoo`),
-or a project policy file / shipped name.
+``onnx:PATH`` (onnxruntime: :mod:`torchrl_abs.policies.onnx_policy`), or a project policy file /
+shipped name.
 Other policies than the project's own give the same result on every batch layout up to float
 rounding (their matrix products round with the batch size); Ray runs of them agree with local
 runs to that rounding, not bit for bit.

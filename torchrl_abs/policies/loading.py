@@ -1,6 +1,6 @@
-"""One loader for every policy: a shipped name, a project policy file, ``torchscript:PATH`` or
-``sb3:PATH[?vecnormalize=FILE][&trust=1]`` (files are also recognised by their content, and an
-RL Zoo agent folder as an SB3 policy)."""
+"""One loader for every policy: a shipped name, a project policy file, ``torchscript:PATH``,
+``sb3:PATH[?vecnormalize=FILE][&trust=1]`` or ``onnx:PATH[?output=NAME][&batch=rows][&threads=N]``
+(files are also recognised by their content, and an RL Zoo agent folder as an SB3 policy)."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from torchrl_abs.morphology import body_model
 from torchrl_abs.policies.actor import load_actor, load_policy_file, shipped_policies
 from torchrl_abs.policies.adapters import load_sb3, load_torchscript
 from torchrl_abs.policies.adaptive import load_adaptive
+from torchrl_abs.policies.onnx_policy import ONNX_OPTIONS, load_onnx, looks_like_onnx
 from torchrl_abs.policies.zoo import is_zoo_folder
 from torchrl_abs.robots import get_task
 
@@ -22,18 +23,23 @@ __all__ = ["POLICY_PREFIXES", "canonical_policy_name", "load_policy", "parse_pol
 
 def parse_policy_name(name: str) -> tuple[str, str, dict[str, str]]:
     """``(kind, path, options)`` of a policy name: ``torchscript:PATH``, ``sb3:PATH[?vecnormalize=FILE][&trust=1]``,
-    or a project policy file / shipped name (kind ``"torchrl-abs"``). Files are also recognised by
-    their content: an SB3 zip (``policy.pth`` inside) or a TorchScript archive (``constants.pkl``),
-    and an RL Zoo agent folder (``<env>.zip`` beside ``<env>/``, or that ``<env>/`` folder) as SB3."""
+    ``onnx:PATH[?output=NAME][&batch=auto|rows][&threads=N]``, or a project policy file / shipped name
+    (kind ``"torchrl-abs"``). Files are also recognised by their content: an SB3 zip (``policy.pth``
+    inside), a TorchScript archive (``constants.pkl``), an ONNX model (``.onnx``, or a file that
+    starts as one), and an RL Zoo agent folder (``<env>.zip`` beside ``<env>/``, or that ``<env>/``
+    folder) as SB3."""
     name = os.fspath(name)
     for prefix in POLICY_PREFIXES:
         if name.startswith(prefix + ":"):
             rest = name[len(prefix) + 1 :]
             path, _, query = rest.partition("?")
             options = dict(item.split("=", 1) for item in query.split("&") if "=" in item)
-            unknown = sorted(set(options) - ({"vecnormalize", "trust"} if prefix == "sb3" else set()))
+            allowed = {"sb3": {"vecnormalize", "trust"}, "onnx": set(ONNX_OPTIONS)}.get(prefix, set())
+            unknown = sorted(set(options) - allowed)
             if unknown:
-                raise ValueError(f"policy {name!r}: unknown option(s) {unknown}")
+                raise ValueError(
+                    f"policy {name!r}: unknown option(s) {unknown} (the options of {prefix}: {sorted(allowed)})"
+                )
             return prefix, path, options
     if is_zoo_folder(name):
         return "sb3", name, {}
@@ -45,6 +51,10 @@ def parse_policy_name(name: str) -> tuple[str, str, dict[str, str]]:
                 return "sb3", name, {}
             if any("/code/" in e for e in entries) or any(e.endswith("/constants.pkl") for e in entries):
                 return "torchscript", name, {}
+        elif looks_like_onnx(name):
+            return "onnx", name, {}
+    elif name.lower().endswith(".onnx"):
+        return "onnx", name, {}  # a missing .onnx file: said as an ONNX policy not found
     return "torchrl-abs", name, {}
 
 
@@ -58,9 +68,16 @@ def canonical_policy_name(name: str) -> str:
 
 
 def _load_foreign(kind: str, path: str, options: dict, *, robot: str | None, deterministic: bool):
-    """A TorchScript or SB3 policy as an adapter, its sizes checked against ``robot`` when given."""
+    """A TorchScript, SB3 or ONNX policy as an adapter, its sizes checked against ``robot`` when given."""
     if kind == "torchscript":
         adapter = load_torchscript(path)
+    elif kind == "onnx":
+        threads = options.get("threads", "1")
+        if not threads.isdigit() or int(threads) < 1:
+            raise ValueError(f"policy onnx:{path}: threads must be an integer >= 1, got {threads!r}")
+        adapter = load_onnx(
+            path, output=options.get("output"), batch=options.get("batch", "auto"), threads=int(threads)
+        )
     else:
         trust = options.get("trust", "0")
         if trust not in ("0", "1"):
