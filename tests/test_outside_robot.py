@@ -361,3 +361,25 @@ def test_registration_checks_the_body_model_whatever_was_imported_first(tmp_path
     assert done.returncode == 0, done.stderr
     assert "morphology imported: False" in done.stdout
     assert "length (4 parts): torso, nose, thigh, calf" in done.stdout
+
+
+def test_a_register_module_that_fails_registers_nothing(tmp_path, monkeypatch, hopper_xml):
+    """A module that registers a robot and then raises leaves the registry as it was: a retry after
+    the fix is not refused as 'already registered'."""
+    source = (
+        "import functools\n"
+        "from torchrl_abs.robots import Robot, register_robot\n"
+        "from torchrl_abs.robots.tasks import LocomotionTask\n"
+        f"register_robot(Robot(name='outside-hopper', xml_path={hopper_xml!r}, task=functools.partial(\n"
+        "    LocomotionTask, frame_skip=4, healthy_z_range=(-0.3, float('inf')), z_index=1)))\n"
+        "raise RuntimeError('the second robot is not ready')\n"
+    )
+    (tmp_path / "halfrobots.py").write_text(source)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(ValueError, match="raised RuntimeError: the second robot is not ready"):
+        registry.load_robot_modules(["halfrobots"])
+    assert "outside-hopper" not in registry.robot_names()
+    (tmp_path / "halfrobots.py").write_text(source.replace("raise RuntimeError('the second robot is not ready')\n", ""))
+    assert registry.load_robot_modules(["halfrobots"]) == ["halfrobots"]
+    assert "outside-hopper" in registry.robot_names()
+    registry._LOADED_MODULES.discard("halfrobots")

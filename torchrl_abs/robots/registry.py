@@ -379,23 +379,34 @@ def load_robot_modules(modules) -> list[str]:
     for name in [*_entry_point_modules(), *modules]:
         if name in _LOADED_MODULES:
             continue
+        before = dict(_REGISTRY)
         try:
-            importlib.import_module(name)
-        except ImportError as e:
-            raise ValueError(f"register: cannot import module {name!r} ({e})") from None
-        except SystemExit as e:
-            sys.modules.pop(name, None)
-            raise ValueError(
-                f"register: module {name!r} called sys.exit({e.code!r}) while it was imported; a module that "
-                "registers robots must not exit"
-            ) from None
-        except Exception as e:  # the user's module: whatever it raises is named, with its place
-            sys.modules.pop(name, None)
-            where = _raised_at(e, name)
-            raise ValueError(f"register: importing module {name!r} raised {type(e).__name__}: {e}{where}") from None
+            _import_registering(name)
+        except BaseException:  # a module that fails registers nothing: the robots it added are taken back
+            _REGISTRY.clear()
+            _REGISTRY.update(before)
+            raise
         _LOADED_MODULES.add(name)
         loaded.append(name)
     return loaded
+
+
+def _import_registering(name: str) -> None:
+    """Import one ``--register`` module; its failures as one ValueError naming it."""
+    try:
+        importlib.import_module(name)
+    except ImportError as e:
+        raise ValueError(f"register: cannot import module {name!r} ({e})") from None
+    except SystemExit as e:
+        sys.modules.pop(name, None)
+        raise ValueError(
+            f"register: module {name!r} called sys.exit({e.code!r}) while it was imported; a module that "
+            "registers robots must not exit"
+        ) from None
+    except Exception as e:  # the user's module: whatever it raises is named, with its place
+        sys.modules.pop(name, None)
+        where = _raised_at(e, name)
+        raise ValueError(f"register: importing module {name!r} raised {type(e).__name__}: {e}{where}") from None
 
 
 def _raised_at(error: BaseException, module: str) -> str:
