@@ -208,35 +208,13 @@ class V4LocomotionTask(LocomotionTask):
 
 
 #: Gymnasium's Walker2d-v4 and Hopper-v4 (gym's v3 envs on the mujoco bindings) as configurations of
-#: :class:`V4LocomotionTask`; the source of every value is the v4 env's ``__init__``, ``is_healthy``,
-#: ``_get_obs`` and ``reset_model`` (the same values as v5's: what differs is the reward of the
-#: falling step and, for Walker2d, the XML: walker2d.xml's right foot has friction 0.9, v5's 1.9)
+#: :class:`V4LocomotionTask`: the v4 env's ``__init__``, ``is_healthy``, ``_get_obs`` and
+#: ``reset_model`` hold the same values as v5's (:data:`~torchrl_abs.robots.tasks.GYMNASIUM_TASKS`);
+#: what differs is the reward of the falling step and, for Walker2d, the XML (walker2d.xml's right
+#: foot has friction 0.9, v5's 1.9). ``tests/test_zoo.py`` checks them against Gymnasium's v4 envs.
 GYMNASIUM_V4_TASKS: dict[str, dict] = {
-    "Walker2d-v4": dict(
-        frame_skip=4,
-        skip_qpos=1,
-        qvel_clip=10.0,
-        ctrl_cost_weight=1e-3,
-        healthy_reward=1.0,
-        healthy_z_range=(0.8, 2.0),
-        z_index=1,
-        angle_index=2,
-        healthy_angle_range=(-1.0, 1.0),
-        reset_noise_scale=5e-3,
-    ),
-    "Hopper-v4": dict(
-        frame_skip=4,
-        skip_qpos=1,
-        qvel_clip=10.0,
-        ctrl_cost_weight=1e-3,
-        healthy_reward=1.0,
-        healthy_z_range=(0.7, np.inf),
-        z_index=1,
-        angle_index=2,
-        healthy_angle_range=(-0.2, 0.2),
-        healthy_state_range=(-100.0, 100.0),
-        reset_noise_scale=5e-3,
-    ),
+    "Walker2d-v4": dict(GYMNASIUM_TASKS["Walker2d-v5"]),
+    "Hopper-v4": dict(GYMNASIUM_TASKS["Hopper-v5"]),
 }
 
 
