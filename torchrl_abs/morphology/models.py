@@ -88,22 +88,7 @@ def part_lines(shape: ShapeModel) -> list[str]:
 def _ending(task) -> str:
     if not getattr(task, "terminate_when_unhealthy", True):
         return "at the time limit only"
-    rules = []
-    z_index = getattr(task, "z_index", None)
-    lo, hi = task.healthy_z_range
-    if type(task).__name__ == "PDTask":
-        rules.append(f"base height qpos[2] <= {lo:g} m (min_base_height)")
-        rules.append(f"tilt > {task.max_tilt:g} rad (max_tilt)")
-    elif z_index is not None:
-        rules.append(f"qpos[{z_index}] outside healthy_z_range ({lo:g}, {hi:g})")
-    if getattr(task, "angle_index", None) is not None:
-        a, b = task.healthy_angle_range
-        rules.append(f"qpos[{task.angle_index}] outside healthy_angle_range ({a:g}, {b:g})")
-    if getattr(task, "healthy_state_range", None) is not None:
-        a, b = task.healthy_state_range
-        rules.append(f"any of state_vector()[2:] outside healthy_state_range ({a:g}, {b:g})")
-    if getattr(task, "require_finite", False):
-        rules.append("a non-finite state")
+    rules = task.fall_rules()
     if not rules:
         return "at the time limit, or when the task's healthy() is False"
     return ", or ".join(rules) + ", or at the time limit"

@@ -81,6 +81,11 @@ class Task:
     def healthy(self, s: dict[str, np.ndarray], z_range: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
+    def fall_rules(self) -> list[str]:
+        """The rules that end an episode before its time limit, one phrase each with its setting
+        (empty: the task's own ``healthy``, or none when it does not terminate)."""
+        return []
+
     def unhealthy_reasons(self, s: dict[str, np.ndarray], z_range: np.ndarray) -> list[str]:
         """Why world 0 of the state ``s`` is not healthy: one sentence per rule it breaks, naming the
         setting and the value (empty when it is healthy). A task of its own may say more."""
@@ -227,6 +232,18 @@ class LocomotionTask(Task):
             state = np.concatenate([qpos, qvel], axis=1)[:, 2:]  # Gymnasium's state_vector()[2:]
             ok &= ((lo < state) & (state < hi)).all(axis=1)
         return ok
+
+    def fall_rules(self):
+        rules = []
+        if self.z_index is not None:
+            rules.append(f"qpos[{self.z_index}] outside healthy_z_range {_window(*self.healthy_z_range)}")
+        if self.angle_index is not None:
+            rules.append(f"qpos[{self.angle_index}] outside healthy_angle_range {_window(*self.healthy_angle_range)}")
+        if self.healthy_state_range is not None:
+            rules.append(f"any of state_vector()[2:] outside healthy_state_range {_window(*self.healthy_state_range)}")
+        if self.require_finite:
+            rules.append("a non-finite state")
+        return rules
 
     def unhealthy_reasons(self, s, z_range):
         qpos, qvel = s["qpos"][0], s["qvel"][0]
@@ -575,6 +592,10 @@ class PDTask(Task):
 
     def healthy(self, s, z_range):
         return (s["qpos"][:, 2] > z_range[:, 0]) & (self.tilt(s) <= self.max_tilt)
+
+    def fall_rules(self):
+        lo = self.healthy_z_range[0]
+        return [f"base height qpos[2] <= {lo:g} m (min_base_height)", f"tilt > {self.max_tilt:g} rad (max_tilt)"]
 
     def unhealthy_reasons(self, s, z_range):
         out = []
