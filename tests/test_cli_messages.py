@@ -73,10 +73,11 @@ def test_a_bad_value_is_refused_before_torch_loads(argv, message):
 
 
 def test_the_help_lists_the_shipped_policies_without_torch():
-    from torchrl_abs.cli.evaluate_command import shipped_names
+    from torchrl_abs.cli.evaluate_command import make_parser
     from torchrl_abs.policies import shipped_policies
 
-    assert shipped_names() == sorted(shipped_policies()) and "walker2d" in shipped_names()
+    text = " ".join(make_parser().format_help().split())  # argparse wraps the help
+    assert "walker2d" in shipped_policies() and str(sorted(shipped_policies())) in text
 
 
 # --------------------------------------------------------------------------- --out a file, or under one

@@ -22,23 +22,13 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
-from importlib import resources
 
+from torchrl_abs.assets.policies import shipped_policies
 from torchrl_abs.cli import add_robot_arguments, guarded, parse, return_format
 from torchrl_abs.io import write_json
 from torchrl_abs.seeds import EVALUATE_SEED
 
-__all__ = ["main", "make_parser", "shipped_names"]
-
-
-def shipped_names() -> list[str]:
-    """The names of :func:`torchrl_abs.policies.shipped_policies`, read from the package's
-    folder without importing torch (the help lists them)."""
-    try:
-        folder = resources.files("torchrl_abs.assets.policies")
-    except ModuleNotFoundError:
-        return []
-    return sorted(p.name[: -len(".pt")] for p in folder.iterdir() if p.name.endswith(".pt"))
+__all__ = ["main", "make_parser"]
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -46,7 +36,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--policy",
         required=True,
-        help=f"a shipped policy name ({shipped_names()}), a policy file, torchscript:PATH, "
+        help=f"a shipped policy name ({sorted(shipped_policies())}), a policy file, torchscript:PATH, "
         "sb3:PATH[?vecnormalize=STATS.pkl] or onnx:PATH[?output=NAME]",
     )
     p.add_argument(

@@ -28,7 +28,6 @@ import os
 import pickle
 import re
 from dataclasses import dataclass
-from importlib import resources
 from typing import Any
 
 import torch
@@ -36,6 +35,7 @@ from tensordict.nn import InteractionType, TensorDictModule
 from torch import nn
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 
+from torchrl_abs.assets.policies import shipped_policies
 from torchrl_abs.morphology import ATTACKS, BodyShapeSpace, body_model
 from torchrl_abs.robots import get_task
 
@@ -67,7 +67,6 @@ POLICY_VERSION = 1
 #: and an ``adaptation`` record; readers of version 1 only refuse it instead of misreading it
 ADAPTIVE_VERSION = 2
 _ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
-_SHIPPED = "torchrl_abs.assets.policies"
 
 
 class ObservationNormalizer(nn.Module):
@@ -298,20 +297,6 @@ def policy_digest(path: str | os.PathLike) -> str:
     """SHA-256 of a policy file: what a result records to name the exact policy it measured."""
     with open(path, "rb") as f:
         return hashlib.sha256(f.read()).hexdigest()
-
-
-def shipped_policies() -> dict[str, str]:
-    """Name -> path of the policies shipped inside the package.
-
-    ``<robot>`` is the current policy of a robot; ``<robot>-v<N>`` an earlier one, kept so that
-    results measured on it stay reproducible (``load_policy("walker2d-v1")``); ``<robot>-robust``
-    one trained against the body-shape attack (``load_policy("walker2d-robust")``).
-    """
-    try:
-        folder = resources.files(_SHIPPED)
-    except ModuleNotFoundError:
-        return {}
-    return {p.name[: -len(".pt")]: str(p) for p in folder.iterdir() if p.name.endswith(".pt")}
 
 
 #: largest hidden layer a policy file may declare (checked before anything is allocated)
