@@ -69,6 +69,18 @@ def _task(**overrides):
     return functools.partial(LocomotionTask, **{**settings, **overrides})
 
 
+def _register_fixed_hopper(xml: str):
+    """The hopper with the window its refusal suggests and its nose left out of the parts."""
+    register_robot(
+        Robot(
+            name="outside-hopper",
+            xml_path=xml,
+            exclude_geoms=("nose",),
+            task=_task(healthy_z_range=(-0.3, float("inf"))),
+        )
+    )
+
+
 @pytest.fixture
 def hopper_xml(tmp_path):
     path = tmp_path / "hopper.xml"
@@ -92,14 +104,7 @@ def test_a_robot_whose_root_slide_has_no_ref_is_refused_with_what_to_set(hopper_
 def test_the_suggested_window_registers_and_episodes_run_past_their_first_step(hopper_xml):
     from torchrl_abs.envs import MultiBodyEnv
 
-    register_robot(
-        Robot(
-            name="outside-hopper",
-            xml_path=hopper_xml,
-            exclude_geoms=("nose",),
-            task=_task(healthy_z_range=(-0.3, float("inf"))),
-        )
-    )
+    _register_fixed_hopper(hopper_xml)
     env = MultiBodyEnv("outside-hopper", num_worlds=2, seed=0)
     td = env.reset()
     for _ in range(5):
@@ -177,14 +182,7 @@ def test_registration_logs_the_control_step_and_the_parts(hopper_xml, caplog):
 def test_robots_command_shows_one_robot_in_detail(hopper_xml, capsys):
     from torchrl_abs.cli.main import main
 
-    register_robot(
-        Robot(
-            name="outside-hopper",
-            xml_path=hopper_xml,
-            exclude_geoms=("nose",),
-            task=_task(healthy_z_range=(-0.3, float("inf"))),
-        )
-    )
+    _register_fixed_hopper(hopper_xml)
     assert main(["robots", "--robot", "outside-hopper"]) == 0
     out = capsys.readouterr().out
     assert "control step 0.02 s (frame_skip 4 x timestep 0.005 s), 1000 steps an episode" in out
