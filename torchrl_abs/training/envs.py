@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import functools
-import multiprocessing
 import os
-import signal
 
 from torchrl.envs import EnvBase, EnvCreator, GymEnv, ParallelEnv, SerialEnv, TransformedEnv
 from torchrl.record.loggers import CSVLogger, TensorboardLogger, WandbLogger
 
 from torchrl_abs.envs import MultiBodyEnv
 from torchrl_abs.envs.worlds import route_mujoco_warnings
+from torchrl_abs.evaluation.gym import deaf_to_ctrl_c
 from torchrl_abs.robots import get_robot
 from torchrl_abs.robust import BodyRandomization, BodySampler
 from torchrl_abs.training.config import PPOConfig
@@ -50,8 +49,7 @@ def _make_gym_env(gym_id: str, max_episode_steps: int) -> GymEnv:
     """A GymEnv; in a ParallelEnv worker, first make the worker deaf to Ctrl-C: a terminal's
     SIGINT reaches the whole process group, and the main process stops the workers itself
     after its checkpoint (a worker killed by it would take the iteration down with it)."""
-    if multiprocessing.current_process().name != "MainProcess":
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    deaf_to_ctrl_c()
     route_mujoco_warnings()  # not into a MUJOCO_LOG.TXT in the working directory
     return GymEnv(gym_id, max_episode_steps=max_episode_steps)
 
