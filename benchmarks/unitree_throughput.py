@@ -11,10 +11,17 @@ call of the pretrained recurrent policy). Per batch size B, run interleaved ``--
   batched        MultiBodyEnv(robot), B worlds on B / 8 distinct bodies (8 episodes per body, as an
                  attack's M = 8; random length perturbations at eps = 0.05; an H1 model is 57 MB, its
                  meshes), upstream's policy batched with each world's memory (RecurrentModuleAdapter,
-                 the attack's default), finished episodes restarted
+                 the attack's default), finished episodes restarted. Its default back end for a PD
+                 task: the C loop of ThreadWorlds, the torque PD law inside it (worlds.step_pd)
+  per_step       the same with backend="batch": mujoco.batch, the PD law in numpy and one batch step
+                 per physics step (the route every PD task took before the law moved into the C loop;
+                 the same physics bit for bit)
   physics_limit  mujoco.batch.Batch (its thread pool, all cores) of the same B bodies, the PD law
                  inside MuJoCo (each motor as a position servo with the task's kp/kd), replaying the
                  PD targets the batched run recorded: mj_step only, 10 physics steps per call
+  physics_limit_c
+                 (--c-limit) the same on the C step loop of ThreadWorlds (the engine ``batched`` runs
+                 on): servos and replayed targets as above
   plain          upstream's deploy loop (one world, one thread): mj_step per physics step, the policy
                  at 50 Hz, measured once per repeat
 
@@ -34,7 +41,7 @@ import mujoco.batch
 import numpy as np
 import torch
 
-from torchrl_abs.envs import MultiBodyEnv
+from torchrl_abs.envs import MultiBodyEnv, ThreadWorlds
 from torchrl_abs.io import atomic_write
 from torchrl_abs.policies.adapters import load_torchscript
 from torchrl_abs.robots import get_robot, get_task
@@ -49,16 +56,18 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--worlds", type=int, nargs="+", default=[64, 256], help="batch sizes of the batched env")
     p.add_argument("--seconds", type=float, default=10.0, help="measuring time per path and repeat (s)")
     p.add_argument("--repeats", type=int, default=3, help="interleaved repeats")
+    p.add_argument("--no-per-step", action="store_true", help="leave out the per-physics-step path (backend batch)")
+    p.add_argument("--c-limit", action="store_true", help="also measure the physics limit on the C step loop")
     p.add_argument("--json", default=None, help="write the results to this JSON file")
     return p
 
 
-def batched(robot: str, paths: dict, deltas: np.ndarray, seconds: float, record: bool = False):
+def batched(robot: str, paths: dict, deltas: np.ndarray, seconds: float, record: bool = False, backend="auto"):
     """World control steps per second of the batched env with upstream's policy (and the recorded
     PD targets, initial states and resets when ``record``)."""
 
     B = len(deltas)
-    env = MultiBodyEnv(robot, num_worlds=B, attack="length", eps=0.05, seed=0)
+    env = MultiBodyEnv(robot, num_worlds=B, attack="length", eps=0.05, seed=0, backend=backend)
     policy = load_torchscript(paths["policy"])
     policy.reset(torch.arange(B), B)
     td = env.reset(env.reset_with_delta(torch.as_tensor(deltas)))
@@ -82,17 +91,48 @@ def batched(robot: str, paths: dict, deltas: np.ndarray, seconds: float, record:
     return rate, models, trace
 
 
-def physics_limit(task, models, trace: dict, seconds: float) -> float:
-    """The same worlds in ``mujoco.batch`` with the PD law as MuJoCo position servos, replaying the
-    recorded targets: world control steps per second of mj_step alone."""
-
+def _servos(task, models) -> list:
     servos = []
-    for m in models:  # in place: the env that compiled them is closed
+    for m in models:  # in place (and idempotent): the env that compiled them is closed
         m.actuator_gaintype[:] = mujoco.mjtGain.mjGAIN_FIXED
         m.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
         m.actuator_gainprm[:, 0] = task.kp
         m.actuator_biasprm[:, :3] = np.stack([np.zeros(len(task.kp)), -np.asarray(task.kp), -np.asarray(task.kd)], 1)
         servos.append(m)
+    return servos
+
+
+def physics_limit_c(task, models, trace: dict, seconds: float) -> float:
+    """As :func:`physics_limit`, on the C step loop of ThreadWorlds (the engine ``batched`` steps on)
+    instead of ``mujoco.batch``: mj_step alone, 10 physics steps per call."""
+
+    servos = _servos(task, models)
+    B = len(servos)
+    worlds = ThreadWorlds(servos[0], B, native=True)
+    for w in range(1, B):
+        if servos[w] is not servos[0]:
+            worlds.set_model(w, servos[w])
+    T = len(trace["target"])
+    n, t, t0 = 0, T, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        if t == T:
+            worlds.reset(np.arange(B), trace["qpos"], trace["qvel"])
+            t = 0
+        worlds.step(trace["target"][t], task.decimation)
+        idx, q, v = trace["resets"][t]
+        if len(idx):
+            worlds.reset(idx, q, v)
+        t += 1
+        n += B
+    worlds.close()
+    return n / (time.perf_counter() - t0)
+
+
+def physics_limit(task, models, trace: dict, seconds: float) -> float:
+    """The same worlds in ``mujoco.batch`` with the PD law as MuJoCo position servos, replaying the
+    recorded targets: world control steps per second of mj_step alone."""
+
+    servos = _servos(task, models)
     B = len(servos)
     batch = mujoco.batch.Batch(servos[0], B, nthread=0, persistent=True)
     batch.set_models(servos)
@@ -163,29 +203,54 @@ def main(argv=None) -> int:
         rows = {}
         for B in args.worlds:
             deltas = np.repeat(rng.uniform(-0.05, 0.05, size=(max(1, B // 8), 4)), 8, axis=0)[:B]
-            runs = {"batched": [], "physics_limit": [], "plain": []}
+            runs = {"batched": [], "per_step": [], "physics_limit": [], "physics_limit_c": [], "plain": []}
             for r in range(args.repeats):
                 rate, models, trace = batched(robot, paths, deltas, args.seconds, record=True)
                 runs["batched"].append(rate)
+                if not args.no_per_step:
+                    runs["per_step"].append(batched(robot, paths, deltas, args.seconds, backend="batch")[0])
                 runs["physics_limit"].append(physics_limit(task, models, trace, args.seconds))
+                if args.c_limit:
+                    runs["physics_limit_c"].append(physics_limit_c(task, models, trace, args.seconds))
                 runs["plain"].append(plain(robot, paths, args.seconds))
-                print(f"{robot} B={B} repeat {r + 1}: " + ", ".join(f"{k} {v[-1]:,.0f}/s" for k, v in runs.items()))
-            ratio_limit = [b / p for b, p in zip(runs["batched"], runs["physics_limit"], strict=True)]
-            ratio_plain = [b / p for b, p in zip(runs["batched"], runs["plain"], strict=True)]
+                print(
+                    f"{robot} B={B} repeat {r + 1}: " + ", ".join(f"{k} {v[-1]:,.0f}/s" for k, v in runs.items() if v)
+                )
+            runs = {k: v for k, v in runs.items() if v}
+
+            def ratio(a, b, runs=runs):
+                r = [x / y for x, y in zip(runs[a], runs[b], strict=True)]
+                return [statistics.median(r), min(r), max(r)]
+
             rows[B] = {
                 **{k: statistics.median(v) for k, v in runs.items()},
-                "batched_over_limit": [statistics.median(ratio_limit), min(ratio_limit), max(ratio_limit)],
-                "batched_over_plain": [statistics.median(ratio_plain), min(ratio_plain), max(ratio_plain)],
+                "batched_over_limit": ratio("batched", "physics_limit"),
+                "batched_over_plain": ratio("batched", "plain"),
                 "runs": runs,
             }
             row = rows[B]
+            lim, pl = row["batched_over_limit"], row["batched_over_plain"]
             print(
                 f"{robot} B={B}: batched {row['batched']:,.0f} world control steps/s = "
-                f"{row['batched_over_limit'][0]:.2f}x the physics limit "
-                f"[{min(ratio_limit):.2f}, {max(ratio_limit):.2f}], {row['batched_over_plain'][0]:.1f}x upstream's "
-                f"plain loop [{min(ratio_plain):.1f}, {max(ratio_plain):.1f}]",
+                f"{lim[0]:.2f}x the physics limit [{lim[1]:.2f}, {lim[2]:.2f}], {pl[0]:.1f}x upstream's "
+                f"plain loop [{pl[1]:.1f}, {pl[2]:.1f}]",
                 flush=True,
             )
+            if "physics_limit_c" in runs:
+                row["batched_over_limit_c"] = c = ratio("batched", "physics_limit_c")
+                print(
+                    f"{robot} B={B}: batched = {c[0]:.2f}x the physics limit on the C loop [{c[1]:.2f}, {c[2]:.2f}]",
+                    flush=True,
+                )
+            if "per_step" in runs:
+                row["per_step_over_limit"] = old = ratio("per_step", "physics_limit")
+                row["batched_over_per_step"] = gain = ratio("batched", "per_step")
+                print(
+                    f"{robot} B={B}: per_step (PD law in Python per physics step) {row['per_step']:,.0f}/s = "
+                    f"{old[0]:.2f}x the physics limit [{old[1]:.2f}, {old[2]:.2f}]; the C PD loop is "
+                    f"{gain[0]:.2f}x it [{gain[1]:.2f}, {gain[2]:.2f}]",
+                    flush=True,
+                )
         out[robot] = rows
     if args.json:
         record = {"cores": os.cpu_count(), "seconds": args.seconds, "missing_meshes": args.missing_meshes}

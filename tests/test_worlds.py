@@ -244,3 +244,232 @@ def test_recipes_route_mujoco_warnings_to_logging_not_into_the_working_folder(tm
             assert logged
         else:
             assert not logged and "MuJoCo: Nan, Inf or huge value in QVEL" in out.stderr
+
+
+# ---------------------------------------------------------------- the torque PD law in the step
+#: a free-floating torso on two legs: three hinges (hip, knee, hip) driven by motors, on a floor
+PD_XML = """
+<mujoco>
+  <option timestep="0.002"/>
+  <worldbody>
+    <geom type="plane" size="5 5 .1"/>
+    <body name="torso" pos="0 0 0.55">
+      <freejoint/>
+      <geom type="box" size=".15 .1 .05" mass="{mass}"/>
+      <body pos=".1 0 -.05">
+        <joint name="hip_a" type="hinge" axis="0 1 0" range="-1 1"/>
+        <geom type="capsule" fromto="0 0 0 0 0 -.25" size=".03"/>
+        <body pos="0 0 -.25">
+          <joint name="knee" type="hinge" axis="0 1 0" range="-2 0"/>
+          <geom type="capsule" fromto="0 0 0 0 0 -.22" size=".025"/>
+        </body>
+      </body>
+      <body pos="-.1 0 -.05">
+        <joint name="hip_b" type="hinge" axis="0 1 0"/>
+        <geom type="capsule" fromto="0 0 0 0 0 -.45" size=".03"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>{motors}</actuator>
+</mujoco>
+"""
+PD_JOINTS = ("hip_a", "knee", "hip_b")
+
+
+def _pd_model(order=PD_JOINTS, mass=2.0) -> mujoco.MjModel:
+    motors = "".join(f'<motor joint="{j}" ctrlrange="-80 80" ctrllimited="true"/>' for j in order)
+    return mujoco.MjModel.from_xml_string(PD_XML.format(mass=mass, motors=motors))
+
+
+def _pd_pools(model, B, **kwargs):
+    from torchrl_abs.envs.worlds import BatchWorlds
+
+    pools = {"batch": BatchWorlds(model, B, num_threads=2)}
+    pools["python"] = ThreadWorlds(model, B, num_threads=2, native=False, **kwargs)
+    if _native.load() is not None:
+        pools["native"] = ThreadWorlds(model, B, num_threads=2, native=True, **kwargs)
+    return pools
+
+
+def _pd_start(model, B, seed=0):
+    rng = np.random.default_rng(seed)
+    qpos = np.tile(model.qpos0, (B, 1))
+    qpos[:, 7:] += rng.uniform(-0.3, 0.3, (B, model.nq - 7))
+    return qpos, rng.uniform(-0.5, 0.5, (B, model.nv)), rng
+
+
+@pytest.mark.parametrize("clip", [False, True], ids=["no-clip", "effort"])
+def test_the_pd_law_of_every_back_end_is_the_python_reference_bit_for_bit(clip):
+    """ThreadWorlds in C, on Python threads and BatchWorlds step the law as a plain MuJoCo loop that
+    computes legged_gym's float32 expression in numpy before every mj_step (arbitrary joint ->
+    actuator map, per-world bodies, partial steps)."""
+    from torchrl_abs.robots.pd import PDLaw
+
+    order = ("knee", "hip_b", "hip_a")  # actuator k drives joint order[k]
+    model, heavy = _pd_model(order), _pd_model(order, mass=3.5)
+    joints = [model.joint(j) for j in PD_JOINTS]
+    qadr = np.array([j.qposadr[0] for j in joints])
+    vadr = np.array([j.dofadr[0] for j in joints])
+    act = np.array([order.index(j) for j in PD_JOINTS])
+    kp = np.array([60.0, 45.5, 70.25], dtype=np.float32)
+    kd = np.array([1.5, 1.1, 2.3], dtype=np.float32)
+    effort = np.array([25.0, np.inf, 9.5]) if clip else None
+    law = PDLaw(kp=kp, kd=kd, qpos_adr=qadr, qvel_adr=vadr, actuator_ids=act, effort=effort)
+    B = 6
+    qpos, qvel, rng = _pd_start(model, B)
+    pools = _pd_pools(model, B)
+    for p in pools.values():
+        p.set_model(3, heavy)
+        p.reset(np.arange(B), qpos, qvel)
+        p.set_pd(law)
+    ref = [mujoco.MjData(heavy if w == 3 else model) for w in range(B)]
+    for w, d in enumerate(ref):
+        d.qpos[:], d.qvel[:], d.time = qpos[w], qvel[w], CLOCK_START
+        mujoco.mj_forward(heavy if w == 3 else model, d)
+    clipped = False
+    for t in range(25):
+        target = rng.uniform(-0.8, 0.8, (B, 3)).astype(np.float32)
+        worlds = np.array([0, 2, 3, 5]) if t % 4 == 1 else None
+        for p in pools.values():
+            p.step_pd(target, 5, worlds=worlds)
+        for w in range(B) if worlds is None else worlds:
+            m, d = (heavy if w == 3 else model), ref[w]
+            for _ in range(5):
+                tau = (target[w] - d.qpos[qadr]) * kp + (np.zeros_like(kd) - d.qvel[vadr]) * kd
+                if clip:
+                    clipped |= bool((np.abs(tau) > effort).any())
+                    tau = np.clip(tau, -effort, effort)
+                d.ctrl[act] = tau
+                mujoco.mj_step(m, d)
+        for name, p in pools.items():
+            for w in range(B):
+                np.testing.assert_array_equal(p.state["qpos"][w], ref[w].qpos, err_msg=f"{name} qpos, world {w}")
+                np.testing.assert_array_equal(p.state["qvel"][w], ref[w].qvel, err_msg=f"{name} qvel, world {w}")
+            assert not p.unstable.any(), name
+    for name, p in pools.items():
+        for w in range(B):
+            np.testing.assert_array_equal(p.get_data(w).ctrl, ref[w].ctrl, err_msg=f"{name} ctrl")
+            np.testing.assert_array_equal(p.get_data(w).qacc, ref[w].qacc, err_msg=f"{name} qacc")
+        np.testing.assert_array_equal(p._clock, pools["batch"]._clock, err_msg=name)
+    assert clipped == clip  # the bound did bind
+    assert np.abs(ref[0].qpos[7:] - qpos[0, 7:]).max() > 0.1  # the joints moved: not a trivial run
+
+
+def test_the_pd_law_and_its_step_name_the_wrong_parameter():
+    from torchrl_abs.robots.pd import PDLaw
+
+    model = _pd_model()
+    good = dict(kp=[1.0, 2.0, 3.0], kd=[0.1, 0.2, 0.3], qpos_adr=[7, 8, 9], qvel_adr=[6, 7, 8], actuator_ids=[0, 1, 2])
+    bad = {
+        "kd": ({"kd": [0.1, 0.2]}, "kd must have shape \\(3,\\)"),
+        "kp": ({"kp": [[1.0, 2.0, 3.0]]}, "kp must be a 1-D array"),
+        "qvel_adr": ({"qvel_adr": [6.0, 7.0, 8.0]}, "qvel_adr must be non-negative integers"),
+        "qpos_adr": ({"qpos_adr": [7, 8]}, "qpos_adr must have shape \\(3,\\)"),
+        "actuator_ids": ({"actuator_ids": [0, 0, 2]}, "actuator_ids must be distinct"),
+        "effort": ({"effort": [1.0, 0.0, 1.0]}, "effort must be > 0"),
+        "effort shape": ({"effort": [1.0, 1.0]}, "effort must have shape \\(3,\\)"),
+        "kp finite": ({"kp": [1.0, np.nan, 1.0]}, "kp must be finite"),
+    }
+    for change, message in bad.values():
+        with pytest.raises(ValueError, match=message):
+            PDLaw(**{**good, **change})
+    for p in _pd_pools(model, 2).values():
+        with pytest.raises(RuntimeError, match="call set_pd"):
+            p.step_pd(np.zeros((2, 3)), 1)
+        with pytest.raises(ValueError, match="qpos_adr must be < the model's nq = 10"):
+            p.set_pd(PDLaw(**{**good, "qpos_adr": [7, 8, 10]}))
+        with pytest.raises(ValueError, match="actuator_ids must be < the model's nu = 3"):
+            p.set_pd(PDLaw(**{**good, "actuator_ids": [0, 1, 3]}))
+        with pytest.raises(TypeError, match="law must be a PDLaw"):
+            p.set_pd(good)
+        p.set_pd(PDLaw(**good))
+        with pytest.raises(ValueError, match="target must have shape \\(2, 3\\)"):
+            p.step_pd(np.zeros((2, 2)), 1)
+        with pytest.raises(ValueError, match="target must have shape \\(2, 3\\)"):
+            p.step_pd(np.zeros(3), 1)
+
+
+def _old_pd_step(task, worlds, target, active):
+    """PDTask's step before the law moved into the worlds: the law in numpy, one step call per physics step."""
+    s = worlds.state
+    for _ in range(task.decimation):
+        tau = (target - s["qpos"][:, 7:]) * task._kp + (task._zero - s["qvel"][:, 6:]) * task._kd
+        worlds.step(tau, 1, worlds=active)
+
+
+def test_pd_task_steps_as_its_old_per_physics_step_loop_bit_for_bit():
+    """PDTask.settle / advance through step_pd, on each back end, against the loop it replaced."""
+    from torchrl_abs.robots.tasks import PDTask
+
+    model = _pd_model()
+    task = PDTask(kp=(60.0, 45.5, 70.25), kd=(1.5, 1.1, 2.3), default_angles=(0.1, -0.4, 0.2), decimation=4)
+    task.check_model(model)
+    B = 5
+    qpos, qvel, rng = _pd_start(model, B, seed=1)
+    news, olds = _pd_pools(model, B), _pd_pools(model, B)
+    for name in news:
+        new, old = news[name], olds[name]
+        for p in (new, old):
+            p.reset(np.arange(B), qpos, qvel)
+        task.settle(new, np.arange(B))
+        _old_pd_step(task, old, np.broadcast_to(task._default, (B, 3)), np.arange(B))
+        for t in range(30):
+            action = rng.normal(0, 1.0, (B, 3))
+            active = np.array([1, 2, 4]) if t % 3 == 2 else None
+            task.advance(new, action, active)
+            _old_pd_step(task, old, action.astype(np.float32) * task.action_scale + task._default, active)
+            if t == 15:  # a reset and settle of some worlds in the middle
+                for p in (new, old):
+                    p.reset(np.array([0, 3]), qpos[[0, 3]], qvel[[0, 3]])
+                task.settle(new, np.array([0, 3]))
+                _old_pd_step(task, old, np.broadcast_to(task._default, (B, 3)), np.array([0, 3]))
+            for f in ("qpos", "qvel"):
+                np.testing.assert_array_equal(new.state[f], old.state[f], err_msg=f"{name} {f} at step {t}")
+            np.testing.assert_array_equal(new.unstable, old.unstable, err_msg=name)
+            np.testing.assert_allclose(new._clock, old._clock, rtol=0, atol=1e-9)  # n dt added at once, or n times
+        assert isinstance(new.pd, type(task.pd_law())) and new.pd is task._law
+
+
+def test_pd_tasks_get_the_c_loop_from_the_auto_back_end():
+    from torchrl_abs.envs.worlds import BatchWorlds, make_worlds
+
+    model = _pd_model()
+    assert isinstance(make_worlds(model, 2), BatchWorlds)  # not a PD task: as before
+    assert isinstance(make_worlds(model, 2, native_pd=True, backend="batch"), BatchWorlds)  # asked for
+    pd = make_worlds(model, 2, native_pd=True)
+    if _native.load() is None:
+        assert isinstance(pd, BatchWorlds)
+    else:
+        assert isinstance(pd, ThreadWorlds) and pd.native
+    assert isinstance(make_worlds(model, 2, native_pd=True, native=False), BatchWorlds)
+
+
+@pytest.mark.parametrize("robot", ["h1", "h1-2"])
+def test_unitree_robots_on_the_c_pd_loop_are_upstreams_deploy_loop_bit_for_bit(robot, unitree_root):
+    """The batched env's default back end for a PD task (the C loop where it compiles) against
+    upstream's own deploy loop (tests/test_unitree.py checks the batch back end the same way)."""
+    import torch
+    from upstream_deploy import upstream_loop
+
+    from torchrl_abs.envs import MultiBodyEnv
+    from torchrl_abs.policies.adapters import load_torchscript
+    from torchrl_abs.robots.unitree import register_unitree, unitree_paths
+
+    _native_or_skip()
+    register_unitree(unitree_root, robot)
+    paths = unitree_paths(unitree_root, robot)
+    steps = 60
+    reference = upstream_loop(paths, steps)
+    env = MultiBodyEnv(robot, num_worlds=2, reset_noise_scale=0.0)
+    assert isinstance(env.worlds, ThreadWorlds) and env.worlds.native
+    policy = load_torchscript(paths["policy"], exact=True)
+    policy.reset(torch.arange(2), 2)
+    td = env.reset()
+    for k in range(steps):
+        obs, qpos = td["observation"].numpy(), env.worlds.state["qpos"]
+        for w in range(2):
+            np.testing.assert_array_equal(obs[w], reference[k][0], err_msg=f"{robot} observation, step {k}")
+            np.testing.assert_array_equal(qpos[w], reference[k][1], err_msg=f"{robot} qpos, step {k}")
+        td["action"] = policy.actions(td["observation"], None)
+        td = env.step(td)["next"]
+    env.close()

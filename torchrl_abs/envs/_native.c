@@ -1,12 +1,13 @@
 // One env step of many MuJoCo worlds, each with its own mjModel and mjData, on POSIX threads.
 //
 // The step of torchrl_abs.envs.worlds.ThreadWorlds in C: per world, ctrl <- its row, nstep x
-// mj_step, optionally mj_step1 (dm_control) and mj_rnePostConstraint (Gymnasium's contact
-// forces), the clock check that flags a diverged world, and the copy of the observed mjData
-// fields into (B, size) rows. Worlds are handed out one at a time from an atomic counter, so a
-// slow body does not hold up a whole chunk. Compiled at first use against the headers of the
-// installed mujoco wheel and linked to its libmujoco (see _native.py); the caller releases the
-// GIL (ctypes does) and joins every thread before it returns.
+// mj_step (in PD mode: nstep x {the torque PD law into ctrl; mj_step}), optionally mj_step1
+// (dm_control) and mj_rnePostConstraint (Gymnasium's contact forces), the clock check that flags
+// a diverged world, and the copy of the observed mjData fields into (B, size) rows. Worlds are
+// handed out one at a time from an atomic counter, so a slow body does not hold up a whole chunk.
+// Compiled at first use against the headers of the installed mujoco wheel and linked to its
+// libmujoco (see _native.py); the caller releases the GIL (ctypes does) and joins every thread
+// before it returns.
 
 #include <math.h>
 #include <pthread.h>
@@ -30,16 +31,54 @@ typedef struct {
   mjtNum** src;              // (B, nfield) pointers into each world's mjData
   mjtNum** dst;              // (nfield,) base of the (B, size[f]) output rows
   const int* size;           // (nfield,) elements per row
+  // PD mode (pd_target != NULL): before every mj_step, for each PD joint i,
+  //   ctrl[pd_act[i]] = (target[w, i] - qpos[pd_qadr[i]]) * kp[i] + (0.0 - qvel[pd_vadr[i]]) * kd[i],
+  // clipped to [-effort[i], effort[i]] when pd_effort != NULL; ctrl above is then unused.
+  const mjtNum* pd_target;   // (B, npd), row w for world w
+  int npd;
+  const int* pd_qadr;        // (npd,) qpos addresses
+  const int* pd_vadr;        // (npd,) qvel addresses
+  const int* pd_act;         // (npd,) actuator ids
+  const mjtNum* pd_kp;       // (npd,)
+  const mjtNum* pd_kd;       // (npd,)
+  const mjtNum* pd_effort;   // (npd,) or NULL: no clip
   int next;                  // work counter
 } tabs_job;
+
+// The torque PD law of one world into its ctrl. The expression is numpy's, operation by operation
+// (two products and a sum, each rounded: _native.py compiles with -ffp-contract=off, so no FMA);
+// the clip is numpy's np.clip for a positive bound (NaN passes through).
+static void pd_torque(const tabs_job* j, mjData* d, const mjtNum* target) {
+  for (int i = 0; i < j->npd; i++) {
+    mjtNum tau = (target[i] - d->qpos[j->pd_qadr[i]]) * j->pd_kp[i] +
+                 (0.0 - d->qvel[j->pd_vadr[i]]) * j->pd_kd[i];
+    if (j->pd_effort) {
+      mjtNum e = j->pd_effort[i];
+      if (tau < -e) {
+        tau = -e;
+      } else if (tau > e) {
+        tau = e;
+      }
+    }
+    d->ctrl[j->pd_act[i]] = tau;
+  }
+}
 
 static void step_world(tabs_job* j, long long w) {
   mjModel* m = j->models[w];
   mjData* d = j->datas[w];
-  memcpy(d->ctrl, j->ctrl + w * j->nu, sizeof(mjtNum) * j->nu);
   mjtNum expected = j->clock[w] + j->nstep * m->opt.timestep;
-  for (int k = 0; k < j->nstep; k++) {
-    mj_step(m, d);
+  if (j->pd_target) {
+    const mjtNum* target = j->pd_target + w * j->npd;
+    for (int k = 0; k < j->nstep; k++) {
+      pd_torque(j, d, target);
+      mj_step(m, d);
+    }
+  } else {
+    memcpy(d->ctrl, j->ctrl + w * j->nu, sizeof(mjtNum) * j->nu);
+    for (int k = 0; k < j->nstep; k++) {
+      mj_step(m, d);
+    }
   }
   if (j->step1) {
     mj_step1(m, d);

@@ -32,6 +32,9 @@ import mujoco
 __all__ = ["Job", "cache_dir", "load"]
 
 _SOURCE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "_native.c")
+#: -ffp-contract=off: no fused multiply-add, so the PD law rounds each operation as numpy does
+#: (bit for bit the Python back ends' law; GCC contracts by default where the target has FMA)
+_CFLAGS = ("-O2", "-ffp-contract=off", "-shared", "-fPIC", "-pthread")
 
 
 class Job(ctypes.Structure):
@@ -53,6 +56,14 @@ class Job(ctypes.Structure):
         ("src", ctypes.c_void_p),
         ("dst", ctypes.c_void_p),
         ("size", ctypes.c_void_p),
+        ("pd_target", ctypes.c_void_p),
+        ("npd", ctypes.c_int),
+        ("pd_qadr", ctypes.c_void_p),
+        ("pd_vadr", ctypes.c_void_p),
+        ("pd_act", ctypes.c_void_p),
+        ("pd_kp", ctypes.c_void_p),
+        ("pd_kd", ctypes.c_void_p),
+        ("pd_effort", ctypes.c_void_p),
         ("next", ctypes.c_int),
     ]
 
@@ -82,7 +93,7 @@ def _build(compiler: str, library: str, target: str) -> None:
     fd, tmp = tempfile.mkstemp(suffix=".so", dir=os.path.dirname(target))
     os.close(fd)
     try:
-        cmd = [compiler, "-O2", "-shared", "-fPIC", "-pthread", "-I", include, _SOURCE, "-o", tmp, library]
+        cmd = [compiler, *_CFLAGS, "-I", include, _SOURCE, "-o", tmp, library]
         cmd.append(f"-Wl,-rpath,{os.path.dirname(library)}")
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
         if proc.returncode != 0:
@@ -105,9 +116,8 @@ def load() -> ctypes.CDLL | None:
     try:
         library = _mujoco_library()
         with open(_SOURCE, "rb") as f:
-            key = hashlib.sha256(
-                f.read() + f"{mujoco.__version__}|{library}|{os.path.getsize(library)}|{compiler}".encode()
-            ).hexdigest()[:16]
+            build = f"{mujoco.__version__}|{library}|{os.path.getsize(library)}|{compiler}|{' '.join(_CFLAGS)}"
+            key = hashlib.sha256(f.read() + build.encode()).hexdigest()[:16]
         target = os.path.join(cache_dir(), f"step-{key}.so")
         if not os.path.exists(target):
             _build(compiler, library, target)

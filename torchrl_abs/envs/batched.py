@@ -124,6 +124,7 @@ class MultiBodyEnv(EnvBase):
             post_constraint=self.task.needs_cfrc_ext,
             num_threads=num_threads,
             backend=backend,
+            native_pd=self.task.prefers_native_pd,
         )
         m = nominal.model
         self.nq, self.nv, self.nu = m.nq, m.nv, m.nu

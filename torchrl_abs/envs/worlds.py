@@ -15,6 +15,10 @@ Humanoid). Two back ends give the same physics bit for bit:
   (``mj_step`` releases the GIL).
 
 :func:`make_worlds` picks one.
+
+Both also step a torque PD law per physics step (:class:`PDLaw`, :meth:`ThreadWorlds.set_pd`,
+:meth:`ThreadWorlds.step_pd`): in the C loop without a return to Python between physics steps,
+elsewhere in numpy with the same arithmetic (the three agree bit for bit).
 """
 
 from __future__ import annotations
@@ -30,8 +34,17 @@ import numpy as np
 
 from torchrl_abs.envs import _native
 from torchrl_abs.mjcf import route_mujoco_warnings  # re-exported: where the recipes and workers found it
+from torchrl_abs.robots.pd import PDLaw  # re-exported: the law the tasks give step_pd
 
-__all__ = ["ArenaOverflowError", "BatchWorlds", "ThreadWorlds", "WorldPool", "make_worlds", "route_mujoco_warnings"]
+__all__ = [
+    "ArenaOverflowError",
+    "BatchWorlds",
+    "PDLaw",
+    "ThreadWorlds",
+    "WorldPool",
+    "make_worlds",
+    "route_mujoco_warnings",
+]
 
 _log = logging.getLogger(__name__)
 
@@ -98,6 +111,19 @@ def _overflow(models, message: str) -> ArenaOverflowError:
     )
 
 
+def _pd_target(law: PDLaw | None, target: np.ndarray, num_worlds: int) -> np.ndarray:
+    """``target`` as a C-contiguous (B, n) float64 array (float32 values kept exactly)."""
+    if law is None:
+        raise RuntimeError("step_pd needs a PD law: call set_pd(PDLaw(...)) first")
+    target = np.asarray(target)
+    shape = (num_worlds, law.num_joints)
+    if target.shape != shape:
+        raise ValueError(f"target must have shape {shape} (worlds, PD joints), got {target.shape}")
+    if not np.issubdtype(target.dtype, np.floating) and not np.issubdtype(target.dtype, np.integer):
+        raise ValueError(f"target must be real numbers, got dtype {target.dtype}")
+    return np.ascontiguousarray(target, dtype=np.float64)
+
+
 class ThreadWorlds:
     """B worlds, one ``(MjModel, MjData)`` each, stepped on Python threads.
 
@@ -148,6 +174,8 @@ class ThreadWorlds:
         n = num_threads or os.cpu_count() or 1
         self.num_threads = max(1, min(int(n), self.num_worlds))
         self._pool = ThreadPoolExecutor(self.num_threads) if self.num_threads > 1 and not self.native else None
+        #: the torque PD law of :meth:`step_pd` (:meth:`set_pd`), None until one is set
+        self.pd: PDLaw | None = None
         if self.native:
             self._init_job()
 
@@ -283,7 +311,72 @@ class ThreadWorlds:
         job = self._job
         job.worlds, job.n, job.ctrl = worlds.ctypes.data, len(worlds), ctrl.ctypes.data
         job.nstep, job.step1 = int(nstep), int(stage >= _STAGE_VEL)
+        job.pd_target = None
         self._lib.tabs_step(ctypes.byref(job), self.num_threads)  # ctypes releases the GIL
+
+    # ------------------------------------------------------------------ torque PD
+    def set_pd(self, law: PDLaw) -> None:
+        """The torque PD law :meth:`step_pd` applies before every physics step (ValueError if its
+        addresses are outside the worlds' model)."""
+        if not isinstance(law, PDLaw):
+            raise TypeError(f"law must be a PDLaw, got {type(law).__name__}")
+        law.check_model(self.models[0])
+        self.pd = law
+        if self.native:  # the law's arrays are read-only and kept alive by self.pd
+            job = self._job
+            job.npd = law.num_joints
+            job.pd_qadr, job.pd_vadr = law.qpos_adr.ctypes.data, law.qvel_adr.ctypes.data
+            job.pd_act, job.pd_kp, job.pd_kd = law.actuator_ids.ctypes.data, law.kp.ctypes.data, law.kd.ctypes.data
+            job.pd_effort = None if law.effort is None else law.effort.ctypes.data
+
+    def step_pd(self, target: np.ndarray, nstep: int, worlds: np.ndarray | None = None, stage: int = 0) -> None:
+        """Step the given worlds (default all) by ``nstep`` physics steps, each after the PD law of
+        :meth:`set_pd` wrote its torques into ctrl, towards ``target`` (B, n) (float32 or float64;
+        rows of worlds not stepped are ignored). In the C loop the worlds never come back to Python
+        between physics steps; ``state``, ``unstable`` and ``stage`` as after :meth:`step`."""
+        target = _pd_target(self.pd, target, self.num_worlds)
+        worlds = np.arange(self.num_worlds) if worlds is None else np.asarray(worlds)
+        if len(worlds) == 0:
+            return
+        with _ArenaWatch() as watch:
+            if self.native:
+                job = self._job
+                worlds = np.ascontiguousarray(worlds, dtype=np.int64)
+                job.worlds, job.n, job.pd_target = worlds.ctypes.data, len(worlds), target.ctypes.data
+                job.nstep, job.step1 = int(nstep), int(stage >= _STAGE_VEL)
+                try:
+                    self._lib.tabs_step(ctypes.byref(job), self.num_threads)  # ctypes releases the GIL
+                finally:
+                    job.pd_target = None
+            elif self._pool is None or len(worlds) < 2 * self.num_threads:
+                self._step_chunk_pd(worlds, target, nstep, stage)
+            else:
+                chunks = np.array_split(worlds, self.num_threads)
+                for f in [self._pool.submit(self._step_chunk_pd, c, target, nstep, stage) for c in chunks]:
+                    f.result()
+        watch.check(self.models)
+        _flag_non_finite(self.state, self.unstable, worlds)
+
+    def _step_chunk_pd(self, worlds: np.ndarray, target: np.ndarray, nstep: int, stage: int) -> None:
+        """The C loop's PD step of some worlds on a Python thread (the law in numpy)."""
+        law, post, step1 = self.pd, self.post_constraint, stage >= _STAGE_VEL
+        models, datas, views, unstable, clock = self.models, self.datas, self._views, self.unstable, self._clock
+        for w in worlds:
+            m, d = models[w], datas[w]
+            c, pairs = views[w]
+            qpos, qvel, row = d.qpos, d.qvel, target[w]
+            expected = clock[w] + nstep * m.opt.timestep
+            for _ in range(nstep):
+                c[law.actuator_ids] = law.torque(row, qpos, qvel)
+                mujoco.mj_step(m, d)
+            if step1:
+                mujoco.mj_step1(m, d)
+            if post:
+                mujoco.mj_rnePostConstraint(m, d)
+            clock[w] = expected
+            unstable[w] = abs(d.time - expected) > 1e-6  # see CLOCK_START
+            for dst, src in pairs:
+                dst[...] = src
 
 
 def _flag_non_finite(state: dict[str, np.ndarray], unstable: np.ndarray, worlds: np.ndarray) -> None:
@@ -320,6 +413,7 @@ class BatchWorlds:
         self._time = self._batch.bind("time")
         self._clock = np.zeros(self.num_worlds)  # where each world's clock should be
         self.unstable = np.zeros(self.num_worlds, dtype=bool)
+        self.pd: PDLaw | None = None  # as ThreadWorlds.pd
 
     def close(self) -> None:
         pass
@@ -371,6 +465,34 @@ class BatchWorlds:
         self.unstable[worlds] = ~np.isclose(self._time[worlds], self._clock[worlds], rtol=0, atol=1e-6)
         _flag_non_finite(self.state, self.unstable, worlds)
 
+    def set_pd(self, law: PDLaw) -> None:
+        """As :meth:`ThreadWorlds.set_pd`."""
+        if not isinstance(law, PDLaw):
+            raise TypeError(f"law must be a PDLaw, got {type(law).__name__}")
+        law.check_model(self.models[0])
+        self.pd = law
+
+    def step_pd(self, target: np.ndarray, nstep: int, worlds: np.ndarray | None = None, stage: int = 0) -> None:
+        """As :meth:`ThreadWorlds.step_pd`, the law in numpy and one batch step per physics step."""
+        law = self.pd
+        target = _pd_target(law, target, self.num_worlds)
+        self._sync_models()
+        every = worlds is None
+        worlds = np.arange(self.num_worlds) if every else np.asarray(worlds, dtype=np.int64)
+        if len(worlds) == 0:
+            return
+        qpos, qvel = self.state["qpos"], self.state["qvel"]
+        rows = slice(None) if every else worlds
+        cols = np.ix_(worlds, law.actuator_ids)
+        sub = None if every else worlds
+        for k in range(int(nstep)):
+            self._ctrl[cols] = law.torque(target[rows], qpos[rows], qvel[rows])
+            last = stage if k == nstep - 1 else 0
+            self._run_batch(lambda last=last: self._batch.step(sub, nstep=1, stage=last))
+        self._clock[worlds] += nstep * self._timestep[worlds]
+        self.unstable[worlds] = ~np.isclose(self._time[worlds], self._clock[worlds], rtol=0, atol=1e-6)
+        _flag_non_finite(self.state, self.unstable, worlds)
+
     def _run_batch(self, call) -> None:
         """A batch call, watched for arena overflows (a warning, or the stack error that stops
         a simulation)."""
@@ -396,12 +518,20 @@ def make_worlds(
     num_threads: int | None = None,
     backend: str = "auto",
     native: bool | None = None,
+    native_pd: bool = False,
 ) -> ThreadWorlds | BatchWorlds:
-    """The worlds back end: ``"batch"``, ``"threads"`` or ``"auto"`` (batch unless ``post_constraint``)."""
+    """The worlds back end: ``"batch"``, ``"threads"`` or ``"auto"``: batch, unless ``post_constraint``
+    (threads), or ``native_pd`` (a task stepping :meth:`~ThreadWorlds.step_pd`) and the C loop can be
+    had (threads in C: the PD law runs there with no return to Python per physics step; the batch
+    would step once per physics step)."""
     if backend not in ("auto", "batch", "threads"):
         raise ValueError(f"backend must be one of ['auto', 'batch', 'threads'], got {backend!r}")
     if backend == "batch" and post_constraint:
         raise ValueError("backend 'batch' cannot run mj_rnePostConstraint after a step: use 'threads' or 'auto'")
+    if backend == "auto" and native_pd and native is not False and _native.load() is not None:
+        return ThreadWorlds(
+            model, num_worlds, fields, post_constraint=post_constraint, num_threads=num_threads, native=True
+        )
     if backend == "threads" or (backend == "auto" and post_constraint):
         return ThreadWorlds(
             model, num_worlds, fields, post_constraint=post_constraint, num_threads=num_threads, native=native

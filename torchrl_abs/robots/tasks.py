@@ -9,10 +9,13 @@ Defaults are Gymnasium's; the source of each constant is the Gymnasium env's ``_
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import mujoco
 import numpy as np
 from dm_control.utils import rewards
+
+from torchrl_abs.robots.pd import PDLaw
 
 __all__ = [
     "GYMNASIUM_TASKS",
@@ -56,6 +59,9 @@ class Task:
     info_keys: tuple[str, ...] = field(default=())
     #: actions are bounded by the actuators' ``ctrlrange`` (False: any real action, e.g. PD targets)
     action_bounded: bool = True
+    #: the task steps a torque PD law (``worlds.step_pd``): the batched env's ``backend="auto"`` then
+    #: picks the C loop of ThreadWorlds where it is available (no return to Python per physics step)
+    prefers_native_pd: ClassVar[bool] = False
 
     def advance(self, worlds, action: np.ndarray, active: np.ndarray | None) -> None:
         """One env step of physics: Gymnasium's ``ctrl <- action; mj_step(nstep=frame_skip)``
@@ -487,6 +493,7 @@ class PDTask(Task):
     reset_noise_scale: float = 0.02
     action_bounded: bool = False
     info_keys: tuple[str, ...] = ("x_velocity", "tilt")
+    prefers_native_pd: ClassVar[bool] = True  # the law runs in the worlds' step (step_pd)
 
     def __post_init__(self):
         n = len(self.default_angles)
@@ -506,6 +513,7 @@ class PDTask(Task):
         self._kp = np.asarray(self.kp, dtype=np.float32)
         self._kd = np.asarray(self.kd, dtype=np.float32)
         self._zero = np.zeros_like(self._kd)
+        self._law = None  # the PDLaw of pd_law(), made at the first step
         self._default = np.asarray(self.default_angles, dtype=np.float32)
         self._cmd = np.asarray(self.command, dtype=np.float32) * np.asarray(self.cmd_scale, dtype=np.float32)
         self._phase: np.ndarray = np.zeros((0, 2), dtype=np.float32)
@@ -530,11 +538,21 @@ class PDTask(Task):
             self.min_base_height = round(STANDING_FRACTION * float(model.qpos0[2]), 4)
             self.healthy_z_range = (self.min_base_height, np.inf)
 
+    def pd_law(self):
+        """The :class:`~torchrl_abs.robots.pd.PDLaw` of upstream's loop, ``tau = (target - q) * kp +
+        (0 - dq) * kd`` on ``qpos[7:]``, ``qvel[6:]`` into actuators ``0..n-1`` (the float32 gains kept)."""
+        n = np.arange(self.num_joints)
+        return PDLaw(kp=self._kp, kd=self._kd, qpos_adr=7 + n, qvel_adr=6 + n, actuator_ids=n)
+
     def _pd(self, worlds, target: np.ndarray, active: np.ndarray | None) -> None:
-        s = worlds.state
-        for _ in range(self.decimation):
-            tau = (target - s["qpos"][:, 7:]) * self._kp + (self._zero - s["qvel"][:, 6:]) * self._kd
-            worlds.step(tau, 1, worlds=active)
+        # upstream's ``for _ in range(decimation): ctrl = (target - q) * kp + (0 - dq) * kd; mj_step``,
+        # stepped by the worlds (in C where they can): the same float64 arithmetic, bit for bit
+        law = getattr(self, "_law", None)  # (a subclass's own __post_init__ may not set it)
+        if law is None:
+            law = self._law = self.pd_law()
+        if getattr(worlds, "pd", None) is not law:
+            worlds.set_pd(law)
+        worlds.step_pd(target, self.decimation, worlds=active)
 
     def advance(self, worlds, action, active):
         target = action.astype(np.float32) * self.action_scale + self._default
