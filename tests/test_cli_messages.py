@@ -42,6 +42,7 @@ def _imported(argv: list[str]) -> tuple[int, set[str]]:
         ["-m", "torchrl_abs", "attack", "--help"],
         ["-m", "torchrl_abs", "robustness", "--help"],
         ["-m", "torchrl_abs", "evaluate", "--help"],
+        ["-m", "torchrl_abs", "export", "--help"],
     ],
     ids=lambda a: " ".join(a),
 )

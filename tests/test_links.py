@@ -396,3 +396,124 @@ def test_the_stand_in_drops_the_geoms_of_a_missing_mesh(tmp_path):
     (tmp_path / "robot.xml").write_text(xml)
     with pytest.raises(ValueError, match="body 'torso' takes its mass from mesh 'gone'"):
         robot.load_spec()
+
+
+# ------------------------------------------------------------------ a length that ends at the foot
+def _foot_leg(n: str, x: float, y: float, foot: str) -> str:
+    """A quadruped's leg whose calf holds its foot sphere (no child body), a site on the foot."""
+    return f"""
+      <body name="{n}_thigh" pos="{x} {y} 0"><joint name="{n}_hip" axis="0 1 0"/>
+        <inertial pos="0 0 -.1" mass="1" diaginertia=".005 .005 .001"/>
+        <geom type="capsule" size=".015 .1" pos="0 0 -.1" contype="0" conaffinity="0"/>
+        <body name="{n}_calf" pos="0 0 -.2"><joint name="{n}_knee" axis="0 1 0"/>
+          <inertial pos=".01 0 -.1" quat="0.98 0.1 0.05 0.1" mass=".2" diaginertia=".002 .0018 .0005"/>
+          <geom name="{n}_rod" type="capsule" size=".01 .09" pos="{0.5 * float(foot.split()[0])} 0 -.1"
+                zaxis="{foot}" contype="0" conaffinity="0"/>
+          <geom name="{n}_foot" type="sphere" size=".02" pos="{foot}"/>
+          <site name="{n}_sole" pos="{foot}"/>
+        </body>
+      </body>"""
+
+
+def _foot_quadruped(tmp_path, foot: str = "0 0 -.2") -> str:
+    legs = "".join(
+        _foot_leg(n, x, y, foot)
+        for n, x, y in (("FL", 0.2, 0.1), ("FR", 0.2, -0.1), ("RL", -0.2, 0.1), ("RR", -0.2, -0.1))
+    )
+    path = tmp_path / "quadruped.xml"
+    path.write_text(f"""
+<mujoco model="foot-quadruped">
+  <worldbody>
+    <geom name="floor" type="plane" size="5 5 .1"/>
+    <body name="trunk" pos="0 0 .5">
+      <freejoint/>
+      <inertial pos="0 0 0" mass="5" diaginertia=".02 .06 .07"/>
+      <geom type="box" size=".2 .05 .05" contype="0" conaffinity="0"/>{legs}
+    </body>
+  </worldbody>
+</mujoco>""")
+    return str(path)
+
+
+def _calf_links(end_of):
+    out = []
+    for n in ("FL", "FR", "RL", "RR"):
+        out += [Link(f"{n}_thigh", f"{n} thigh"), Link(f"{n}_calf", f"{n} calf", end=end_of(n))]
+    return tuple(out)
+
+
+@pytest.mark.parametrize("foot", ["0 0 -.2", ".06 0 -.19"])
+@pytest.mark.parametrize("end", ["site", "geom"])
+def test_a_calf_length_ends_at_its_foot(tmp_path, foot, end):
+    """A calf with no child body, its length up to its foot (a site, or the foot sphere's centre): a +d
+    calf moves the foot sphere and the site on it along the calf's axis by d times its length, keeps
+    the foot's radius, stretches the calf's rod and scales its inertial; the root keeps the clearance."""
+    path = _foot_quadruped(tmp_path, foot)
+    links = _calf_links(lambda n: f"{n}_sole" if end == "site" else f"{n}_foot")
+    body = LinkBodyModel(Robot(name="toy-feet", xml_path=path, links=links))
+    ref = body.model
+    knee_to_foot = np.array([float(v) for v in foot.split()])
+    L = float(np.linalg.norm(knee_to_foot))
+    assert [p.name for p in body.length_parts] == [lk.name for lk in links]  # 8 lengths
+    np.testing.assert_allclose(body.measure(ref)[0], [0.2, L] * 4, rtol=1e-12)
+    u = knee_to_foot / L
+    for d in (0.05, -0.05, 0.2):
+        delta = np.zeros(8)
+        delta[1::2] = d  # every calf, the thighs as they are
+        built = body.build(delta)
+        m = built.model
+        lengths, thick = body.measure(m)
+        np.testing.assert_allclose(lengths, [0.2, L * (1 + d)] * 4, rtol=1e-12)
+        np.testing.assert_allclose(thick, body.measure(ref)[1], rtol=1e-12)  # a length change keeps the sections
+        S = (1 + d) * np.outer(u, u) + (np.eye(3) - np.outer(u, u))
+        for n in ("FL", "FR", "RL", "RR"):
+            calf, foot_g, site, rod = (
+                m.body(f"{n}_calf").id,
+                m.geom(f"{n}_foot").id,
+                m.site(f"{n}_sole").id,
+                m.geom(f"{n}_rod").id,
+            )
+            knee = m.jnt_pos[m.body_jntadr[calf]]
+            # the foot's centre: d x the calf's length further along the calf's axis, the site with it
+            np.testing.assert_allclose(m.geom_pos[foot_g] - knee, (1 + d) * knee_to_foot, atol=1e-14)
+            np.testing.assert_allclose(m.site_pos[site], m.geom_pos[foot_g], atol=1e-14)
+            assert np.linalg.norm(m.geom_pos[foot_g] - ref.geom_pos[foot_g]) == pytest.approx(abs(d) * L, abs=1e-14)
+            assert m.geom_size[foot_g, 0] == ref.geom_size[foot_g, 0]  # the sphere keeps its radius
+            # the rod (along the calf) stretches as a thigh's geoms do: its half-length takes 1 + d
+            assert m.geom_size[rod, 1] == pytest.approx(ref.geom_size[rod, 1] * (1 + d), rel=1e-12)
+            assert m.geom_size[rod, 0] == pytest.approx(ref.geom_size[rod, 0], rel=1e-12)
+            # the inertial as links.py scales a length: m (1 + d), the centre of mass under S
+            assert m.body_mass[calf] == pytest.approx(ref.body_mass[calf] * (1 + d), rel=1e-12)
+            np.testing.assert_allclose(m.body_ipos[calf], S @ ref.body_ipos[calf], atol=1e-14)
+            thigh = m.body(f"{n}_thigh").id
+            assert m.body_mass[thigh] == ref.body_mass[thigh]
+        # the root follows: the lowest point (the feet) keeps its nominal clearance
+        assert clearance(m) == pytest.approx(body.nominal_clearance, abs=1e-12)
+        assert built.root_shift == pytest.approx(d * L * -u[2], abs=1e-12)  # the feet reach d L |u_z| lower
+        data = mujoco.MjData(m)
+        mujoco.mj_kinematics(m, data)
+        g = m.geom("FL_foot").id
+        assert data.geom_xpos[g, 2] - 0.02 == pytest.approx(body.nominal_clearance, abs=1e-12)
+    # a thickness change scales the foot's radius, as for a thickness-only calf
+    built = body.build(np.zeros(8), np.where(np.arange(8) % 2 == 1, 0.1, 0.0), keep_clearance=False)
+    assert built.model.geom_size[built.model.geom("FL_foot").id, 0] == pytest.approx(0.022)
+
+
+def test_a_foot_end_that_is_wrong_is_named(tmp_path):
+    path = _foot_quadruped(tmp_path)
+    links = _calf_links(lambda n: "nope" if n == "FL" else f"{n}_sole")
+    with pytest.raises(
+        ValueError,
+        match=r"link 'FL_calf': end 'nope' is neither a site nor a geom of the link's body "
+        r"\(its sites: FL_sole; its geoms: FL_rod, FL_foot\)",
+    ):
+        LinkBodyModel(Robot(name="toy-feet", xml_path=path, links=links))
+    links = _calf_links(lambda n: "FR_sole" if n == "FL" else f"{n}_sole")  # another leg's site
+    with pytest.raises(ValueError, match=r"link 'FL_calf': end 'FR_sole' is neither"):
+        LinkBodyModel(Robot(name="toy-feet", xml_path=path, links=links))
+    for kw in (dict(child="x"), dict(length=False, axis="z")):
+        with pytest.raises(ValueError, match=r"end='FL_sole' ends the link's length at its foot"):
+            Link("FL_calf", "calf", end="FL_sole", **kw)
+    # without an end, a childless link has no length to read
+    with pytest.raises(ValueError, match=r"0 children: .* Link\(end=\.\.\.\)"):
+        LinkBodyModel(Robot(name="toy-feet", xml_path=path, links=(Link("FL_calf", "calf"),)))

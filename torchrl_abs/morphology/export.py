@@ -6,10 +6,19 @@ trajectory diverge from ours. :func:`spec_to_xml` takes ``to_xml``'s document (w
 written in the compiled form: ``fromto`` resolved to ``pos``/``quat``/``size``, angles in
 radians) and rewrites the geometric attributes of every body, geom, joint and site with the
 shortest decimal that round-trips the compiled double (Python's ``repr``).
+
+:func:`export_run` writes the strongest body of any finished run (an attack run folder's
+``delta_best``, a robustness card's strongest body) as such a scene, rebuilt from what the run
+recorded (``torchrl-abs export RUN_FOLDER OUT.xml``).
 """
 
 from __future__ import annotations
 
+import filecmp
+import glob
+import importlib
+import json
+import logging
 import os
 import shutil
 import xml.etree.ElementTree as ET
@@ -17,10 +26,13 @@ import xml.etree.ElementTree as ET
 import mujoco
 import numpy as np
 
-from torchrl_abs.io import atomic_write
+from torchrl_abs.io import RunFolder, atomic_write
 from torchrl_abs.mjcf import mesh_files
+from torchrl_abs.robots import get_robot, load_robot_modules, provide_robot
 
-__all__ = ["mesh_files", "spec_to_xml", "write_model"]
+__all__ = ["EXPORT_WHICH", "export_run", "mesh_files", "spec_to_xml", "write_model"]
+
+_log = logging.getLogger(__name__)
 
 
 def _fmt(values) -> str:
@@ -153,3 +165,252 @@ def write_model(spec: mujoco.MjSpec, model: mujoco.MjModel, path: str, *, assets
             shutil.copyfile(src, tmp)
             os.replace(tmp, dst)
     return atomic_write(path, text)
+
+
+#: the bodies :func:`export_run` writes: the run's strongest (``best``) or the robot it started from
+EXPORT_WHICH = ("best", "nominal")
+
+
+def export_run(
+    run_folder: str | os.PathLike,
+    out_xml: str | os.PathLike,
+    *,
+    which: str = "best",
+    card: str | None = None,
+    force: bool = False,
+    asset_root: str | os.PathLike | None = None,
+) -> dict:
+    """Write the strongest body of a finished run as a standalone MJCF (:func:`write_model`: the mesh
+    files it reads copied into ``meshes/`` beside ``out_xml``), which ``mujoco.MjModel.from_xml_path``
+    loads on its own and reproduces bit for bit as the run built it.
+
+    Args:
+        run_folder: an attack run folder (``config.json``, ``result.json``: its ``delta_best``), a
+            robustness folder (``recipes/robustness.py --out``), one policy's folder in it, or a card
+            (``card-<attack>-eps<eps>.json``: its ``strongest`` body). The robot and its space are
+            rebuilt from the run's ``config.json`` (a card's: its attack run's, beside it): robot,
+            ``register``, ``asset_root``, ``missing_meshes``, attack and eps.
+        out_xml: the file to write; an existing one is refused unless ``force``.
+        which: ``"best"`` (default): the run's strongest body; ``"nominal"``: delta = 0, the robot as
+            the run built it (the same files, the same stand-ins), to compare with.
+        card: in a robustness folder with several cards, which one: ``"POLICY"`` (its only card) or
+            ``"POLICY@EPS"`` (``"vanilla@0.05"``).
+        force: overwrite ``out_xml`` and mesh files of the same name that differ.
+        asset_root: the upstream clone of a robot read from one (h1, h1-2, g1), when it is no longer
+            where the run recorded it.
+
+    Returns:
+        What was written: ``out``, ``robot``, ``attack``, ``eps``, ``which``, ``source`` (where the
+        delta comes from), ``delta``, ``files`` (the mesh files copied) and ``notes`` (what the MJCF
+        does not hold: an action latency; stand-ins that differ from the run's).
+
+    Raises:
+        ValueError: naming the folder and what is missing (no result, no config, a card to choose,
+            a robot that cannot be rebuilt, a delta that does not fit the space, an existing file);
+            nothing is written then.
+    """
+    if which not in EXPORT_WHICH:
+        raise ValueError(f"which must be one of {list(EXPORT_WHICH)}, got {which!r}")
+    found = _run_body(os.fspath(run_folder), card)
+    where, config = found["where"], found["config"]
+    out = os.path.abspath(os.fspath(out_xml))
+    _check_out(out, force)
+    robot = config.get("robot")
+    if not isinstance(robot, str) or not robot:
+        raise ValueError(f"{where}: its config names no robot")
+    root = os.fspath(asset_root) if asset_root is not None else config.get("asset_root")
+    try:
+        load_robot_modules(tuple(config.get("register") or ()))
+        provide_robot(robot, root, missing_meshes=config.get("missing_meshes") or "error")
+        space = importlib.import_module("torchrl_abs.morphology.physics").perturbation_space(
+            robot, found["attack"], found["eps"]
+        )
+    except (ValueError, FileNotFoundError) as e:
+        hint = " (pass the clone's folder with asset_root / --asset-root)" if root else ""
+        raise ValueError(f"{where}: its robot {robot!r} cannot be rebuilt: {e}{hint}") from None
+    delta = [float(x) for x in found["delta"]]
+    if len(delta) != space.dim:
+        raise ValueError(
+            f"{where}: its delta has {len(delta)} components, the {found['attack']} space of {robot!r} at eps "
+            f"{found['eps']:g} has {space.dim} ({space.names}): the robot is not the one the run attacked"
+        )
+    if which == "nominal":
+        delta = [0.0] * space.dim
+    try:
+        built = space.build(delta)
+    except ValueError as e:
+        raise ValueError(f"{where}: its delta does not build a body: {e}") from None
+    notes, warn = [], []
+    steps = getattr(space, "latency_steps", lambda d: 0)(delta)
+    if steps:
+        warn.append(f"action latency of {steps} control steps: not part of an MJCF, apply it in your loop")
+    recorded = found.get("stand_ins")
+    now = get_robot(robot).stand_ins()
+    if recorded is not None and recorded != now:
+        warn.append(
+            f"stand-ins differ from the run's: the run had {recorded or 'none'}, this machine's robot has "
+            f"{now or 'none'} (the exported body has the same delta on the robot as it is here)"
+        )
+    elif now:
+        notes.append(f"stand-ins, as in the run: {now}")
+    unsupported = [t.file for t in built.spec.textures if t.file] + [h.file for h in built.spec.hfields if h.file]
+    if unsupported:
+        raise ValueError(
+            f"{where}: the scene reads texture or height-field files ({unsupported}): export copies meshes only"
+        )
+    files = mesh_files(built.spec)
+    folder = os.path.join(os.path.dirname(out), "meshes")
+    clash = [
+        os.path.join(folder, name)
+        for name, src in files.items()
+        if os.path.isfile(os.path.join(folder, name))
+        and not filecmp.cmp(src, os.path.join(folder, name), shallow=False)
+    ]
+    if clash and not force:
+        shown = ", ".join(clash[:3]) + (f" and {len(clash) - 3} more" if len(clash) > 3 else "")
+        raise ValueError(
+            f"{out}: {len(clash)} mesh files of the same name and other contents are in {folder} already ({shown}, "
+            "another robot's?): write to another folder, or pass force / --force to overwrite them"
+        )
+    os.makedirs(os.path.dirname(out), exist_ok=True)
+    for path in clash:  # force: write_model copies a file whose size matches only when it is absent
+        os.remove(path)
+    write_model(built.spec, built.model, out)
+    for note in warn:
+        _log.warning("export: %s", note)
+    for note in notes:
+        _log.info("export: %s", note)
+    notes = warn + notes
+    return {
+        "out": out,
+        "robot": robot,
+        "attack": found["attack"],
+        "eps": found["eps"],
+        "which": which,
+        "source": found["source"] if which == "best" else f"delta = 0 (the nominal robot of {where})",
+        "delta": delta,
+        "files": sorted(files),
+        "notes": notes,
+    }
+
+
+def _check_out(out: str, force: bool) -> None:
+    if os.path.isdir(out):
+        raise ValueError(f"{out} is a folder: name the .xml file to write")
+    if os.path.exists(out) and not force:
+        raise ValueError(f"{out} exists: pass force=True (--force) to overwrite it")
+    parent = os.path.dirname(out)
+    while parent and not os.path.exists(parent):
+        parent = os.path.dirname(parent)
+    if parent and not os.path.isdir(parent):
+        raise ValueError(f"{out}: {parent} is a file, not a folder")
+
+
+def _read_json(path: str, what: str) -> dict:
+    try:
+        with open(path) as f:
+            data = json.load(f)
+    except FileNotFoundError:
+        raise ValueError(f"{what}: no {os.path.basename(path)}") from None
+    except (OSError, ValueError) as e:
+        raise ValueError(f"{path} is corrupt ({e})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} is corrupt (not a JSON object)")
+    return data
+
+
+def _run_body(path: str, card: str | None) -> dict:
+    """``where``, ``config`` (the robot's settings), ``attack``, ``eps``, ``delta``, ``source``,
+    ``stand_ins`` of an attack run folder or a robustness card."""
+    if os.path.isfile(path):
+        if not path.endswith(".json"):
+            raise ValueError(f"{path} is a file, not a run folder or a card (card-<attack>-eps<eps>.json)")
+        return _card_body(path)
+    if not os.path.isdir(path):
+        raise ValueError(f"run folder {path} does not exist")
+    kind = RunFolder(path, "attack").recorded_kind()
+    has = {name: os.path.isfile(os.path.join(path, name)) for name in ("config.json", "result.json")}
+    # a committed run folder keeps no run.json or state.pt: its config.json and result.json say what it is
+    if kind == "attack" or (kind is None and has["result.json"]):
+        where = f"attack run {path}"
+        config = _read_json(os.path.join(path, "config.json"), where)
+        if not os.path.isfile(os.path.join(path, "result.json")):
+            raise ValueError(
+                f"{where} has not finished: no result.json (resume it with torchrl-abs attack --resume {path})"
+            )
+        result = _read_json(os.path.join(path, "result.json"), where)
+        if "delta_best" not in result:
+            raise ValueError(f"{os.path.join(path, 'result.json')} has no delta_best: not an attack's result")
+        return {
+            "where": where,
+            "config": config,
+            "attack": result.get("attack", config.get("attack")),
+            "eps": float(result.get("eps", config.get("eps"))),
+            "delta": result["delta_best"],
+            "source": f"the attack's strongest body (delta_best of {os.path.join(path, 'result.json')})",
+            "stand_ins": result.get("robot_stand_ins"),
+        }
+    cards = sorted(glob.glob(os.path.join(path, "card-*.json")) + glob.glob(os.path.join(path, "*", "card-*.json")))
+    if not cards:
+        if kind is None and has["config.json"]:
+            raise ValueError(f"run folder {path} has a config.json but no result.json: the run has not finished")
+        what = f"it holds a {kind} run" if kind else "it holds neither config.json and result.json nor card-*.json"
+        raise ValueError(
+            f"{path} is neither an attack run folder nor a robustness folder ({what}): name an attack run "
+            "(its config.json and result.json) or a robustness card"
+        )
+    names = {}  # card -> (policy, eps): a policy's folder is named after it
+    for c in cards:
+        eps = os.path.basename(c).rsplit("-eps", 1)[-1].removesuffix(".json")
+        names[c] = (os.path.basename(os.path.dirname(os.path.abspath(c))), eps)
+    if card is not None:
+        name, _, eps = card.partition("@")
+        try:
+            want = float(eps) if eps else None
+        except ValueError:
+            raise ValueError(f"card must be POLICY or POLICY@EPS (vanilla@0.05), got {card!r}") from None
+        chosen = [c for c, (p, e) in names.items() if p == name and (want is None or _same_eps(e, want))]
+    else:
+        chosen = cards
+    if len(chosen) != 1:
+        choices = sorted(f"{p}@{e}" for p, e in names.values())
+        what = f"card={card!r} matches {len(chosen)} of its cards" if card else f"it holds {len(cards)} cards"
+        raise ValueError(f"robustness folder {path}: {what}; choose one with card / --card: {choices}")
+    return _card_body(chosen[0])
+
+
+def _same_eps(text: str, eps: float) -> bool:
+    try:
+        return float(text) == eps
+    except ValueError:
+        return False
+
+
+def _card_body(path: str) -> dict:
+    where = f"robustness card {path}"
+    card = _read_json(path, where)
+    try:
+        strongest, attack, eps = card["strongest"], card["attack"], float(card["eps"])
+        delta = strongest["delta"]
+    except (KeyError, TypeError, ValueError):
+        raise ValueError(
+            f"{where} has no strongest body (strongest.delta, attack, eps): not a robustness card"
+        ) from None
+    run = os.path.join(os.path.dirname(path), f"{attack}-eps{eps:g}")
+    config_path = os.path.join(run, "config.json")
+    if not os.path.isfile(config_path):
+        raise ValueError(
+            f"{where}: its attack run {run} has no config.json, which says how to rebuild the robot "
+            "(register, asset_root, missing_meshes)"
+        )
+    config = _read_json(config_path, f"attack run {run}")
+    config["robot"] = card.get("robot", config.get("robot"))
+    return {
+        "where": where,
+        "config": config,
+        "attack": attack,
+        "eps": eps,
+        "delta": delta,
+        "source": f"the card's strongest body ({strongest.get('source', 'strongest')}, {path})",
+        "stand_ins": card.get("robot_stand_ins"),
+    }

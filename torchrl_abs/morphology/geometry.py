@@ -71,11 +71,16 @@ def closest_point_on_segment(point: np.ndarray, p0: np.ndarray, p1: np.ndarray) 
 def lowest_point(model: mujoco.MjModel, data: mujoco.MjData) -> float:
     """Height (m) of the lowest point of every collidable geom that is not on the world body.
 
+    A geom collides by its ``contype``/``conaffinity`` or by an explicit contact ``<pair>`` (MuJoCo
+    Playground's feet-only scenes: every geom has ``contype="0"``, the feet touch the floor by pairs).
     ``data`` must hold a pose on which ``mj_kinematics`` has run.
     """
     low = np.inf
+    paired = set(model.pair_geom1.tolist()) | set(model.pair_geom2.tolist()) if model.npair else set()
     for g in range(model.ngeom):
-        if model.geom_bodyid[g] == 0 or (model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0):
+        if model.geom_bodyid[g] == 0 or (
+            model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0 and g not in paired
+        ):
             continue
         z = data.geom_xpos[g, 2]
         zrow = data.geom_xmat[g].reshape(3, 3)[2]  # z components of the geom's local axes

@@ -4,7 +4,12 @@ A real robot's MJCF describes each link by meshes (visual and collision), an exp
 ``<inertial>`` (mass, centre of mass, principal inertia) and the offset of each child body:
 there is no capsule whose length could be read. Here a link's *length* is the offset from its
 joint to the joint of its child body (the H1's thigh: hip pitch to knee, 0.4 m), and its
-*thickness* the largest distance of its collision mesh from that axis.
+*thickness* the largest distance of its collision mesh from that axis. A link with no child body
+that holds its foot (a quadruped's calf and its foot sphere: the Go1's ``FL_calf``) ends its length
+at a point of its own, ``Link(end=...)``: a site of its body (the Go1's ``FL`` site, at the foot
+sphere's centre), else a geom's centre. The same map then moves the foot geom and every site of the
+link along its axis (a ``+delta`` calf's foot by ``delta`` times the calf's length, its radius
+unchanged by a length change), stretches the calf's own geoms and scales its inertial.
 
 Rescaling a link by ``s_a = 1 + delta_length`` along its axis and ``s_t = 1 + delta_thickness``
 across it is the affine map ``x -> a + S (x - a)`` of the link's frame, with ``a`` its joint
@@ -30,7 +35,13 @@ thickness change; for a length change such a primitive moves with the map and ke
 A link whose axis is tilted in its frame (the G1's thigh: its knee sits 24 degrees off the hip-yaw
 link's z axis) has ``S`` off the diagonal; its meshes get the same map applied to their vertices
 (a mesh of ``uservert`` and ``userface``, the nominal faces kept, so every body compiles to the
-same layout) and its primitives are refused. After the edit the root is raised or lowered so
+same layout). A primitive whose frame is off the link's axes (a tilted link's, or a capsule slanted
+along a link: the MuJoCo Playground robots' decorative capsules and motor cylinders) takes the map as
+a segment does: a capsule's or cylinder's centre and its axis's two ends go where the map sends them
+(its half-length times ``|S z|``, its axis turned to ``S z``) and its radius takes ``s_t``, a sphere
+``s_t`` (exact along or across the link's axis; for a slanted one, its core segment is exact and its
+section stays round); a box must have each axis along or across the link's axis (its sizes then
+take ``s_a`` and ``s_t``, exactly), and is refused otherwise. After the edit the root is raised or lowered so
 that the lowest point of any collision geom keeps its nominal clearance
 above the floor, as for the capsule robots.
 """
@@ -117,7 +128,8 @@ class _LinkInfo:
     axis: np.ndarray  # (3,) unit vector its length runs along, in its frame
     axis_index: int | None  # the coordinate axis of the link's frame along ``axis``; None: tilted
     children: tuple[int, ...]  # child body ids
-    child: int | None  # the child whose joint ends the link (None: thickness only)
+    child: int | None  # the child whose joint ends the link (None: thickness only, or ``end``)
+    end: tuple[str, int] | None = None  # ("site" | "geom", id): the foot point that ends the link (Link.end)
 
     def scale(self, s_length: float, s_thickness: float) -> np.ndarray:
         """(3, 3) ``S``: ``s_length`` along the axis, ``s_thickness`` across it."""
@@ -148,6 +160,7 @@ class LinkBodyModel:
         self.model = self._spec.copy().compile()
         self._mesh_cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # see _mesh_data
         self._links = self._find_links()
+        self._resolve_frames()
         self.parts = [info.part for info in self._links]
         self.length_parts = [info.part for info in self._links if info.part.has_length]
         self.thickness_parts = list(self.parts)
@@ -188,8 +201,10 @@ class LinkBodyModel:
         where = self._where(link)
         anchor = body_reference_point(m, b)
         children = tuple(c for c in range(m.nbody) if c != b and m.body_parentid[c] == b)
-        child = None
-        if link.length:
+        child, end_at = None, None
+        if link.length and link.end is not None:  # the length ends at the link's foot (a site, else a geom)
+            end_at = self._end_of(link, b, where)
+        elif link.length:
             if link.child is not None:
                 if link.child not in by_name or by_name[link.child] not in children:
                     raise ValueError(f"{where}: child {link.child!r} is not a child body of the link")
@@ -199,14 +214,19 @@ class LinkBodyModel:
             else:
                 raise ValueError(
                     f"{where}: a length needs the child body whose joint ends the link; the link has "
-                    f"{len(children)} children: name one with Link(child=...) or set Link(length=False)"
+                    f"{len(children)} children: name one with Link(child=...), end the length at a site or geom of the "
+                    "link (its foot) with Link(end=...), or set Link(length=False)"
                 )
-        if child is not None:
-            end = m.body_pos[child] + rotate(m.body_quat[child], body_reference_point(m, child))
+        if child is not None or end_at is not None:
+            if child is not None:
+                end = m.body_pos[child] + rotate(m.body_quat[child], body_reference_point(m, child))
+            else:
+                end = _end_point(m, end_at)
             offset = end - anchor
             length = float(np.linalg.norm(offset))
             if length == 0.0:
-                raise ValueError(f"{where}: the child's joint coincides with the link's joint (zero length)")
+                what = "the child's joint" if child is not None else f"its end {link.end!r}"
+                raise ValueError(f"{where}: {what} coincides with the link's joint (zero length)")
             axis = offset / length
         elif link.axis is not None:
             length, axis = None, np.eye(3)["xyz".index(link.axis)]
@@ -231,7 +251,39 @@ class LinkBodyModel:
         )
         if aligned:
             axis = np.eye(3)[k] * np.sign(axis[k])
-        return _LinkInfo(part, b, anchor, axis, k if aligned else None, children, child)
+        return _LinkInfo(part, b, anchor, axis, k if aligned else None, children, child, end_at)
+
+    def _end_of(self, link: Link, b: int, where: str) -> tuple[str, int]:
+        """``Link.end``: a site of body ``b`` of that name, else a geom of it."""
+        m = self.model
+        for kind, obj, count, body_of in (
+            ("site", mujoco.mjtObj.mjOBJ_SITE, m.nsite, m.site_bodyid),
+            ("geom", mujoco.mjtObj.mjOBJ_GEOM, m.ngeom, m.geom_bodyid),
+        ):
+            i = mujoco.mj_name2id(m, obj, link.end)
+            if 0 <= i < count and body_of[i] == b:
+                return kind, int(i)
+        sites = ", ".join(n for i in range(m.nsite) if m.site_bodyid[i] == b and (n := m.site(i).name)) or "none named"
+        geoms = ", ".join(n for g in range(m.ngeom) if m.geom_bodyid[g] == b and (n := m.geom(g).name)) or "none named"
+        raise ValueError(
+            f"{where}: end {link.end!r} is neither a site nor a geom of the link's body (its sites: {sites}; "
+            f"its geoms: {geoms})"
+        )
+
+    def _resolve_frames(self) -> None:
+        """A link's primitive placed by ``fromto`` or an alternative orientation (``zaxis``, ``euler``,
+        ...) gets the compiled ``pos``/``quat``/``size`` in the nominal spec, which compile to the same
+        values: the edit reads and maps its frame from them."""
+        m, quat = self.model, mujoco.mjtOrientation.mjORIENTATION_QUAT
+        for info in self._links:
+            for g in info.part.geom_ids:
+                geom = self._spec.geoms[g]
+                if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
+                    continue
+                if geom.alt.type != quat or not np.isnan(geom.fromto[0]):
+                    geom.pos, geom.quat, geom.size = m.geom_pos[g], m.geom_quat[g], m.geom_size[g]
+                    geom.alt.type = quat
+                    geom.fromto = np.full(6, np.nan)
 
     @staticmethod
     def _thickness_geoms(model: mujoco.MjModel, geoms) -> list[int]:
@@ -268,7 +320,8 @@ class LinkBodyModel:
     def _check_meshes(self) -> None:
         """Each geom of a link must be a mesh (without refpos/refquat), a box, a cylinder, a capsule or
         a sphere; a link along a coordinate axis scales them per axis (their frames' axes the
-        link's, up to a signed permutation), a tilted link maps mesh vertices and has only meshes."""
+        link's, up to a signed permutation), a tilted link maps mesh vertices; a primitive off the
+        link's axes takes the segment rule (:meth:`_rule`), a box only along or across the axis."""
         spec = self._spec
         for info in self._links:
             where = f"robot {self.robot.name!r} link {info.part.body!r}"
@@ -280,14 +333,7 @@ class LinkBodyModel:
                         f"{where}: geom {g} is a {kind}: a mesh link scales meshes, boxes, cylinders, capsules "
                         "and spheres only"
                     )
-                if info.axis_index is not None:
-                    self._axes(geom, where)
-                elif geom.type != mujoco.mjtGeom.mjGEOM_MESH:
-                    raise ValueError(
-                        f"{where}: geom {g} is a {geom.type.name} on a link whose axis "
-                        f"{np.round(info.axis, 6).tolist()} is tilted in its frame: only a mesh can be "
-                        "stretched along a tilted axis"
-                    )
+                self._rule(info, geom, f"{where}: geom {g}")
                 if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
                     mesh = spec.mesh(geom.meshname)
                     if mesh is None:
@@ -326,6 +372,35 @@ class LinkBodyModel:
             users[new] = {("geom", g) for g in geoms}
             copied = True
         return copied
+
+    def _rule(self, info: _LinkInfo, geom, where: str) -> str:
+        """How a geom of a link is scaled: ``"axes"`` (per axis: the link along a coordinate axis, the
+        geom's frame the link's up to a signed permutation), ``"vertices"`` (a mesh of a tilted link),
+        ``"segment"`` (a capsule, cylinder or sphere off the link's axes) or ``"frame"`` (a box off them
+        with each axis along or across the link's axis); ValueError naming the geom otherwise."""
+        is_mesh = geom.type == mujoco.mjtGeom.mjGEOM_MESH
+        if info.axis_index is not None:
+            if is_mesh:
+                self._axes(geom, where)  # raises for a rotated mesh
+                return "axes"
+            try:
+                self._axes(geom, where)
+                return "axes"
+            except ValueError:
+                pass
+        elif is_mesh:
+            return "vertices"
+        if geom.type in _ROUND:
+            return "segment"
+        along = np.abs(_quat_mat(geom.quat).T @ info.axis)  # the link's axis in the geom's frame
+        if np.all((np.abs(along - 1.0) <= 1e-9) | (along <= 1e-9)):
+            return "frame"
+        slant = "is tilted in its frame" if info.axis_index is None else "is not along the geom's axes"
+        raise ValueError(
+            f"{where} is a {geom.type.name} on a link whose axis {np.round(info.axis, 6).tolist()} {slant}: a box is "
+            "scaled only with each of its axes along or across the link's axis (a mesh or a round primitive can be "
+            "stretched along any axis)"
+        )
 
     @staticmethod
     def _axes(geom, where: str) -> np.ndarray:
@@ -368,13 +443,13 @@ class LinkBodyModel:
             S = info.scale(s_len[info.body_id], s_thick[info.body_id])
             if np.array_equal(S, np.eye(3)):
                 continue
-            self._scale_link(spec, info, S)
+            self._scale_link(spec, info, S, s_thick[info.body_id])
         model, shift = spec.compile(), 0.0
         if keep_clearance and self._roots:
             model, shift = keep_clearance_of(spec, model, self._roots, self.nominal_clearance)
         return BuiltBody(spec=spec, model=model, root_shift=float(shift))
 
-    def _scale_link(self, spec: mujoco.MjSpec, info: _LinkInfo, S: np.ndarray) -> None:
+    def _scale_link(self, spec: mujoco.MjSpec, info: _LinkInfo, S: np.ndarray, s_t: float) -> None:
         a = info.anchor
         body = spec.bodies[info.body_id]
         for c in info.children:
@@ -387,6 +462,10 @@ class LinkBodyModel:
             pos = np.asarray(geom.pos, dtype=np.float64)
             geom.pos = a + S @ (pos - a)
             if geom.meshname in scaled:  # the link's own mesh (see _own_meshes), already mapped
+                continue
+            rule = self._rule(info, geom, "")
+            if rule in ("segment", "frame"):  # a primitive off the link's axes
+                self._scale_primitive(geom, info, S, float(s_t), rule)
                 continue
             if info.axis_index is None:  # tilted: map the mesh's vertices in the geom's frame
                 R = _quat_mat(geom.quat)
@@ -419,6 +498,30 @@ class LinkBodyModel:
             body.mass, body.ipos, body.iquat, body.inertia = scale_inertial(
                 body.mass, body.ipos, body.iquat, body.inertia, a, S
             )
+
+    @staticmethod
+    def _scale_primitive(geom, info: _LinkInfo, S: np.ndarray, s_t: float, rule: str) -> None:
+        """A primitive off the link's axes (its position already mapped): see :meth:`_rule`."""
+        R = _quat_mat(geom.quat)
+        size = np.asarray(geom.size, dtype=np.float64).copy()
+        if rule == "frame":  # a box, each axis along (s_a) or across (s_t) the link's axis
+            geom.size = size * np.sqrt(np.sum((S @ R) ** 2, axis=0))
+            return
+        size[0] *= s_t  # the radius (a sphere: its only size)
+        if geom.type != mujoco.mjtGeom.mjGEOM_SPHERE:
+            z = R[:, 2]
+            w = S @ z
+            n = float(np.linalg.norm(w))
+            size[1] *= n  # the half-length: the map of the axis's two ends
+            cross = np.cross(z, w / n)
+            sin = float(np.linalg.norm(cross))
+            if sin > 0.0:  # the axis turns towards the stretched direction
+                turn = np.zeros(4)
+                mujoco.mju_axisAngle2Quat(turn, cross / sin, float(np.arctan2(sin, z @ (w / n))))
+                quat = np.zeros(4)
+                mujoco.mju_mulQuat(quat, turn, np.asarray(geom.quat, dtype=np.float64))
+                geom.quat = quat
+        geom.size = size
 
     def _mesh_data(self, g: int) -> tuple[np.ndarray, np.ndarray]:
         """Geom ``g``'s mesh in the nominal model: (n, 3) vertices in its body's frame, (f, 3) faces."""
@@ -453,16 +556,25 @@ class LinkBodyModel:
         """Lengths and thicknesses (m) of the links in a compiled model of this robot."""
         lengths = []
         for info in self._links:
-            if info.child is None:
+            if info.child is not None:
+                c = info.child
+                end = model.body_pos[c] + rotate(model.body_quat[c], body_reference_point(model, c))
+            elif info.end is not None:
+                end = _end_point(model, info.end)
+            else:
                 continue
-            c = info.child
-            end = model.body_pos[c] + rotate(model.body_quat[c], body_reference_point(model, c))
             lengths.append(float(np.linalg.norm(end - info.anchor)))
         thick = []
         for info in self._links:
             geoms = self._thickness_geoms(model, info.part.geom_ids)
             thick.append(self._radius(model, info.body_id, info.anchor, info.axis, geoms))
         return np.array(lengths), np.array(thick)
+
+
+def _end_point(model: mujoco.MjModel, end: tuple[str, int]) -> np.ndarray:
+    """Where a link's ``Link.end`` sits in its body's frame: the site's position or the geom's centre."""
+    kind, i = end
+    return (model.site_pos[i] if kind == "site" else model.geom_pos[i]).astype(np.float64)
 
 
 def _mesh_points(model: mujoco.MjModel, g: int) -> np.ndarray:
