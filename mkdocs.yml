@@ -18,6 +18,7 @@ nav:
       - The attack: attack.md
       - Bring your own policy: policies.md
       - Bring your own robot: robots.md
+      - Bring your deployed policy: contracts.md
       - Real robots, the Unitree humanoids: unitree.md
       - "Beyond shape: mass, friction, joints, latency": physics.md
       - Pictures, animations and the ε sweep: pictures.md

@@ -144,7 +144,9 @@ def test_h1_needs_its_asset_folder(monkeypatch):
         provide_robot("h1")
     with pytest.raises(ValueError, match=r"asset_root .* has no resources/robots/h1/scene.xml"):
         preflight(AttackConfig(robot="h1", asset_root="."), policy=False)
-    with pytest.raises(ValueError, match=r"asset_root is for the robots \['g1', 'h1', 'h1-2'\], not 'walker2d'"):
+    with pytest.raises(
+        ValueError, match=r"asset_root is for the robots read from their files \(g1, h1, h1-2, .*not 'walker2d'"
+    ):
         provide_robot("walker2d", "/somewhere")
 
 

@@ -89,6 +89,18 @@ def _bool(text: str) -> bool:
     raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
 
 
+def add_contract_argument(parser: argparse.ArgumentParser) -> None:
+    """``--contract``, expanded by :func:`parse` before the parser sees it (:func:`expand_contract`)."""
+    parser.add_argument(
+        "--contract",
+        default=argparse.SUPPRESS,
+        metavar="FILE|NAME",
+        help="a deploy contract (docs/contracts.md): a contract file, or a shipped one (unitree-rl-lab-g1, "
+        "unitree-rl-mjlab-g1, playground-g1, playground-go1, playground-t1, playground-berkeley-humanoid) with "
+        "--asset-root the folder of its files; sets --robot, and --policy unless given (default: none)",
+    )
+
+
 def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     """``--register`` and ``--asset-root``, the same on every recipe that loads robots."""
     parser.add_argument(
@@ -100,6 +112,7 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
         help="folder of a robot read from its upstream repository, with --robot (h1, h1-2, g1: a clone of "
         "unitreerobotics/unitree_rl_gym; default: $UNITREE_RL_GYM)",
     )
+    add_contract_argument(parser)
     parser.add_argument(
         "--missing-meshes",
         default="error",
@@ -109,9 +122,71 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _flag_value(argv: list[str], flag: str) -> tuple[str | None, list[str]]:
+    """The value of ``flag`` in ``argv`` (``--flag V`` or ``--flag=V``) and ``argv`` without it."""
+    out, value, i = [], None, 0
+    while i < len(argv):
+        a = argv[i]
+        if a == flag and i + 1 < len(argv):
+            value, i = argv[i + 1], i + 2
+            continue
+        if a.startswith(flag + "="):
+            value, i = a.split("=", 1)[1], i + 1
+            continue
+        out.append(a)
+        i += 1
+    return value, out
+
+
+def expand_contract(argv: list[str], *, policy_form: str | None = "{spec}") -> list[str]:
+    """``--contract FILE|NAME`` as the flags it stands for: ``--robot NAME --asset-root FILE`` (a
+    shipped contract: ``--robot NAME`` with the ``--asset-root`` given), and ``--policy`` of the
+    contract's policy unless one is given (``policy_form``: how the command writes it, e.g.
+    ``"{name}={spec}"``; ``None``: the command takes no policy). The contract is checked here, before
+    anything runs (ValueError naming its field)."""
+    if not any(a == "--contract" or a.startswith("--contract=") for a in argv):
+        return argv
+    value, rest = _flag_value(list(argv), "--contract")
+    if not value:
+        raise ValueError("--contract needs a contract file or a shipped contract's name")
+    contract_module = importlib.import_module("torchrl_abs.robots.contract")
+    root, _ = _flag_value(rest, "--asset-root")
+    missing, _ = _flag_value(rest, "--missing-meshes")
+    if value in contract_module.SHIPPED_CONTRACTS:
+        if root is None:
+            raise ValueError(f"--contract {value} is a shipped contract: give --asset-root, the folder of its files")
+        contract = contract_module.load_contract(
+            contract_module.shipped_contract(value), root=root, missing_meshes=missing
+        )
+        robot_flags = ["--robot", contract.name]
+    else:
+        if root is not None:
+            raise ValueError(
+                "--asset-root is for a shipped contract; a contract file names its files relative to itself"
+            )
+        path = os.path.abspath(os.path.expanduser(value))
+        contract = contract_module.load_contract(path, missing_meshes=missing)
+        robot_flags = ["--robot", contract.name, "--asset-root", path]
+    given, rest = _flag_value(rest, "--robot")
+    if given is not None and given != contract.name:
+        raise ValueError(f"--robot {given} and --contract {value} (robot {contract.name!r}) disagree: give one")
+    has_policy = policy_form is None or any(a == "--policy" or a.startswith("--policy=") for a in rest)
+    policy = [] if has_policy else ["--policy", policy_form.format(name=contract.name, spec=contract.policy)]
+    return [*rest, *robot_flags, *policy]
+
+
 def parse(parser: argparse.ArgumentParser, argv: list[str] | None, *, known: bool = False):
     """``parser.parse_args(argv)`` (``parse_known_args`` with ``known``), or the exit code when
-    argparse has printed the problem or ``--help`` (an ``int``)."""
+    argparse has printed the problem or ``--help`` (an ``int``). A ``--contract`` is expanded first
+    (:func:`expand_contract`; the parser's ``contract_policy`` attribute: how it writes ``--policy``);
+    a wrong contract is said in one line (exit code 2)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if "-h" not in argv and "--help" not in argv:
+        try:
+            argv = expand_contract(argv, policy_form=getattr(parser, "contract_policy", "{spec}"))
+        except ValueError as e:
+            print(f"{parser.prog}: error: {e}", file=sys.stderr)
+            return 2
     try:
         return parser.parse_known_args(argv) if known else parser.parse_args(argv)
     except SystemExit as e:

@@ -24,7 +24,7 @@ from dataclasses import MISSING, fields
 
 from torchrl_abs.attack.config import BUDGET_PRESETS, AttackConfig
 from torchrl_abs.choices import BACKENDS, BOUNDS, ENVS, INITS, MISSING_MESHES, OPTIMIZERS, STRATEGIES, TARGETS
-from torchrl_abs.cli import add_config_flags, guarded, parse, return_format
+from torchrl_abs.cli import add_config_flags, add_contract_argument, guarded, parse, return_format
 from torchrl_abs.io import read_attack_result
 
 __all__ = ["config_from_args", "main", "make_parser", "passthrough_config"]
@@ -98,6 +98,7 @@ def make_parser() -> argparse.ArgumentParser:
         negated=_NEGATED,
         skip=_INTERNAL,
     )
+    add_contract_argument(p)
     p.add_argument(
         "--out", type=str, help="run folder (default: runs/attack-<robot>-<attack>-<eps>-<optimizer>-<seed>)"
     )

@@ -10,6 +10,7 @@
     torchrl-abs robustness --quick --policy vanilla=walker2d --eps 0.05 --out runs/card
     torchrl-abs sweep --help
     torchrl-abs diagnose --families mass friction latency   # recipes/diagnose.py
+    torchrl-abs export runs/attack body.xml   # a run's strongest body, for any simulator
 
 Works from any folder (the recipes need the repository); the resume commands the recipes print
 after Ctrl-C are of this form, with the run folder's full path.
@@ -39,6 +40,7 @@ COMMANDS = {
     ),
     "sweep": ("torchrl_abs.cli.sweep", "the eps sweep (recipes/sweep.py)"),
     "diagnose": ("torchrl_abs.cli.diagnose", "which physical mismatch fells a policy first (recipes/diagnose.py)"),
+    "export": ("torchrl_abs.cli.export", "a run's strongest body as a standalone MJCF, meshes beside it"),
 }
 
 
@@ -84,6 +86,7 @@ def robots_command(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="torchrl-abs robots", description="The registered robots and their parts.")
     p.add_argument("--robot", default=None, help="one robot in detail: its file, control step, episode end, parts")
     add_robot_arguments(p)
+    p.contract_policy = None  # --contract sets --robot only
     args = parse(p, argv)
     if isinstance(args, int):
         return args

@@ -96,6 +96,7 @@ def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="robustness.py", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
+    p.contract_policy = "{name}={spec}"  # --contract adds --policy NAME=SPEC
     p.add_argument(
         "--policy",
         action="append",

@@ -12,7 +12,7 @@ import importlib
 import os
 
 from torchrl_abs.choices import ATTACK_HELP
-from torchrl_abs.cli import guarded, parse
+from torchrl_abs.cli import add_contract_argument, guarded, parse
 from torchrl_abs.cli.attack import passthrough_config
 
 __all__ = ["main", "make_parser"]
@@ -26,6 +26,7 @@ def make_parser() -> argparse.ArgumentParser:
         epilog="Every other option is passed to each attack (see de_attack.py --help).",
     )
     p.add_argument("--robot", default="walker2d", help="registered robot with a task (default: walker2d)")
+    add_contract_argument(p)
     p.add_argument(
         "--eps",
         type=float,

@@ -61,6 +61,11 @@ class Link:
             joint to that joint); ``None``: the link's only child body.
         length: the link has a length (needs a child); ``False``: thickness only.
         axis: the link's axis in its frame when it has no length (``"x"``, ``"y"`` or ``"z"``).
+        end: for a link whose length ends at its foot rather than at a child body's joint (a
+            quadruped's calf that holds its foot sphere: the Go1's ``FL_calf``): the name of a site
+            of the link's body (the Go1's ``FL`` site, at the foot sphere's centre), else of a geom
+            of it (its centre); the length is the offset from the link's joint to that point.
+            ``None``: the length ends at ``child``'s joint.
     """
 
     body: str
@@ -68,10 +73,16 @@ class Link:
     child: str | None = None
     length: bool = True
     axis: str | None = None
+    end: str | None = None
 
     def __post_init__(self):
         if self.axis is not None and self.axis not in ("x", "y", "z"):
             raise ValueError(f"Link {self.body!r}: axis must be one of ['x', 'y', 'z'] or None, got {self.axis!r}")
+        if self.end is not None and (self.child is not None or not self.length):
+            raise ValueError(
+                f"Link {self.body!r}: end={self.end!r} ends the link's length at its foot: it takes no child and "
+                "needs length=True"
+            )
 
 
 @dataclass(frozen=True)
@@ -104,6 +115,9 @@ class Robot:
             names it; ``"drop"`` removes the geoms that use it (:mod:`torchrl_abs.mjcf`), a
             stand-in that runs record (:meth:`stand_ins`).
         get_it: where to get the robot's files, for error messages (``"git clone ..."``).
+        edit_spec: a function that edits the freshly read ``MjSpec`` in place before anything else
+            (a deploy contract's physics dt and armature, :mod:`torchrl_abs.robots.contract`).
+        contract: the deploy contract the robot was registered from (``None``: none).
     """
 
     name: str
@@ -117,6 +131,8 @@ class Robot:
     links: tuple[Link, ...] = ()
     missing_meshes: str = "error"
     get_it: str | None = None
+    edit_spec: Callable[[mujoco.MjSpec], None] | None = None
+    contract: object | None = None
 
     def make_task(self, **overrides):
         """The robot's task with keyword overrides of its constants (ValueError without one)."""
@@ -146,6 +162,8 @@ class Robot:
             if self.missing_meshes != "drop":
                 raise missing_meshes_error(f"robot {self.name!r} ({path})", missing, self.get_it)
             drop_missing_meshes(spec, missing)
+        if self.edit_spec is not None:
+            self.edit_spec(spec)
         return spec
 
     def stand_ins(self) -> list[dict]:
@@ -329,6 +347,25 @@ PROVIDED_ROBOTS: dict[str, tuple[str, str, str]] = {
     )
     for name in ("h1", "h1-2", "g1")
 }
+#: the deploy contracts shipped with the package (:mod:`torchrl_abs.robots.contract`), each read against
+#: the folder of its robot's files
+PROVIDED_ROBOTS.update(
+    {
+        name: (
+            "torchrl_abs.robots.deploy_task:register_shipped",
+            "TORCHRL_ABS_" + name.upper().replace("-", "_"),
+            "the files of torchrl_abs/assets/contracts/" + name.replace("-", "_") + ".yaml (docs/contracts.md)",
+        )
+        for name in (
+            "unitree-rl-lab-g1",
+            "unitree-rl-mjlab-g1",
+            "playground-g1",
+            "playground-go1",
+            "playground-t1",
+            "playground-berkeley-humanoid",
+        )
+    }
+)
 
 
 def provide_robot(name: str, asset_root: str | None = None, *, missing_meshes: str = "error") -> str | None:
@@ -336,13 +373,29 @@ def provide_robot(name: str, asset_root: str | None = None, *, missing_meshes: s
     folder its environment variable names); other names are left alone. Returns the folder used
     (absolute), or ``None``. ValueError naming where to get the files when there is none.
 
+    ``asset_root`` may also be a deploy contract file (``.yaml``): the robot it registers, which must
+    be ``name`` (:func:`torchrl_abs.robots.deploy_task.register_contract`).
+
     ``missing_meshes``: what to do with a mesh file the folder lacks (``"error"``, ``"drop"``:
     :mod:`torchrl_abs.mjcf`)."""
     if missing_meshes not in MISSING_MESHES:
         raise ValueError(f"missing_meshes must be one of {list(MISSING_MESHES)}, got {missing_meshes!r}")
+    if asset_root is not None and os.fspath(asset_root).endswith((".yaml", ".yml")):  # a deploy contract file
+        path = os.path.abspath(os.path.expanduser(os.fspath(asset_root)))
+        robot = importlib.import_module("torchrl_abs.robots.deploy_task").register_contract(
+            path, missing_meshes=None if missing_meshes == "error" else missing_meshes
+        )
+        if robot.name != name:
+            raise ValueError(
+                f"the contract {path} registers robot {robot.name!r}, not {name!r}: drop --robot or make them agree"
+            )
+        return path
     if name not in PROVIDED_ROBOTS:
         if asset_root is not None:
-            raise ValueError(f"asset_root is for the robots {sorted(PROVIDED_ROBOTS)}, not {name!r}")
+            raise ValueError(
+                f"asset_root is for the robots read from their files ({', '.join(sorted(PROVIDED_ROBOTS))}) "
+                f"or a deploy contract file (.yaml), not {name!r}"
+            )
         if missing_meshes != "error":
             raise ValueError(
                 f"missing_meshes is for the robots {sorted(PROVIDED_ROBOTS)}; a registered robot sets "

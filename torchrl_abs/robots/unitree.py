@@ -5,10 +5,11 @@ read from a user's clone of that repository: nothing of it ships with this packa
     >>> robot = register_unitree("/path/to/unitree_rl_gym", "g1")  # doctest: +SKIP
     >>> # then: MultiBodyEnv("g1", ...), de_attack.py --robot g1 --policy torchscript:...motion.pt
 
-Three robots, each registered with upstream's MJCF (mesh links, explicit inertials, the floor), a
-:class:`~torchrl_abs.robots.tasks.PDTask` built from upstream's deploy config
-(``deploy/deploy_mujoco/configs/<robot>.yaml``: gains, default angles, scales, control rate,
-command) and the links the body-shape attack rescales, both thighs and both shins:
+Three robots, each registered with upstream's MJCF (mesh links, explicit inertials, the floor), the
+deploy contract of upstream's deploy config (``deploy/deploy_mujoco/configs/<robot>.yaml``: gains,
+default angles, scales, control rate, command; :func:`~torchrl_abs.robots.contract.read_unitree_rl_gym`)
+run by :class:`~torchrl_abs.robots.deploy_task.ContractTask`, and the links the body-shape attack
+rescales, both thighs and both shins:
 
 ========  ======================  ===========================  ===========================
 robot     upstream folder         thigh (body, knee offset)    shin (body, ankle offset)
@@ -27,14 +28,16 @@ frame; the mesh-link model maps its vertices (:mod:`torchrl_abs.morphology.links
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass
 
 import yaml
 
 from torchrl_abs.mjcf import MISSING_MESHES
+from torchrl_abs.robots.contract import contract_from_dict
+from torchrl_abs.robots.deploy_task import contract_robot
 from torchrl_abs.robots.registry import Link, Robot, get_robot, register_robot
-from torchrl_abs.robots.tasks import PDTask
 
 __all__ = [
     "GET_IT",
@@ -181,27 +184,26 @@ def unitree_robot(
     if missing_meshes not in MISSING_MESHES:
         raise ValueError(f"missing_meshes must be one of {list(MISSING_MESHES)}, got {missing_meshes!r}")
     paths = unitree_paths(asset_root, robot)
-    settings = unitree_task_settings(paths["config"])
-    steps = round(episode_seconds / (settings["physics_dt"] * settings["decimation"]))
-    if steps < 1:
+    settings = unitree_task_settings(paths["config"])  # upstream's sizes, checked in its own words
+    if round(episode_seconds / (settings["physics_dt"] * settings["decimation"])) < 1:
         raise ValueError(f"episode_seconds must be at least one control period, got {episode_seconds}")
-    settings = {**settings, "min_base_height": entry.min_base_height, "max_episode_steps": steps}
-
-    def task(**overrides):
-        return PDTask(**{**settings, **overrides})
-
-    task.__qualname__ = "PDTask"
-    # 1 MiB of arena per world: the H1 flailing on the floor under random torques used 66 KB at most
-    # (MuJoCo's default would reserve 14.7 MB per world)
-    return Robot(
-        name=name or robot,
-        xml_path=paths["xml"],
-        task=task,
-        links=entry.links,
-        arena_bytes=1 << 20,
-        missing_meshes=missing_meshes,
-        get_it=GET_IT,
+    contract = contract_from_dict(
+        {
+            "name": name or robot,
+            "mjcf": paths["xml"],
+            "policy": f"torchscript:{paths['policy']}",
+            "read": {"format": "unitree_rl_gym", "file": paths["config"]},
+            "min_base_height": entry.min_base_height,
+            "episode_seconds": episode_seconds,
+            "missing_meshes": missing_meshes,
+            "links": {link.body: link.name for link in entry.links},
+        },
+        source=paths["config"],
     )
+    # the contract's robot (its task: ContractTask of upstream's deploy), with the 1 MiB arena per world
+    # (the H1 flailing on the floor under random torques used 66 KB at most; MuJoCo's default would
+    # reserve 14.7 MB per world) and where to get the files
+    return dataclasses.replace(contract_robot(contract), get_it=GET_IT)
 
 
 def register_unitree(
