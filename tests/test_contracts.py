@@ -75,11 +75,15 @@ def _xml(kind: str) -> str:
     return _XML.format(legs=legs, actuators=acts)
 
 
-def _policy(path, obs: int, act: int = 6) -> str:
+def _policy(path, obs: int, act: int = 6, bias=None) -> str:
+    """A small ONNX policy (``bias``: a constant action, weights zero: tipping the robot forward)."""
     torch.manual_seed(0)
     net = torch.nn.Sequential(torch.nn.Linear(obs, act), torch.nn.Tanh()).eval()
     for p in net.parameters():
-        p.data.mul_(0.01)  # small actions: the robot stands near its default pose
+        p.data.mul_(0.01)  # small actions: the robot stays near its default pose
+    if bias is not None:
+        net[0].weight.data.zero_()
+        net[0].bias.data = torch.atanh(torch.tensor(bias, dtype=torch.float32))
     with torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         torch.onnx.export(
@@ -107,6 +111,7 @@ def robot(tmp_path):
     _policy(tmp_path / "policy.onnx", OBS)
     _policy(tmp_path / "history.onnx", OBS * 3)
     _policy(tmp_path / "sensors.onnx", OBS + 3)
+    _policy(tmp_path / "forward.onnx", OBS, bias=[0.0, 0.0, -0.9, 0.0, 0.0, -0.9])  # ankles down: tips forward
     d = {
         "contract": 1,
         "name": "inline-biped",
@@ -315,3 +320,71 @@ def test_a_contract_from_python_needs_no_file(robot):
     folder, d = robot
     c = contract_from_dict({k: v for k, v in d.items()}, folder=str(folder))
     assert c.source is None and c.name == "inline-biped"
+
+
+def test_every_command_runs_a_contract_file_end_to_end(robot, capsys):
+    """``--contract FILE`` on evaluate, attack and robustness (a tiny card), then the strongest body exported:
+    the commands register the robot from the file, record it, and a resumed attack finds it again."""
+    import json
+
+    from torchrl_abs.cli import attack, evaluate, main, robustness
+    from torchrl_abs.robots import registry
+
+    folder, d = robot
+    d["policy"] = "forward.onnx"  # a positive distance (it falls forward): the card needs a positive clean return
+    path = str(_write(folder, d))
+    assert evaluate.main(["--contract", path, "--episodes", "2"]) == 0
+    assert "inline-biped" in capsys.readouterr().out
+    out = folder / "attack"
+    argv = ["--contract", path, "--pop-size", "4", "--generations", "1", "--episodes", "2", "--repeats", "2"]
+    argv += ["--worlds", "8", "--no-render", "--out", str(out)]
+    assert attack.main(argv) == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["robot"] == "inline-biped" and config["asset_root"] == path
+    assert config["policy"].startswith("onnx:")
+    registry._REGISTRY.pop("inline-biped", None)  # a new process: the recorded contract registers it again
+    assert attack.main(["--resume", str(out)]) == 0
+    cards = folder / "cards"
+    argv = ["--contract", path, "--out", str(cards), "--eps", "0.05", "--pop-size", "4", "--generations", "1"]
+    argv += ["--episodes", "2", "--repeats", "2", "--clean-episodes", "2", "--body-episodes", "2"]
+    argv += ["--certify-bodies", "4", "--certify-episodes", "1", "--vertex-episodes", "0", "--no-pictures"]
+    assert robustness.main(argv) == 0
+    assert (cards / "inline-biped" / "card-length-eps0.05.md").is_file()
+    assert main.main(["export", str(out), str(folder / "body.xml")]) == 0
+    mujoco.MjModel.from_xml_path(str(folder / "body.xml"))
+
+
+def test_a_wrong_contract_stops_the_command_in_one_line(robot, capsys):
+    from torchrl_abs.cli import evaluate
+
+    folder, d = robot
+    d["joints"][0]["name"] = "left_hips"
+    assert evaluate.main(["--contract", str(_write(folder, d)), "--episodes", "2"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "joints[0].name: no joint 'left_hips'" in err and "left_hip" in err
+    assert evaluate.main(["--contract", "playground-go1", "--episodes", "2"]) == 2
+    assert "is a shipped contract: give --asset-root" in capsys.readouterr().err
+
+
+def test_the_base_frame_velocity_is_the_velocimeters():
+    """``base_lin_vel`` from ``qvel`` (the free joint's world velocity in the base frame) equals a
+    velocimeter at the base's origin, and the rotations equal MuJoCo's."""
+    from torchrl_abs.robots.deploy_task import ContractTask
+
+    rng = np.random.default_rng(0)
+    quat = rng.standard_normal((5, 4))
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    ours = ContractTask.rotations(quat)
+    for q, r in zip(quat, ours, strict=True):
+        ref = np.empty(9)
+        mujoco.mju_quat2Mat(ref, q)
+        np.testing.assert_allclose(r.ravel(), ref, atol=1e-15)
+    m = mujoco.MjModel.from_xml_string(_xml("motor"))
+    d = mujoco.MjData(m)
+    d.qpos[3:7] = quat[0]
+    d.qvel[:6] = rng.standard_normal(6)
+    mujoco.mj_forward(m, d)
+    world = np.einsum("ji,j->i", ours[0], d.qvel[:3])
+    site_vel = np.empty(6)
+    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, m.site("imu").id, site_vel, 1)
+    np.testing.assert_allclose(world, site_vel[3:], atol=1e-12)

@@ -48,10 +48,11 @@ def _assert_walked_upright(result):
     assert np.isfinite(result["obs"]).all() and np.isfinite(result["actions"]).all()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
 def test_20s_distance_matches_readme(third_party, name):
-    """20 s at 0.5 m/s forward: within 5% of the README's distance, no fall. (Each run takes a few
-    seconds at most, so this is not marked slow.)"""
+    """20 s at 0.5 m/s forward: within 5% of the README's distance, no fall (2-4 s each: slow with the
+    six 20 s runs of tests/test_contract_oracles.py)."""
     result = tpl.LOOPS[name](_folder(third_party, name))
     expected = tpl.README_DISTANCES[name]
     assert result["distance"] == pytest.approx(expected, rel=0.05), (name, result["distance"], expected)

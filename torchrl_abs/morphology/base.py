@@ -146,6 +146,24 @@ def clearance(model: mujoco.MjModel) -> float:
     return lowest_point(model, data)
 
 
+def _shift_keyframes(spec, model, roots, shift: float) -> None:
+    """The keyframes follow the shifted roots: the height of each root's free joint in every keyframe
+    that sets qpos moves by ``shift`` (a deploy that resets to a keyframe starts the body on the floor
+    as the nominal one, in this package's env and in an exported MJCF alike)."""
+    adrs = [
+        int(model.jnt_qposadr[j])
+        for j in range(model.njnt)
+        if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE and int(model.jnt_bodyid[j]) in set(roots)
+    ]
+    for key in spec.keys:
+        qpos = np.array(key.qpos)
+        if not adrs or len(qpos) != model.nq:
+            continue
+        for adr in adrs:
+            qpos[adr + 2] += shift
+        key.qpos = qpos
+
+
 def keep_clearance_of(spec, model, roots, nominal: float, fix=None) -> tuple[mujoco.MjModel, float]:
     """Raise or lower the root bodies ``roots`` of an edited ``spec`` (compiled into ``model``) so that
     its lowest point keeps the ``nominal`` clearance; ``fix(spec)`` runs after the shift, before the
@@ -157,6 +175,7 @@ def keep_clearance_of(spec, model, roots, nominal: float, fix=None) -> tuple[muj
         pos = np.array(spec.bodies[b].pos)
         pos[2] += shift
         spec.bodies[b].pos = pos
+    _shift_keyframes(spec, model, roots, shift)
     if fix is not None:
         fix(spec)
     return spec.compile(), float(shift)

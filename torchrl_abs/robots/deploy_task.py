@@ -270,11 +270,20 @@ class ContractTask(PDTask):
 
     @staticmethod
     def rotations(quat: np.ndarray) -> np.ndarray:
-        """(B, 3, 3) rotation matrices (base to world) of (B, 4) quaternions (w, x, y, z)."""
-        out = np.empty((len(quat), 9))
-        for b, q in enumerate(quat):
-            mujoco.mju_quat2Mat(out[b], q)
-        return out.reshape(-1, 3, 3)
+        """(B, 3, 3) rotation matrices (base to world) of (B, 4) unit quaternions (w, x, y, z), as
+        ``mju_quat2Mat``."""
+        w, x, y, z = (quat[:, i] for i in range(4))
+        r = np.empty((len(quat), 3, 3))
+        r[:, 0, 0] = 1 - 2 * (y * y + z * z)
+        r[:, 0, 1] = 2 * (x * y - w * z)
+        r[:, 0, 2] = 2 * (x * z + w * y)
+        r[:, 1, 0] = 2 * (x * y + w * z)
+        r[:, 1, 1] = 1 - 2 * (x * x + z * z)
+        r[:, 1, 2] = 2 * (y * z - w * x)
+        r[:, 2, 0] = 2 * (x * z - w * y)
+        r[:, 2, 1] = 2 * (y * z + w * x)
+        r[:, 2, 2] = 1 - 2 * (x * x + y * y)
+        return r
 
     def observation(self, s):
         steps = s["step_count"]
