@@ -122,7 +122,6 @@ def robot(tmp_path):
         "joint_defaults": {"kp": 40.0, "kd": 1.0, "action_scale": 0.25},
         "joints": [{"name": j, "default": 0.1 if j.endswith(("hip", "ankle")) else -0.2} for j in JOINTS],
         "observation": copy.deepcopy(TERMS),
-        "episode_seconds": 1.0,
     }
     return tmp_path, d
 
@@ -388,3 +387,174 @@ def test_the_base_frame_velocity_is_the_velocimeters():
     site_vel = np.empty(6)
     mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, m.site("imu").id, site_vel, 1)
     np.testing.assert_allclose(world, site_vel[3:], atol=1e-12)
+
+
+def _two_outputs(path, obs: int) -> str:
+    """An ONNX model with a value output first and the actions second (as actor-critic exports)."""
+
+    class Net(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.pi, self.v = torch.nn.Linear(obs, 6), torch.nn.Linear(obs, 1)
+
+        def forward(self, x):
+            return self.v(x), torch.tanh(self.pi(x)) * 0.01
+
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        torch.onnx.export(
+            Net().eval(),
+            (torch.zeros(1, obs),),
+            str(path),
+            input_names=["obs"],
+            output_names=["value", "actions"],
+            dynamo=False,
+        )
+    return str(path)
+
+
+def test_a_model_with_several_outputs_runs_the_one_the_contract_names(robot):
+    from torchrl_abs.policies import load_policy
+
+    folder, d = robot
+    _two_outputs(folder / "two.onnx", OBS)
+    d["policy"] = "two.onnx"
+    assert "output_name: the model has outputs ['value', 'actions']: name the one" in _error(folder, d)
+    d["output_name"] = "actions"
+    c = load_contract(_write(folder, d))
+    assert c.policy.endswith("two.onnx?output=actions")
+    assert load_policy(c.policy).describe()["output"]["name"] == "actions"
+    d.update(output_name=None, policy="two.onnx?output=actions")
+    assert load_contract(_write(folder, d)).output_name == "actions"
+    d["output_name"] = "value"
+    assert "output_name: 'value' and the policy's ?output=actions disagree" in _error(folder, d)
+
+
+@pytest.mark.parametrize(
+    ("edit", "says"),
+    [
+        (
+            lambda d: d.update(mjcf="servo.xml", actuation="position", joint_defaults={"kp": 40.0}),
+            r"joints\[0\]\.kp: 40, but the position actuator 'left_hip_servo' of joint 'left_hip' has kp 60",
+        ),
+        (
+            lambda d: d.update(mjcf="servo.xml", actuation="position", joint_defaults={"effort": 5.0}),
+            r"joints\[0\]\.effort: is for torque_pd",
+        ),
+        (
+            lambda d: d["observation"].__setitem__(0, {"term": "base_ang_vel", "source": "sensor:linvel"}),
+            r"observation\[0\]\.source: sensor 'linvel' is not a gyro",
+        ),
+        (lambda d: d.update(gait={"style": "playground"}), r"gait: is the clock of a gait_phase term"),
+    ],
+)
+def test_settings_that_would_not_act_are_refused(robot, edit, says):
+    folder, d = robot
+    edit(d)
+    message = _error(folder, d)
+    assert re.search(says, message), message
+
+
+def test_the_isaac_lab_reader_keeps_its_clip_ranges_and_absolute_terms(tmp_path):
+    deploy = {
+        "joint_ids_map": [0, 1],
+        "step_dt": 0.02,
+        "stiffness": [10.0, 20.0],
+        "damping": [1.0, 2.0],
+        "default_joint_pos": [0.1, 0.2],
+        "commands": {"base_velocity": {"ranges": {"lin_vel_x": [-0.5, 0.4], "lin_vel_y": [0, 0], "ang_vel_z": [0, 0]}}},
+        "actions": {"JointPositionAction": {"clip": [[-0.3, 0.3], [-1, 1]], "scale": 0.5, "offset": None}},
+        "observations": {"joint_pos": {"scale": None, "clip": None, "history_length": 1}},
+    }
+    path = tmp_path / "deploy.yaml"
+    path.write_text(yaml.safe_dump(deploy))
+    fields = read_unitree_rl_lab(str(path))
+    assert [j["target_clip"] for j in fields["joints"]] == [[-0.3, 0.3], [-1.0, 1.0]]
+    assert fields["observation"][0]["term"] == "joint_pos"  # Isaac Lab's absolute joint positions
+    assert fields["_command_ranges"][0] == [-0.5, 0.4]
+    deploy["observations"]["joint_pos"]["params"] = {"asset_cfg": {"joint_ids": [0]}}
+    path.write_text(yaml.safe_dump(deploy))
+    with pytest.raises(ContractError, match=r"observations\.joint_pos\.params .* write that term by hand"):
+        read_unitree_rl_lab(str(path))
+
+
+def test_the_targets_are_clipped_after_scale_and_offset(robot):
+    """Isaac Lab's clip acts on the processed target: scale 0.25, offset 0.3, clip 0.5, raw 1.0 -> 0.5."""
+    from torchrl_abs.robots.deploy_task import contract_task
+
+    folder, d = robot
+    d["joints"][0].update(action_offset=0.3, target_clip=[-0.5, 0.5], action_scale=0.25)
+    c = load_contract(_write(folder, d))
+    task = contract_task(c)
+    task.check_model(mujoco.MjModel.from_xml_path(c.mjcf))
+
+    class Worlds:
+        num_worlds = 1
+
+        def __init__(self):
+            self.target = None
+
+    w = Worlds()
+    task._apply = lambda worlds, target, active, nstep: setattr(worlds, "target", target)
+    task.advance(w, np.full((1, 6), 1.0), None)
+    assert w.target[0, 0] == pytest.approx(0.5) and w.target[0, 1] == pytest.approx(1.0 * 0.25 - 0.2)
+
+
+def test_a_command_outside_the_deploys_ranges_is_refused(robot, tmp_path):
+    folder, _ = robot
+    deploy = {
+        "joint_ids_map": list(range(6)),
+        "step_dt": 0.02,
+        "stiffness": [40.0] * 6,
+        "damping": [1.0] * 6,
+        "default_joint_pos": [0.0] * 6,
+        "commands": {"base_velocity": {"ranges": {"lin_vel_x": [-0.5, 0.4], "lin_vel_y": [0, 0], "ang_vel_z": [0, 0]}}},
+        "actions": {"JointPositionAction": {"clip": None, "scale": 0.25, "offset": None}},
+        "observations": {"base_ang_vel": {"scale": [0.2] * 3, "clip": None, "history_length": 27}},
+    }
+    (folder / "deploy.yaml").write_text(yaml.safe_dump(deploy))
+    c = {
+        "name": "lab-biped",
+        "mjcf": "biped.xml",
+        "policy": "history.onnx",
+        "read": {"format": "unitree_rl_lab", "file": "deploy.yaml"},
+    }
+    assert "command[0]: 0.5 is outside the deploy's lin_vel_x range [-0.5, 0.4]" in _error(folder, c)
+    contract = load_contract(_write(folder, {**c, "command": [0.4, 0.0, 0.0]}))
+    assert contract.obs_size == 81 and contract.decimation == 4 and contract.first_call == "immediate"
+
+
+def test_abbreviations_and_other_files_are_refused_on_the_command_line(robot, capsys):
+    from torchrl_abs.cli import evaluate
+
+    folder, d = robot
+    path = str(_write(folder, d))
+    assert evaluate.main(["--contr", path, "--episodes", "2"]) == 2
+    assert "write --contract in full" in capsys.readouterr().err
+    other = folder / "robot.contract"
+    other.write_text(yaml.safe_dump(d))
+    assert evaluate.main(["--contract", str(other), "--episodes", "2"]) == 2
+    assert "--contract must be a contract file (.yaml or .yml)" in capsys.readouterr().err
+
+
+def test_a_resumed_attack_refuses_a_robot_whose_files_changed(robot):
+    """The run records the digest of the contract, its reader's file and its MJCF: a resume on an edited
+    contract (another decimation, other gains) is refused, naming what changed, instead of attacking a
+    different robot."""
+    import json
+
+    from torchrl_abs.cli import attack
+
+    folder, d = robot
+    d["policy"] = "forward.onnx"
+    path = _write(folder, d)
+    out = folder / "attack"
+    argv = ["--contract", str(path), "--pop-size", "4", "--generations", "1", "--episodes", "2", "--repeats", "2"]
+    assert attack.main([*argv, "--worlds", "8", "--no-render", "--out", str(out)]) == 0
+    assert len(json.loads((out / "config.json").read_text())["robot_sha256"]) == 64
+    _write(folder, {**d, "decimation": 8})
+    with pytest.raises(ValueError, match=r"resume: robot 'inline-biped' is not the one this run started with"):
+        from torchrl_abs.attack import run_attack
+        from torchrl_abs.attack.config import AttackConfig
+
+        run_attack(AttackConfig.from_dict(json.loads((out / "config.json").read_text())), out=str(out), resume=True)

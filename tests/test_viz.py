@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 from types import SimpleNamespace
@@ -366,3 +367,89 @@ def test_the_fitness_plot_of_a_run_says_what_its_plan_spent(tmp_path, monkeypatc
     space = BodyShapeSpace("walker2d", "length", cfg.eps)
     attack_run._write_run_folder(Folder(), cfg, space, None, result, _corners_history(5), None)
     assert seen["generations"] == 10 and seen["vertices"] == (128, 5) and seen["path"].endswith("fitness.png")
+
+
+# ---------------------------------------------------------------- robots drawn and framed
+def _small_quadruped(scale=1.0, group=3, visual=False):
+    """A 0.3 m quadruped whose geoms are all in geom group ``group`` (MuJoCo draws 0-2 only), as
+    MuJoCo Playground's scenes stripped of their visual meshes; ``visual``: the trunk also has a
+    drawn (group 1) box, as a link with a visual and a collision geom."""
+    import mujoco
+
+    s = scale
+    legs = "".join(
+        f"""<body name="{name}" pos="{x * s} {y * s} 0"><joint type="hinge" axis="0 1 0"/>
+              <geom name="{name}" type="capsule" fromto="0 0 0 0 0 {-0.26 * s}" size="{0.015 * s}" group="{group}"/>
+            </body>"""
+        for name, x, y in (("fr", 0.15, -0.06), ("fl", 0.15, 0.06), ("rr", -0.15, -0.06), ("rl", -0.15, 0.06))
+    )
+    box = f"{0.17 * s} {0.06 * s} {0.045 * s}"
+    extra = f'<geom name="trunk_visual" type="box" size="{box}" group="1"/>' if visual else ""
+    xml = f"""<mujoco><worldbody>
+        <light pos="0 0 3" dir="0 0 -1" directional="true"/>
+        <geom name="floor" type="plane" size="5 5 .1" rgba=".9 .9 .9 1"/>
+        <body name="trunk" pos="0 0 {0.3 * s}"><freejoint/>
+          <geom name="trunk" type="box" size="{0.16 * s} {0.05 * s} {0.04 * s}" group="{group}"/>{extra}{legs}
+        </body>
+        <body name="terrain_block" pos="2 2 0"><geom type="box" size=".1 .1 .1"/></body>
+      </worldbody></mujoco>"""
+    return mujoco.MjModel.from_xml_string(xml)
+
+
+def _robot_pixels(model, **kw):
+    """Pixels of the render of ``model`` that differ from the same render with its robot transparent
+    (the same camera: the robot's box is the same)."""
+    empty = copy.deepcopy(model)
+    empty.geom_rgba[viz.robot_geoms(empty), 3] = 0.0
+    img, floor = viz.render_body(model, **kw), viz.render_body(empty, **kw)
+    return np.abs(img.astype(int) - floor.astype(int)).max(-1) > 30
+
+
+def test_a_robot_in_a_hidden_geom_group_is_drawn_coloured_and_framed():
+    """MuJoCo Playground's Go1 (every geom in group 3) rendered as an empty floor: the robot's
+    hidden groups are drawn, its parts in their colours, and a 0.3 m robot fills the frame."""
+    import mujoco
+
+    _gl_or_skip()
+    model = _small_quadruped()
+    robot = viz.robot_geoms(model)
+    assert robot.sum() == 5 and not robot[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")]
+    assert model.body_weldid[model.geom_bodyid[~robot]].max() == 0  # the floor and the static block are not the robot
+    mask = _robot_pixels(model, width=120, height=120)
+    assert mask.mean() > 0.03  # the robot is there (before: an empty floor)
+    rows, cols = np.flatnonzero(mask.any(1)), np.flatnonzero(mask.any(0))
+    assert max(rows[-1] - rows[0], cols[-1] - cols[0]) > 0.6 * 120  # and fills the frame
+    assert (model.geom_group[robot] == 3).all()  # the caller's model is left as it was
+    # the parts in their colours: a longer front right leg blue, a shorter rear left leg red
+    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in ("fr", "rl")]
+    blue, red = _blue_red(viz.render_body(viz.colour_body(model, ids, [0.05, -0.05], 0.05), width=120, height=120))
+    assert blue > 20 and red > 20
+    # the same robot five times bigger: framed from five times as far, the same picture's share
+    small, big = (viz.BodyCamera().framing(m, _data(m)) for m in (model, _small_quadruped(5.0)))
+    assert big[1] == pytest.approx(5 * small[1], rel=1e-6) and big[0] == pytest.approx(5 * small[0], abs=1e-9)
+
+
+def _data(model):
+    import mujoco
+
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    return data
+
+
+def test_drawn_robots_keep_their_groups_and_a_hidden_part_is_shown_once():
+    """A body with a drawn geom keeps its hidden (collision) geoms hidden: no second copy; a
+    robot in the default groups is rendered from the model unchanged; a part whose geoms are all
+    hidden is drawn even on a body that has a drawn geom."""
+    import mujoco
+
+    drawn = _small_quadruped(group=0)
+    assert viz.show_robot(drawn) is drawn
+    model = _small_quadruped(visual=True)
+    trunk, visual = (mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in ("trunk", "trunk_visual"))
+    shown = viz.show_robot(model)
+    assert shown is not model and shown.geom_group[trunk] == 3 and shown.geom_group[visual] == 1  # once
+    legs = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in ("fr", "fl", "rr", "rl")]
+    assert (shown.geom_group[legs] == 0).all()  # the legs have no other geom: drawn
+    coloured = viz.colour_body(model, [trunk], [0.05], 0.05)  # the attacked part: the hidden trunk box
+    assert coloured.geom_group[trunk] == 0 and coloured.geom_group[visual] == 1

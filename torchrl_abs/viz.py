@@ -38,6 +38,9 @@ __all__ = [
     "record_episode",
     "render_attack",
     "render_body",
+    "robot_box",
+    "robot_geoms",
+    "show_robot",
     "side_by_side",
     "side_parts",
     "write_video",
@@ -65,36 +68,117 @@ def check_rendering() -> None:
         raise RuntimeError(f"{GL_HELP} (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}; error: {e})") from None
 
 
+def robot_geoms(model: mujoco.MjModel) -> np.ndarray:
+    """Mask of the robot's geoms: those of the moving bodies of the kinematic tree with the most
+    bodies (the floor, a static terrain body and the world's geoms are not the robot's)."""
+    moving = np.flatnonzero(model.body_weldid != 0)
+    if moving.size == 0:  # nothing moves: every body but the world
+        return model.geom_bodyid != 0
+    roots, counts = np.unique(model.body_rootid[moving], return_counts=True)
+    bodies = moving[model.body_rootid[moving] == roots[np.argmax(counts)]]
+    return np.isin(model.geom_bodyid, bodies)
+
+
+def _default_groups() -> np.ndarray:
+    """The geom groups MuJoCo draws by default (0, 1 and 2)."""
+    return np.flatnonzero(np.asarray(mujoco.MjvOption().geomgroup))
+
+
+def show_robot(model: mujoco.MjModel, geom_ids=(), *, copy_model: bool = True) -> mujoco.MjModel:
+    """``model``, or a copy of it where the robot's geoms that MuJoCo would not draw are drawn.
+
+    MuJoCo's renderer shows geom groups 0-2 only; scenes stripped of their visual meshes (MuJoCo
+    Playground's) keep the robot in group 3, where it is invisible. A body of the robot none of
+    whose geoms is in a drawn group, and the geoms ``geom_ids`` (a part) of a body none of which
+    is drawn, move to group 0. Bodies that have a drawn geom keep their groups: a link with a
+    visual mesh and a hidden collision geom is drawn once, as before. ``copy_model=False``
+    changes ``model`` itself. Only the render model changes: groups take no part in physics.
+    """
+    shown = np.isin(model.geom_group, _default_groups())
+    robot = robot_geoms(model)
+    units = [np.flatnonzero(robot & (model.geom_bodyid == b)) for b in np.unique(model.geom_bodyid[robot])]
+    ids = np.unique(np.asarray(list(geom_ids), dtype=int))
+    units += [ids[model.geom_bodyid[ids] == b] for b in np.unique(model.geom_bodyid[ids])]
+    hidden = [u for u in units if u.size and not shown[u].any()]
+    if not hidden:
+        return model
+    m = copy.deepcopy(model) if copy_model else model
+    for u in hidden:
+        m.geom_group[u] = 0
+    return m
+
+
 def colour_body(model: mujoco.MjModel, geom_ids, delta, eps: float) -> mujoco.MjModel:
     """A copy of ``model`` whose geoms ``geom_ids`` are coloured by ``delta`` (one per geom).
 
     With ``"both"`` attacks pass each geom once with the delta to show (e.g. its length).
-    Materials are cleared first: a textured material would hide ``geom_rgba``.
+    Materials are cleared first: a textured material would hide ``geom_rgba``. The robot's geoms
+    that MuJoCo would not draw are drawn (:func:`show_robot`).
     """
     m = copy.deepcopy(model)
-    robot_geoms = m.geom_bodyid != 0
-    m.geom_rgba[robot_geoms] = NEUTRAL  # the whole robot grey, floor and world untouched
-    m.geom_matid[robot_geoms] = -1
+    robot = robot_geoms(m)
+    m.geom_rgba[robot] = NEUTRAL  # the whole robot grey, floor and world untouched
+    m.geom_matid[robot] = -1
     for g, d in zip(geom_ids, np.asarray(delta, dtype=float), strict=True):
         w = float(np.clip(abs(d) / eps, 0.0, 1.0))
         m.geom_rgba[g] = (1 - w) * NEUTRAL + w * (BLUE if d > 0 else RED)
-    return m
+    return show_robot(m, geom_ids, copy_model=False)
+
+
+def robot_box(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+    """``(low, high)``: the world-aligned box around the robot's geoms in ``data``'s pose (after
+    ``mj_forward`` or a step); planes and height fields are left out."""
+    ids = np.flatnonzero(robot_geoms(model))
+    ids = ids[~np.isin(model.geom_type[ids], (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD))]
+    if ids.size == 0:
+        return np.zeros(3), np.zeros(3)
+    aabb = model.geom_aabb[ids]  # per geom, in its frame: centre, half sizes
+    rot = data.geom_xmat[ids].reshape(-1, 3, 3)
+    centre = data.geom_xpos[ids] + np.einsum("gij,gj->gi", rot, aabb[:, :3])
+    half = np.einsum("gij,gj->gi", np.abs(rot), aabb[:, 3:])
+    return (centre - half).min(0), (centre + half).max(0)
 
 
 class BodyCamera:
-    """A free camera looking at the robot from its side (-y), framing the whole body."""
+    """A free camera looking at the robot from its side (-y), framing the whole body.
 
-    def __init__(self, distance: float | None = None, elevation: float = -12.0, azimuth: float = 110.0):
-        self.distance, self.elevation, self.azimuth = distance, elevation, azimuth
+    The framing comes from the robot's box (:func:`robot_box`): the camera looks at its centre from
+    the distance at which the box, seen from ``azimuth`` and ``elevation``, fills ``fill`` of the
+    picture's height or width (``aspect``: width / height), its near face no more than 90 %, so
+    that a small quadruped fills the frame as a humanoid does. ``distance`` fixes the distance.
+    """
 
-    def make(self, model: mujoco.MjModel, data: mujoco.MjData) -> mujoco.MjvCamera:
+    def __init__(
+        self, distance: float | None = None, elevation: float = -12.0, azimuth: float = 110.0, fill: float = 0.75
+    ):
+        self.distance, self.elevation, self.azimuth, self.fill = distance, elevation, azimuth, fill
+
+    def framing(self, model: mujoco.MjModel, data: mujoco.MjData, aspect: float = 1.0) -> tuple[np.ndarray, float]:
+        """``(lookat, distance)`` framing the robot in ``data``'s pose."""
+        low, high = robot_box(model, data)
+        centre, half = (low + high) / 2, (high - low) / 2
+        az, el = np.radians(self.azimuth), np.radians(self.elevation)
+        forward = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+        right = np.cross(forward, [0.0, 0.0, 1.0])
+        right /= np.linalg.norm(right)
+        up = np.cross(right, forward)
+        corners = half * np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)])
+        across, tall, deep = (np.abs(corners @ v).max() for v in (right, up, forward))
+        tan = np.tan(np.radians(model.vis.global_.fovy) / 2)
+        size = max(tall, across / aspect, 0.05)
+        # the box's middle fills ``fill`` of the picture, its near face at most 90 %
+        return centre, float(self.distance or max(size / (self.fill * tan), deep + size / (0.9 * tan)))
+
+    def make(self, model: mujoco.MjModel, data: mujoco.MjData, aspect: float = 1.0) -> mujoco.MjvCamera:
+        lookat, distance = self.framing(model, data, aspect)
+        return self.camera(lookat, distance)
+
+    def camera(self, lookat, distance: float) -> mujoco.MjvCamera:
+        """The free camera at ``lookat`` from ``distance`` in this camera's direction."""
         cam = mujoco.MjvCamera()
         cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-        root = 1
-        com = data.subtree_com[root].copy()
-        height = max(0.5, float(com[2]) * 2.0)
-        cam.lookat[:] = [com[0], com[1], max(com[2], 0.5 * height * 0.6)]
-        cam.distance = self.distance or 1.9 * height + 0.6
+        cam.lookat[:] = lookat
+        cam.distance = distance
         cam.elevation, cam.azimuth = self.elevation, self.azimuth
         return cam
 
@@ -108,11 +192,13 @@ def render_body(
     camera: BodyCamera | None = None,
     lookat: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(height, width, 3) uint8 image of the body (at ``qpos0`` if no data)."""
+    """(height, width, 3) uint8 image of the body (at ``qpos0`` if no data), the robot drawn
+    (:func:`show_robot`) and framed (:class:`BodyCamera`)."""
+    model = show_robot(model)
     if data is None:
         data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    cam = (camera or BodyCamera()).make(model, data)
+    cam = (camera or BodyCamera()).make(model, data, width / height)
     if lookat is not None:
         cam.lookat[:] = lookat
     with mujoco.Renderer(model, height, width) as r:
@@ -362,14 +448,18 @@ def record_episode(
             state["dt"] = float(env.worlds.models[0].opt.timestep * env.task.frame_skip)
         if t % every == 0:
             model = env.worlds.models[0]
-            if state["renderer"] is None:
-                state["model"] = colour_body(model, *part_colours(env.space, delta), eps) if colour else model
-                state["renderer"] = mujoco.Renderer(state["model"], height, width)
             data = env.worlds.get_data(0)
             mujoco.mj_forward(model, data)
-            camera = cam.make(state["model"], data)
-            camera.lookat[2] = max(0.6, camera.lookat[2])
-            state["renderer"].update_scene(data, camera=camera)
+            if state["renderer"] is None:
+                state["model"] = (
+                    colour_body(model, *part_colours(env.space, delta), eps) if colour else show_robot(model)
+                )
+                state["renderer"] = mujoco.Renderer(state["model"], height, width)
+                # framed once, on the first frame's pose: the camera follows the robot, its zoom stays
+                state["lookat"], state["distance"] = cam.framing(model, data, width / height)
+            low, high = robot_box(model, data)
+            lookat = np.array([(low[0] + high[0]) / 2, (low[1] + high[1]) / 2, state["lookat"][2]])
+            state["renderer"].update_scene(data, camera=cam.camera(lookat, state["distance"]))
             frames.append(state["renderer"].render().copy())
         state["t"] = t + 1
         if progress is not None:

@@ -17,7 +17,7 @@ from torchrl_abs.choices import MISSING_MESHES
 from torchrl_abs.evaluation import check_memory, check_worker_memory, max_workers, require_ray
 from torchrl_abs.morphology import body_model
 from torchrl_abs.policies import canonical_policy_name, load_policy, shipped_policies
-from torchrl_abs.robots import load_robot_modules, provide_robot
+from torchrl_abs.robots import get_robot, load_robot_modules, provide_robot, robot_names
 from torchrl_abs.viz import check_rendering
 
 __all__ = ["Checked", "preflight"]
@@ -51,6 +51,10 @@ def preflight(config: AttackConfig, *, policy: bool = True, rendering: bool = Tr
         raise ValueError(f"missing-meshes must be one of {list(MISSING_MESHES)}, got {config.missing_meshes!r}")
     # h1, h1-2, g1: registered from the user's clone
     asset_root = provide_robot(config.robot, config.asset_root, missing_meshes=config.missing_meshes)
+    contract = getattr(get_robot(config.robot), "contract", None) if config.robot in robot_names() else None
+    if contract is not None:  # a deploy contract's robot: workers and resumes register it from its file
+        asset_root = asset_root or contract.source
+        config = config.replace(robot_sha256=contract.digest())
     cfg = config.replace(asset_root=asset_root).resolved()
     # the same figure as the Evaluator's own check: it is built with all the worlds asked for
     check_memory(cfg.worlds, cfg.max_episode_steps, body_model(cfg.robot).model.nu)

@@ -165,6 +165,9 @@ class AttackConfig:
     render: bool = field(default=True, metadata=_help("pictures and the walking animation of the result"))
     render_steps: int = field(default=300, metadata=_help("env steps of the walking animation"))
     policy_sha256: str | None = field(default=None, metadata=_help("filled by preflight(): the policy file's digest"))
+    robot_sha256: str | None = field(
+        default=None, metadata=_help("filled by preflight(): a deploy-contract robot's files' digest")
+    )
 
     def __post_init__(self):
         for name in ("policy", "asset_root"):  # a pathlib.Path is a path: kept as its text

@@ -307,11 +307,21 @@ def _check_same_run(recorded: AttackConfig, requested: AttackConfig) -> None:
             f"{recorded.policy_sha256[:12]}..., now {str(requested.policy_sha256)[:12]}...); shipped policies "
             "replaced by newer ones stay available as <robot>-v<N>"
         )
+    if recorded.robot_sha256 is not None and requested.robot_sha256 != recorded.robot_sha256:
+        raise ValueError(
+            f"resume: robot {recorded.robot!r} is not the one this run started with: its contract, the file its "
+            f"reader reads or its MJCF changed (sha256 {recorded.robot_sha256[:12]}..., now "
+            f"{str(requested.robot_sha256)[:12]}...)"
+        )
     a, b = recorded.to_dict(), requested.to_dict()
     # a policy file identified by its digest may have moved (another clone, a worktree): the
     # path alone is no difference then
     same_file = recorded.policy_sha256 is not None
-    differ = sorted(k for k in a if k != "policy_sha256" and a[k] != b[k] and not (k == "policy" and same_file))
+    differ = sorted(
+        k
+        for k in a
+        if k not in ("policy_sha256", "robot_sha256") and a[k] != b[k] and not (k == "policy" and same_file)
+    )
     if differ:
         changes = ", ".join(f"{k}: {a[k]!r} -> {b[k]!r}" for k in differ)
         raise ValueError(f"resume continues the run with its recorded settings; these differ: {changes}")

@@ -144,6 +144,10 @@ def expand_contract(argv: list[str], *, policy_form: str | None = "{spec}") -> l
     contract's policy unless one is given (``policy_form``: how the command writes it, e.g.
     ``"{name}={spec}"``; ``None``: the command takes no policy). The contract is checked here, before
     anything runs (ValueError naming its field)."""
+    for a in argv:  # argparse would take an abbreviation (--contr) for --contract, unexpanded
+        flag = a.split("=", 1)[0]
+        if len(flag) > 4 and flag != "--contract" and "--contract".startswith(flag):
+            raise ValueError(f"write --contract in full (got {flag})")
     if not any(a == "--contract" or a.startswith("--contract=") for a in argv):
         return argv
     value, rest = _flag_value(list(argv), "--contract")
@@ -165,9 +169,18 @@ def expand_contract(argv: list[str], *, policy_form: str | None = "{spec}") -> l
                 "--asset-root is for a shipped contract; a contract file names its files relative to itself"
             )
         path = os.path.abspath(os.path.expanduser(value))
+        if not contract_module.looks_like_contract(path):
+            raise ValueError(
+                "--contract must be a contract file (.yaml or .yml) or one of "
+                f"{list(contract_module.SHIPPED_CONTRACTS)}, got {value!r}"
+            )
         contract = contract_module.load_contract(path, missing_meshes=missing)
         robot_flags = ["--robot", contract.name, "--asset-root", path]
     given, rest = _flag_value(rest, "--robot")
+    for a in rest:  # an abbreviated --policy (--pol X) is the user's policy too
+        flag = a.split("=", 1)[0]
+        if len(flag) > 4 and "--policy".startswith(flag):
+            policy_form = None
     if given is not None and given != contract.name:
         raise ValueError(f"--robot {given} and --contract {value} (robot {contract.name!r}) disagree: give one")
     has_policy = policy_form is None or any(a == "--policy" or a.startswith("--policy=") for a in rest)

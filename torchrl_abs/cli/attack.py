@@ -49,7 +49,7 @@ _CHOICES = {
 }
 #: booleans whose flag turns a default-on setting off
 _NEGATED = {"crn": "--no-crn", "render": "--no-render"}
-_INTERNAL = ("policy_sha256",)
+_INTERNAL = ("policy_sha256", "robot_sha256")
 #: settings whose flag is not one typed value
 _SPECIAL = {
     "init_bodies": {
@@ -144,7 +144,7 @@ def config_from_args(args: argparse.Namespace) -> AttackConfig:
             values["init_bodies"] = base.init_bodies
         if values.get("strategy", base.strategy) != base.strategy and "vertex_episodes" not in values:
             values["vertex_episodes"] = None  # the new strategy's own default
-        return base.replace(policy_sha256=None, **values)
+        return base.replace(policy_sha256=None, robot_sha256=None, **values)
     return AttackConfig(**values)
 
 

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import hashlib
 import importlib
 import math
 import os
@@ -77,6 +78,7 @@ OBS_TERMS = {
     "or a site's frame (source site:NAME) (3)",
     "velocity_commands": "the command (vx, vy, yaw rate) (3)",
     "joint_pos_rel": "joint angles minus the default angles, in policy order (n)",
+    "joint_pos": "joint angles, in policy order (n)",
     "joint_vel_rel": "joint velocities, in policy order (n)",
     "last_action": "the policy's previous action (n)",
     "gait_phase": "the gait clock of `gait` (2 or 2 x feet)",
@@ -127,7 +129,10 @@ class JointSpec:
             actuator's ``ctrlrange`` alone, as MuJoCo clamps it).
         armature: rotor inertia written to the joint before the run (``None``: the MJCF's).
         action_scale, action_offset: ``target = action * scale + offset`` (``offset`` ``None``: ``default``).
-        action_clip: the action clipped to ``[lo, hi]`` before it is scaled (``None``: not clipped).
+        action_clip: the raw action clipped to ``[lo, hi]`` before it is scaled (legged_gym's
+            ``clip_actions``; ``None``: not clipped).
+        target_clip: the target ``action * scale + offset`` clipped to ``[lo, hi]`` (Isaac Lab's
+            ``JointPositionAction`` ``clip``; ``None``: not clipped).
     """
 
     name: str
@@ -140,6 +145,7 @@ class JointSpec:
     action_scale: float = 1.0
     action_offset: float | None = None
     action_clip: tuple[float, float] | None = None
+    target_clip: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -215,11 +221,11 @@ class Contract:
             deploy's to the last bit.
         min_base_height: the fall height of the base (m); ``None``: 58% of its standing height.
         max_tilt: the fall tilt of the base (rad).
-        episode_seconds: an episode's length (s); the fitness is the distance the base walks.
         links: the links the body-shape attack rescales, as ``{body: display name}`` (empty: found
             from the kinematic tree, :func:`torchrl_abs.robots.legs.find_leg_links`).
         missing_meshes: ``error`` or ``drop`` (:mod:`torchrl_abs.mjcf`).
         source: the contract file (``None``: built in Python).
+        read_file: the file its reader read (``None``: none).
     """
 
     name: str
@@ -240,18 +246,28 @@ class Contract:
     precision: str = "float32"
     min_base_height: float | None = None
     max_tilt: float = 1.0
-    episode_seconds: float = 20.0
     links: dict[str, str] = field(default_factory=dict)
     missing_meshes: str = "error"
     source: str | None = None
+    read_file: str | None = None
 
     @property
     def num_joints(self) -> int:
         return len(self.joints)
 
+    def digest(self) -> str:
+        """sha256 of the files this contract was read from (the contract file, the file its reader read,
+        the MJCF) and of its fields: a run records it, and a resumed run refuses a robot that changed."""
+        h = hashlib.sha256(repr(dataclasses.replace(self, source=None, read_file=None)).encode())
+        for path in (self.source, self.read_file, self.mjcf):
+            if path is not None and os.path.isfile(path):
+                with open(path, "rb") as f:
+                    h.update(hashlib.sha256(f.read()).digest())
+        return h.hexdigest()
+
     def term_size(self, term: ObsTerm) -> int:
         """Entries of one observation term at one step."""
-        if term.term in ("joint_pos_rel", "joint_vel_rel", "last_action"):
+        if term.term in ("joint_pos_rel", "joint_pos", "joint_vel_rel", "last_action"):
             return self.num_joints
         if term.term == "gait_phase":
             return (self.gait or GaitPhase()).size
@@ -339,6 +355,7 @@ def _joint(where: str, d) -> JointSpec:
         if kw.get(k) is not None and kw[k] < 0:
             raise _err(f"{where}.{k}", f"must be >= 0, got {kw[k]!r}")
     kw["action_clip"] = _pair(f"{where}.action_clip", d.get("action_clip"))
+    kw["target_clip"] = _pair(f"{where}.target_clip", d.get("target_clip"), symmetric_scalar=False)
     return JointSpec(**kw)
 
 
@@ -372,8 +389,8 @@ def _term(where: str, d, n: int) -> ObsTerm:
     mask = d.get("mask", ())
     if not isinstance(mask, list | tuple) or not all(isinstance(m, str) for m in mask):
         raise _err(f"{where}.mask", f"must be a list of joint names, got {mask!r}")
-    if mask and term not in ("joint_pos_rel", "joint_vel_rel"):
-        raise _err(f"{where}.mask", f"is for joint_pos_rel and joint_vel_rel, not {term}")
+    if mask and term not in ("joint_pos_rel", "joint_pos", "joint_vel_rel"):
+        raise _err(f"{where}.mask", f"is for the joint terms, not {term}")
     kw["mask"] = tuple(mask)
     return ObsTerm(**kw)
 
@@ -435,6 +452,7 @@ def contract_from_dict(
         d = {**d, "missing_meshes": missing_meshes}
     step_dt = base.pop("_step_dt", None)
     by_actuators = base.pop("_actuators", None)
+    ranges = base.pop("_command_ranges", None)
     merged = {**base, **{k: v for k, v in d.items() if k not in ("contract", "read", "joint_defaults")}}
     if d.get("joint_defaults") is not None:  # fields every joint of the table has unless it says otherwise
         _keys("joint_defaults", d["joint_defaults"], _JOINT_FIELDS - {"name", "actuator"})
@@ -458,6 +476,14 @@ def contract_from_dict(
         raise _err("mjcf", f"no MJCF file {mjcf}")
     policy = merged["policy"]
     policy = policy if base.get("policy") is policy else _policy("policy", policy, folder)
+    given = dict(p.split("=", 1) for p in policy.partition("?")[2].split("&") if "=" in p)
+    out_name = merged.get("output_name")
+    if out_name is not None and given.get("output", out_name) != out_name:
+        raise _err("output_name", f"{out_name!r} and the policy's ?output={given['output']} disagree")
+    if out_name is not None and "output" not in given and policy.startswith("onnx:"):
+        policy += ("&" if "?" in policy else "?") + f"output={out_name}"  # the loader runs that output
+    if out_name is None and "output" in given:
+        merged["output_name"] = given["output"]
     joints = merged["joints"]
     if not isinstance(joints, list | tuple) or not joints:
         raise _err("joints", "must be a non-empty list, in policy order")
@@ -488,6 +514,8 @@ def contract_from_dict(
         t if isinstance(t, ObsTerm) else _term(f"observation[{i}]", t, len(joints)) for i, t in enumerate(terms)
     )
     kw: dict = dict(name=name, mjcf=mjcf, policy=policy, joints=joints, observation=terms, source=source)
+    if d.get("read") is not None:
+        kw["read_file"] = _path("read.file", d["read"].get("file"), folder) if d["read"].get("file") else None
     kw["actuation"] = _choice("actuation", merged.get("actuation", "torque_pd"), ACTUATIONS)
     for k in ("input_name", "output_name"):
         if merged.get(k) is not None:
@@ -504,10 +532,16 @@ def contract_from_dict(
     if not isinstance(command, list | tuple) or len(command) != 3:
         raise _err("command", f"must be [vx, vy, yaw rate], got {command!r}")
     kw["command"] = tuple(_num(f"command[{i}]", v) for i, v in enumerate(command))
+    for i, (v, r) in enumerate(zip(kw["command"], ranges or (), strict=False)):
+        if not r[0] <= v <= r[1]:  # the deploy would clamp it: its policy never saw this command
+            axis = ("lin_vel_x", "lin_vel_y", "ang_vel_z")[i]
+            raise _err(f"command[{i}]", f"{v:g} is outside the deploy's {axis} range {r} (its deploy clamps it there)")
     gait = merged.get("gait")
     kw["gait"] = gait if isinstance(gait, GaitPhase) or gait is None else _gait("gait", gait)
     if any(t.term == "gait_phase" for t in terms) and kw["gait"] is None:
         kw["gait"] = GaitPhase()
+    if kw["gait"] is not None and not any(t.term == "gait_phase" for t in terms):
+        raise _err("gait", "is the clock of a gait_phase term, and the observation has none")
     key = merged.get("keyframe")
     if key is not None and (isinstance(key, bool) or not isinstance(key, str | int)):
         raise _err("keyframe", f"must be a keyframe's name or index, or null, got {key!r}")
@@ -519,7 +553,6 @@ def contract_from_dict(
     kw["precision"] = _choice("precision", merged.get("precision", "float32"), PRECISIONS)
     kw["min_base_height"] = _num("min_base_height", merged.get("min_base_height"), positive=True, allow_none=True)
     kw["max_tilt"] = _num("max_tilt", merged.get("max_tilt", 1.0), positive=True)
-    kw["episode_seconds"] = _num("episode_seconds", merged.get("episode_seconds", 20.0), positive=True)
     links = merged.get("links") or {}
     if not isinstance(links, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in links.items()):
         raise _err("links", f"must map body names to display names, got {links!r}")
@@ -713,6 +746,19 @@ def check_contract(contract: Contract):
                 f"position sets the targets of position actuators, but {[acts[a] for a in servo]} are motors: use "
                 "actuation: torque_pd with kp and kd",
             )
+    if contract.actuation == "position":  # the MJCF's servos act: a contract's gains must be theirs
+        for i, (j, a) in enumerate(zip(contract.joints, actuator_ids(contract, model), strict=True)):
+            if j.effort is not None:
+                raise _err(f"joints[{i}].effort", "is for torque_pd; a position actuator's limit is its forcerange")
+            gains = {"kp": float(model.actuator_gainprm[a, 0]), "kd": float(-model.actuator_biasprm[a, 2])}
+            for name, actual in gains.items():
+                given = getattr(j, name)
+                if given is not None and abs(given - actual) > 0.05 * max(abs(actual), 1e-9):
+                    raise _err(
+                        f"joints[{i}].{name}",
+                        f"{given:g}, but the position actuator {acts[a]!r} of joint {j.name!r} has {name} "
+                        f"{actual:g}: with actuation position the MJCF's gains act (leave {name} out, or fix one)",
+                    )
     if model.nu != contract.num_joints:
         raise _err(
             "joints",
@@ -726,6 +772,10 @@ def check_contract(contract: Contract):
             sensors = [model.sensor(s).name for s in range(model.nsensor)]
             if name not in sensors:
                 raise _err(f"observation[{i}].source", f"no sensor {name!r}; the model's sensors: {_listing(sensors)}")
+            kind = {"base_ang_vel": mujoco.mjtSensor.mjSENS_GYRO, "base_lin_vel": mujoco.mjtSensor.mjSENS_VELOCIMETER}
+            if t.term in kind and model.sensor(name).type[0] != kind[t.term]:
+                need = "a gyro" if t.term == "base_ang_vel" else "a velocimeter"
+                raise _err(f"observation[{i}].source", f"sensor {name!r} is not {need}, which {t.term} reads")
             if model.sensor(name).dim[0] != 3:
                 raise _err(
                     f"observation[{i}].source",
@@ -792,6 +842,8 @@ def _check_policy(contract: Contract) -> None:
                 f"{dims[1]}",
             )
     outputs = [t.name for t in model.graph.output]
+    if contract.output_name is None and len(outputs) > 1:
+        raise _err("output_name", f"the model has outputs {outputs}: name the one that is the action")
     if contract.output_name is not None and contract.output_name not in outputs:
         raise _err("output_name", f"the model has no output {contract.output_name!r}; its outputs: {outputs}")
     out = next((t for t in model.graph.output if t.name == (contract.output_name or outputs[0])), None)
@@ -915,12 +967,25 @@ _LAB_TERMS = {
     "velocity_commands": "velocity_commands",
     "generated_commands": "velocity_commands",
     "joint_pos_rel": "joint_pos_rel",
-    "joint_pos": "joint_pos_rel",
+    "joint_pos": "joint_pos",
     "joint_vel_rel": "joint_vel_rel",
     "joint_vel": "joint_vel_rel",
     "last_action": "last_action",
     "actions": "last_action",
 }
+
+
+def _ranges(c: dict, where: str) -> list | None:
+    """The deploy's command ranges (lin_vel_x, lin_vel_y, ang_vel_z), which its deploy clamps the command to."""
+    r = ((c.get("commands") or {}).get("base_velocity") or {}).get("ranges")
+    if not r:
+        return None
+    try:
+        return [[float(v) for v in r[k]] for k in ("lin_vel_x", "lin_vel_y", "ang_vel_z")]
+    except (KeyError, TypeError, ValueError):
+        raise ContractError(
+            f"{where}: commands.base_velocity.ranges must give lin_vel_x, lin_vel_y, ang_vel_z"
+        ) from None
 
 
 def read_unitree_rl_lab(path: str, *, actuation: str | None = None, fmt: str = "unitree_rl_lab") -> dict:
@@ -963,12 +1028,13 @@ def read_unitree_rl_lab(path: str, *, actuation: str | None = None, fmt: str = "
 
     scale = per_joint("scale", lambda i: 1.0)
     offset = per_joint("offset", lambda i: default[i])
-    clip = action.get("clip")
+    clip = action.get("clip")  # Isaac Lab clips the processed target: one [lo, hi] for all, or one per joint
     if clip is not None:
-        raise ContractError(
-            f"{where}: actions.JointPositionAction.clip {clip!r} is not read yet: give joints[].action_clip in the "
-            "contract"
-        )
+        pairs = clip if isinstance(clip, list) and clip and isinstance(clip[0], list) else [clip] * n
+        if len(pairs) != n or not all(isinstance(p, list) and len(p) == 2 for p in pairs):
+            raise ContractError(
+                f"{where}: actions.JointPositionAction.clip must be [lo, hi] or {n} of them, got {clip!r}"
+            )
     joints = [
         {
             "name": f"#{ids[i]}",
@@ -977,6 +1043,7 @@ def read_unitree_rl_lab(path: str, *, actuation: str | None = None, fmt: str = "
             "kd": damping[ids[i]],
             "action_scale": scale[i],
             "action_offset": offset[i],
+            **({"target_clip": [float(x) for x in pairs[i]]} if clip is not None else {}),
         }
         for i in range(n)
     ]
@@ -988,6 +1055,12 @@ def read_unitree_rl_lab(path: str, *, actuation: str | None = None, fmt: str = "
                 "contract's observation by hand"
             )
         t = t or {}
+        params = t.get("params") or {}
+        if set(params) - {"command_name"}:
+            raise ContractError(
+                f"{where}: observations.{key}.params {params!r} is more than the contract reads (a term over all "
+                "joints, the command): write that term by hand in the contract's observation"
+            )
         s = t.get("scale")
         terms.append(
             {
@@ -1004,5 +1077,6 @@ def read_unitree_rl_lab(path: str, *, actuation: str | None = None, fmt: str = "
         "joints": joints,
         "observation": terms,
         "_step_dt": step_dt,
+        "_command_ranges": _ranges(c, where),
     }
     return out

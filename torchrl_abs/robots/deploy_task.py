@@ -85,6 +85,15 @@ class ContractTask(PDTask):
         self._offset = np.asarray(
             [j.default if j.action_offset is None else j.action_offset for j in c.joints], dtype=prec
         )
+        targets = [j.target_clip for j in c.joints]
+        self._target_clip = (
+            None
+            if all(x is None for x in targets)
+            else (
+                np.array([-np.inf if x is None else x[0] for x in targets], dtype=prec),
+                np.array([np.inf if x is None else x[1] for x in targets], dtype=prec),
+            )
+        )
         clips = [j.action_clip for j in c.joints]
         self._clip = (
             None
@@ -101,7 +110,8 @@ class ContractTask(PDTask):
             scale = np.asarray(t.scale, dtype=np.float32 if self._f32 else np.float64)
             value = None
             if t.term == "velocity_commands":  # a constant: computed once, in the deploy's dtype
-                value = cmd * np.asarray(t.scale, dtype=prec)
+                command = cmd if t.clip is None else np.clip(cmd, *np.asarray(t.clip, dtype=prec))
+                value = command * np.asarray(t.scale, dtype=prec)
                 scale = scale.dtype.type(1.0)
             keep = None
             if t.mask:
@@ -191,7 +201,10 @@ class ContractTask(PDTask):
         a = action.astype(np.float32)
         if self._clip is not None:
             a = np.clip(a, *self._clip)
-        self._apply(worlds, a * self._scale + self._offset, active, self.decimation)
+        target = a * self._scale + self._offset
+        if self._target_clip is not None:  # Isaac Lab clips the processed action
+            target = np.clip(target, *self._target_clip)
+        self._apply(worlds, target, active, self.decimation)
 
     def settle(self, worlds, reset):
         reset = np.asarray(reset)
@@ -254,6 +267,9 @@ class ContractTask(PDTask):
         elif t.term == "joint_pos_rel":
             q = qpos[:, self._qadr]
             v = (q.astype(np.float32) if self._f32 else q) - self._default
+        elif t.term == "joint_pos":
+            q = qpos[:, self._qadr]
+            v = q.astype(np.float32) if self._f32 else q
         elif t.term == "joint_vel_rel":
             v = qvel[:, self._vadr]
         elif t.term == "last_action":
@@ -320,10 +336,8 @@ class ContractTask(PDTask):
 def contract_task(contract: Contract, **overrides) -> ContractTask:
     """The contract's task with keyword overrides of its constants (``reset_noise_scale=0``, ``start=``)."""
     start = overrides.pop("start", None)
-    steps = round(contract.episode_seconds / (contract.physics_dt * contract.decimation))
-    if steps < 1:
-        raise ValueError(f"episode_seconds must be at least one control period, got {contract.episode_seconds}")
-    overrides.setdefault("max_episode_steps", steps)
+    if contract.physics_dt is None:
+        raise ValueError(f"contract {contract.name}: not checked against its MJCF (load it with check=True)")
     return ContractTask(contract=contract, start=start, **overrides)
 
 

@@ -36,7 +36,7 @@ import yaml
 
 from torchrl_abs.mjcf import MISSING_MESHES
 from torchrl_abs.robots.contract import contract_from_dict
-from torchrl_abs.robots.deploy_task import contract_robot
+from torchrl_abs.robots.deploy_task import contract_robot, contract_task
 from torchrl_abs.robots.registry import Link, Robot, get_robot, register_robot
 
 __all__ = [
@@ -194,7 +194,6 @@ def unitree_robot(
             "policy": f"torchscript:{paths['policy']}",
             "read": {"format": "unitree_rl_gym", "file": paths["config"]},
             "min_base_height": entry.min_base_height,
-            "episode_seconds": episode_seconds,
             "missing_meshes": missing_meshes,
             "links": {link.body: link.name for link in entry.links},
         },
@@ -203,7 +202,14 @@ def unitree_robot(
     # the contract's robot (its task: ContractTask of upstream's deploy), with the 1 MiB arena per world
     # (the H1 flailing on the floor under random torques used 66 KB at most; MuJoCo's default would
     # reserve 14.7 MB per world) and where to get the files
-    return dataclasses.replace(contract_robot(contract), get_it=GET_IT)
+    robot = contract_robot(contract)
+    steps = round(episode_seconds / (settings["physics_dt"] * settings["decimation"]))
+
+    def task(**overrides):
+        return contract_task(contract, **{"max_episode_steps": steps, **overrides})
+
+    task.__qualname__ = "ContractTask"
+    return dataclasses.replace(robot, task=task, get_it=GET_IT)
 
 
 def register_unitree(
