@@ -19,6 +19,7 @@ import sys
 import torch
 
 from torchrl_abs.evaluation import Evaluator, proportion_interval
+from torchrl_abs.io import load_attack_result
 from torchrl_abs.policies import actor_log_std, actor_normalizer, load_policy
 
 SEED_BASE = 6_000_000_000  # disjoint from the attack's seed streams
@@ -44,8 +45,7 @@ def make_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
-    with open(args.body) as f:
-        result = json.load(f)
+    result = load_attack_result(args.body)[1]
     delta = torch.tensor(result["delta_best"], dtype=torch.float64)
     eps = result["eps"]
     same_net = all(

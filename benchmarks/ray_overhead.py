@@ -3,8 +3,9 @@
     python benchmarks/ray_overhead.py                     # shipped walker2d policy, quick preset
     python benchmarks/ray_overhead.py --policy runs/ppo-walker2d-0/policy.pt --json out.json
 
-Runs recipes/de_attack.py twice with the same seed (local, then --backend ray with one actor
-per CPU), checks that both end with the same delta_best, and prints the per-generation wall
+Runs the attack (:func:`torchrl_abs.attack.run_attack`, what recipes/de_attack.py runs) twice with
+the same seed (local, then ``backend="ray"`` with one actor per CPU), checks that both end with the
+same delta_best, and prints the per-generation wall
 times, their ratio, and a scaling estimate for N machines from the measured times:
 
     T_gen(N machines of c cores) ~= T_local * C_here / (N * c) + overhead_per_generation
@@ -22,20 +23,35 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
+import ast
 import csv
+import dataclasses
 import json
 import tempfile
 import time
 
 import numpy as np
 
-from torchrl_abs.cli import attack
+from torchrl_abs.attack import AttackConfig, run_attack
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-def _recipe():
-    return attack
+def parse_settings(items: list[str]) -> dict:
+    """``["generations=5", "strategy=paper"]`` -> AttackConfig fields (a value read as a Python
+    literal where it is one, else as text; the config checks them)."""
+    known = {f.name for f in dataclasses.fields(AttackConfig)}
+    settings = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.replace("-", "_")
+        if not sep or key not in known:
+            raise SystemExit(f"expected KEY=VALUE with KEY an AttackConfig field, got {item!r}")
+        try:
+            settings[key] = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            settings[key] = text
+    return settings
 
 
 def per_generation_times(run: str) -> np.ndarray:
@@ -49,24 +65,21 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--policy", default=None, help="policy file (default: shipped walker2d)")
     p.add_argument("--robot", default="walker2d")
     p.add_argument("--json", default=None)
-    p.add_argument("extra", nargs="*", help="more de_attack arguments (after --)")
+    p.add_argument("extra", nargs="*", metavar="KEY=VALUE", help="more attack settings (AttackConfig fields)")
     return p
 
 
 def main(argv: list[str] | None = None) -> None:
     args = make_parser().parse_args(argv)
-    recipe = _recipe()
-    base = ["--robot", args.robot, "--no-render", "--seed", "0", *args.extra]
-    if args.policy:
-        base += ["--policy", args.policy]
+    base = AttackConfig(robot=args.robot, policy=args.policy, render=False, seed=0, **parse_settings(args.extra))
     cpus = os.cpu_count() or 1
     with tempfile.TemporaryDirectory() as tmp:
         runs = {}
         for backend in ("local", "ray"):
             out = os.path.join(tmp, backend)
             t0 = time.perf_counter()
-            extra = ["--backend", "ray", "--ray-actors", str(cpus), "--threads", "1"] if backend == "ray" else []
-            assert recipe.main([*base, *extra, "--out", out]) == 0
+            cfg = base.replace(backend="ray", ray_actors=cpus, threads=1) if backend == "ray" else base
+            run_attack(cfg, out, progress=True)
             total = time.perf_counter() - t0
             with open(os.path.join(out, "result.json")) as f:
                 result = json.load(f)

@@ -23,6 +23,7 @@ import os
 import sys
 import tempfile
 
+from torchrl_abs.io import load_attack_result
 from torchrl_abs.morphology.export import export_run
 from torchrl_abs.report import pyplot, save_figure
 
@@ -54,8 +55,7 @@ def collect(folders: list[str]) -> list[dict]:
             with open(path) as f:
                 card = json.load(f)
             attack_dir = os.path.join(os.path.dirname(path), f"{card['attack']}-eps{card['eps']:g}")
-            with open(os.path.join(attack_dir, "result.json")) as f:
-                result = json.load(f)
+            result = load_attack_result(attack_dir)[1]
             rows.append({"card": card, "result": result, "path": path})
     order = list(LOOPS)
     return sorted(rows, key=lambda r: order.index(r["card"]["robot"]) if r["card"]["robot"] in order else 99)

@@ -20,6 +20,7 @@ import json
 import os
 import sys
 
+from torchrl_abs.io import load_attack_result
 from torchrl_abs.report import pyplot, save_figure
 
 
@@ -39,8 +40,7 @@ def collect(folders: list[str]) -> list[dict]:
             with open(path) as f:
                 card = json.load(f)
             attack_dir = os.path.join(os.path.dirname(path), f"{card['attack']}-eps{card['eps']:g}")
-            with open(os.path.join(attack_dir, "result.json")) as f:
-                result = json.load(f)
+            result = load_attack_result(attack_dir)[1]
             rows.append({"card": card, "result": result, "path": path})
     return rows
 
@@ -50,8 +50,7 @@ def collect_attacks(folders: list[str]) -> list[dict]:
     certificate. Shaped as a card's row, the strongest body being the attack's."""
     rows = []
     for folder in folders:
-        with open(os.path.join(folder, "result.json")) as f:
-            r = json.load(f)
+        r = load_attack_result(folder)[1]
         clean, attacked = r["clean_reward"], r["attacked_reward"]
         card = {
             "robot": r["robot"],

@@ -5,7 +5,7 @@
 
 The teacher is a policy that observes its body (``ppo_train.py --observe-body true``); the run
 trains the estimator that replaces the body in its observation. A thin command line over
-:func:`torchrl_abs.training.adaptive.train_adaptive` (:mod:`torchrl_abs.cli.adapt`).
+:func:`torchrl_abs.training.adaptation.train_adaptive` (:mod:`torchrl_abs.cli.adapt`).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
     python recipes/robustness.py --policy vanilla=walker2d --policy robust=runs/walker2d-uniform/policy.pt \\
         --out runs/robustness
 
-A thin command line over :mod:`torchrl_abs.cli.robustness` (:mod:`torchrl_abs.cli.robustness_command`).
+A thin command line over :mod:`torchrl_abs.cli.robustness` (the library: :func:`torchrl_abs.robustness.run_protocol`).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import sys
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering (the cards' pictures); must precede importing mujoco
 
-from torchrl_abs.cli.robustness_command import main
+from torchrl_abs.cli.robustness import main
 
 if __name__ == "__main__":
     sys.exit(main())

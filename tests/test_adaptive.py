@@ -27,8 +27,8 @@ from torchrl_abs.policies import (
     save_adaptive,
     save_policy,
 )
-from torchrl_abs.training import adaptive
-from torchrl_abs.training.adaptive import AdaptConfig, train_adaptive
+from torchrl_abs.training import adaptation
+from torchrl_abs.training.adaptation import AdaptConfig, train_adaptive
 
 H = 40  # steps of history in these tests (the shortest the convolutions take)
 EVERY = 3  # control steps between two estimates
@@ -241,12 +241,12 @@ def test_every_evaluation_of_a_run_has_its_episode_length_and_records_it(teacher
     """The rollouts, the vertex checks and the final evaluation all run max_episode_steps (25) steps at most."""
     lengths = []
 
-    class Recording(adaptive.Evaluator):
+    class Recording(adaptation.Evaluator):
         def __init__(self, *args, **kw):
             lengths.append(kw.get("max_episode_steps", "the default"))
             super().__init__(*args, **kw)
 
-    monkeypatch.setattr(adaptive, "Evaluator", Recording)
+    monkeypatch.setattr(adaptation, "Evaluator", Recording)
     out = tmp_path / "run"
     result = train_adaptive(tiny(teacher_file, iterations=1, eval_every=0, final_episodes=3), str(out))
     assert lengths == [25] * 3  # the rollouts, the final evaluation, the vertex check (as every vertex check)

@@ -222,13 +222,15 @@ def test_shipped_policies_are_addressed_by_name(tmp_path):
 
 
 @pytest.mark.skipif("walker2d" not in shipped_policies(), reason="no shipped walker2d policy")
-def test_tiny_attack_on_the_shipped_walker2d_lowers_its_reward(tmp_path):
+def test_tiny_attack_on_the_shipped_walker2d_lowers_its_reward_more_than_a_random_body(tmp_path):
     out = tmp_path / "shipped"
     argv = ["--eps", "0.1", "--pop-size", "6", "--generations", "3", "--episodes", "4", "--repeats", "4"]
     argv += ["--max-episode-steps", "300", "--worlds", "64", "--no-render", "--out", str(out)]
     assert _recipe().main(argv) == 0
     result = json.loads((out / "result.json").read_text())
-    assert result["attacked_reward"]["mean"] < result["clean_reward"]["mean"]
+    attacked, rand = result["attacked_reward"], result["random_reward"]
+    # the searched body is worse than a random body of the same box, beyond the random body's interval
+    assert attacked["mean"] < rand["ci95"][0] and rand["mean"] <= result["clean_reward"]["mean"]
 
 
 def test_from_config_reruns_an_earlier_run_with_the_new_default(policy_file, tmp_path, capsys):

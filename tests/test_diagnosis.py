@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from torchrl_abs import diagnosis
+from torchrl_abs import diagnosis, study
 from torchrl_abs.attack import AttackConfig
 from torchrl_abs.cli import diagnose as diagnose_cli
 
@@ -30,7 +30,7 @@ def test_each_family_stops_at_the_first_strength_that_fells_the_policy(tmp_path,
             "parameters": rows,
         }
 
-    monkeypatch.setattr(diagnosis, "run_or_reuse", fake)
+    monkeypatch.setattr(study, "run_or_reuse", fake)  # where the study's members run
     report = diagnosis.run_diagnosis(
         AttackConfig(**TINY), str(tmp_path / "d"), families=["mass", "friction", "latency"], eps_values=[0.3, 0.1],
         latencies=[3, 1], combined_eps=0.05, fall_threshold=0.5,

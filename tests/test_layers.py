@@ -36,10 +36,10 @@ LAYERS: list[tuple[str, ...]] = [
     ("morphology", ""),  # body-shape models and spaces; the package root exports them
     ("envs",),  # the batched env and the morphology transform
     ("policies",),  # the project's policies, adapters for any other, one loader
-    ("evaluation", "gym_evaluation", "distributed"),  # the evaluators
+    ("evaluation",),  # the evaluators: batched MuJoCo, Gymnasium, Ray
     ("viz", "card"),  # pictures, videos and cards of evaluated bodies
     ("attack",),  # the attack as a library
-    ("robust", "ppo", "training", "sweep", "diagnosis"),  # robust training, PPO, the eps sweep, the diagnosis
+    ("robust", "training", "study", "sweep", "diagnosis", "robustness"),  # training, studies: sweep, diagnosis, cards
     ("cli", "__main__"),  # the command lines
 ]
 
@@ -232,3 +232,35 @@ def test_the_checks_find_what_they_look_for(tmp_path):
     # the command lines' lazy imports are seen, and checked against the layers
     seen = {(m, top) for m, top, _ in _imports("torchrl_abs.cli.attack", lazy=True)}
     assert ("torchrl_abs.attack.run", False) in seen
+
+
+def test_every_name_of_the_layers_is_a_module_of_the_package():
+    """The table is the map of the package: a name in it that no module has is a stale map."""
+    heads = {m[len(PACKAGE) + 1 :].split(".")[0] for m in MODULES if m != PACKAGE} | {""}
+    stale = [name for names in LAYERS for name in names if name not in heads]
+    assert not stale, f"LAYERS names modules the package does not have: {stale}"
+
+
+#: the longest function the package may hold (issue #48: a reader holds it in view)
+MAX_FUNCTION_LINES = 120
+
+
+def _long_functions(path: str, limit: int) -> list[tuple[str, int, int]]:
+    tree = ast.parse(open(path).read())
+    return [
+        (node.name, node.lineno, node.end_lineno - node.lineno + 1)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.end_lineno - node.lineno + 1 > limit
+    ]
+
+
+def test_no_function_of_the_package_is_longer_than_a_reader_can_hold(tmp_path):
+    planted = tmp_path / "m.py"
+    planted.write_text("def f():\n" + "    x = 1\n" * MAX_FUNCTION_LINES + "\n\ndef g():\n    pass\n")
+    assert [name for name, _, _ in _long_functions(str(planted), MAX_FUNCTION_LINES)] == ["f"]
+    long = [
+        f"{os.path.relpath(path, ROOT)}:{line}: {name}, {n} lines"
+        for path in sorted(MODULES.values())
+        for name, line, n in _long_functions(path, MAX_FUNCTION_LINES)
+    ]
+    assert not long, f"functions over {MAX_FUNCTION_LINES} lines (split them into steps):\n" + "\n".join(long)

@@ -118,9 +118,18 @@ def test_every_body_has_the_same_data_layout(toy):
     body = LinkBodyModel(toy)
     rng = np.random.default_rng(0)
     models = [body.build(rng.uniform(-0.1, 0.1, 2), rng.uniform(-0.1, 0.1, 4)).model for _ in range(3)]
+    datas = [mujoco.MjData(m) for m in models]
+    fields = [f for f in dir(datas[0]) if isinstance(getattr(datas[0], f, None), np.ndarray)]
+    assert fields and all(getattr(d, f).shape == getattr(datas[0], f).shape for d in datas for f in fields)
+    assert len({m.body_pos.tobytes() for m in models}) == 3  # three different bodies ...
     batch = mujoco.batch.Batch(body.model, 3, nthread=1)
     batch.set_models(models)
+    batch.reset()  # each world from its own model's initial state
     batch.step(nstep=2)
+    for i, (m, d) in enumerate(zip(models, datas, strict=True)):  # ... each stepped as its own model steps it
+        mujoco.mj_step(m, d, nstep=2)
+        np.testing.assert_array_equal(batch.get_data(i).qpos, d.qpos)
+        np.testing.assert_array_equal(batch.get_data(i).qvel, d.qvel)
 
 
 def test_length_moves_the_chain_and_scales_only_that_link(toy):

@@ -518,7 +518,9 @@ def _stub_protocol(monkeypatch, reference_body: dict[str, float]):
     policy's attack returns 436.4 on its body, the clean body 500, the reference's body
     ``reference_body[name]`` (the numbers of the finding: the reference policy's own body at 392.6
     on its --body-episodes)."""
+    from torchrl_abs import study
     from torchrl_abs.cli import robustness
+    from torchrl_abs.robustness import protocol
 
     def attack(cfg, folder, progress=False):
         name = os.path.basename(os.path.dirname(folder))
@@ -531,13 +533,13 @@ def _stub_protocol(monkeypatch, reference_body: dict[str, float]):
             "budget": {"strategy": "corners", "episodes": 40},
         }
 
-    def evaluate(policy, out, episodes, body, max_steps, robot, robot_argv=()):
-        name = os.path.basename(os.path.dirname(out))
+    def evaluate(m, measure, name, policy, eps, file, episodes, body=None):
+        assert (measure, file) in (("clean", "clean.json"), ("reference", f"reference-body-length-eps{eps:g}.json"))
         mean = 500.0 if body is None else reference_body[name]
         return {"return_mean": mean, "return_ci95": [mean - 5, mean + 5], "fall_rate": 0.2, "episodes": episodes}
 
-    monkeypatch.setattr(robustness, "run_or_reuse", attack)
-    monkeypatch.setattr(robustness, "_evaluate", evaluate)
+    monkeypatch.setattr(study, "run_or_reuse", attack)  # where the study's members run
+    monkeypatch.setattr(protocol, "evaluation", evaluate)
     return robustness
 
 
@@ -797,8 +799,11 @@ def test_shipped_robust_policies_are_the_measured_runs():
     }
     if not os.path.isdir(os.path.join(root, "training", runs["walker2d-robust"])):
         pytest.skip("training/ is not part of this checkout")
-    for name, run in runs.items():
-        assert policy_digest(shipped[name]) == policy_digest(os.path.join(root, "training", run, "policy.pt")), name
+    for name, run in runs.items():  # the run folder names its shipped file (not kept twice) and its digest
+        with open(os.path.join(root, "training", run, "shipped.json")) as f:
+            recorded = json.load(f)
+        assert recorded["policy"] == name and recorded["sha256"] == policy_digest(shipped[name]), name
+        assert not os.path.exists(os.path.join(root, "training", run, "policy.pt")), run
     assert load_policy("walker2d-robust").policy_spec.body_observation == ("length", 0.05)
     assert load_policy("walker2d-robust-blind").policy_spec.body_observation is None
     assert load_policy("walker2d-robust-v1").policy_spec.body_observation is None

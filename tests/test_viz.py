@@ -7,6 +7,7 @@ import json
 import os
 from types import SimpleNamespace
 
+import imageio.v3 as iio
 import numpy as np
 import pytest
 import torch
@@ -197,7 +198,16 @@ def test_the_card_picture_shows_the_nominal_beside_the_strongest_body(tmp_path):
 
     space = BodyShapeSpace("walker2d", "length", 0.05)
     path, why = body_picture(space, [0.05, -0.05, 0.05, -0.05, 0.05, -0.05, 0.05], str(tmp_path / "body.png"))
-    assert why is None and path == str(tmp_path / "body.png") and (tmp_path / "body.png").stat().st_size > 1000
+    assert why is None and path == str(tmp_path / "body.png")
+    img = iio.imread(path)[..., :3].astype(float) / 255
+    views = img[: int(0.75 * img.shape[0])]  # the bodies, above the colour scale
+
+    def share(part, colour):  # pixels close to a pure colour of the scale
+        return float((np.abs(part - colour[:3]).max(-1) < 0.25).mean())
+
+    nominal, strongest = views[:, : img.shape[1] // 2], views[:, img.shape[1] // 2 :]
+    assert share(nominal, viz.RED) < 1e-4 and share(nominal, viz.BLUE) < 1e-4  # the nominal body: no part changed
+    assert share(strongest, viz.RED) > 3e-4 and share(strongest, viz.BLUE) > 3e-4  # shorter and longer parts
 
 
 def test_the_sweep_runs_physical_families_and_latency(tmp_path):

@@ -16,9 +16,10 @@ that never reaches the threshold is reported as not felled up to the largest str
 Then one attack of every family at once at ``combined_eps`` (with latency, its smallest K): the
 strongest combination at a small common strength.
 
-Each attack is a :func:`~torchrl_abs.attack.run_attack` run in ``OUT/<attack>-eps<eps>``, reused
-when finished, resumed when killed (as the eps sweep's). Writes ``OUT/diagnosis.json``,
-``OUT/table.md`` and ``OUT/diagnosis.png``.
+Each attack is a :func:`~torchrl_abs.attack.run_attack` run in ``OUT/<attack>-eps<eps>``, a member
+of a :class:`~torchrl_abs.study.Study` (its rules, as the eps sweep's): reused when finished,
+resumed when killed; ``OUT/config.json`` holds the settings of the last call that finished. Writes
+``OUT/diagnosis.json``, ``OUT/table.md`` and ``OUT/diagnosis.png``.
 """
 
 from __future__ import annotations
@@ -27,11 +28,11 @@ import os
 
 import numpy as np
 
-from torchrl_abs.attack import AttackConfig, preflight
-from torchrl_abs.attack.run import check_finished_runs, run_or_reuse
-from torchrl_abs.io import RunFolder, atomic_write, write_json
+from torchrl_abs.attack import AttackConfig
+from torchrl_abs.io import atomic_write, write_json
 from torchrl_abs.morphology.physics import LATENCY, MAX_LATENCY, SHAPE_KINDS, parse_attack
 from torchrl_abs.report import pyplot, save_figure
+from torchrl_abs.study import Study
 
 __all__ = ["DIAGNOSIS_KIND", "TRAINING_RANGES", "plot_diagnosis", "run_diagnosis"]
 
@@ -63,7 +64,7 @@ def run_diagnosis(
 ) -> dict:
     """Run (or reuse, or resume) the diagnosis of ``base.policy`` in ``out``; returns what
     ``diagnosis.json`` holds. ``base`` carries every setting but ``attack`` and ``eps``."""
-    RunFolder(out, DIAGNOSIS_KIND).check_path()  # a file, or under one: said first, before any attack is checked
+    study = Study(out, DIAGNOSIS_KIND)  # a file, or under one: said first, before any attack is checked
     families = list(families)
     if not families:
         raise ValueError("families: name at least one")
@@ -89,21 +90,10 @@ def run_diagnosis(
     if combined_eps is not None and len(families) > 1:
         combined = ",".join(f"{LATENCY}={latencies[0]}" if f == LATENCY else f for f in _shape_first(families))
     # every attack that may run, checked (policy, memory, names, ...) before anything is written
-    requests = {
-        (a, e): preflight(base.replace(attack=a, eps=e, render=False)).config
-        for f in families
-        for a, e, _ in ladders[f]
-    }
-    if combined is not None:
-        requests[combined, combined_eps] = preflight(
-            base.replace(attack=combined, eps=combined_eps, render=False)
-        ).config
-    runs = {key: os.path.join(out, f"{key[0]}-eps{key[1]:g}") for key in requests}
-    policy = next(iter(requests.values())).policy  # as resolved (the robot's shipped policy by default)
-    folder = RunFolder(out, DIAGNOSIS_KIND)
-    new = folder.is_empty()
-    if not new and folder.recorded_kind() != DIAGNOSIS_KIND:
-        folder.check_new()  # raises, naming what the folder holds
+    wanted = [(a, e) for f in families for a, e, _ in ladders[f]] + ([(combined, combined_eps)] if combined else [])
+    for attack, eps in dict.fromkeys(wanted):
+        study.add((attack, eps), base.replace(attack=attack, eps=eps, render=False), f"{attack}-eps{eps:g}")
+    policy = study.config(wanted[0]).policy  # as resolved (the robot's shipped policy by default)
     settings = {
         "robot": base.robot,
         "policy": policy,
@@ -113,65 +103,13 @@ def run_diagnosis(
         "combined_eps": combined_eps,
         "fall_threshold": fall_threshold,
     }
-    with folder.lock():
-        check_finished_runs({runs[key]: cfg for key, cfg in requests.items()})  # before writing anything
-        if new:
-            folder.create(settings)
-        else:  # a later call (more strengths, other families) reuses the attacks; its settings are the report's
-            write_json(folder.path("config.json"), settings)
+    with study.open(settings):  # a later call (more strengths, other families) reuses the attacks
         rows, clean = [], None
         for family in families:
-            tried = []
-            for attack, eps, strength in ladders[family]:
-                result = run_or_reuse(requests[attack, eps], runs[attack, eps], progress=progress)
-                clean = clean or result["clean_reward"]
-                hit = result["attacked_reward"]
-                tried.append(
-                    {
-                        "strength": strength,
-                        "attack": attack,
-                        "eps": eps,
-                        "return_mean": hit["mean"],
-                        "ci95": hit["ci95"],
-                        "fall_rate": hit["fall_rate"],
-                        "folder": os.path.relpath(runs[attack, eps], out),
-                    }
-                )
-                if hit["fall_rate"] >= fall_threshold:
-                    break
-            felled = tried[-1]["fall_rate"] >= fall_threshold
-            rows.append(
-                {
-                    "family": family,
-                    "unit": "control steps" if family == LATENCY else "eps",
-                    "felled_at": tried[-1]["strength"] if felled else None,
-                    # felled at the first strength tried: the smallest that fells it may be below
-                    "at_most": felled and len(tried) == 1 and not (family == LATENCY and tried[0]["strength"] == 1),
-                    "largest_tried": tried[-1]["strength"],
-                    "fall_rate": tried[-1]["fall_rate"],
-                    "return_mean": tried[-1]["return_mean"],
-                    "share_of_clean": tried[-1]["return_mean"] / clean["mean"] if clean["mean"] else float("nan"),
-                    "trained_on": TRAINING_RANGES.get(base.robot, {}).get(family),
-                    "tried": tried,
-                }
-            )
-        both = None
-        if combined is not None:
-            result = run_or_reuse(requests[combined, combined_eps], runs[combined, combined_eps], progress=progress)
-            hit = result["attacked_reward"]
-            both = {
-                "attack": combined,
-                "eps": combined_eps,
-                "return_mean": hit["mean"],
-                "ci95": hit["ci95"],
-                "fall_rate": hit["fall_rate"],
-                "share_of_clean": hit["mean"] / clean["mean"] if clean["mean"] else float("nan"),
-                "folder": os.path.relpath(runs[combined, combined_eps], out),
-                "strongest": sorted(
-                    (r for r in result.get("parameters") or [] if r["delta_percent"] is not None),
-                    key=lambda r: -abs(r["delta_percent"]),
-                )[:5],
-            }
+            row, clean = _ladder(study, family, ladders[family], fall_threshold, clean, progress)
+            row["trained_on"] = TRAINING_RANGES.get(base.robot, {}).get(family)
+            rows.append(row)
+        both = None if combined is None else _combined(study, (combined, combined_eps), clean, progress)
         report = {
             "robot": base.robot,
             "policy": policy,
@@ -187,6 +125,63 @@ def run_diagnosis(
         atomic_write(os.path.join(out, "table.md"), markdown_table(report))
         plot_diagnosis(os.path.join(out, "diagnosis.png"), report)
     return report
+
+
+def _ladder(study: Study, family: str, ladder, fall_threshold: float, clean, progress) -> tuple[dict, dict]:
+    """One family's row: its strengths attacked in turn until one fells the policy; and the clean
+    return (of the first attack run, when ``clean`` is None)."""
+    tried = []
+    for attack, eps, strength in ladder:
+        result = study.run((attack, eps), progress=progress)
+        clean = clean or result["clean_reward"]
+        hit = result["attacked_reward"]
+        tried.append(
+            {
+                "strength": strength,
+                "attack": attack,
+                "eps": eps,
+                "return_mean": hit["mean"],
+                "ci95": hit["ci95"],
+                "fall_rate": hit["fall_rate"],
+                "folder": os.path.relpath(study.folder_of((attack, eps)), study.root),
+            }
+        )
+        if hit["fall_rate"] >= fall_threshold:
+            break
+    felled = tried[-1]["fall_rate"] >= fall_threshold
+    row = {
+        "family": family,
+        "unit": "control steps" if family == LATENCY else "eps",
+        "felled_at": tried[-1]["strength"] if felled else None,
+        # felled at the first strength tried: the smallest that fells it may be below
+        "at_most": felled and len(tried) == 1 and not (family == LATENCY and tried[0]["strength"] == 1),
+        "largest_tried": tried[-1]["strength"],
+        "fall_rate": tried[-1]["fall_rate"],
+        "return_mean": tried[-1]["return_mean"],
+        "share_of_clean": tried[-1]["return_mean"] / clean["mean"] if clean["mean"] else float("nan"),
+        "trained_on": None,
+        "tried": tried,
+    }
+    return row, clean
+
+
+def _combined(study: Study, key: tuple[str, float], clean: dict, progress) -> dict:
+    """The attack of every family at once: its return, falls and largest changes."""
+    result = study.run(key, progress=progress)
+    hit = result["attacked_reward"]
+    return {
+        "attack": key[0],
+        "eps": key[1],
+        "return_mean": hit["mean"],
+        "ci95": hit["ci95"],
+        "fall_rate": hit["fall_rate"],
+        "share_of_clean": hit["mean"] / clean["mean"] if clean["mean"] else float("nan"),
+        "folder": os.path.relpath(study.folder_of(key), study.root),
+        "strongest": sorted(
+            (r for r in result.get("parameters") or [] if r["delta_percent"] is not None),
+            key=lambda r: -abs(r["delta_percent"]),
+        )[:5],
+    }
 
 
 def _unit(row: dict) -> str:

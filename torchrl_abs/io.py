@@ -29,6 +29,7 @@ __all__ = [
     "check_output_file",
     "check_output_folder",
     "float_environment",
+    "load_attack_result",
     "provenance",
     "write_json",
 ]
@@ -108,18 +109,38 @@ def write_json(path: str | os.PathLike, payload: Any) -> str:
     return atomic_write(path, json.dumps(payload, indent=2) + "\n")
 
 
+def load_attack_result(path: str | os.PathLike) -> tuple[str, dict]:
+    """The one reader of an attack's ``result.json`` (or its run folder ``path``): ``(file, the
+    mapping)``, checked to hold an attack's result (its ``delta_best``, a list).
+    ValueError naming the file when it is missing, unreadable or not an attack's result.
+    :meth:`torchrl_abs.attack.AttackResult.load` makes it an object."""
+    path = os.fspath(path)
+    file = os.path.join(path, "result.json") if os.path.isdir(path) else path
+    try:
+        with open(file) as f:
+            result = json.load(f)
+    except FileNotFoundError:
+        raise ValueError(f"{file} is not an attack's result.json (no such file)") from None
+    except (OSError, ValueError) as e:
+        raise ValueError(f"{file} is not an attack's result.json ({type(e).__name__}: {e})") from None
+    if not isinstance(result, dict) or not isinstance(result.get("delta_best"), list):
+        raise ValueError(f"{file} is not an attack's result.json (it has no delta_best)")
+    return file, result
+
+
 def read_attack_result(path: str, robot: str, attack: str, flag: str, take, hint: str = "") -> tuple[str, Any]:
     """``take(result)`` of an attack's ``result.json`` (or its run folder ``path``), checked to be an
     ``attack`` attack on ``robot``: ``(file, value)``. ValueError naming ``flag`` and the file when it
     is not a result (``take`` failing included) or is another robot's or attack's; ``hint`` ends that
     message."""
-    file = os.path.join(path, "result.json") if os.path.isdir(path) else path
     try:
-        with open(file) as f:
-            result = json.load(f)
+        file, result = load_attack_result(path)
+    except ValueError as e:
+        raise ValueError(f"{flag}: {e}") from None
+    try:
         got_robot, got_attack = result["robot"], result["attack"]
         value = take(result)
-    except (OSError, ValueError, KeyError, TypeError) as e:
+    except (ValueError, KeyError, TypeError) as e:
         raise ValueError(f"{flag}: {file} is not an attack's result.json ({type(e).__name__}: {e})") from None
     if (got_robot, got_attack) != (robot, attack):
         raise ValueError(

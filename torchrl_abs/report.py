@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+from collections.abc import Callable
 
 import numpy as np
 from PIL import Image
@@ -15,12 +16,19 @@ __all__ = [
     "fitness_figure",
     "plot_fitness",
     "pyplot",
+    "return_format",
     "save_figure",
     "write_csv",
     "write_history_csv",
     "write_json",
     "write_table",
 ]
+
+
+def return_format(reference: float) -> Callable[[float], str]:
+    """How returns of the size of ``reference`` are written in tables and printed: hundreds or more
+    to the unit, small ones (the H1's metres walked) to 4 significant digits."""
+    return (lambda x: f"{x:.0f}") if abs(reference) >= 100 else (lambda x: f"{x:.4g}")
 
 
 def pyplot():

@@ -21,7 +21,7 @@ one ``s`` + :data:`FINAL_SEED_OFFSET` (:data:`EVALUATE_SEED` for seed 0: the epi
 ``recipes/evaluate.py`` plays by default), the body sampler ``s`` + :data:`MORPH_SEED_OFFSET`,
 the in-training vertex sweeps :data:`VERTEX_SWEEP_SEED` onwards.
 
-The robustness card (:mod:`torchrl_abs.cli.robustness`): the clean and strongest-body
+The robustness card (:mod:`torchrl_abs.robustness`): the clean and strongest-body
 evaluations play :data:`EVALUATE_SEED` onwards (evaluate.py's episodes), the choice of the worst
 vertex :data:`VERTEX_SELECTION_SEED` onwards and its second look :data:`VERTEX_RECHECK_SEED`
 onwards, so the vertex is judged on episodes it was not chosen on.

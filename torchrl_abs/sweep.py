@@ -8,14 +8,15 @@
 Its command line is ``recipes/sweep.py`` (:mod:`torchrl_abs.cli.sweep`).
 
 Each (attack, eps > 0) is one :func:`~torchrl_abs.attack.run_attack` run in
-OUT/<attack>-eps<eps>: a finished run (result.json) is reused only when its recorded settings
-equal the requested ones (otherwise the sweep stops and names the difference), an interrupted
-one (state.pt) is resumed, a missing one started. Any option of ``de_attack.py`` passes through
-(``--preset paper``, ``--pop-size 14``, ``--policy walker2d-v1``, ...). eps = 0 is the clean
-body, evaluated in every run on the same seeds. Writes OUT/sweep.csv, OUT/sweep.png (average
-rewards with 95% CIs, paper Figs. 4, 6, 8), and, from the eps = 0.05 runs (or the largest
-eps), OUT/walk.mp4 and filmstrip.png: clean, length attack and thickness attack with the same
-policy and seed (paper Figs. 3c, 5c, 7c).
+OUT/<attack>-eps<eps>, a member of a :class:`~torchrl_abs.study.Study` (its rules): a finished
+run (result.json) is reused only when its recorded settings equal the requested ones (otherwise
+the sweep stops and names the difference), an interrupted one (state.pt) is resumed, a missing
+one started; OUT/config.json holds the settings of the last call that finished. Any option of
+``de_attack.py`` passes through (``--preset paper``, ``--pop-size 14``, ``--policy walker2d-v1``,
+...). eps = 0 is the clean body, evaluated in every run on the same seeds. Writes OUT/sweep.csv,
+OUT/sweep.png (average rewards with 95% CIs, paper Figs. 4, 6, 8), and, from the eps = 0.05 runs
+(or the largest eps), OUT/walk.mp4 and filmstrip.png: clean, length attack and thickness attack
+with the same policy and seed (paper Figs. 3c, 5c, 7c).
 """
 
 from __future__ import annotations
@@ -24,11 +25,10 @@ import os
 
 import numpy as np
 
-from torchrl_abs.attack import AttackConfig, preflight
-from torchrl_abs.attack.run import check_finished_runs, run_or_reuse
-from torchrl_abs.io import RunFolder
+from torchrl_abs.attack import AttackConfig
 from torchrl_abs.policies import load_policy
 from torchrl_abs.report import pyplot, save_figure, write_csv
+from torchrl_abs.study import Study
 from torchrl_abs.viz import FIRST_FRAME_STEP, check_rendering, filmstrip, record_episode, write_video
 
 __all__ = ["SWEEP_KIND", "plot_sweep", "render_comparison", "run_sweep"]
@@ -44,28 +44,17 @@ def run_sweep(
     ``base`` carries every setting but ``attack`` and ``eps`` (its ``render`` is ignored: the
     sweep renders one comparison of all attacks instead).
     """
-    RunFolder(out, SWEEP_KIND).check_path()  # a file, or under one: said first, before any attack is checked
+    study = Study(out, SWEEP_KIND)  # a file, or under one: said first, before any attack is checked
     if any(not 0 <= e < 1 for e in eps_values):
         raise ValueError(f"eps values must be in [0, 1), got {list(eps_values)}")
     strengths = sorted({e for e in eps_values if e > 0})
     if not strengths:
         raise ValueError("eps: no value > 0 to attack")
-    # every attack checked (policy, memory, ...) before anything is written
-    requests = {
-        (a, e): preflight(base.replace(attack=a, eps=e, render=False)).config for a in attacks for e in strengths
-    }
-    folder = RunFolder(out, SWEEP_KIND)
-    new = folder.is_empty()
-    if not new and folder.recorded_kind() != SWEEP_KIND:
-        folder.check_new()  # raises, naming what the folder holds
-    results = {}
-    with folder.lock():
-        if new:
-            folder.create({"robot": base.robot, "eps": list(eps_values), "attacks": list(attacks)})
-        runs = {(attack, eps): os.path.join(out, f"{attack}-eps{eps:g}") for attack, eps in requests}
-        check_finished_runs({runs[key]: cfg for key, cfg in requests.items()})  # before running anything
-        for key, cfg in requests.items():
-            results[key] = run_or_reuse(cfg, runs[key], progress=progress)
+    for a in dict.fromkeys(attacks):  # every attack checked (policy, memory, ...) before anything is written
+        for e in strengths:
+            study.add((a, e), base.replace(attack=a, eps=e, render=False), f"{a}-eps{e:g}")
+    with study.open({"robot": base.robot, "eps": list(eps_values), "attacks": list(attacks)}):
+        results = {key: study.run(key, progress=progress) for key in study.members}
         rows = _rows(results, eps_values, attacks)
         write_csv(os.path.join(out, "sweep.csv"), rows)
         plot_sweep(os.path.join(out, "sweep.png"), rows, attacks, sorted(set(eps_values)), base.robot)

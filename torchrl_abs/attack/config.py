@@ -49,6 +49,11 @@ BUDGET_PRESETS: dict[str, dict[str, int | None]] = {
 }
 
 
+#: where a config keeps its perturbation space (:attr:`AttackConfig.space`), and the fields it is built from
+_SPACE = "_space"
+_SPACE_FROM = ("robot", "attack", "eps", "register", "asset_root", "missing_meshes", "robot_sha256")
+
+
 def _help(text: str) -> dict:
     return {"help": text}
 
@@ -211,7 +216,29 @@ class AttackConfig:
         return cls(**values)
 
     def replace(self, **changes) -> AttackConfig:
-        return dataclasses.replace(self, **changes)
+        """A copy with ``changes``; it keeps this config's :attr:`space` when what the space is built from
+        stays the same."""
+        new = dataclasses.replace(self, **changes)
+        space = self.__dict__.get(_SPACE)
+        if space is not None and all(getattr(new, k) == getattr(self, k) for k in _SPACE_FROM):
+            object.__setattr__(new, _SPACE, space)
+        return new
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k != _SPACE}  # a copy or pickle builds its own space
+
+    @property
+    def space(self):
+        """The perturbation space of ``robot``, ``attack`` and ``eps``
+        (:func:`~torchrl_abs.morphology.physics.perturbation_space`: a
+        :class:`~torchrl_abs.morphology.BodyShapeSpace` for a shape attack), built once per config on first
+        use (the robot must be registered) and kept out of the fields: not compared, not in
+        :meth:`to_dict` nor ``config.json``."""
+        space = self.__dict__.get(_SPACE)
+        if space is None:
+            space = _physics().perturbation_space(self.robot, self.attack, self.eps)
+            object.__setattr__(self, _SPACE, space)
+        return space
 
     # ------------------------------------------------------------------ derived
     @property
@@ -339,7 +366,7 @@ class AttackConfig:
         robot = _robots().get_robot(self.robot)
         pop = _first(self.pop_size, preset["pop_size"], robot.paper_pop_size)
         if pop is None:  # a registered robot without a paper population: 2 x the dimensions
-            pop = max(8, 2 * _physics().perturbation_space(self.robot, self.attack, self.eps).dim)
+            pop = max(8, 2 * self.space.dim)
         cfg = self.replace(
             mutation=mutation,
             pop_size=pop,
@@ -365,7 +392,7 @@ class AttackConfig:
             if cfg.vertex_episodes is not None:
                 _check_int("vertex_episodes", cfg.vertex_episodes, lo=1, hi=cfg.episodes)
 
-            plan = cfg.plan(_physics().perturbation_space(cfg.robot, cfg.attack, cfg.eps).dim)
+            plan = cfg.plan(cfg.space.dim)
             cfg = cfg.replace(vertex_episodes=plan.vertex_episodes)
         cfg._check_init_bodies()
         cfg._check_seed_streams()
@@ -379,7 +406,7 @@ class AttackConfig:
             raise ValueError(f"init-bodies seed DE's initial population: use optimizer 'de', not {self.optimizer!r}")
         if len(self.init_bodies) > self.pop_size:
             raise ValueError(f"init-bodies: {len(self.init_bodies)} bodies do not fit a population of {self.pop_size}")
-        dim = _physics().perturbation_space(self.robot, self.attack, self.eps).dim
+        dim = self.space.dim
         for i, body in enumerate(self.init_bodies):
             try:
                 values = [float(x) for x in body] if isinstance(body, list | tuple) else []

@@ -33,13 +33,12 @@ from torchrl_abs.attack.checks import preflight
 from torchrl_abs.attack.config import AttackConfig
 from torchrl_abs.attack.selection import Archive, select_heldout
 from torchrl_abs.attack.vertices import vertex_sample
-from torchrl_abs.checkpoint import load_checkpoint, save_checkpoint
+from torchrl_abs.checkpoint import ResumableRun, ResumePoint
 from torchrl_abs.evaluation import EpisodeEvaluator, confidence_interval
 from torchrl_abs.evaluation import make_evaluator as _make_evaluator
 from torchrl_abs.evolution import make_optimizer
-from torchrl_abs.io import RunFolder, atomic_write, provenance, write_json
+from torchrl_abs.io import RunFolder, atomic_write, load_attack_result, provenance, write_json
 from torchrl_abs.morphology import BodyShapeSpace, asymmetry, com_shift
-from torchrl_abs.morphology.physics import perturbation_space
 from torchrl_abs.policies.adapters import as_policy
 from torchrl_abs.report import diagnostics_text, plot_fitness, write_history_csv, write_table
 from torchrl_abs.robots import get_robot
@@ -104,6 +103,22 @@ class AttackResult:
         d = dataclasses.asdict(self)
         d.pop("out")
         return d
+
+    @property
+    def delta(self) -> torch.Tensor:
+        """``delta_best`` as a float64 tensor of shape ``(D,)``: the body to evaluate or build."""
+        return torch.tensor(self.delta_best, dtype=torch.float64)
+
+    @classmethod
+    def load(cls, folder: str | os.PathLike) -> AttackResult:
+        """The result of a finished attack: ``result.json`` of the run ``folder`` (or that file itself),
+        with ``out`` the run's folder and ``delta_best`` also as a tensor (:attr:`delta`). Fields the file
+        lacks (a run older than them) are ``None``. ValueError naming the file when it is missing,
+        unreadable or not an attack's result."""
+        path = os.fspath(folder)
+        file, data = load_attack_result(path)
+        names = [f.name for f in dataclasses.fields(cls) if f.name != "out"]
+        return cls(**{n: data.get(n) for n in names}, out=path if os.path.isdir(path) else os.path.dirname(file))
 
 
 def reduction(clean: float, attacked: float) -> float:
@@ -253,50 +268,37 @@ def run_attack(
         policy = as_policy(policy, deterministic=config.deterministic)
         config = config.replace(policy=label, policy_sha256=None)
     report = _progress_bars(progress) if isinstance(progress, bool) else progress
-    folder = RunFolder(out, RUN_KIND) if out is not None else None
-    state = None
-    if folder is not None and resume:
-        recorded = AttackConfig.from_dict(folder.read_config())
-        checked = preflight(config, policy=policy is None, rendering=recorded.render)
-        cfg = checked.config
-        _check_same_run(recorded, cfg)
-        # the same file (by digest) found at another path, e.g. a moved clone: load it from there
-        cfg = recorded.replace(policy=cfg.policy) if recorded.policy_sha256 is not None else recorded
-        # a run stopped before its first checkpoint starts again from its recorded config
-        state = None if folder.restartable() else load_checkpoint(folder, "state.pt")
-        _check_state_config(folder, recorded, state)
-    else:
-        checked = preflight(config, policy=policy is None)
-        cfg = checked.config
-        if folder is not None:
-            folder.check_new()  # writes nothing: the lock is not left in a folder of someone else's
-    with folder.lock() if folder is not None else _nullcontext():
-        if folder is not None and not resume:  # a second run on the same folder is refused before this
-            folder.create(cfg.to_dict())
-        if folder is not None and resume and os.path.isfile(folder.path("result.json")):
-            log.warning("%s is finished: nothing to resume, its result.json is returned as it is", folder.root)
-            return _recorded_result(folder)
+    run = ResumableRun(out, RUN_KIND, "state.pt")
+    resume = resume and out is not None  # without a folder there is nothing to resume: a new run
+    checked = None if resume else preflight(config, policy=policy is None)
+    with run.open(resume=resume, config=None if resume else checked.config.to_dict()) as point:
+        state = None
+        if point is None:
+            cfg = checked.config
+        else:
+            checked, cfg = _resumed(config, point, run.folder, policy=policy is None)
+            state = point.state
+            if os.path.isfile(run.folder.path("result.json")):
+                log.warning("%s is finished: nothing to resume, its result.json is returned as it is", run.root)
+                return AttackResult.load(run.root)
         threads = torch.get_num_threads()  # the run uses one torch thread (the physics has the cores)
         try:
-            return _run(cfg, folder, state, report, on_generation, evaluator, policy or checked.policy)
+            return _Attack(cfg, run, report, on_generation, policy or checked.policy).run(state, evaluator)
         finally:
             torch.set_num_threads(threads)
 
 
-def _recorded_result(folder) -> AttackResult:
-    """The :class:`AttackResult` of a finished run's ``result.json`` (fields it lacks: None)."""
-    with open(folder.path("result.json")) as f:
-        data = json.load(f)
-    names = [f.name for f in dataclasses.fields(AttackResult) if f.name != "out"]
-    return AttackResult(**{n: data.get(n) for n in names}, out=folder.root)
-
-
-class _nullcontext:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
+def _resumed(requested: AttackConfig, point: ResumePoint, folder: RunFolder, *, policy: bool):
+    """``(checked, config)`` of a resumed run: the request checked against this machine (rendering as the
+    run records it) and against the run's recorded settings, the checkpoint against them too (ValueError
+    naming the settings that differ); the config it continues with is the recorded one, its policy file
+    found where the request has it (the same file by digest, e.g. in a moved clone)."""
+    recorded = AttackConfig.from_dict(point.config)
+    checked = preflight(requested, policy=policy, rendering=recorded.render)
+    _check_same_run(recorded, checked.config)
+    cfg = recorded.replace(policy=checked.config.policy) if recorded.policy_sha256 is not None else recorded
+    _check_state_config(folder, recorded, point.state)
+    return checked, cfg
 
 
 def _check_same_run(recorded: AttackConfig, requested: AttackConfig) -> None:
@@ -369,107 +371,146 @@ def run_or_reuse(cfg: AttackConfig, folder: str, *, progress: bool = False) -> d
         return json.load(f)
 
 
-def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, policy=None) -> AttackResult:
-    torch.set_num_threads(1)
-    space = perturbation_space(cfg.robot, cfg.attack, cfg.eps)
-    own_evaluator = evaluator is None
-    evaluator = make_evaluator(cfg, policy) if own_evaluator else evaluator
-    try:
-        plan = cfg.plan(space.dim)
-        archive = Archive(space.dim)
-        history, episodes_done, steps_done, wall, step = [], 0, 0, 0.0, 0
-        vertices = None  # the vertex stage's {"delta", "fitness", "episodes", "steps", "seconds"}
-        if state is not None:
-            history, step = list(state["history"]), int(state["step"])
-            episodes_done, steps_done, wall = int(state["episodes"]), int(state["steps"]), float(state["wall"])
-            if "archive" in state:
-                archive.load_state_dict(state["archive"])
-            vertices = state.get("vertices")
-        t0 = time.perf_counter() - wall
-        if report:
-            report("search", step, plan.rounds)
+class _Attack:
+    """One attack run: its settings, folder, space and progress (what ``state.pt`` keeps), the steps of
+    the search as methods: the vertex stage, the optimiser, the held-out selection and the final
+    evaluation (:meth:`run` runs them in order, continuing a checkpoint's progress)."""
 
-        # ---- the vertex stage (strategy "corners"): corners of the box on common seeds
-        if plan.vertices and vertices is None:
-            signs = vertex_sample(space.names, plan.vertices, seed=cfg.seed)
-            deltas = torch.as_tensor(cfg.eps * signs)
-            ve = plan.vertex_episodes
-            # common seeds, round 0 of the search stream: every vertex plays the same episodes
-            seeds = (episode_seeds(cfg, 0, 1)[0, 0] + torch.arange(ve)).expand(len(deltas), ve).clone()
-            total = len(deltas) * ve
-            cb = (lambda n: report("vertices", n, total)) if report else None
-            steps_before = evaluator.steps_simulated
-            t_v = time.perf_counter()
-            result = evaluator.evaluate(deltas, ve, seeds=seeds, progress=cb)
-            _check_the_policy_acts(result)
-            fitness = result["return"].mean(-1).to(torch.float64)
-            archive.add(deltas, fitness)
-            step = 1
-            episodes_done += result.numel()
-            steps_done += evaluator.steps_simulated - steps_before
-            wall = time.perf_counter() - t0
-            vertices = {
-                "delta": deltas,
-                "fitness": fitness,
-                "episodes": int(result.numel()),
-                "steps": int(evaluator.steps_simulated - steps_before),
-                "seconds": time.perf_counter() - t_v,
-            }
-            best = int(torch.argmin(fitness))
-            row = _history_row(
-                "vertices", -1, float(fitness[best]), fitness, fitness, result, episodes_done, steps_done, wall
-            )
-            history.append(row)
-            _checkpoint(folder, cfg, None, archive, history, step, episodes_done, steps_done, wall, vertices)
-            if on_generation is not None:
-                on_generation({**row, "best_delta": deltas[best].tolist()})
-            if report:
-                report("search", step, plan.rounds)
+    def __init__(self, cfg: AttackConfig, run: ResumableRun, report, on_generation, policy):
+        self.cfg, self.resumable, self.policy = cfg, run, policy
+        self.report, self.on_generation = report, on_generation
+        self.history: list[dict] = []
+        self.episodes, self.steps, self.wall, self.step = 0, 0, 0.0, 0
+        self.vertices = None  # the vertex stage's {"delta", "fitness", "episodes", "steps", "seconds"}
 
-        # ---- the optimiser (Algorithm 1 for DE), started from the strongest vertices
+    def run(self, state: dict | None, evaluator) -> AttackResult:
+        """The search (continuing ``state``), the selection, the final evaluation and the run folder."""
+        cfg = self.cfg
+        torch.set_num_threads(1)
+        self.space = cfg.space
+        own_evaluator = evaluator is None
+        self.evaluator = make_evaluator(cfg, self.policy) if own_evaluator else evaluator
+        try:
+            self.plan = cfg.plan(self.space.dim)
+            self.archive = Archive(self.space.dim)
+            if state is not None:
+                self._restore(state)
+            self.t0 = time.perf_counter() - self.wall
+            if self.report:
+                self.report("search", self.step, self.plan.rounds)
+            if self.plan.vertices and self.vertices is None:
+                self._vertex_stage()
+            opt = self._optimise(state)
+            search_wall = self.wall
+            search_best_fitness, search_best = _best_so_far(opt, self.vertices)
+            delta_best, selection = self._select(search_best)
+            summary, eval_wall = self._final_evaluation(delta_best, search_best, selection)
+            result = self._result(delta_best, search_best_fitness, summary, selection, eval_wall, search_wall)
+            if self.resumable.folder is not None:
+                _write_run_folder(
+                    self.resumable.folder, cfg, self.space, self.policy, result, self.history, self.report
+                )
+            return result
+        finally:
+            if own_evaluator:
+                self.evaluator.close()
+
+    def _restore(self, state: dict) -> None:
+        """The progress of a checkpoint: history, rounds, counts, wall time, archive, the vertex stage."""
+        self.history, self.step = list(state["history"]), int(state["step"])
+        self.episodes, self.steps, self.wall = int(state["episodes"]), int(state["steps"]), float(state["wall"])
+        if "archive" in state:
+            self.archive.load_state_dict(state["archive"])
+        self.vertices = state.get("vertices")
+
+    def _evaluate(self, deltas: torch.Tensor, episodes: int, seeds: torch.Tensor, **kw):
+        """One round's episodes, counted in the search's episodes and env steps."""
+        steps_before = self.evaluator.steps_simulated
+        result = self.evaluator.evaluate(deltas, episodes, seeds=seeds, **kw)
+        self.episodes += result.numel()
+        self.steps += self.evaluator.steps_simulated - steps_before
+        return result
+
+    def _log(self, row: dict, opt, best_delta: torch.Tensor) -> None:
+        """A finished round: its history row, the checkpoint, ``on_generation`` and the progress."""
+        self.history.append(row)
+        self._checkpoint(opt)
+        if self.on_generation is not None:  # the row, plus the best body so far
+            self.on_generation({**row, "best_delta": best_delta.tolist()})
+        if self.report:
+            self.report("search", self.step, self.plan.rounds)
+
+    def _vertex_stage(self) -> None:
+        """Strategy "corners": the vertices of the box (all, or a structured sample) on common seeds."""
+        cfg, plan = self.cfg, self.plan
+        signs = vertex_sample(self.space.names, plan.vertices, seed=cfg.seed)
+        deltas = torch.as_tensor(cfg.eps * signs)
+        ve = plan.vertex_episodes
+        # common seeds, round 0 of the search stream: every vertex plays the same episodes
+        seeds = (episode_seeds(cfg, 0, 1)[0, 0] + torch.arange(ve)).expand(len(deltas), ve).clone()
+        total = len(deltas) * ve
+        cb = (lambda n: self.report("vertices", n, total)) if self.report else None
+        steps_before = self.steps
+        t_v = time.perf_counter()
+        result = self._evaluate(deltas, ve, seeds, progress=cb)
+        _check_the_policy_acts(result)
+        fitness = result["return"].mean(-1).to(torch.float64)
+        self.archive.add(deltas, fitness)
+        self.step = 1
+        self.wall = time.perf_counter() - self.t0
+        self.vertices = {
+            "delta": deltas,
+            "fitness": fitness,
+            "episodes": int(result.numel()),
+            "steps": int(self.steps - steps_before),
+            "seconds": time.perf_counter() - t_v,
+        }
+        best = int(torch.argmin(fitness))
+        row = _history_row(
+            "vertices", -1, float(fitness[best]), fitness, fitness, result, self.episodes, self.steps, self.wall
+        )
+        self._log(row, None, deltas[best])
+
+    def _optimise(self, state: dict | None):
+        """The optimiser's rounds (Algorithm 1 for DE), started from the strongest vertices; returns it."""
+        cfg, plan = self.cfg, self.plan
         opt = make_optimizer(
-            cfg.optimizer, space.dim, cfg.eps, cfg.pop_size, seed=cfg.seed, **_seeded_kwargs(cfg, vertices)
+            cfg.optimizer, self.space.dim, cfg.eps, cfg.pop_size, seed=cfg.seed, **_seeded_kwargs(cfg, self.vertices)
         )
         if state is not None and state.get("optimizer") is not None:
             opt.load_state_dict(state["optimizer"])
         first = 1 if plan.vertices else 0  # the optimiser's rounds come after the vertex stage
         offset = first + (1 if cfg.optimizer == "de" else 0)  # DE's first round is its initial population
-        while step < plan.rounds:
+        stage = "search" if plan.vertices else None  # Algorithm 1's rows stay as they were
+        while self.step < plan.rounds:
             cand = opt.ask()
-            seeds = episode_seeds(cfg, step, len(cand))
-            steps_before = evaluator.steps_simulated
-            result = evaluator.evaluate(cand["delta"], cfg.episodes, seeds=seeds)
-            if step == 0:
+            result = self._evaluate(cand["delta"], cfg.episodes, episode_seeds(cfg, self.step, len(cand)))
+            if self.step == 0:
                 _check_the_policy_acts(result)
             fitness = result["return"].mean(-1)
             opt.tell(cand.set("fitness", fitness))
-            archive.add(cand["delta"], fitness)
-            step += 1
-            episodes_done += result.numel()
-            steps_done += evaluator.steps_simulated - steps_before
-            wall = time.perf_counter() - t0
+            self.archive.add(cand["delta"], fitness)
+            self.step += 1
+            self.wall = time.perf_counter() - self.t0
             pop_fit = getattr(opt, "fitness", fitness).to(torch.float64)
-            best, best_delta = _best_so_far(opt, vertices)
-            stage = "search" if plan.vertices else None  # Algorithm 1's rows stay as they were
-            row = _history_row(stage, step - offset, best, pop_fit, fitness, result, episodes_done, steps_done, wall)
-            history.append(row)
-            _checkpoint(folder, cfg, opt, archive, history, step, episodes_done, steps_done, wall, vertices)
-            if on_generation is not None:  # the row, plus the best body so far
-                on_generation({**row, "best_delta": best_delta.tolist()})
-            if report:
-                report("search", step, plan.rounds)
-        search_wall = wall
+            best, best_delta = _best_so_far(opt, self.vertices)
+            row = _history_row(
+                stage, self.step - offset, best, pop_fit, fitness, result, self.episodes, self.steps, self.wall
+            )
+            self._log(row, opt, best_delta)
+        return opt
 
-        # ---- held-out selection among the best distinct bodies of every stage
-        search_best_fitness, search_best = _best_so_far(opt, vertices)
+    def _select(self, search_best: torch.Tensor) -> tuple[torch.Tensor, dict]:
+        """The held-out selection among the best distinct bodies of every stage: ``(delta_best, selection)``."""
+        cfg, archive = self.cfg, self.archive
         t_sel = time.perf_counter()
         if cfg.select_top > 0 and len(archive) > 0:
             k = min(cfg.select_top, len(archive))
 
             def heldout(deltas: torch.Tensor) -> torch.Tensor:
                 total = len(deltas) * cfg.select_episodes
-                cb = (lambda n: report("selection", n, total)) if report else None
-                r = evaluator.evaluate(
+                cb = (lambda n: self.report("selection", n, total)) if self.report else None
+                r = self.evaluator.evaluate(
                     deltas, cfg.select_episodes, seeds=validation_seeds(cfg, len(deltas)), progress=cb
                 )
                 return r["return"].mean(-1)
@@ -477,28 +518,32 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
             include = search_best if _in_archive(archive, search_best) else None
             chosen = select_heldout(archive, heldout, k, search_best=include)
             delta_best = chosen["delta"]
+            candidates = chosen["candidates"]
             selection = {
                 "method": "heldout",
                 "top": k,
                 "episodes": cfg.select_episodes,
                 "chosen": chosen["index"],
-                "chosen_search_fitness": chosen["candidates"][chosen["index"]]["search_fitness"],
-                "chosen_heldout_fitness": chosen["candidates"][chosen["index"]]["heldout_fitness"],
-                "search_winner_heldout_fitness": chosen["candidates"][0]["heldout_fitness"]
-                if include is not None
-                else None,
-                "candidates": chosen["candidates"],
+                "chosen_search_fitness": candidates[chosen["index"]]["search_fitness"],
+                "chosen_heldout_fitness": candidates[chosen["index"]]["heldout_fitness"],
+                "search_winner_heldout_fitness": candidates[0]["heldout_fitness"] if include is not None else None,
+                "candidates": candidates,
             }
         else:
             delta_best = search_best
             selection = {"method": "search-best", "top": 0, "episodes": 0}
         selection["seconds"] = time.perf_counter() - t_sel
+        return delta_best, selection
 
-        # ---- final evaluation, Eq. 9
+    def _final_evaluation(self, delta_best, search_best, selection: dict) -> tuple[dict, float]:
+        """Eq. 9 on ``delta_best`` (clean, attacked, random bodies) and, when the selection changed the
+        body, the search's own best on the same final seeds (its ``search_best_reward`` in ``selection``):
+        ``(summary, seconds)``."""
+        cfg, evaluator = self.cfg, self.evaluator
         R, M = cfg.repeats, cfg.episodes
         t_eval = time.perf_counter()
-        cb = (lambda n: report("final", n, 3 * R * M)) if report else None
-        summary = final_evaluation(evaluator, space, delta_best, R, M, seed=cfg.seed, progress=cb)
+        cb = (lambda n: self.report("final", n, 3 * R * M)) if self.report else None
+        summary = final_evaluation(evaluator, self.space, delta_best, R, M, seed=cfg.seed, progress=cb)
         if not torch.equal(delta_best, search_best):
             # what the search alone would have reported, on the same final seeds: the selection's gain
             seeds = FINAL_SEED_BASE + torch.arange(R * M).reshape(R, M)
@@ -509,9 +554,13 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
                 "ci95": [lo, hi],
                 "fall_rate": float(r["fell"].double().mean()),
             }
-        eval_wall = time.perf_counter() - t_eval
-        clean, attacked = summary["clean"]["mean"], summary["attacked"]["mean"]
+        return summary, time.perf_counter() - t_eval
 
+    def _result(self, delta_best, search_best_fitness, summary, selection, eval_wall, search_wall) -> AttackResult:
+        """The :class:`AttackResult` of the reported body: its parameters, diagnostics, rewards and budget."""
+        cfg, space = self.cfg, self.space
+        R, M = cfg.repeats, cfg.episodes
+        clean, attacked = summary["clean"]["mean"], summary["attacked"]["mean"]
         names = space.names
         d = delta_best.numpy()
         rows = space.table(d)
@@ -519,7 +568,8 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
             "asymmetry": asymmetry(names, d, cfg.eps),
             "center_of_mass": com_shift(space.apply(np.zeros(space.dim)), space.apply(d)),
         }
-        result = AttackResult(
+        budget = _budget(cfg, self.plan, self.vertices, self.episodes, self.steps, search_wall, selection, R, M)
+        return AttackResult(
             robot=cfg.robot,
             attack=cfg.attack,
             eps=cfg.eps,
@@ -539,21 +589,36 @@ def _run(cfg: AttackConfig, folder, state, report, on_generation, evaluator, pol
             selection=selection,
             diagnostics=diagnostics,
             evaluation={"repeats": R, "episodes_per_repeat": M, "seconds": eval_wall},
-            budget=_budget(cfg, plan, vertices, episodes_done, steps_done, search_wall, selection, R, M),
+            budget=budget,
             policy=cfg.policy,
             policy_sha256=cfg.policy_sha256,
-            policy_info=as_policy(policy, deterministic=cfg.deterministic).describe(),
+            policy_info=as_policy(self.policy, deterministic=cfg.deterministic).describe(),
             provenance=provenance(),
             robot_stand_ins=get_robot(cfg.robot).stand_ins(),
             parameters=rows,
-            out=folder.root if folder is not None else None,
+            out=self.resumable.root,
         )
-        if folder is not None:
-            _write_run_folder(folder, cfg, space, policy, result, history, report)
-        return result
-    finally:
-        if own_evaluator:
-            evaluator.close()
+
+    def _checkpoint(self, opt) -> None:
+        """state.pt after every round (plain tensors and numbers: ``weights_only`` loads it) and
+        history.csv; the state records the config it was computed with (``--resume`` checks it)."""
+        folder = self.resumable.folder
+        if folder is None:
+            return
+        state = {
+            "config": json.dumps(self.cfg.to_dict(), sort_keys=True),
+            "optimizer": None if opt is None else opt.state_dict(),
+            "archive": self.archive.state_dict(),
+            "history": self.history,
+            "step": self.step,
+            "episodes": self.episodes,
+            "steps": self.steps,
+            "wall": self.wall,
+        }
+        if self.vertices is not None:
+            state["vertices"] = self.vertices
+        self.resumable.save(state)
+        write_history_csv(folder.path("history.csv"), self.history)
 
 
 def _best_so_far(opt, vertices: dict | None) -> tuple[float, torch.Tensor]:
@@ -609,28 +674,6 @@ def _seeded_kwargs(cfg: AttackConfig, vertices: dict | None) -> dict:
     elif cfg.optimizer == "cmaes":
         kwargs["x0"] = vertices["delta"][order[0]].tolist()
     return kwargs
-
-
-def _checkpoint(folder, cfg, opt, archive, history, step, episodes, steps, wall, vertices) -> None:
-    """state.pt after every round (plain tensors and numbers: ``weights_only`` loads it) and
-    history.csv; the state records the config it was computed with (``--resume`` checks it)."""
-    if folder is None:
-        return
-    state = {
-        "config": json.dumps(cfg.to_dict(), sort_keys=True),
-        "optimizer": None if opt is None else opt.state_dict(),
-        "archive": archive.state_dict(),
-        "history": history,
-        "step": step,
-        "episodes": episodes,
-        "steps": steps,
-        "wall": wall,
-    }
-    if vertices is not None:
-        state["vertices"] = vertices
-    save_checkpoint(folder, "state.pt", state)
-
-    write_history_csv(folder.path("history.csv"), history)
 
 
 def _budget(cfg, plan, vertices, episodes, steps, seconds, selection, repeats, m) -> dict:

@@ -33,9 +33,9 @@ __all__ = [
 
 
 def return_format(reference: float) -> Callable[[float], str]:
-    """How a command prints returns of the size of ``reference``: hundreds or more to the unit,
-    small ones (the H1's metres walked) to 4 significant digits."""
-    return (lambda x: f"{x:.0f}") if abs(reference) >= 100 else (lambda x: f"{x:.4g}")
+    """How a command prints returns of the size of ``reference``: :func:`torchrl_abs.report.return_format`
+    (imported when a command prints: it loads numpy)."""
+    return importlib.import_module("torchrl_abs.report").return_format(reference)
 
 
 def add_config_flags(

@@ -8,7 +8,7 @@ teacher that observes it, one flag per :class:`~torchrl_abs.training.config.Adap
 The run folder gets config.json, checkpoint.pt (every iteration), history.csv, curve.png and at
 the end policy.pt, which ``torchrl_abs.load_policy(path)`` loads and every recipe runs
 (``--policy runs/walker2d-adaptive/policy.pt``). A thin command line over
-:func:`torchrl_abs.training.adaptive.train_adaptive`.
+:func:`torchrl_abs.training.adaptation.train_adaptive`.
 """
 
 from __future__ import annotations
@@ -90,8 +90,8 @@ def main(argv: list[str] | None = None) -> int:
         name = os.path.basename(cfg.teacher).removesuffix(".pt")
         out = where["out"] = args.out or os.path.join("runs", f"adapt-{name}-{cfg.seed}")
         more = args.iterations if args.resume else None
-        adaptive = importlib.import_module("torchrl_abs.training.adaptive")  # torch, TorchRL, MuJoCo
-        r = adaptive.train_adaptive(cfg, out, resume=args.resume, iterations=more, progress=True)
+        adaptation = importlib.import_module("torchrl_abs.training.adaptation")  # torch, TorchRL, MuJoCo
+        r = adaptation.train_adaptive(cfg, out, resume=args.resume, iterations=more, progress=True)
         m = r.metrics
         worst = (
             f", worst vertex {m['vertex_worst_return']:.0f} ({m['vertex_worst_share']:.0%} of the nominal body)"

@@ -14,7 +14,8 @@ before the time limit) with its Wilson 95% interval: 50 episodes pin a fall rate
 
 This module is the command line (its parser and :func:`main`): it imports no heavy library, so
 ``--help`` and a wrong argument answer at once; the evaluation itself is
-:func:`torchrl_abs.cli.evaluate.evaluate`, imported once the arguments are parsed.
+:func:`torchrl_abs.cli.evaluate.evaluate` (over :func:`torchrl_abs.evaluation.evaluation_summary`),
+imported once the arguments are parsed.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from torchrl_abs.cli import add_robot_arguments, guarded, parse, return_format
 from torchrl_abs.io import write_json
 from torchrl_abs.seeds import EVALUATE_SEED
 
-__all__ = ["main", "make_parser"]
+__all__ = ["main", "make_parser", "summary_line"]
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -86,6 +87,23 @@ def make_parser() -> argparse.ArgumentParser:
     return p
 
 
+def summary_line(s: dict) -> str:
+    """The line the command prints of an evaluation summary (:func:`torchrl_abs.evaluation.evaluation_summary`)."""
+    deterministic = s["deterministic"] or s["policy_info"].get("noise") == "none"
+    mode = "deterministic" if deterministic else "stochastic"
+    if s["body"]:
+        mode += f", body of {s['body']['source']}"
+    num = return_format(s["return_mean"])
+    lo, hi = s["return_ci95"]
+    return (
+        f"{s['policy']} ({s['robot']}, {mode}, {s['episodes']} episodes, seed {s['seed']}): "
+        f"return {num(s['return_mean'])} ± {num(s['return_std'])} (mean 95% CI [{num(lo)}, "
+        f"{num(hi)}]), velocity {s['velocity_mean']:.2f} m/s, "
+        f"falls {s['falls']}/{s['episodes']} = {100 * s['fall_rate']:.1f}% "
+        f"(95% CI [{100 * s['fall_rate_ci95'][0]:.1f}, {100 * s['fall_rate_ci95'][1]:.1f}]%), {s['seconds']:.0f} s"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse(make_parser(), argv)
     if isinstance(args, int):
@@ -93,19 +111,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def work() -> int:
         s = importlib.import_module("torchrl_abs.cli.evaluate").evaluate(args, progress=True)  # torch, TorchRL
-        deterministic = s["deterministic"] or s["policy_info"].get("noise") == "none"
-        mode = "deterministic" if deterministic else "stochastic"
-        if s["body"]:
-            mode += f", body of {s['body']['source']}"
-        num = return_format(s["return_mean"])
-        lo, hi = s["return_ci95"]
-        print(
-            f"{s['policy']} ({s['robot']}, {mode}, {s['episodes']} episodes, seed {s['seed']}): "
-            f"return {num(s['return_mean'])} ± {num(s['return_std'])} (mean 95% CI [{num(lo)}, "
-            f"{num(hi)}]), velocity {s['velocity_mean']:.2f} m/s, "
-            f"falls {s['falls']}/{s['episodes']} = {100 * s['fall_rate']:.1f}% "
-            f"(95% CI [{100 * s['fall_rate_ci95'][0]:.1f}, {100 * s['fall_rate_ci95'][1]:.1f}]%), {s['seconds']:.0f} s"
-        )
+        print(summary_line(s))
         if args.json:
             os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
             write_json(args.json, s)

@@ -35,7 +35,7 @@ COMMANDS = {
         "a policy blind to its body, from a teacher that sees it (recipes/adapt_train.py)",
     ),
     "robustness": (
-        "torchrl_abs.cli.robustness_command",
+        "torchrl_abs.cli.robustness",
         "policies compared, robustness cards (recipes/robustness.py)",
     ),
     "sweep": ("torchrl_abs.cli.sweep", "the eps sweep (recipes/sweep.py)"),
@@ -93,11 +93,12 @@ def robots_command(argv: list[str]) -> int:
 
     def work() -> int:
         robots = _robots()
-        robots.load_robot_modules(tuple(args.register))
+        robots.prepare_robot(
+            args.robot, register=args.register, asset_root=args.asset_root, missing_meshes=args.missing_meshes
+        )
         if args.robot is None:
             print(list_robots())
             return 0
-        robots.provide_robot(args.robot, args.asset_root, missing_meshes=args.missing_meshes)
         print(importlib.import_module("torchrl_abs.morphology.models").describe_robot(args.robot))
         return 0
 

@@ -18,6 +18,7 @@ robustness card and training all use:
 :mod:`.gym`            :class:`GymEvaluator`: TorchRL ``SerialEnv`` / ``ParallelEnv`` of Gymnasium
 :mod:`.ray`            :class:`RayEvaluator`: the batched evaluator on Ray actors
 :mod:`.base`           the protocol, the action noise, memory checks, summaries of episodes
+:mod:`.summary`        :func:`evaluation_summary`: what ``evaluate.py`` reports of one body
 =====================  =====================================================================
 """
 
@@ -37,9 +38,11 @@ from torchrl_abs.evaluation.batched import Evaluator
 from torchrl_abs.evaluation.factory import make_evaluator
 from torchrl_abs.evaluation.gym import GymEvaluator, check_worker_memory, max_workers
 from torchrl_abs.evaluation.ray import RayEvaluator, require_ray
+from torchrl_abs.evaluation.summary import PER_EPISODE, evaluation_summary, read_body
 
 __all__ = [
     "EPISODE_FIELDS",
+    "PER_EPISODE",
     "EpisodeEvaluator",
     "EpisodeNoise",
     "Evaluator",
@@ -51,9 +54,11 @@ __all__ = [
     "check_worker_memory",
     "confidence_interval",
     "evaluate_policy",
+    "evaluation_summary",
     "make_evaluator",
     "max_workers",
     "proportion_interval",
+    "read_body",
     "require_memory",
     "require_ray",
 ]

@@ -149,109 +149,128 @@ class Evaluator:
         if seeds.shape != (N, M):
             raise ValueError(f"seeds must have shape ({N}, {M}), got {tuple(seeds.shape)}")
         env, B = self.env, self.env.batch_size[0]
-        total = N * M
-        out = {
-            "return": torch.zeros(total, dtype=torch.float64),
-            "length": torch.zeros(total, dtype=torch.int64),
-            "fell": torch.zeros(total, dtype=torch.bool),
-            "unstable": torch.zeros(total, dtype=torch.bool),
-            "x_velocity": torch.zeros(total, dtype=torch.float64),
-        }
-        flat_delta = deltas.repeat_interleave(M, dim=0)
-        flat_seed = seeds.reshape(-1)
-
-        episode = torch.full((B,), -1, dtype=torch.long)  # episode each world plays, -1 idle
-        t = torch.zeros(B, dtype=torch.long)
-        ret = torch.zeros(B, dtype=torch.float64)
-        vel = torch.zeros(B, dtype=torch.float64)
-        unstable = torch.zeros(B, dtype=torch.bool)
-        noise = torch.zeros((B, self.noise.max_steps, env.nu))
-        next_episode = 0
-
-        cap = self.max_bodies if self.max_bodies is not None else total
-        live: dict[int, int] = {}  # candidate -> worlds playing one of its episodes
-
-        def assign(worlds: torch.Tensor, td=None):
-            """Give ``worlds`` the next episodes, as long as their candidates fit ``cap``."""
-            nonlocal next_episode
-            n = 0
-            while n < len(worlds) and next_episode + n < total:
-                c = (next_episode + n) // M
-                if c not in live and len(live) >= cap:
-                    break
-                live[c] = live.get(c, 0) + 1
-                n += 1
-            waiting = worlds[n:]
-            if len(waiting):
-                env.release(waiting.numpy())  # idle until a body finishes, holding the nominal model
-            worlds = worlds[:n]
-            if n == 0:
-                return td, worlds
-            ids = torch.arange(next_episode, next_episode + n)
-            next_episode += n
-            episode[worlds] = ids
-            t[worlds], ret[worlds], vel[worlds], unstable[worlds] = 0, 0.0, 0.0, False
-            for w, e in zip(worlds.tolist(), ids.tolist(), strict=True):
-                noise[w] = self.noise.table(int(flat_seed[e]))
-            delta = env.delta if td is None else td[DELTA_KEY].clone()
-            delta = torch.as_tensor(delta).clone()
-            delta[worlds] = flat_delta[ids]
-            seed = torch.full((B,), -1, dtype=torch.int64)
-            seed[worlds] = flat_seed[ids]
-            mask = torch.zeros(B, 1, dtype=torch.bool)
-            mask[worlds] = True
-            self.policy.reset(worlds, B)  # a recurrent policy forgets these worlds' memory
-            reset = TensorDict({DELTA_KEY: delta, SEED_KEY: seed, "_reset": mask}, batch_size=[B])
-            if td is not None:
-                reset.update(td.exclude("_reset", DELTA_KEY, "episode_seed"))
-            return env.reset(reset), worlds
-
-        td, _ = assign(torch.arange(B))
+        queue = _EpisodeQueue(self, deltas, seeds)
+        td = queue.assign(torch.arange(B))
         # worlds left without an episode (N * M < B, or bodies beyond the cap) start frozen
-        if (episode < 0).any():
-            env.set_idle(torch.nonzero(episode < 0).reshape(-1).numpy())
-        done_count = 0
-        while (episode >= 0).any():
-            active = episode >= 0
-            base = noise[torch.arange(B), t.clamp(max=self.noise.max_steps - 1)]
+        if (queue.episode < 0).any():
+            env.set_idle(torch.nonzero(queue.episode < 0).reshape(-1).numpy())
+        while (queue.episode >= 0).any():
+            active = queue.episode >= 0
+            base = queue.noise[torch.arange(B), queue.t.clamp(max=self.noise.max_steps - 1)]
             td["action"] = self.actions(td["observation"], base)
             td = env.step(td)
             if on_step is not None:
                 on_step(env, td)
             nxt = td["next"]
             self.steps_simulated += int(active.sum())
-            r = nxt["reward"].reshape(B).to(torch.float64)
-            ret += torch.where(active, r, 0.0)
-            vel += torch.where(active, nxt["info", "x_velocity"].reshape(B).to(torch.float64), 0.0)
-            unstable |= active & nxt["info", "unstable"].reshape(B)
-            t += active.long()
-            finished = active & nxt["done"].reshape(B)
+            finished = queue.account(active, nxt)
             td = step_mdp(td)
             if finished.any():
                 worlds = torch.nonzero(finished).reshape(-1)
-                e = episode[worlds]
-                out["return"][e] = ret[worlds]
-                out["length"][e] = t[worlds]
-                out["fell"][e] = nxt["terminated"].reshape(B)[worlds] & (t[worlds] < env.task.max_episode_steps)
-                out["unstable"][e] = unstable[worlds]
-                out["x_velocity"][e] = vel[worlds] / t[worlds].clamp(min=1)
-                episode[worlds] = -1
-                for c in (e // M).tolist():
-                    live[c] -= 1
-                    if live[c] == 0:
-                        del live[c]
-                done_count += len(worlds)
+                queue.finish(worlds, nxt)
                 if progress is not None:
-                    progress(done_count)
-                if next_episode < total:  # the finished worlds and those waiting for room
-                    pool = torch.nonzero(episode < 0).reshape(-1)
-                    td, _ = assign(pool, td)
+                    progress(queue.done)
+                if queue.next_episode < queue.total:  # the finished worlds and those waiting for room
+                    td = queue.assign(torch.nonzero(queue.episode < 0).reshape(-1), td)
                 else:
                     env.release(worlds.numpy())
-        return TensorDict({k: v.reshape(N, M) for k, v in out.items()}, batch_size=[N, M])
+        return TensorDict({k: v.reshape(N, M) for k, v in queue.out.items()}, batch_size=[N, M])
 
     def __enter__(self) -> Evaluator:
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class _EpisodeQueue:
+    """The episodes of one :meth:`Evaluator.evaluate` call and the worlds playing them:
+    candidate by candidate, at most ``max_bodies`` distinct bodies at once, each world's running
+    return, velocity and instability, and the finished episodes' results."""
+
+    def __init__(self, evaluator: Evaluator, deltas: torch.Tensor, seeds: torch.Tensor):
+        self.evaluator, self.env = evaluator, evaluator.env
+        B = self.env.batch_size[0]
+        self.M = seeds.shape[1]
+        self.total = deltas.shape[0] * self.M
+        self.out = {
+            "return": torch.zeros(self.total, dtype=torch.float64),
+            "length": torch.zeros(self.total, dtype=torch.int64),
+            "fell": torch.zeros(self.total, dtype=torch.bool),
+            "unstable": torch.zeros(self.total, dtype=torch.bool),
+            "x_velocity": torch.zeros(self.total, dtype=torch.float64),
+        }
+        self.flat_delta = deltas.repeat_interleave(self.M, dim=0)
+        self.flat_seed = seeds.reshape(-1)
+        self.episode = torch.full((B,), -1, dtype=torch.long)  # episode each world plays, -1 idle
+        self.t = torch.zeros(B, dtype=torch.long)
+        self.ret = torch.zeros(B, dtype=torch.float64)
+        self.vel = torch.zeros(B, dtype=torch.float64)
+        self.unstable = torch.zeros(B, dtype=torch.bool)
+        self.noise = torch.zeros((B, evaluator.noise.max_steps, self.env.nu))
+        self.next_episode = 0
+        self.done = 0
+        self.cap = evaluator.max_bodies if evaluator.max_bodies is not None else self.total
+        self.live: dict[int, int] = {}  # candidate -> worlds playing one of its episodes
+
+    def assign(self, worlds: torch.Tensor, td=None):
+        """Give ``worlds`` the next episodes, as long as their candidates fit the cap; the reset
+        TensorDict (``td`` with those worlds reset)."""
+        env, M, B = self.env, self.M, self.env.batch_size[0]
+        n = 0
+        while n < len(worlds) and self.next_episode + n < self.total:
+            c = (self.next_episode + n) // M
+            if c not in self.live and len(self.live) >= self.cap:
+                break
+            self.live[c] = self.live.get(c, 0) + 1
+            n += 1
+        waiting = worlds[n:]
+        if len(waiting):
+            env.release(waiting.numpy())  # idle until a body finishes, holding the nominal model
+        worlds = worlds[:n]
+        if n == 0:
+            return td
+        ids = torch.arange(self.next_episode, self.next_episode + n)
+        self.next_episode += n
+        self.episode[worlds] = ids
+        self.t[worlds], self.ret[worlds], self.vel[worlds], self.unstable[worlds] = 0, 0.0, 0.0, False
+        for w, e in zip(worlds.tolist(), ids.tolist(), strict=True):
+            self.noise[w] = self.evaluator.noise.table(int(self.flat_seed[e]))
+        delta = env.delta if td is None else td[DELTA_KEY].clone()
+        delta = torch.as_tensor(delta).clone()
+        delta[worlds] = self.flat_delta[ids]
+        seed = torch.full((B,), -1, dtype=torch.int64)
+        seed[worlds] = self.flat_seed[ids]
+        mask = torch.zeros(B, 1, dtype=torch.bool)
+        mask[worlds] = True
+        self.evaluator.policy.reset(worlds, B)  # a recurrent policy forgets these worlds' memory
+        reset = TensorDict({DELTA_KEY: delta, SEED_KEY: seed, "_reset": mask}, batch_size=[B])
+        if td is not None:
+            reset.update(td.exclude("_reset", DELTA_KEY, "episode_seed"))
+        return env.reset(reset)
+
+    def account(self, active: torch.Tensor, nxt) -> torch.Tensor:
+        """Add a step's reward and velocity to the active worlds; the worlds whose episode ended."""
+        B = self.env.batch_size[0]
+        r = nxt["reward"].reshape(B).to(torch.float64)
+        self.ret += torch.where(active, r, 0.0)
+        self.vel += torch.where(active, nxt["info", "x_velocity"].reshape(B).to(torch.float64), 0.0)
+        self.unstable |= active & nxt["info", "unstable"].reshape(B)
+        self.t += active.long()
+        return active & nxt["done"].reshape(B)
+
+    def finish(self, worlds: torch.Tensor, nxt) -> None:
+        """Record the episodes that ``worlds`` finished and free their candidates' room."""
+        B, t, out = self.env.batch_size[0], self.t, self.out
+        e = self.episode[worlds]
+        out["return"][e] = self.ret[worlds]
+        out["length"][e] = t[worlds]
+        out["fell"][e] = nxt["terminated"].reshape(B)[worlds] & (t[worlds] < self.env.task.max_episode_steps)
+        out["unstable"][e] = self.unstable[worlds]
+        out["x_velocity"][e] = self.vel[worlds] / t[worlds].clamp(min=1)
+        self.episode[worlds] = -1
+        for c in (e // self.M).tolist():
+            self.live[c] -= 1
+            if self.live[c] == 0:
+                del self.live[c]
+        self.done += len(worlds)

@@ -30,7 +30,7 @@ from torchrl_abs.evaluation.base import EPISODE_FIELDS
 from torchrl_abs.evaluation.batched import Evaluator
 from torchrl_abs.morphology.physics import perturbation_space
 from torchrl_abs.policies import load_policy
-from torchrl_abs.robots import load_robot_modules, provide_robot
+from torchrl_abs.robots import prepare_robot
 
 __all__ = ["RayEvaluator", "require_ray"]
 
@@ -60,8 +60,8 @@ class _EvalWorker:
         missing_meshes: str = "error",
     ):
 
-        load_robot_modules(register)  # robots registered by the user's modules exist here too
-        provide_robot(robot, asset_root, missing_meshes=missing_meshes)  # and robots read from the user's clone
+        # robots registered by the user's modules exist here too, and robots read from the user's clone
+        prepare_robot(robot, register=register, asset_root=asset_root, missing_meshes=missing_meshes)
         torch.set_num_threads(1)
         deterministic = kwargs.get("deterministic", False)
         self.evaluator = Evaluator(robot, load_policy(policy, robot=robot, deterministic=deterministic), **kwargs)

@@ -26,9 +26,9 @@ import xml.etree.ElementTree as ET
 import mujoco
 import numpy as np
 
-from torchrl_abs.io import RunFolder, atomic_write
+from torchrl_abs.io import RunFolder, atomic_write, load_attack_result
 from torchrl_abs.mjcf import mesh_files
-from torchrl_abs.robots import get_robot, load_robot_modules, provide_robot
+from torchrl_abs.robots import get_robot, prepare_robot
 
 __all__ = ["EXPORT_WHICH", "export_run", "mesh_files", "spec_to_xml", "write_model"]
 
@@ -212,22 +212,10 @@ def export_run(
     if which not in EXPORT_WHICH:
         raise ValueError(f"which must be one of {list(EXPORT_WHICH)}, got {which!r}")
     found = _run_body(os.fspath(run_folder), card)
-    where, config = found["where"], found["config"]
+    where = found["where"]
     out = os.path.abspath(os.fspath(out_xml))
     _check_out(out, force)
-    robot = config.get("robot")
-    if not isinstance(robot, str) or not robot:
-        raise ValueError(f"{where}: its config names no robot")
-    root = os.fspath(asset_root) if asset_root is not None else config.get("asset_root")
-    try:
-        load_robot_modules(tuple(config.get("register") or ()))
-        provide_robot(robot, root, missing_meshes=config.get("missing_meshes") or "error")
-        space = importlib.import_module("torchrl_abs.morphology.physics").perturbation_space(
-            robot, found["attack"], found["eps"]
-        )
-    except (ValueError, FileNotFoundError) as e:
-        hint = " (pass the clone's folder with asset_root / --asset-root)" if root else ""
-        raise ValueError(f"{where}: its robot {robot!r} cannot be rebuilt: {e}{hint}") from None
+    robot, space = _rebuild_space(found, asset_root)
     delta = [float(x) for x in found["delta"]]
     if len(delta) != space.dim:
         raise ValueError(
@@ -259,19 +247,7 @@ def export_run(
             f"{where}: the scene reads texture or height-field files ({unsupported}): export copies meshes only"
         )
     files = mesh_files(built.spec)
-    folder = os.path.join(os.path.dirname(out), "meshes")
-    clash = [
-        os.path.join(folder, name)
-        for name, src in files.items()
-        if os.path.isfile(os.path.join(folder, name))
-        and not filecmp.cmp(src, os.path.join(folder, name), shallow=False)
-    ]
-    if clash and not force:
-        shown = ", ".join(clash[:3]) + (f" and {len(clash) - 3} more" if len(clash) > 3 else "")
-        raise ValueError(
-            f"{out}: {len(clash)} mesh files of the same name and other contents are in {folder} already ({shown}, "
-            "another robot's?): write to another folder, or pass force / --force to overwrite them"
-        )
+    clash = _mesh_clashes(out, files, force)
     os.makedirs(os.path.dirname(out), exist_ok=True)
     for path in clash:  # force: write_model copies a file whose size matches only when it is absent
         os.remove(path)
@@ -292,6 +268,44 @@ def export_run(
         "files": sorted(files),
         "notes": notes,
     }
+
+
+def _rebuild_space(found: dict, asset_root) -> tuple[str, object]:
+    """The run's robot (registered and provided as its config says) and its perturbation space."""
+    where, config = found["where"], found["config"]
+    robot = config.get("robot")
+    if not isinstance(robot, str) or not robot:
+        raise ValueError(f"{where}: its config names no robot")
+    root = os.fspath(asset_root) if asset_root is not None else config.get("asset_root")
+    try:
+        meshes = config.get("missing_meshes") or "error"
+        prepare_robot(robot, register=config.get("register"), asset_root=root, missing_meshes=meshes)
+        space = importlib.import_module("torchrl_abs.morphology.physics").perturbation_space(
+            robot, found["attack"], found["eps"]
+        )
+    except (ValueError, FileNotFoundError) as e:
+        hint = " (pass the clone's folder with asset_root / --asset-root)" if root else ""
+        raise ValueError(f"{where}: its robot {robot!r} cannot be rebuilt: {e}{hint}") from None
+    return robot, space
+
+
+def _mesh_clashes(out: str, files: dict, force: bool) -> list[str]:
+    """Mesh files in ``meshes/`` beside ``out`` with a name of ``files`` and other contents; refused
+    unless ``force``."""
+    folder = os.path.join(os.path.dirname(out), "meshes")
+    clash = [
+        os.path.join(folder, name)
+        for name, src in files.items()
+        if os.path.isfile(os.path.join(folder, name))
+        and not filecmp.cmp(src, os.path.join(folder, name), shallow=False)
+    ]
+    if clash and not force:
+        shown = ", ".join(clash[:3]) + (f" and {len(clash) - 3} more" if len(clash) > 3 else "")
+        raise ValueError(
+            f"{out}: {len(clash)} mesh files of the same name and other contents are in {folder} already ({shown}, "
+            "another robot's?): write to another folder, or pass force / --force to overwrite them"
+        )
+    return clash
 
 
 def _check_out(out: str, force: bool) -> None:
@@ -338,9 +352,7 @@ def _run_body(path: str, card: str | None) -> dict:
             raise ValueError(
                 f"{where} has not finished: no result.json (resume it with torchrl-abs attack --resume {path})"
             )
-        result = _read_json(os.path.join(path, "result.json"), where)
-        if "delta_best" not in result:
-            raise ValueError(f"{os.path.join(path, 'result.json')} has no delta_best: not an attack's result")
+        result = load_attack_result(path)[1]
         return {
             "where": where,
             "config": config,

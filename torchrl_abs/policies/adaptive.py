@@ -14,7 +14,7 @@ The history starts as zeros (the teacher's mean observation and a zero action) a
 and is each world's own: :class:`AdaptiveAdapter` keeps it per world and forgets it at reset, as
 for a recurrent policy. Like the project's other actors it is computed row by row, so an episode
 does not depend on the batch it ran in; stochastic actions draw the teacher's Gaussian from the
-episode's base noise. :func:`torchrl_abs.training.adaptive.train_adaptive` trains the estimator;
+episode's base noise. :func:`torchrl_abs.training.adaptation.train_adaptive` trains the estimator;
 :func:`export_adaptive_torchscript` writes the whole policy as one TorchScript module that keeps
 its history in a ``hidden_state`` buffer, as rsl_rl's recurrent policies do, so it runs in any
 control loop (one call per control step, ``reset_memory()`` at an episode's start).

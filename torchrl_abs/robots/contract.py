@@ -451,8 +451,39 @@ def contract_from_dict(
     if missing_meshes is not None:  # the caller's stand-in rule over the file's
         d = {**d, "missing_meshes": missing_meshes}
     step_dt = base.pop("_step_dt", None)
-    by_actuators = base.pop("_actuators", None)
     ranges = base.pop("_command_ranges", None)
+    merged = _merged(d, base, folder)
+    name = merged["name"]
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
+        raise _err("name", f"must be a registry name (letters, digits, - _ .), got {name!r}")
+    mjcf = merged["mjcf"] if base.get("mjcf") is merged["mjcf"] else _path("mjcf", merged["mjcf"], folder)
+    if not os.path.isfile(mjcf):
+        raise _err("mjcf", f"no MJCF file {mjcf}")
+    policy = _policy_of(merged, base, folder)
+    joints = _joint_table(merged, mjcf, step_dt)
+    terms = merged["observation"]
+    if not isinstance(terms, list | tuple) or not terms:
+        raise _err("observation", f"must be a non-empty list of terms ({sorted(OBS_TERMS)})")
+    terms = tuple(
+        t if isinstance(t, ObsTerm) else _term(f"observation[{i}]", t, len(joints)) for i, t in enumerate(terms)
+    )
+    kw: dict = dict(name=name, mjcf=mjcf, policy=policy, joints=joints, observation=terms, source=source)
+    if d.get("read") is not None:
+        kw["read_file"] = _path("read.file", d["read"].get("file"), folder) if d["read"].get("file") else None
+    kw.update(_settings(merged, terms, ranges))
+    _check_terms(kw, terms, [j.name for j in joints])
+    contract = Contract(**kw)
+    if check:
+        model = check_contract(contract)
+        if contract.physics_dt is None:
+            contract = dataclasses.replace(contract, physics_dt=float(model.opt.timestep))
+    return contract
+
+
+def _merged(d: dict, base: dict, folder: str) -> dict:
+    """The reader's fields under the mapping's own, the joint defaults spread over the joint table
+    (or the table read from the MJCF's actuators), the required fields checked."""
+    by_actuators = base.pop("_actuators", None)
     merged = {**base, **{k: v for k, v in d.items() if k not in ("contract", "read", "joint_defaults")}}
     if d.get("joint_defaults") is not None:  # fields every joint of the table has unless it says otherwise
         _keys("joint_defaults", d["joint_defaults"], _JOINT_FIELDS - {"name", "actuator"})
@@ -468,12 +499,12 @@ def contract_from_dict(
     for k in ("name", "mjcf", "policy", "joints", "observation"):
         if merged.get(k) is None:
             raise _err(k, "is required" + (" (the reader did not give it)" if base else ""))
-    name = merged["name"]
-    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
-        raise _err("name", f"must be a registry name (letters, digits, - _ .), got {name!r}")
-    mjcf = merged["mjcf"] if base.get("mjcf") is merged["mjcf"] else _path("mjcf", merged["mjcf"], folder)
-    if not os.path.isfile(mjcf):
-        raise _err("mjcf", f"no MJCF file {mjcf}")
+    return merged
+
+
+def _policy_of(merged: dict, base: dict, folder: str) -> str:
+    """The policy spec, with the ONNX output to run (``output_name`` and ``?output=`` agreeing);
+    fills ``merged["output_name"]`` from the spec's."""
     policy = merged["policy"]
     policy = policy if base.get("policy") is policy else _policy("policy", policy, folder)
     given = dict(p.split("=", 1) for p in policy.partition("?")[2].split("&") if "=" in p)
@@ -484,6 +515,12 @@ def contract_from_dict(
         policy += ("&" if "?" in policy else "?") + f"output={out_name}"  # the loader runs that output
     if out_name is None and "output" in given:
         merged["output_name"] = given["output"]
+    return policy
+
+
+def _joint_table(merged: dict, mjcf: str, step_dt: float | None) -> tuple[JointSpec, ...]:
+    """The joint table in policy order (``#i`` names resolved through the MJCF's actuators); fills
+    ``merged["decimation"]`` from a reader's ``step_dt`` where the mapping does not give it."""
     joints = merged["joints"]
     if not isinstance(joints, list | tuple) or not joints:
         raise _err("joints", "must be a non-empty list, in policy order")
@@ -507,16 +544,13 @@ def contract_from_dict(
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise _err("joints", f"name joint(s) {dup} more than once")
-    terms = merged["observation"]
-    if not isinstance(terms, list | tuple) or not terms:
-        raise _err("observation", f"must be a non-empty list of terms ({sorted(OBS_TERMS)})")
-    terms = tuple(
-        t if isinstance(t, ObsTerm) else _term(f"observation[{i}]", t, len(joints)) for i, t in enumerate(terms)
-    )
-    kw: dict = dict(name=name, mjcf=mjcf, policy=policy, joints=joints, observation=terms, source=source)
-    if d.get("read") is not None:
-        kw["read_file"] = _path("read.file", d["read"].get("file"), folder) if d["read"].get("file") else None
-    kw["actuation"] = _choice("actuation", merged.get("actuation", "torque_pd"), ACTUATIONS)
+    return joints
+
+
+def _settings(merged: dict, terms: tuple, ranges) -> dict:
+    """The contract's scalar fields (actuation, tensors, timing, command, gait, start, precision,
+    fall rule, links, meshes), each checked."""
+    kw: dict = {"actuation": _choice("actuation", merged.get("actuation", "torque_pd"), ACTUATIONS)}
     for k in ("input_name", "output_name"):
         if merged.get(k) is not None:
             if not isinstance(merged[k], str):
@@ -558,6 +592,11 @@ def contract_from_dict(
         raise _err("links", f"must map body names to display names, got {links!r}")
     kw["links"] = dict(links)
     kw["missing_meshes"] = _choice("missing_meshes", merged.get("missing_meshes", "error"), ("error", "drop"))
+    return kw
+
+
+def _check_terms(kw: dict, terms: tuple, names: list[str]) -> None:
+    """Per-entry scales that match their term's size, masks that name joints of the table."""
     for i, t in enumerate(terms):
         if isinstance(t.scale, tuple) and len(t.scale) != Contract(**kw).term_size(t):
             raise _err(
@@ -567,12 +606,6 @@ def contract_from_dict(
         unknown = sorted(set(t.mask) - set(names))
         if unknown:
             raise _err(f"observation[{i}].mask", f"joint(s) {unknown} are not in the joint table")
-    contract = Contract(**kw)
-    if check:
-        model = check_contract(contract)
-        if contract.physics_dt is None:
-            contract = dataclasses.replace(contract, physics_dt=float(model.opt.timestep))
-    return contract
 
 
 def load_contract(

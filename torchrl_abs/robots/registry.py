@@ -42,6 +42,7 @@ __all__ = [
     "get_robot",
     "get_task",
     "load_robot_modules",
+    "prepare_robot",
     "provide_robot",
     "register_robot",
     "robot_names",
@@ -413,6 +414,18 @@ def provide_robot(name: str, asset_root: str | None = None, *, missing_meshes: s
     root = os.path.abspath(os.path.expanduser(root))
     getattr(importlib.import_module(module), function)(root, name=name, missing_meshes=missing_meshes)
     return root
+
+
+def prepare_robot(
+    name: str | None, *, register=(), asset_root: str | None = None, missing_meshes: str = "error"
+) -> str | None:
+    """The one way a run makes its robot available: the ``register`` modules imported
+    (:func:`load_robot_modules`), then ``name`` registered from its files where it is read from them
+    (:func:`provide_robot`; ``name=None``: the modules only). Returns :func:`provide_robot`'s folder."""
+    load_robot_modules(tuple(register or ()))
+    if name is None:
+        return None
+    return provide_robot(name, asset_root, missing_meshes=missing_meshes)
 
 
 def load_robot_modules(modules) -> list[str]:

@@ -7,7 +7,7 @@ run folder; the body sampler and the in-training adversary are pluggable parts.
 :mod:`.adversary`      the in-training adversary of ``--morph adversarial``
 :mod:`.envs`           the envs a run collects from, its TorchRL logger
 :mod:`.run`            :func:`train` / :func:`train_ppo`: run folders, resume, ``--init-from``
-:mod:`.adaptive`       :func:`train_adaptive`: the body estimator of a policy blind to its body
+:mod:`.adaptation`     :func:`train_adaptive`: the body estimator of a policy blind to its body
 =====================  =====================================================================
 
 Its command line is ``recipes/ppo_train.py`` (:mod:`torchrl_abs.cli.train`).
@@ -19,8 +19,8 @@ import importlib
 #: lines are built from) load without TorchRL, torch or MuJoCo
 _LAZY = {
     "AdaptConfig": "config",
-    "AdaptResult": "adaptive",
-    "train_adaptive": "adaptive",
+    "AdaptResult": "adaptation",
+    "train_adaptive": "adaptation",
     "Adversary": "adversary",
     "attack_config": "adversary",
     "make_adversary": "adversary",

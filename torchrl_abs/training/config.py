@@ -586,7 +586,7 @@ def _s(default, help: str, *, factory: bool = False):
 @dataclass
 class AdaptConfig:
     """Settings of an adaptation run (``recipes/adapt_train.py``: one flag each; the run is
-    :func:`torchrl_abs.training.adaptive.train_adaptive`)."""
+    :func:`torchrl_abs.training.adaptation.train_adaptive`)."""
 
     teacher: str = _s("walker2d-robust", "the policy that observes its body (a policy file or shipped name)")
     history: int = _s(128, "H: control steps of observations and actions the estimator reads (at least 40)")

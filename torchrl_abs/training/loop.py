@@ -14,8 +14,6 @@ and history rows out). :func:`~torchrl_abs.training.run.train` wraps it with a r
 from __future__ import annotations
 
 import os
-import signal
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -29,6 +27,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 from tqdm import tqdm
 
+from torchrl_abs.checkpoint import StopRequest
 from torchrl_abs.envs import MultiBodyEnv
 from torchrl_abs.evaluation import evaluate_policy, make_evaluator
 from torchrl_abs.morphology import BodyShapeSpace
@@ -94,287 +93,361 @@ def run_training(
     weights to start from; ``sampler`` and ``adversary``: the body sampler and the in-training adversary
     (default: :func:`make_sampler` and :func:`~torchrl_abs.training.adversary.make_adversary` of ``cfg``;
     ``None``: none). On SIGINT/SIGTERM the finished iterations are checkpointed and
-    ``KeyboardInterrupt`` raised; a checkpoint of the batched env holds its episodes in flight
-    (:mod:`~torchrl_abs.training.resume`), so that a run resumed from it is the uninterrupted run
-    bit for bit. The torch thread count is restored when it returns.
+    ``KeyboardInterrupt`` raised (:class:`~torchrl_abs.checkpoint.StopRequest`); a checkpoint of the
+    batched env holds its episodes in flight (:mod:`~torchrl_abs.training.resume`), so that a run
+    resumed from it is the uninterrupted run bit for bit. The torch thread count is restored when it
+    returns.
     """
     threads_before = torch.get_num_threads()
     try:
-        return _run(
-            cfg, state, list(changes or []), init, sampler, adversary, checkpoint_fn, logger, progress_fn, progress
-        )
+        torch.manual_seed(cfg.seed)
+        # Collection: the physics threads use the cores and the policy sees one small batch per step,
+        # so torch gets one thread. The update runs while the physics is idle: it gets all of them
+        # (1.85x faster for Humanoid's 256x256 nets on 2 cores).
+        torch.set_num_threads(1)
+        sampler = make_sampler(cfg) if sampler is DEFAULT else sampler
+        adversary = make_adversary(cfg) if adversary is DEFAULT else adversary
+        run = _Run(cfg, sampler, adversary, list(changes or []))
+        run.restore(state, init)
+        run.start(state)
+        run.iterate(checkpoint_fn, logger, progress_fn, progress)
+        return run.finish(progress)
     finally:
         torch.set_num_threads(threads_before)
 
 
-def _run(cfg, state, changes, init, sampler, adversary, checkpoint_fn, logger, progress_fn, progress) -> TrainResult:
-    torch.manual_seed(cfg.seed)
-    # Collection: the physics threads use the cores and the policy sees one small batch per step,
-    # so torch gets one thread. The update runs while the physics is idle: it gets all of them
-    # (1.85x faster for Humanoid's 256x256 nets on 2 cores).
-    torch.set_num_threads(1)
-    threads = cfg.env.threads or None
-    update_threads = cfg.env.threads or os.cpu_count() or 1
+class _Run:
+    """One training run's parts (envs, networks, optimiser, collector) and its progress, the loop's
+    steps as methods: build (the constructor), :meth:`restore` (a checkpoint or ``--init-from``),
+    :meth:`start` (the collector), :meth:`iterate` (collect, update, evaluate, checkpoint) and
+    :meth:`finish` (the final evaluation)."""
 
-    # ---- environments (evaluation always on the batched env: the same task, bit for bit)
-    episode = {"num_threads": threads, "max_episode_steps": cfg.env.max_episode_steps}
-    sampler = make_sampler(cfg) if sampler is DEFAULT else sampler
-    adversary = make_adversary(cfg) if adversary is DEFAULT else adversary
-    base_env = make_train_env(cfg, episode, sampler)
-    if isinstance(base_env, TransformedEnv):  # --morph: one transformed env, not two nested
-        base_env.append_transform(RewardSum())
-        env = base_env
-    else:
-        env = TransformedEnv(base_env, RewardSum())
-    probe = MultiBodyEnv(cfg.robot, num_worlds=1, **body_settings(cfg), **episode)  # observation, action sizes
+    def __init__(self, cfg: PPOConfig, sampler, adversary, changes: list):
+        self.cfg, self.sampler, self.adversary, self.changes = cfg, sampler, adversary, changes
+        self.threads = cfg.env.threads or None
+        self.update_threads = cfg.env.threads or os.cpu_count() or 1
+        self.iteration, self.frames, self.wall = 0, 0, 0.0
+        self.history: list[dict] = []
+        self.resumed: list[dict] = []
+        self.init_info = None
+        self._make_envs()
+        self._make_networks()
+        self._make_update()
 
-    # ---- models
-    low, high = probe.action_spec.low[0], probe.action_spec.high[0]
-    spec = PolicySpec(
-        obs_dim=probe.obs_dim,
-        act_dim=probe.nu,
-        action_low=tuple(low.tolist()),
-        action_high=tuple(high.tolist()),
-        hidden=tuple(cfg.ppo.hidden),
-        activation=cfg.ppo.activation,
-        init_log_std=cfg.ppo.init_log_std,
-        mute_constant_obs=True,  # features constant in training (body masses) carry no information
-        body_observation=(cfg.morph.attack, cfg.morph.eps) if cfg.morph.observe_body else None,
-    )
-    normalizer = ObservationNormalizer(spec.obs_dim, mute_constant=spec.mute_constant_obs)
-    actor = make_actor(spec, normalizer)
-    actor.policy_spec = spec  # what the evaluators read (e.g. that it observes its body)
-    critic = make_critic(spec, normalizer)
-    log_std = actor_log_std(actor)
-    probe.close()
-    # a policy that observes its body is evaluated in its own body-shape space (on the clean body)
-    eval_body = {"attack": cfg.morph.attack, "eps": cfg.morph.eps} if cfg.morph.observe_body else {}
-    # evaluation on the project's one episode loop (the attack's Evaluator): same seeds every time
-    evaluator = make_evaluator(  # always the batched env: the task is Gymnasium's bit for bit
-        cfg.robot,
-        actor,
-        worlds=min(cfg.eval_episodes, 64),
-        threads=threads,
-        max_episode_steps=cfg.env.max_episode_steps,
-        **eval_body,
-    )
+    # ------------------------------------------------------------------ build
+    def _make_envs(self) -> None:
+        """The training env (evaluation always on the batched env: the same task, bit for bit) and the
+        policy's architecture, read from a one-world probe."""
+        cfg = self.cfg
+        self.episode = {"num_threads": self.threads, "max_episode_steps": cfg.env.max_episode_steps}
+        self.base_env = make_train_env(cfg, self.episode, self.sampler)
+        if isinstance(self.base_env, TransformedEnv):  # --morph: one transformed env, not two nested
+            self.base_env.append_transform(RewardSum())
+            self.env = self.base_env
+        else:
+            self.env = TransformedEnv(self.base_env, RewardSum())
+        probe = MultiBodyEnv(cfg.robot, num_worlds=1, **body_settings(cfg), **self.episode)  # observation, action sizes
+        low, high = probe.action_spec.low[0], probe.action_spec.high[0]
+        self.spec = PolicySpec(
+            obs_dim=probe.obs_dim,
+            act_dim=probe.nu,
+            action_low=tuple(low.tolist()),
+            action_high=tuple(high.tolist()),
+            hidden=tuple(cfg.ppo.hidden),
+            activation=cfg.ppo.activation,
+            init_log_std=cfg.ppo.init_log_std,
+            mute_constant_obs=True,  # features constant in training (body masses) carry no information
+            body_observation=(cfg.morph.attack, cfg.morph.eps) if cfg.morph.observe_body else None,
+        )
+        probe.close()
 
-    # ---- loss, advantage, optimiser
-    loss_module = ClipPPOLoss(
-        actor_network=actor,
-        critic_network=critic,
-        clip_epsilon=cfg.ppo.clip_epsilon,
-        entropy_bonus=cfg.ppo.entropy_coef > 0,
-        entropy_coeff=cfg.ppo.entropy_coef,
-        critic_coeff=cfg.ppo.critic_coef,
-        loss_critic_type="l2",
-        normalize_advantage=True,
-    )
-    advantage = GAE(gamma=cfg.ppo.gamma, lmbda=cfg.ppo.gae_lambda, value_network=critic, average_gae=False)
-    optim = torch.optim.Adam(loss_module.parameters(), lr=cfg.ppo.lr, eps=1e-5)
-    scaler = ReturnScaler(cfg.env_rows, cfg.ppo.gamma)
+    def _make_networks(self) -> None:
+        """The actor, the critic (sharing one observation normaliser) and the periodic evaluator."""
+        cfg, spec = self.cfg, self.spec
+        self.normalizer = ObservationNormalizer(spec.obs_dim, mute_constant=spec.mute_constant_obs)
+        self.actor = make_actor(spec, self.normalizer)
+        self.actor.policy_spec = spec  # what the evaluators read (e.g. that it observes its body)
+        self.critic = make_critic(spec, self.normalizer)
+        self.log_std = actor_log_std(self.actor)
+        # a policy that observes its body is evaluated in its own body-shape space (on the clean body)
+        self.eval_body = {"attack": cfg.morph.attack, "eps": cfg.morph.eps} if cfg.morph.observe_body else {}
+        # evaluation on the project's one episode loop (the attack's Evaluator): same seeds every time
+        self.evaluator = self._evaluator(cfg.eval_episodes)
 
-    iteration, frames, wall, history, resumed = 0, 0, 0.0, [], []
-    if state is not None:
-        actor.load_state_dict(state["actor"])
-        critic.load_state_dict(state["critic"])
-        optim.load_state_dict(state["optim"])
-        scaler.load_state_dict(state["scaler"])
-        iteration, frames, wall, history = state["iteration"], state["frames"], state["wall"], list(state["history"])
-        resumed = list(state.get("resumed", []))
-        if state.get("rollout") is None:  # TorchRL's envs (or an older checkpoint): new episodes
-            torch.set_rng_state(state["torch_rng"])
-            if sampler is not None:  # the same stream of bodies and the same archive
-                sampler.load_state_dict(state["morph"])
-            base_env.set_seed(cfg.seed + iteration)
-        bound = cfg.log_std_bound(iteration)
-        if bound is not None:  # a lowered cap holds from the resumed iteration on (also for a finished run)
+    def _evaluator(self, episodes: int):
+        """An evaluator of the actor: always the batched env (the task is Gymnasium's bit for bit)."""
+        return make_evaluator(
+            self.cfg.robot,
+            self.actor,
+            worlds=min(episodes, 64),
+            threads=self.threads,
+            max_episode_steps=self.cfg.env.max_episode_steps,
+            **self.eval_body,
+        )
+
+    def _make_update(self) -> None:
+        """The PPO loss, the advantage, the optimiser and the reward scaler."""
+        ppo = self.cfg.ppo
+        self.loss_module = ClipPPOLoss(
+            actor_network=self.actor,
+            critic_network=self.critic,
+            clip_epsilon=ppo.clip_epsilon,
+            entropy_bonus=ppo.entropy_coef > 0,
+            entropy_coeff=ppo.entropy_coef,
+            critic_coeff=ppo.critic_coef,
+            loss_critic_type="l2",
+            normalize_advantage=True,
+        )
+        self.advantage = GAE(gamma=ppo.gamma, lmbda=ppo.gae_lambda, value_network=self.critic, average_gae=False)
+        self.optim = torch.optim.Adam(self.loss_module.parameters(), lr=ppo.lr, eps=1e-5)
+        self.scaler = ReturnScaler(self.cfg.env_rows, ppo.gamma)
+
+    # ------------------------------------------------------------------ where the run starts
+    def restore(self, state: dict | None, init: dict | None) -> None:
+        """Continue from the checkpoint ``state``, or start from ``init``'s weights (``--init-from``)."""
+        cfg = self.cfg
+        if state is not None:
+            self.actor.load_state_dict(state["actor"])
+            self.critic.load_state_dict(state["critic"])
+            self.optim.load_state_dict(state["optim"])
+            self.scaler.load_state_dict(state["scaler"])
+            self.iteration, self.frames, self.wall = state["iteration"], state["frames"], state["wall"]
+            self.history = list(state["history"])
+            self.resumed = list(state.get("resumed", []))
+            if state.get("rollout") is None:  # TorchRL's envs (or an older checkpoint): new episodes
+                self._restore_streams(state)
+                self.base_env.set_seed(cfg.seed + self.iteration)
+            bound = cfg.log_std_bound(self.iteration)
+            if bound is not None:  # a lowered cap holds from the resumed iteration on (also for a finished run)
+                with torch.no_grad():
+                    self.log_std.clamp_(max=bound)
+            self.init_info = state.get("init_from")
+        elif init is not None:  # --init-from: the weights and statistics of another run, all else fresh
+            theirs_actor, theirs_critic = init["state"]["actor"], init["state"]["critic"]
+            if init["widen"]:  # --observe-body from a blind run: the body inputs start with no effect
+                added = self.spec.obs_dim - theirs_actor[next(k for k in theirs_actor if k.endswith(".loc"))].shape[0]
+                theirs_actor = widen_inputs(theirs_actor, self.actor.state_dict(), added, "actor")
+                theirs_critic = widen_inputs(theirs_critic, self.critic.state_dict(), added, "critic")
+            self.actor.load_state_dict(theirs_actor)
+            self.critic.load_state_dict(theirs_critic)
+            theirs = init["state"]["scaler"]
+            self.scaler.load_state_dict({**theirs, "ret": torch.zeros_like(self.scaler.ret)})  # running returns restart
+            self.init_info = init["info"]
+
+    def _restore_streams(self, state: dict) -> None:
+        """torch's random stream, and the same stream of bodies and the same archive."""
+        torch.set_rng_state(state["torch_rng"])
+        if self.sampler is not None:
+            self.sampler.load_state_dict(state["morph"])
+
+    def start(self, state: dict | None) -> None:
+        """The collector and the minibatch buffer; a checkpoint of the batched env puts its episodes in
+        flight back (after the collector's reset), and a resume is recorded with whether it was exact."""
+        cfg = self.cfg
+        self.collector = Collector(
+            self.env,
+            self.actor,
+            frames_per_batch=cfg.frames_per_batch,
+            total_frames=-1,
+            auto_register_policy_transforms=False,
+        )
+        self.buffer = ReplayBuffer(
+            storage=LazyTensorStorage(cfg.frames_per_batch),
+            sampler=SamplerWithoutReplacement(),
+            batch_size=cfg.ppo.minibatch_size,
+        )
+        exact = False  # whether the episodes in flight at the checkpoint continue bit for bit
+        if state is not None and state.get("rollout") is not None:  # the batched env: after the collector's reset
+            exact = load_rollout_state(self.env, self.collector, self.buffer, state["rollout"])
+            self._restore_streams(state)
+        if state is not None and self.iteration < cfg.iterations:  # where this run was resumed, and how
+            self.resumed.append({"iteration": self.iteration, "frames": self.frames, "exact": exact})
+
+    # ------------------------------------------------------------------ the loop
+    def iterate(self, checkpoint_fn, logger, progress_fn, progress: bool) -> None:
+        """Collect, update, evaluate until ``cfg.iterations``; a checkpoint every ``checkpoint_every``
+        iterations, on Ctrl-C (then ``KeyboardInterrupt``) and at the end."""
+        cfg = self.cfg
+        bar = tqdm(
+            total=cfg.iterations, initial=self.iteration, desc=f"ppo {cfg.robot}", unit="it", disable=not progress
+        )
+        t_start = time.perf_counter() - self.wall
+        collect_t0 = time.perf_counter()
+        with StopRequest() as stop:
+            for data in self.collector if self.iteration < cfg.iterations else ():  # a finished run: to its policy
+                if self.iteration >= cfg.iterations:
+                    break
+                t_collect = time.perf_counter() - collect_t0
+                t0 = time.perf_counter()
+                data, raw_reward, ended = self._collected(data)
+                losses = self._update(data)
+                t_update = time.perf_counter() - t0
+                row = self._row(raw_reward, ended, losses, bar, {"time/collect": t_collect, "time/update": t_update})
+                self.wall = time.perf_counter() - t_start
+                row["time/wall"] = self.wall
+                self.history.append(row)
+                self._publish(row, logger, progress_fn, bar, fps=data.numel() / (t_collect + t_update))
+                if self.iteration % cfg.checkpoint_every == 0 or stop.requested:  # Ctrl-C / SIGTERM: keep them
+                    self._checkpoint(checkpoint_fn)
+                if stop.requested:
+                    bar.close()
+                    self.collector.shutdown()
+                    raise KeyboardInterrupt
+                if self.iteration >= cfg.iterations:  # done: no further collection (it would draw bodies, noise)
+                    break
+                self.collector.update_policy_weights_()
+                collect_t0 = time.perf_counter()
+        bar.close()
+        rollout = rollout_state(self.env, self.collector, self.buffer)
+        self.collector.shutdown()
+        self._checkpoint(checkpoint_fn, rollout)
+
+    def _collected(self, data):
+        """A collected batch as ``[B, T]`` with its rewards scaled, the raw rewards and the returns of the
+        episodes that ended in it."""
+        self.frames += data.numel()
+        if data.ndim == 1:  # one GymEnv: [T] -> [1, T]
+            data = data.unsqueeze(0)
+        done = data["next", "done"].squeeze(-1)
+        ended = data["next", "episode_reward"].squeeze(-1)[done]
+        raw_reward = data["next", "reward"]
+        if self.cfg.ppo.scale_rewards:
+            data["next", "reward"] = self.scaler(raw_reward.squeeze(-1), done).unsqueeze(-1)
+        return data, raw_reward, ended
+
+    def _update(self, data) -> dict:
+        """PPO's epochs of minibatch updates on one batch (with all the torch threads), then the
+        observation statistics; the iteration is done. Returns the last minibatch's losses."""
+        cfg, optim = self.cfg, self.optim
+        if cfg.ppo.anneal_lr:
+            for group in optim.param_groups:
+                group["lr"] = cfg.ppo.lr * (1.0 - self.iteration / cfg.iterations)
+        bound = cfg.log_std_bound(self.iteration + 1)
+        torch.set_num_threads(self.update_threads)
+        for _ in range(cfg.ppo.epochs):
             with torch.no_grad():
-                log_std.clamp_(max=bound)
-        init_info = state.get("init_from")
-    elif init is not None:  # --init-from: the weights and statistics of another run, all else fresh
-        theirs_actor, theirs_critic = init["state"]["actor"], init["state"]["critic"]
-        if init["widen"]:  # --observe-body from a blind run: the body inputs start with no effect
-            added = spec.obs_dim - theirs_actor[next(k for k in theirs_actor if k.endswith(".loc"))].shape[0]
-            theirs_actor = widen_inputs(theirs_actor, actor.state_dict(), added, "actor")
-            theirs_critic = widen_inputs(theirs_critic, critic.state_dict(), added, "critic")
-        actor.load_state_dict(theirs_actor)
-        critic.load_state_dict(theirs_critic)
-        theirs = init["state"]["scaler"]
-        scaler.load_state_dict({**theirs, "ret": torch.zeros_like(scaler.ret)})  # running returns restart
-        init_info = init["info"]
-    else:
-        init_info = None
+                self.advantage(data)
+            self.buffer.extend(data.reshape(-1))
+            for _ in range(cfg.frames_per_batch // cfg.ppo.minibatch_size):
+                batch = self.buffer.sample()
+                losses = self.loss_module(batch)
+                total = losses["loss_objective"] + losses["loss_critic"] + losses.get("loss_entropy", 0.0)
+                optim.zero_grad(set_to_none=True)
+                total.backward()
+                torch.nn.utils.clip_grad_norm_(self.loss_module.parameters(), cfg.ppo.max_grad_norm)
+                optim.step()
+                if bound is not None:  # projection onto the log-std cap
+                    with torch.no_grad():
+                        self.log_std.clamp_(max=bound)
+        torch.set_num_threads(1)
+        self.normalizer.update(data["observation"])  # after the update: fixed during collect + update
+        self.iteration += 1
+        return losses
 
-    def checkpoint(rollout: dict | None) -> None:
-        payload = {
-            "config": cfg.to_dict(),
-            "actor": actor.state_dict(),
-            "critic": critic.state_dict(),
-            "optim": optim.state_dict(),
-            "scaler": scaler.state_dict(),
+    def _row(self, raw_reward, ended, losses: dict, bar, times: dict) -> dict:
+        """The iteration's history row: training numbers, the body sampler's counts, the adversary's
+        attack (every ``morph_every`` iterations) and the periodic evaluation."""
+        cfg, iteration = self.cfg, self.iteration
+        row = {
             "iteration": iteration,
-            "frames": frames,
-            "wall": wall,
-            "history": history,
-            "changes": changes,
+            "frames": self.frames,
+            **times,
+            "train/reward": float(raw_reward.mean()),
+            "train/loss_objective": float(losses["loss_objective"].detach()),
+            "train/loss_critic": float(losses["loss_critic"].detach()),
+            "train/lr": self.optim.param_groups[0]["lr"],
+            "train/log_std": float(self.log_std.detach().mean()),
+        }
+        if len(ended):
+            row["train/episode_return"] = float(ended.mean())
+        if self.sampler is not None:
+            row["morph/bodies_drawn"] = self.sampler.drawn
+            row["morph/from_archive"] = self.sampler.from_archive
+            row["morph/at_vertices"] = self.sampler.at_vertices
+        if self.adversary is not None and iteration % cfg.morph.every == 0:
+            bar.set_description(f"ppo {cfg.robot}: attacking the policy")  # 30-100 s without a tick
+            row.update(self.adversary(self.actor, self.sampler.archive, iteration))
+            bar.set_description(f"ppo {cfg.robot}")
+        if iteration % cfg.eval_every == 0 or iteration == cfg.iterations:
+            self.actor.eval()
+            ev = evaluate_policy(self.evaluator, cfg.eval_episodes, seed=cfg.seed + EVAL_SEED_OFFSET)
+            self.actor.train()
+            row.update({f"eval/{k}": v for k, v in ev.items()})
+        return row
+
+    def _publish(self, row: dict, logger, progress_fn, bar, fps: float) -> None:
+        """The row to the logger, ``progress_fn`` and the progress bar."""
+        if logger is not None:
+            for k, v in row.items():
+                if k not in ("iteration", "frames"):
+                    logger.log_scalar(k, v, step=self.frames)
+        if progress_fn is not None:
+            progress_fn(row)
+        bar.update(1)
+        bar.set_postfix(  # the latest values: episodes end and evaluations run only on some iterations
+            ret=f"{_latest(self.history, 'train/episode_return'):.0f}",
+            eval=f"{_latest(self.history, 'eval/return_mean'):.0f}",
+            fps=f"{fps:.0f}",
+        )
+
+    def _checkpoint(self, checkpoint_fn, rollout=DEFAULT) -> None:
+        """``checkpoint_fn`` of everything the run continues from: the networks, the optimiser, the
+        streams and the episodes in flight (``rollout``; default: the collector's now)."""
+        if rollout is DEFAULT:
+            rollout = rollout_state(self.env, self.collector, self.buffer)
+        payload = {
+            "config": self.cfg.to_dict(),
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "optim": self.optim.state_dict(),
+            "scaler": self.scaler.state_dict(),
+            "iteration": self.iteration,
+            "frames": self.frames,
+            "wall": self.wall,
+            "history": self.history,
+            "changes": self.changes,
             "torch_rng": torch.get_rng_state(),
-            "morph": None if sampler is None else sampler.state_dict(),
-            "init_from": init_info,
+            "morph": None if self.sampler is None else self.sampler.state_dict(),
+            "init_from": self.init_info,
             "rollout": rollout,  # the episodes in flight: a resumed run continues them
-            "resumed": resumed,
+            "resumed": self.resumed,
         }
         if checkpoint_fn is not None:
             checkpoint_fn(payload)
 
-    collector = Collector(
-        env, actor, frames_per_batch=cfg.frames_per_batch, total_frames=-1, auto_register_policy_transforms=False
-    )
-    buffer = ReplayBuffer(
-        storage=LazyTensorStorage(cfg.frames_per_batch),
-        sampler=SamplerWithoutReplacement(),
-        batch_size=cfg.ppo.minibatch_size,
-    )
-    updates_per_epoch = cfg.frames_per_batch // cfg.ppo.minibatch_size
-    exact = False  # whether the episodes in flight at the checkpoint continue bit for bit
-    if state is not None and state.get("rollout") is not None:  # the batched env: after the collector's reset
-        exact = load_rollout_state(env, collector, buffer, state["rollout"])
-        torch.set_rng_state(state["torch_rng"])
-        if sampler is not None:  # the same stream of bodies and the same archive
-            sampler.load_state_dict(state["morph"])
-    if state is not None and iteration < cfg.iterations:  # where this run was resumed, and how
-        resumed.append({"iteration": iteration, "frames": frames, "exact": exact})
+    # ------------------------------------------------------------------ the end
+    def finish(self, progress: bool) -> TrainResult:
+        """The final evaluation (stochastic policy, full episodes) and the result."""
+        cfg = self.cfg
+        self.actor.eval()
+        self.evaluator.close()
+        final_evaluator = self._evaluator(cfg.final_eval_episodes)
+        with tqdm(total=cfg.final_eval_episodes, desc="final evaluation", unit="ep", disable=not progress) as ebar:
 
-    bar = tqdm(total=cfg.iterations, initial=iteration, desc=f"ppo {cfg.robot}", unit="it", disable=not progress)
-    t_start = time.perf_counter() - wall
-    collect_t0 = time.perf_counter()
-    stop = _StopRequest()
-    with stop:
-        for data in collector if iteration < cfg.iterations else ():  # a finished run: straight to its policy file
-            if iteration >= cfg.iterations:
-                break
-            t_collect = time.perf_counter() - collect_t0
-            t0 = time.perf_counter()
-            frames += data.numel()
-            if data.ndim == 1:  # one GymEnv: [T] -> [1, T]
-                data = data.unsqueeze(0)
-            # data: [B, T]. Episode returns of the episodes that ended in this batch.
-            done = data["next", "done"].squeeze(-1)
-            ended = data["next", "episode_reward"].squeeze(-1)[done]
-            raw_reward = data["next", "reward"]
-            if cfg.ppo.scale_rewards:
-                data["next", "reward"] = scaler(raw_reward.squeeze(-1), done).unsqueeze(-1)
+            def tick(done: int) -> None:
+                ebar.update(done - ebar.n)
 
-            if cfg.ppo.anneal_lr:
-                for group in optim.param_groups:
-                    group["lr"] = cfg.ppo.lr * (1.0 - iteration / cfg.iterations)
-            bound = cfg.log_std_bound(iteration + 1)
-            torch.set_num_threads(update_threads)
-            for _ in range(cfg.ppo.epochs):
-                with torch.no_grad():
-                    advantage(data)
-                buffer.extend(data.reshape(-1))
-                for _ in range(updates_per_epoch):
-                    batch = buffer.sample()
-                    losses = loss_module(batch)
-                    total = losses["loss_objective"] + losses["loss_critic"] + losses.get("loss_entropy", 0.0)
-                    optim.zero_grad(set_to_none=True)
-                    total.backward()
-                    torch.nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.ppo.max_grad_norm)
-                    optim.step()
-                    if bound is not None:  # projection onto the log-std cap
-                        with torch.no_grad():
-                            log_std.clamp_(max=bound)
-            torch.set_num_threads(1)
-            normalizer.update(data["observation"])  # after the update: fixed during collect + update
-            iteration += 1
-            t_update = time.perf_counter() - t0
-
-            row = {
-                "iteration": iteration,
-                "frames": frames,
-                "time/collect": t_collect,
-                "time/update": t_update,
-                "train/reward": float(raw_reward.mean()),
-                "train/loss_objective": float(losses["loss_objective"].detach()),
-                "train/loss_critic": float(losses["loss_critic"].detach()),
-                "train/lr": optim.param_groups[0]["lr"],
-                "train/log_std": float(log_std.detach().mean()),
-            }
-            if len(ended):
-                row["train/episode_return"] = float(ended.mean())
-            if sampler is not None:
-                row["morph/bodies_drawn"] = sampler.drawn
-                row["morph/from_archive"] = sampler.from_archive
-                row["morph/at_vertices"] = sampler.at_vertices
-            if adversary is not None and iteration % cfg.morph.every == 0:
-                bar.set_description(f"ppo {cfg.robot}: attacking the policy")  # 30-100 s without a tick
-                row.update(adversary(actor, sampler.archive, iteration))
-                bar.set_description(f"ppo {cfg.robot}")
-            if iteration % cfg.eval_every == 0 or iteration == cfg.iterations:
-                actor.eval()
-                ev = evaluate_policy(evaluator, cfg.eval_episodes, seed=cfg.seed + EVAL_SEED_OFFSET)
-                actor.train()
-                row.update({f"eval/{k}": v for k, v in ev.items()})
-            wall = time.perf_counter() - t_start
-            row["time/wall"] = wall
-            history.append(row)
-            if logger is not None:
-                for k, v in row.items():
-                    if k not in ("iteration", "frames"):
-                        logger.log_scalar(k, v, step=frames)
-            if progress_fn is not None:
-                progress_fn(row)
-            bar.update(1)
-            bar.set_postfix(  # the latest values: episodes end and evaluations run only on some iterations
-                ret=f"{_latest(history, 'train/episode_return'):.0f}",
-                eval=f"{_latest(history, 'eval/return_mean'):.0f}",
-                fps=f"{data.numel() / (t_collect + t_update):.0f}",
+            final = evaluate_policy(
+                final_evaluator, cfg.final_eval_episodes, seed=cfg.seed + FINAL_SEED_OFFSET, progress=tick
             )
-            if iteration % cfg.checkpoint_every == 0 or stop.requested:  # Ctrl-C / SIGTERM: keep them, then stop
-                checkpoint(rollout_state(env, collector, buffer))
-            if stop.requested:
-                bar.close()
-                collector.shutdown()
-                raise KeyboardInterrupt
-            if iteration >= cfg.iterations:  # done: no further collection (it would draw bodies, noise)
-                break
-            collector.update_policy_weights_()
-            collect_t0 = time.perf_counter()
-    bar.close()
-    rollout = rollout_state(env, collector, buffer)
-    collector.shutdown()
-    checkpoint(rollout)
-
-    # ---- final evaluation (stochastic policy, full episodes) and the policy file
-    actor.eval()
-    evaluator.close()
-    final_evaluator = make_evaluator(
-        cfg.robot,
-        actor,
-        worlds=min(cfg.final_eval_episodes, 64),
-        threads=threads,
-        max_episode_steps=cfg.env.max_episode_steps,
-        **eval_body,
-    )
-    with tqdm(total=cfg.final_eval_episodes, desc="final evaluation", unit="ep", disable=not progress) as ebar:
-
-        def tick(done: int) -> None:
-            ebar.update(done - ebar.n)
-
-        final = evaluate_policy(
-            final_evaluator, cfg.final_eval_episodes, seed=cfg.seed + FINAL_SEED_OFFSET, progress=tick
+        final_evaluator.close()
+        # settings changed by --resume (iteration: where the change took effect): with them the
+        # config above reproduces the run
+        results = {
+            **final,
+            "frames": self.frames,
+            "wall_time_s": self.wall,
+            "iterations": self.iteration,
+            "resumes": self.changes,
+        }
+        # every evaluation of the run is of episodes of this length; the resumes from a checkpoint
+        # (exact: the episodes in flight continued bit for bit, see docs/training.md)
+        results.update(max_episode_steps=cfg.env.max_episode_steps, resumed_at=self.resumed)
+        if self.init_info is not None:  # frames and wall time above are this run's own
+            results["init_from"] = self.init_info
+        return TrainResult(
+            actor=self.actor, critic=self.critic, spec=self.spec, metrics=results, history=self.history, config=cfg
         )
-    final_evaluator.close()
-    # settings changed by --resume (iteration: where the change took effect): with them the
-    # config above reproduces the run
-    results = {**final, "frames": frames, "wall_time_s": wall, "iterations": iteration, "resumes": changes}
-    # every evaluation of the run is of episodes of this length; the resumes from a checkpoint
-    # (exact: the episodes in flight continued bit for bit, see docs/training.md)
-    results.update(max_episode_steps=cfg.env.max_episode_steps, resumed_at=resumed)
-    if init_info is not None:  # frames and wall time above are this run's own
-        results["init_from"] = init_info
-    return TrainResult(actor=actor, critic=critic, spec=spec, metrics=results, history=history, config=cfg)
 
 
 def widen_inputs(theirs: dict, mine: dict, added: int, what: str) -> dict:
@@ -465,28 +538,3 @@ class ReturnScaler:
 def _latest(history: list[dict], key: str) -> float:
     """The last value of ``key`` in the history (NaN before the first)."""
     return next((row[key] for row in reversed(history) if key in row), float("nan"))
-
-
-class _StopRequest:
-    """Within the context, the first SIGINT/SIGTERM only sets ``requested`` (the loop stops at the end
-    of its iteration, after a checkpoint); a second one interrupts at once."""
-
-    def __init__(self):
-        self.requested = False
-        self._previous = {}
-
-    def _handle(self, signum, frame):
-        if self.requested:
-            raise KeyboardInterrupt
-        self.requested = True
-
-    def __enter__(self):
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self._previous[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def __exit__(self, *exc):
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
-        return False

@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from torchrl_abs.checkpoint import load_checkpoint, save_checkpoint
+from torchrl_abs.checkpoint import ResumableRun, ResumePoint, load_checkpoint
 from torchrl_abs.io import RunFolder, write_json
 from torchrl_abs.policies import save_policy
 from torchrl_abs.report import pyplot, save_figure, write_csv
@@ -52,48 +52,24 @@ def train(
     :func:`~torchrl_abs.training.loop.run_training`. ValueError naming a bad setting, before
     anything is written.
     """
-    if out is None:
-        if resume:
-            raise ValueError("resume continues a run in its folder: give out")
-        cfg = cfg.validate()
-        init = load_init_state(cfg, None)
-        return run_training(
-            cfg, init=init, sampler=sampler, adversary=adversary, progress_fn=progress_fn, progress=progress
-        )
-    folder = RunFolder(out, RUN_KIND)
+    run = ResumableRun(out, RUN_KIND, "checkpoint.pt")
+    init, state, changes = None, None, []
     if not resume:  # a resumed run has the settings of its checkpoint (or config.json)
         cfg = cfg.validate()
         init = load_init_state(cfg, out)  # before anything is written
-        folder.check_new()  # writes nothing: the lock is not left in a folder of someone else's
-    with folder.lock():  # before anything of the run is read or written
-        if not resume:
-            folder.create(cfg.to_dict())
-        state, changes = None, []
-        if resume:
-            recorded = folder.read_config()  # a ppo run folder with a readable config, else ValueError
-            if folder.restartable():  # stopped before its first checkpoint: start it again
-                cfg = PPOConfig.from_dict(recorded).validate()
-            else:
-                state = load_checkpoint(folder, "checkpoint.pt")
-                cfg = PPOConfig.from_dict(state["config"])
-                changes = list(state.get("changes", []))
-            before = {}
-            for name, new in (overrides or {}).items():  # the settings a resumed run may change; each is recorded
-                if name not in RESUMABLE:
-                    raise ValueError(f"resume may change only {list(RESUMABLE)}, not {name!r}")
-                if new is not None and new != cfg.get(name):
-                    before[name] = cfg.get(name)
-                    cfg.set(name, new)
-            cfg.validate()
-            it = state["iteration"] if state is not None else 0
-            for name, old in before.items():  # as validated (total_frames in whole batches)
-                if cfg.get(name) != old:
-                    changes.append({"iteration": it, "setting": name, "from": old, "to": cfg.get(name)})
-            write_json(os.path.join(out, "config.json"), cfg.to_dict())
+    with run.open(resume=resume, config=None if resume else cfg.to_dict()) as point:
+        if point is not None:
+            cfg, state = _resumed_config(point, overrides), point.state
+            changes = point.changes
+            run.record_config(cfg.to_dict())
             init = load_init_state(cfg, out) if state is None else None
+        if out is None:
+            return run_training(
+                cfg, init=init, sampler=sampler, adversary=adversary, progress_fn=progress_fn, progress=progress
+            )
 
         def checkpoint(payload: dict) -> None:
-            save_checkpoint(folder, "checkpoint.pt", payload)
+            run.save(payload)
             write_history(out, payload["history"])
 
         result = run_training(
@@ -115,6 +91,29 @@ def train(
         write_json(os.path.join(out, "results.json"), result.metrics)
         write_history(out, result.history, result.metrics)  # the curve with its final evaluation
         return result
+
+
+def _resumed_config(point: ResumePoint, overrides: dict | None) -> PPOConfig:
+    """The settings a resumed run continues with: its checkpoint's (config.json's when it stopped before
+    its first checkpoint), with ``overrides`` of :data:`RESUMABLE` applied, validated; each change is
+    recorded in ``point.changes`` as validated (``total_frames`` in whole batches)."""
+    if point.state is None:  # stopped before its first checkpoint: start it again
+        cfg = PPOConfig.from_dict(point.config).validate()
+    else:
+        cfg = PPOConfig.from_dict(point.state["config"])
+    before = {}
+    for name, new in (overrides or {}).items():  # the settings a resumed run may change; each is recorded
+        if name not in RESUMABLE:
+            raise ValueError(f"resume may change only {list(RESUMABLE)}, not {name!r}")
+        if new is not None and new != cfg.get(name):
+            before[name] = cfg.get(name)
+            cfg.set(name, new)
+    cfg.validate()
+    iteration = point.state["iteration"] if point.state is not None else 0
+    for name, old in before.items():
+        if cfg.get(name) != old:
+            point.change(name, old, cfg.get(name), iteration)
+    return cfg
 
 
 def train_ppo(

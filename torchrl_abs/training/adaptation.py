@@ -28,7 +28,6 @@ resumed run collects afresh), ``history.csv``, ``curve.png``, ``policy.pt`` and 
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import math
 import os
@@ -40,10 +39,10 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from torchrl_abs.checkpoint import load_checkpoint, save_checkpoint
+from torchrl_abs.checkpoint import ResumableRun, ResumePoint, StopRequest
 from torchrl_abs.evaluation import Evaluator
 from torchrl_abs.evaluation.base import proportion_interval, require_memory
-from torchrl_abs.io import RunFolder, write_json
+from torchrl_abs.io import write_json
 from torchrl_abs.morphology import BodyShapeSpace
 from torchrl_abs.morphology.diagnostics import paired_parts
 from torchrl_abs.policies import load_policy
@@ -52,7 +51,6 @@ from torchrl_abs.policies.adaptive import AdaptiveAdapter, AdaptivePolicy, save_
 from torchrl_abs.report import pyplot, save_figure, write_csv
 from torchrl_abs.robust import BodyArchive, BodySampler, sweep_vertices
 from torchrl_abs.training.config import AdaptConfig, read_archive_body
-from torchrl_abs.training.loop import _StopRequest
 
 __all__ = ["ADAPT_RUN_KIND", "AdaptConfig", "AdaptResult", "train_adaptive"]
 
@@ -124,9 +122,26 @@ def train_adaptive(
     docstring. With ``out`` the run has its folder: ``resume`` continues it with its recorded
     settings, ``iterations`` (the one a resumed run may change) lengthens it. ValueError naming a
     bad setting before anything is written. The torch thread count is restored when it returns."""
+    if iterations is not None and not resume:
+        raise ValueError("iterations: set the length of a new run in its config; this argument lengthens a resumed one")
     threads_before = torch.get_num_threads()
     try:
-        return _train(cfg, out, resume, iterations, progress, progress_fn)
+        run = ResumableRun(out, ADAPT_RUN_KIND, "checkpoint.pt")
+        setup = None if resume else _setup(cfg)  # before anything is written
+        with run.open(resume=resume, config=None if resume else _recorded(cfg, setup)) as point:
+            changes = []
+            if point is not None:
+                cfg = _resumed_config(point, iterations)
+                setup = _setup(cfg)
+                run.record_config(_recorded(cfg, setup))
+                changes = point.changes
+            if cfg.threads:
+                torch.set_num_threads(cfg.threads)
+            adaptation = _Adaptation(cfg, setup, changes)
+            if point is not None and point.state is not None:
+                adaptation.restore(point.state)
+            adaptation.iterate(run, progress, progress_fn)
+            return adaptation.finish(run)
     finally:
         torch.set_num_threads(threads_before)
 
@@ -156,148 +171,120 @@ def _setup(cfg: AdaptConfig) -> tuple:
     return teacher, space, init_bodies
 
 
-def _train(cfg, out, resume, iterations, progress, progress_fn) -> AdaptResult:
-    if out is None and resume:
-        raise ValueError("resume continues a run in its folder: give out")
-    if iterations is not None and not resume:
-        raise ValueError("iterations: set the length of a new run in its config; this argument lengthens a resumed one")
-    folder = None if out is None else RunFolder(out, ADAPT_RUN_KIND)
-    state, changes = None, []
-    if not resume:
-        setup = _setup(cfg)  # before anything is written
-        if folder is not None:
-            folder.check_new()  # writes nothing
-    lock = folder.lock() if folder is not None else contextlib.nullcontext()
-    with lock:
-        if resume:
-            cfg = AdaptConfig.from_dict(folder.read_config())
-            if not folder.restartable():
-                state = load_checkpoint(folder, "checkpoint.pt")
-                cfg = AdaptConfig.from_dict(state["config"])
-                changes = list(state.get("changes", []))
-            if iterations is not None and iterations != cfg.iterations:
-                done = state["iteration"] if state is not None else 0
-                if iterations < done:
-                    raise ValueError(f"iterations: the run has done {done} already, it cannot stop at {iterations}")
-                changes.append({"iteration": done, "setting": "iterations", "from": cfg.iterations, "to": iterations})
-                cfg.iterations = iterations
-            setup = _setup(cfg)
-        teacher, space, init_bodies = setup
-        robot = teacher.robot
-        attack, eps = teacher.policy_spec.body_observation
-        recorded = {**cfg.to_dict(), "robot": robot, "attack": attack, "eps": eps}
-        if folder is not None:
-            if resume:
-                write_json(os.path.join(out, "config.json"), recorded)
-            else:
-                folder.create(recorded)
-        if cfg.threads:
-            torch.set_num_threads(cfg.threads)
+def _recorded(cfg: AdaptConfig, setup: tuple) -> dict:
+    """``config.json`` of a run: its settings and what it takes from its teacher (robot, attack, eps)."""
+    teacher = setup[0]
+    attack, eps = teacher.policy_spec.body_observation
+    return {**cfg.to_dict(), "robot": teacher.robot, "attack": attack, "eps": eps}
 
+
+def _resumed_config(point: ResumePoint, iterations: int | None) -> AdaptConfig:
+    """The settings a resumed run continues with: its checkpoint's (config.json's when it stopped before
+    its first checkpoint), lengthened to ``iterations`` (the change recorded in ``point.changes``)."""
+    cfg = AdaptConfig.from_dict(point.config)
+    if point.state is not None:
+        cfg = AdaptConfig.from_dict(point.state["config"])
+    if iterations is not None and iterations != cfg.iterations:
+        done = point.state["iteration"] if point.state is not None else 0
+        if iterations < done:
+            raise ValueError(f"iterations: the run has done {done} already, it cannot stop at {iterations}")
+        point.change("iterations", cfg.iterations, iterations, done)
+        cfg.iterations = iterations
+    return cfg
+
+
+class _Adaptation:
+    """One adaptation run: the student (the estimator and the acting network), the teacher it imitates,
+    the body sampler and its archive, the data set; the steps of :func:`train_adaptive` as methods."""
+
+    def __init__(self, cfg: AdaptConfig, setup: tuple, changes: list):
+        teacher, self.space, init_bodies = setup
+        self.cfg, self.changes, self.robot = cfg, changes, teacher.robot
+        self.attack, self.eps = teacher.policy_spec.body_observation
+        self.teacher_sha256 = getattr(teacher, "sha256", None)
         torch.manual_seed(cfg.seed)
-        policy = AdaptivePolicy(teacher, history=cfg.history, channels=cfg.channels, estimate_every=cfg.estimate_every)
-        reference = copy.deepcopy(teacher)  # the teacher as trained: what the student imitates
-        policy.requires_grad_(False)
-        policy.estimator.requires_grad_(True)
-        head = list(_head(policy.teacher).parameters())
-        groups = [{"params": list(policy.estimator.parameters()), "lr": cfg.lr}]
+        self.policy = AdaptivePolicy(
+            teacher, history=cfg.history, channels=cfg.channels, estimate_every=cfg.estimate_every
+        )
+        self.reference = copy.deepcopy(teacher)  # the teacher as trained: what the student imitates
+        self.policy.requires_grad_(False)
+        self.policy.estimator.requires_grad_(True)
+        head = list(_head(self.policy.teacher).parameters())
+        groups = [{"params": list(self.policy.estimator.parameters()), "lr": cfg.lr}]
         if cfg.head_lr > 0:
             for p in head:
                 p.requires_grad_(True)
             groups.append({"params": head, "lr": cfg.head_lr})
-        optimizer = torch.optim.Adam(groups)
-        names = list(space.names)
-        archive = BodyArchive(cfg.archive, mirror_names=names if cfg.mirror and paired_parts(names) else None)
+        self.optimizer = torch.optim.Adam(groups)
+        names = list(self.space.names)
+        self.archive = BodyArchive(cfg.archive, mirror_names=names if cfg.mirror and paired_parts(names) else None)
         for body in init_bodies:
-            archive.add(body["delta"], fitness=body["fitness"], iteration=0)
-        sampler = BodySampler(space.dim, eps, share=cfg.share, archive=archive, seed=cfg.seed, vertices=cfg.vertices)
-        generator = torch.Generator().manual_seed(cfg.seed)
-        history: list[dict] = []
-        start = 0
-        if state is not None:
-            policy.estimator.load_state_dict(state["estimator"])
-            if "actor" in state:  # the acting network, when it is trained (head_lr > 0)
-                policy.teacher.load_state_dict(state["actor"])
-            optimizer.load_state_dict(state["optimizer"])
-            sampler.load_state_dict(state["sampler"])
-            generator.set_state(state["generator"])
-            torch.set_rng_state(state["torch_rng"])
-            history, start = list(state["history"]), int(state["iteration"])
+            self.archive.add(body["delta"], fitness=body["fitness"], iteration=0)
+        self.sampler = BodySampler(
+            self.space.dim, self.eps, share=cfg.share, archive=self.archive, seed=cfg.seed, vertices=cfg.vertices
+        )
+        self.generator = torch.Generator().manual_seed(cfg.seed)
+        self.history: list[dict] = []
+        self.start = 0
 
-        def checkpoint(iteration: int) -> None:
-            if folder is None:
-                return
-            save_checkpoint(
-                folder,
-                "checkpoint.pt",
-                {
-                    "config": cfg.to_dict(),
-                    "iteration": iteration,
-                    "estimator": policy.estimator.state_dict(),
-                    "actor": policy.teacher.state_dict(),
-                    "optimizer": optimizer.state_dict(),
-                    "sampler": sampler.state_dict(),
-                    "generator": generator.get_state(),
-                    "torch_rng": torch.get_rng_state(),
-                    "history": history,
-                    "changes": changes,
-                },
-            )
-            write_adapt_history(out, history)
+    def restore(self, state: dict) -> None:
+        """Continue from a checkpoint (the data set is not kept: a resumed run collects afresh)."""
+        self.policy.estimator.load_state_dict(state["estimator"])
+        if "actor" in state:  # the acting network, when it is trained (head_lr > 0)
+            self.policy.teacher.load_state_dict(state["actor"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.sampler.load_state_dict(state["sampler"])
+        self.generator.set_state(state["generator"])
+        torch.set_rng_state(state["torch_rng"])
+        self.history, self.start = list(state["history"]), int(state["iteration"])
 
-        collector = _Collecting(AdaptiveAdapter(policy, rowwise=False), eps, cfg.keep, generator)
+    def checkpoint(self, run: ResumableRun, iteration: int) -> None:
+        """``checkpoint.pt`` and the history after ``iteration`` (nothing without a folder)."""
+        if run.folder is None:
+            return
+        run.save(
+            {
+                "config": self.cfg.to_dict(),
+                "iteration": iteration,
+                "estimator": self.policy.estimator.state_dict(),
+                "actor": self.policy.teacher.state_dict(),
+                "optimizer": self.optimizer.state_dict(),
+                "sampler": self.sampler.state_dict(),
+                "generator": self.generator.get_state(),
+                "torch_rng": torch.get_rng_state(),
+                "history": self.history,
+                "changes": self.changes,
+            }
+        )
+        write_adapt_history(run.root, self.history)
+
+    def iterate(self, run: ResumableRun, progress: bool, progress_fn: Callable[[dict], None] | None) -> None:
+        """The iterations from where the run stands to ``cfg.iterations``, each checkpointed; on Ctrl-C
+        the one running finishes, is checkpointed, and ``KeyboardInterrupt`` is raised."""
+        cfg = self.cfg
+        collector = _Collecting(AdaptiveAdapter(self.policy, rowwise=False), self.eps, cfg.keep, self.generator)
         evaluator = Evaluator(
-            robot,
+            self.robot,
             collector,
-            attack=attack,
-            eps=eps,
+            attack=self.attack,
+            eps=self.eps,
             num_worlds=cfg.num_worlds,
             max_episode_steps=cfg.max_episode_steps,
         )
         collector.env = evaluator.env
-        data_h = torch.zeros(0, cfg.history, policy.step_dim, dtype=torch.float16)
-        data_z = torch.zeros(0, space.dim)
-        data_o = torch.zeros(0, policy.obs_dim)
-        bar = tqdm(total=cfg.iterations, initial=start, desc="adapt", unit="it", disable=not progress)
-        with _StopRequest() as stop:
-            for it in range(start, cfg.iterations):
-                t0 = time.perf_counter()
-                deltas = torch.as_tensor(sampler.sample(cfg.bodies))
-                base = cfg.seed * 1_000_003 + it * cfg.bodies * cfg.episodes
-                seeds = base + torch.arange(cfg.bodies * cfg.episodes).reshape(cfg.bodies, cfg.episodes)
-                collector.oracle = it < cfg.oracle_iterations
-                res = evaluator.evaluate(deltas, cfg.episodes, seeds=seeds)
-                h, z, o = collector.take()
-                fresh = _rmse(policy, h, z)
-                fresh_action = _action_rmse(policy, reference, h, z, o)
-                if len(z):
-                    data_h = torch.cat([data_h, h])[-cfg.buffer :]
-                    data_z = torch.cat([data_z, z])[-cfg.buffer :]
-                    data_o = torch.cat([data_o, o])[-cfg.buffer :]
-                loss = _fit(policy, reference, optimizer, (data_h, data_z, data_o), cfg, generator)
-                body_return = res["return"].mean(-1)
-                for i in torch.argsort(body_return)[: cfg.top].tolist():
-                    archive.add(deltas[i].tolist(), fitness=float(body_return[i]), iteration=it + 1)
-                row = {
-                    "iteration": it + 1,
-                    "acted_on": "true body" if collector.oracle else "estimate",
-                    "return_mean": float(res["return"].mean()),
-                    "fall_rate": float(res["fell"].float().mean()),
-                    "worst_body_return": float(body_return.min()),
-                    "estimate_rmse_fresh": fresh,
-                    "action_rmse_fresh": fresh_action,
-                    "train_mse": loss["z"],
-                    "train_action_mse": loss["action"],
-                    "samples": len(data_z),
-                    "archive_size": len(archive),
-                    "time_s": time.perf_counter() - t0,
-                }
-                if cfg.eval_every and cfg.vertex_episodes and ((it + 1) % cfg.eval_every == 0):
-                    row.update(_vertex_check(policy, robot, attack, eps, cfg, seed=10**9 + it))
-                history.append(row)
-                checkpoint(it + 1)
+        self.data = (
+            torch.zeros(0, cfg.history, self.policy.step_dim, dtype=torch.float16),
+            torch.zeros(0, self.space.dim),
+            torch.zeros(0, self.policy.obs_dim),
+        )
+        bar = tqdm(total=cfg.iterations, initial=self.start, desc="adapt", unit="it", disable=not progress)
+        with StopRequest() as stop:
+            for it in range(self.start, cfg.iterations):
+                row = self._iteration(it, collector, evaluator)
+                self.history.append(row)
+                self.checkpoint(run, it + 1)
                 bar.update(1)
-                bar.set_postfix(ret=f"{row['return_mean']:.0f}", rmse=f"{fresh:.3f}")
+                bar.set_postfix(ret=f"{row['return_mean']:.0f}", rmse=f"{row['estimate_rmse_fresh']:.3f}")
                 if progress_fn is not None:
                     progress_fn(row)
                 if stop.requested:
@@ -307,19 +294,61 @@ def _train(cfg, out, resume, iterations, progress, progress_fn) -> AdaptResult:
         bar.close()
         evaluator.close()
 
-        # ---- final: the nominal body (stochastic policy, as the attack evaluates), the vertex check
+    def _iteration(self, it: int, collector: _Collecting, evaluator) -> dict:
+        """One round: draw bodies, run their episodes, keep a share of the steps, fit, archive the
+        worst bodies; its history row (with a vertex check every ``eval_every`` iterations)."""
+        cfg, policy = self.cfg, self.policy
+        t0 = time.perf_counter()
+        deltas = torch.as_tensor(self.sampler.sample(cfg.bodies))
+        base = cfg.seed * 1_000_003 + it * cfg.bodies * cfg.episodes
+        seeds = base + torch.arange(cfg.bodies * cfg.episodes).reshape(cfg.bodies, cfg.episodes)
+        collector.oracle = it < cfg.oracle_iterations
+        res = evaluator.evaluate(deltas, cfg.episodes, seeds=seeds)
+        h, z, o = collector.take()
+        fresh = _rmse(policy, h, z)
+        fresh_action = _action_rmse(policy, self.reference, h, z, o)
+        if len(z):
+            self.data = tuple(
+                torch.cat([old, new])[-cfg.buffer :] for old, new in zip(self.data, (h, z, o), strict=True)
+            )
+        loss = _fit(policy, self.reference, self.optimizer, self.data, cfg, self.generator)
+        body_return = res["return"].mean(-1)
+        for i in torch.argsort(body_return)[: cfg.top].tolist():
+            self.archive.add(deltas[i].tolist(), fitness=float(body_return[i]), iteration=it + 1)
+        row = {
+            "iteration": it + 1,
+            "acted_on": "true body" if collector.oracle else "estimate",
+            "return_mean": float(res["return"].mean()),
+            "fall_rate": float(res["fell"].float().mean()),
+            "worst_body_return": float(body_return.min()),
+            "estimate_rmse_fresh": fresh,
+            "action_rmse_fresh": fresh_action,
+            "train_mse": loss["z"],
+            "train_action_mse": loss["action"],
+            "samples": len(self.data[1]),
+            "archive_size": len(self.archive),
+            "time_s": time.perf_counter() - t0,
+        }
+        if cfg.eval_every and cfg.vertex_episodes and ((it + 1) % cfg.eval_every == 0):
+            row.update(_vertex_check(policy, self.robot, self.attack, self.eps, cfg, seed=10**9 + it))
+        return row
+
+    def finish(self, run: ResumableRun) -> AdaptResult:
+        """The final evaluation: the nominal body (stochastic policy, as the attack evaluates) and the
+        vertex check; with a folder, ``policy.pt``, ``results.json`` and the history."""
+        cfg, policy = self.cfg, self.policy
         policy.eval()
         policy.requires_grad_(False)
         final = Evaluator(
-            robot,
+            self.robot,
             policy,
-            attack=attack,
-            eps=eps,
+            attack=self.attack,
+            eps=self.eps,
             num_worlds=min(cfg.num_worlds, cfg.final_episodes),
             max_episode_steps=cfg.max_episode_steps,  # the run's episodes, as in training and the vertex checks
         )
         seeds = (2**31 - 1 - torch.arange(cfg.final_episodes)).reshape(1, -1)
-        clean = final.evaluate(torch.zeros(1, space.dim), cfg.final_episodes, seeds=seeds)
+        clean = final.evaluate(torch.zeros(1, self.space.dim), cfg.final_episodes, seeds=seeds)
         final.close()
         falls = int(clean["fell"].sum())
         metrics = {
@@ -332,20 +361,20 @@ def _train(cfg, out, resume, iterations, progress, progress_fn) -> AdaptResult:
             "max_episode_steps": cfg.max_episode_steps,  # of every episode above and in the vertex checks
             "iterations": cfg.iterations,
             "teacher": cfg.teacher,
-            "teacher_sha256": getattr(teacher, "sha256", None),
+            "teacher_sha256": self.teacher_sha256,
             "history": cfg.history,
-            "wall_time_s": sum(r["time_s"] for r in history),
-            "changes": changes,
+            "wall_time_s": sum(r["time_s"] for r in self.history),
+            "changes": self.changes,
         }
         if cfg.vertex_episodes:
-            metrics.update(_vertex_check(policy, robot, attack, eps, cfg, seed=2 * 10**9))
-        result = AdaptResult(policy=policy, config=cfg, metrics=metrics, history=history)
-        if folder is not None:
-            result.policy_path = os.path.join(out, "policy.pt")
-            config = {**cfg.to_dict(), "robot": robot, "attack": attack, "eps": eps}
+            metrics.update(_vertex_check(policy, self.robot, self.attack, self.eps, cfg, seed=2 * 10**9))
+        result = AdaptResult(policy=policy, config=cfg, metrics=metrics, history=self.history)
+        if run.folder is not None:
+            result.policy_path = run.folder.path("policy.pt")
+            config = {**cfg.to_dict(), "robot": self.robot, "attack": self.attack, "eps": self.eps}
             save_adaptive(result.policy_path, policy, config=config, results=metrics)
-            write_json(os.path.join(out, "results.json"), metrics)
-            write_adapt_history(out, history)
+            write_json(run.folder.path("results.json"), metrics)
+            write_adapt_history(run.root, self.history)
         return result
 
 
