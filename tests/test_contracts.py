@@ -5,6 +5,7 @@ with torque PD or position actuators."""
 from __future__ import annotations
 
 import copy
+import os
 import re
 import warnings
 
@@ -339,7 +340,8 @@ def test_every_command_runs_a_contract_file_end_to_end(robot, capsys):
     argv += ["--worlds", "8", "--no-render", "--out", str(out)]
     assert attack.main(argv) == 0
     config = json.loads((out / "config.json").read_text())
-    assert config["robot"] == "inline-biped" and config["asset_root"] == path
+    # the contract file, relative to where the command ran (io.portable)
+    assert config["robot"] == "inline-biped" and os.path.abspath(config["asset_root"]) == path
     assert config["policy"].startswith("onnx:")
     registry._REGISTRY.pop("inline-biped", None)  # a new process: the recorded contract registers it again
     assert attack.main(["--resume", str(out)]) == 0

@@ -192,3 +192,36 @@ def test_docstring_examples_run(module, tmp_path, monkeypatch):
     flags = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
     failed, tried = doctest.testmod(mod, optionflags=flags, verbose=False, report=True)
     assert tried > 0 and failed == 0, f"{module}: {failed} of {tried} examples failed (see the output above)"
+
+
+def _backticked(text: str) -> set[str]:
+    return set(re.findall(r"`([A-Za-z_][\w.]*)`", text))
+
+
+def test_the_api_page_names_what_the_package_root_exports():
+    """docs/api.md's list of the root's re-exports is torchrl_abs.__all__, and every ::: entry
+    of the page is a module or a name that exists."""
+    import importlib
+
+    import torchrl_abs
+
+    with open(os.path.join(ROOT, "docs", "api.md")) as f:
+        text = f.read()
+    listed = text.split("The package root re-exports the everyday ones:", 1)[1].split("(`tests/", 1)[0]
+    assert _backticked(listed) == set(torchrl_abs.__all__) - {"__version__"}
+    for target in re.findall(r"^::: (\S+)", text, flags=re.M):
+        module, _, name = target.rpartition(".")
+        try:
+            importlib.import_module(target)
+        except ImportError:
+            assert hasattr(importlib.import_module(module), name), target
+
+
+def test_the_development_page_names_the_command_lines_built_from_their_config():
+    cli = os.path.join(ROOT, "torchrl_abs", "cli")
+    files = [n for n in os.listdir(cli) if n.endswith(".py") and n != "__init__.py"]
+    built = {n[:-3] for n in files if "add_config_flags(" in open(os.path.join(cli, n)).read()}
+    with open(os.path.join(ROOT, "docs", "development.md")) as f:
+        text = f.read()
+    sentence = text.split("The command lines built from their config's fields by", 1)[1].split("`evaluate`", 1)[0]
+    assert _backticked(sentence) - {"cli.add_config_flags"} == built

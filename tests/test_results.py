@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import subprocess
 
 import pytest
 
@@ -91,3 +93,63 @@ def test_a_listed_folder_is_reproduced_by_todays_code(rel, request):
         for field, want in recorded[key].items():  # None: no episode fell
             assert again[key][field] == (want if want is None else close(want, rel=1e-6, abs=1e-9)), (key, field)
     assert again["budget"]["episodes"] == recorded["budget"]["episodes"]
+
+
+#: the tracked size of results/ and training/ together (docs/development.md: the repository is code)
+MAX_RUN_FOLDERS_BYTES = 12_000_000
+
+
+def _tracked(*folders: str) -> list[str]:
+    try:
+        out = subprocess.run(
+            ["git", "ls-files", "-z", *folders], cwd=ROOT, capture_output=True, check=True, timeout=60
+        ).stdout
+    except (OSError, subprocess.CalledProcessError):
+        pytest.skip("not a git checkout")
+    return [p for p in out.decode().split("\0") if p and os.path.isfile(os.path.join(ROOT, p))]
+
+
+def test_the_run_folders_stay_small():
+    files = _tracked("results", "training")
+    if not files:
+        pytest.skip("results/ and training/ are not part of this checkout")
+    size = sum(os.path.getsize(os.path.join(ROOT, p)) for p in files if os.path.isfile(os.path.join(ROOT, p)))
+    biggest = sorted(files, key=lambda p: -os.path.getsize(os.path.join(ROOT, p)))[:5]
+    assert size <= MAX_RUN_FOLDERS_BYTES, f"results/ + training/ track {size / 1e6:.2f} MB; the largest: {biggest}"
+
+
+def test_no_shipped_policy_is_kept_twice():
+    """A training run whose policy the package ships names it (``shipped.json``) instead of a copy."""
+    from torchrl_abs.policies import policy_digest, shipped_policies
+
+    files = [p for p in _tracked("results", "training") if p.endswith((".pt", ".onnx", ".zip"))]
+    if not files:
+        pytest.skip("results/ and training/ are not part of this checkout")
+    shipped = {policy_digest(path): name for name, path in shipped_policies().items()}
+    copies = [f"{p} (= {shipped[d]})" for p in files if (d := policy_digest(os.path.join(ROOT, p))) in shipped]
+    assert not copies, "byte-identical copies of shipped policies: " + ", ".join(copies)
+    for path in _tracked("training"):
+        if path.endswith("shipped.json"):
+            with open(os.path.join(ROOT, path)) as f:
+                recorded = json.load(f)
+            assert policy_digest(shipped_policies()[recorded["policy"]]) == recorded["sha256"], path
+
+
+#: an absolute path of a machine (the making machine's clone, a copy of it, a robot's files)
+_MACHINE_PATH = re.compile(r"(?<![\w.{}/])/(?:work|tmp|home|root|Users|mnt|opt|var|private)/")
+
+
+def test_committed_run_folders_name_their_files_relative_to_the_repository_or_the_asset_root():
+    """A rerun from another clone finds what a committed folder names: policies as shipped names,
+    ``./``-relative to the repository, or ``{asset_root}/...`` under the robot's files, and the
+    asset root relative to the repository (torchrl_abs.io.portable)."""
+    files = [p for p in _tracked("results", "training") if p.endswith((".json", ".md", ".csv"))]
+    if not files:
+        pytest.skip("results/ and training/ are not part of this checkout")
+    found = []
+    for path in files:
+        with open(os.path.join(ROOT, path), errors="replace") as f:
+            for i, line in enumerate(f, 1):
+                if _MACHINE_PATH.search(line):
+                    found.append(f"{path}:{i}: {line.strip()[:120]}")
+    assert not found, "absolute paths of the machine that made them:\n" + "\n".join(found[:20])

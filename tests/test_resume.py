@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import shutil
 import signal
 
 import pytest
@@ -12,6 +13,7 @@ import torch
 
 from torchrl_abs.attack import AttackConfig, AttackResult
 from torchrl_abs.checkpoint import ResumableRun, StopRequest
+from torchrl_abs.io import expand_paths, note_asset_root, portable
 from torchrl_abs.morphology import physics
 
 
@@ -139,3 +141,49 @@ def test_the_config_builds_its_space_once_and_keeps_it_out_of_its_record(monkeyp
     assert "_space" not in cfg.to_dict() and AttackConfig.from_dict(cfg.to_dict()) == cfg
     copy = pickle.loads(pickle.dumps(cfg))
     assert copy == cfg and "_space" not in vars(copy)
+
+
+# ---------------------------------------------------------------- portable run folders (#48)
+def test_paths_under_an_asset_root_or_the_working_directory_are_recorded_portably(tmp_path):
+    root, repo = tmp_path / "robots" / "h1", tmp_path / "repo"
+    note_asset_root(root)
+    recorded = portable(
+        {"asset_root": str(root), "policy": f"onnx:{root}/deploy/p.onnx?output=a", "out": [str(repo / "runs/x")]},
+        base=str(repo),
+    )
+    assert recorded == {
+        "asset_root": "../robots/h1",
+        "policy": "onnx:{asset_root}/deploy/p.onnx?output=a",
+        "out": ["./runs/x"],
+    }
+    moved = expand_paths(recorded["policy"], str(tmp_path / "elsewhere"))
+    assert moved == f"onnx:{tmp_path}/elsewhere/deploy/p.onnx?output=a"
+    with pytest.raises(ValueError, match=r"policy: .* pass it with --asset-root"):
+        expand_paths(recorded["policy"], None, what="policy")
+    assert portable("/somewhere/else/policy.pt", base=str(repo)) == "/somewhere/else/policy.pt"  # left as it is
+    assert portable(recorded, base=str(repo)) == recorded  # idempotent
+
+
+def test_a_run_folder_names_its_files_so_that_a_copy_of_the_tree_reruns_it(policy_file, tmp_path, monkeypatch):
+    """The run folder holds no absolute path of the tree it ran in, and --from-config reruns it in a
+    copy of that tree, finding the policy there (the same file: its digest)."""
+    from torchrl_abs.cli import attack
+
+    tree = tmp_path / "clone"
+    (tree / "policies").mkdir(parents=True)
+    shutil.copy(policy_file, tree / "policies" / "walker.pt")
+    monkeypatch.chdir(tree)
+    tiny = ["--pop-size", "4", "--generations", "1", "--episodes", "2", "--repeats", "2", "--max-episode-steps", "30"]
+    assert attack.main(["--policy", "policies/walker.pt", *tiny, "--no-render", "--out", "runs/a"]) == 0
+    config = json.loads((tree / "runs/a/config.json").read_text())
+    assert config["policy"] == "./policies/walker.pt"
+    for path in (tree / "runs/a").iterdir():
+        if path.suffix in (".json", ".md", ".csv"):
+            assert str(tree) not in path.read_text(), path.name
+    other = tmp_path / "other"
+    shutil.copytree(tree, other)
+    shutil.rmtree(tree)
+    monkeypatch.chdir(other)
+    assert attack.main(["--from-config", "runs/a", "--out", "runs/b"]) == 0
+    a, b = (json.loads((other / f"runs/{n}/result.json").read_text()) for n in "ab")
+    assert b["delta_best"] == a["delta_best"] and b["attacked_reward"] == a["attacked_reward"]

@@ -354,7 +354,8 @@ def test_init_from_starts_from_another_runs_weights(tmp_path, capsys):
     assert b["frames"] == 512 and b["iteration"] == 1  # this run's own counters
     assert b["scaler"]["count"] > a["scaler"]["count"]  # the return statistics continue
     results = json.loads(open(os.path.join(out, "results.json")).read())
-    assert results["init_from"] == {"path": src, "iteration": 1, "frames": 512, "morph": "none"}
+    recorded = {**results["init_from"], "path": os.path.abspath(results["init_from"]["path"])}  # as ./src
+    assert recorded == {"path": src, "iteration": 1, "frames": 512, "morph": "none"}
     assert load_policy(os.path.join(out, "policy.pt")).config["init_from"] == src
     # a fresh run with another seed starts elsewhere
     fresh = str(tmp_path / "fresh")

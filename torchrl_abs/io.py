@@ -24,12 +24,16 @@ from typing import Any
 from torchrl_abs.version import __version__
 
 __all__ = [
+    "ASSET_ROOT",
     "RunFolder",
     "atomic_write",
     "check_output_file",
     "check_output_folder",
+    "expand_paths",
     "float_environment",
     "load_attack_result",
+    "note_asset_root",
+    "portable",
     "provenance",
     "write_json",
 ]
@@ -105,8 +109,64 @@ def _umask() -> int:
     return mask
 
 
+#: how a recorded path names the asset root it lies under (``--asset-root``, a robot read from its files)
+ASSET_ROOT = "{asset_root}"
+_ASSET_ROOTS: list[str] = []  # the asset roots robots were read from in this process, longest first
+
+
+def note_asset_root(path: str | os.PathLike) -> None:
+    """Say that robots are read from the folder ``path``: files under it are recorded as
+    ``{asset_root}/...`` (:func:`portable`)."""
+    root = os.path.abspath(os.fspath(path)).rstrip(os.sep)
+    if root and root != os.sep and root not in _ASSET_ROOTS:
+        _ASSET_ROOTS.append(root)
+        _ASSET_ROOTS.sort(key=len, reverse=True)
+
+
+def portable(value: Any, *, base: str | None = None) -> Any:
+    """``value`` (JSON data: strings, lists, dicts) with this machine's absolute paths made portable, as
+    run folders record them: a path under an asset root (:func:`note_asset_root`) as
+    ``{asset_root}/REL``, a path under ``base`` (default: the working directory, the repository for
+    the project's own runs) as ``./REL``, and an asset root itself relative to ``base``. Paths
+    elsewhere stay as they are. :func:`expand_paths` reads them back."""
+    base = os.path.abspath(base or os.getcwd()).rstrip(os.sep)
+    if isinstance(value, str):
+        for root in _ASSET_ROOTS:
+            if value == root:
+                return os.path.relpath(root, base)
+            value = value.replace(root + os.sep, ASSET_ROOT + "/")
+        return value.replace(base + os.sep, "./")
+    if isinstance(value, dict):
+        return {k: portable(v, base=base) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [portable(v, base=base) for v in value]
+    return value
+
+
+def expand_paths(text: str | None, asset_root: str | None = None, *, what: str = "path") -> str | None:
+    """A recorded ``text`` (a path or a policy spec, :func:`portable`) with this machine's paths:
+    ``{asset_root}/`` as ``asset_root`` (absolute), a leading ``./`` (after a ``kind:`` prefix or an
+    ``=``) as the working directory. ValueError naming ``what`` when the text needs an asset root and
+    none is given."""
+    if not isinstance(text, str):
+        return text
+    if ASSET_ROOT in text:
+        if asset_root is None:
+            raise ValueError(f"{what}: {text!r} lies under its robot's asset root: pass it with --asset-root")
+        text = text.replace(ASSET_ROOT + "/", os.path.abspath(os.fspath(asset_root)).rstrip(os.sep) + os.sep)
+    cwd = os.getcwd().rstrip(os.sep) + os.sep
+    for lead in ("", ":", "="):
+        if lead == "":
+            text = cwd + text[2:] if text.startswith("./") else text
+        else:
+            text = text.replace(lead + "./", lead + cwd)
+    return text
+
+
 def write_json(path: str | os.PathLike, payload: Any) -> str:
-    return atomic_write(path, json.dumps(payload, indent=2) + "\n")
+    """``payload`` as JSON at ``path``, written whole (:func:`atomic_write`), with this machine's paths
+    made portable (:func:`portable`)."""
+    return atomic_write(path, json.dumps(portable(payload), indent=2) + "\n")
 
 
 def load_attack_result(path: str | os.PathLike) -> tuple[str, dict]:

@@ -44,7 +44,7 @@ from collections.abc import Callable, Hashable, Iterator
 
 from torchrl_abs.attack import AttackConfig, preflight
 from torchrl_abs.attack.run import check_finished_runs, run_or_reuse
-from torchrl_abs.io import RunFolder, write_json
+from torchrl_abs.io import RunFolder, portable, write_json
 
 __all__ = ["Study"]
 
@@ -150,7 +150,7 @@ class Study:
         if os.path.isfile(path):
             with open(path) as f:
                 data = json.load(f)
-            if key_of(data) == key:
+            if key_of(data) == portable(key):  # the file records its paths portably (io.portable)
                 return data, True
         data = compute()
         if key_of is _recorded_key:

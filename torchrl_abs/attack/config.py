@@ -36,6 +36,7 @@ from torchrl_abs.choices import (
     STRATEGIES,
     TARGETS,
 )
+from torchrl_abs.io import expand_paths
 from torchrl_abs.seeds import ATTACK_MAX_SEED as MAX_SEED
 from torchrl_abs.seeds import FINAL_SEED_BASE, SEARCH_SEED_BASE, SEED_STRIDE, VALIDATION_SEED_BASE
 
@@ -189,8 +190,10 @@ class AttackConfig:
         return d
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> AttackConfig:
-        """A config from ``config.json`` (runs older than the held-out selection ran without it)."""
+    def from_dict(cls, data: dict[str, Any], *, asset_root: str | None = None) -> AttackConfig:
+        """A config from ``config.json`` (runs older than the held-out selection ran without it);
+        ``asset_root``: where the robot's files are now, instead of where the run recorded them (a
+        policy recorded under it, ``{asset_root}/...``, follows)."""
         known = {f.name for f in fields(cls)}
         data = dict(data)
         # adaptive M (tried, then dropped): runs of its time record max_episodes, equal to M when it was off
@@ -213,6 +216,12 @@ class AttackConfig:
         values["init_bodies"] = tuple(tuple(float(x) for x in b) for b in values.get("init_bodies", ()))
         m = values.get("mutation", (0.5, 1.0))
         values["mutation"] = tuple(m) if isinstance(m, list | tuple) else (float(m),)
+        # paths recorded portably (io.portable): the asset root relative to the working directory,
+        # the policy under it as {asset_root}/..., files of the working directory as ./...
+        root = os.fspath(asset_root) if asset_root is not None else values.get("asset_root")
+        if isinstance(root, str) and not os.path.isabs(root):
+            values["asset_root"] = root = os.path.abspath(root)
+        values["policy"] = expand_paths(values.get("policy"), root, what="policy")
         return cls(**values)
 
     def replace(self, **changes) -> AttackConfig:

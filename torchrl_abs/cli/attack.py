@@ -134,7 +134,8 @@ def config_from_args(args: argparse.Namespace) -> AttackConfig:
         values["mutation"] = tuple(values["mutation"])
     if "register" in values:
         values["register"] = tuple(values["register"])
-    base = read_config(args.from_config) if getattr(args, "from_config", None) else None
+    from_config = getattr(args, "from_config", None)
+    base = read_config(from_config, asset_root=values.get("asset_root")) if from_config else None
     if "init_bodies" in values:
         defaults = base or AttackConfig()
         robot, attack = values.get("robot", defaults.robot), values.get("attack", defaults.attack)
@@ -148,14 +149,15 @@ def config_from_args(args: argparse.Namespace) -> AttackConfig:
     return AttackConfig(**values)
 
 
-def read_config(path: str) -> AttackConfig:
-    """An earlier attack's config (its ``config.json`` or its run folder); ValueError naming the file."""
+def read_config(path: str, *, asset_root: str | None = None) -> AttackConfig:
+    """An earlier attack's config (its ``config.json`` or its run folder), with the robot's files at
+    ``asset_root`` when given (:meth:`AttackConfig.from_dict`); ValueError naming the file."""
 
     file = os.path.join(path, "config.json") if os.path.isdir(path) else path
     try:
         with open(file) as f:
             data = json.load(f)
-        return AttackConfig.from_dict(data)
+        return AttackConfig.from_dict(data, asset_root=asset_root)
     except (OSError, json.JSONDecodeError, TypeError, ValueError) as e:
         raise ValueError(f"from-config: {file} is not an attack's config.json ({e})") from None
 

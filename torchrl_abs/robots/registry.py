@@ -30,6 +30,7 @@ from importlib.metadata import entry_points
 import mujoco
 
 from torchrl_abs.choices import not_one_of
+from torchrl_abs.io import note_asset_root
 from torchrl_abs.mjcf import MISSING_MESHES, drop_missing_meshes, missing_meshes, missing_meshes_error, stand_in_record
 from torchrl_abs.robots.tasks import initial_health
 
@@ -413,6 +414,7 @@ def provide_robot(name: str, asset_root: str | None = None, *, missing_meshes: s
     module, function = target.split(":")
     root = os.path.abspath(os.path.expanduser(root))
     getattr(importlib.import_module(module), function)(root, name=name, missing_meshes=missing_meshes)
+    note_asset_root(root)  # run folders record the files under it relative to it (io.portable)
     return root
 
 

@@ -27,7 +27,7 @@ import torch
 
 from torchrl_abs.card import body_picture, card_markdown, write_card
 from torchrl_abs.evaluation import proportion_interval
-from torchrl_abs.io import atomic_write, write_json
+from torchrl_abs.io import atomic_write, portable, write_json
 from torchrl_abs.morphology import BodyShapeSpace
 from torchrl_abs.morphology.physics import perturbation_space
 from torchrl_abs.policies import load_policy
@@ -354,10 +354,10 @@ def _merge_earlier_rows(out: str, summary: dict, policies: dict) -> tuple[list, 
     if os.path.isfile(path):
         with open(path) as f:
             earlier = json.load(f)
-        if all(earlier.get(k) == summary[k] for k in MERGE_MATCH):
+        if all(earlier.get(k) == portable(summary[k]) for k in MERGE_MATCH):  # recorded portably (io.portable)
             done = {(r["policy"], r["eps"]) for r in rows}
             for r in earlier["rows"]:
-                if (r["policy"], r["eps"]) not in done and policies.get(r["policy"], r["file"]) == r["file"]:
+                if (r["policy"], r["eps"]) not in done and portable(policies.get(r["policy"], r["file"])) == r["file"]:
                     rows.append(r)
                     kept.append([r["policy"], r["eps"]])
     order = list(policies) + [r["policy"] for r in rows if r["policy"] not in policies]
