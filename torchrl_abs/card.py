@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import os
 
-from torchrl_abs.io import atomic_write, write_json
+from torchrl_abs.io import atomic_write, portable, write_json
 from torchrl_abs.report import pyplot, save_figure
 from torchrl_abs.viz import check_rendering, compare_bodies
 
@@ -80,7 +80,7 @@ def card_markdown(card: dict) -> str:
     lines = [
         f"# Robustness card: {card['policy']} ({card['robot']}, {card['attack']}, ε = {card['eps']:g})",
         "",
-        f"Policy: `{card['file']}`" + (f" (sha256 {card['sha256'][:12]}…)" if card.get("sha256") else ""),
+        f"Policy: `{portable(card['file'])}`" + (f" (sha256 {card['sha256'][:12]}…)" if card.get("sha256") else ""),
         "",
         *(
             f"**Not the complete robot**: mesh file `{s['file']}` is missing; the {s['geoms_dropped']} geoms of "
