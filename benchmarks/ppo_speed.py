@@ -25,17 +25,18 @@ from torchrl.envs import GymEnv
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from torchrl_abs.cli import train as recipe
 from torchrl_abs.policies import ObservationNormalizer, PolicySpec, make_actor, make_critic
+from torchrl_abs.training import PPOConfig, train
+from torchrl_abs.training.config import preset_values
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def ours(frames: int) -> float:
     with tempfile.TemporaryDirectory() as tmp:
-        argv = ["--robot", "walker2d", "--total-frames", str(frames), "--eval-every", "100000"]
-        argv += ["--final-eval-episodes", "1", "--max-episode-steps", "1000", "--out", tmp]
-        assert recipe.main(argv) == 0
+        settings = dict(total_frames=frames, eval_every=100000, final_eval_episodes=1, max_episode_steps=1000)
+        cfg = PPOConfig.from_flat(**preset_values(PPOConfig.preset, "walker2d"), **settings, robot="walker2d")
+        train(cfg.validate(), tmp)  # the training library, with ppo_train.py's preset for the robot
         ckpt = torch.load(os.path.join(tmp, "checkpoint.pt"), weights_only=True)
     rows = ckpt["history"][1:]  # the first iteration includes warm-up
     frames_done = rows[-1]["frames"] - ckpt["history"][0]["frames"]
