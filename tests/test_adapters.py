@@ -100,6 +100,7 @@ def _walker_env():
 
 
 @pytest.mark.parametrize("algo", ["PPO", "SAC", "TD3"])
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_sb3_models_act_as_sb3_predicts(tmp_path, algo):
     cls = getattr(sb3, algo)
     kwargs = {"n_steps": 64, "batch_size": 32} if algo == "PPO" else {"learning_starts": 180, "buffer_size": 500}

@@ -140,6 +140,7 @@ def test_episodes_do_not_depend_on_their_batch_and_memory_resets(adaptive_file):
     assert not torch.equal(outs[0]["return"][0], outs[0]["return"][1])  # the bodies differ
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_torchscript_export_keeps_its_history_inside_and_runs_in_a_plain_gymnasium_loop(adaptive_file, tmp_path):
     """The exported module, called once per step in Gymnasium's own Walker2d-v5 loop, earns the
     return the batched env gives the adaptive policy on the same seed; loaded with ``torchscript:``
@@ -200,6 +201,7 @@ def tiny(teacher, **kw) -> AdaptConfig:
     return AdaptConfig(**{**values, **kw})
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_training_fits_the_estimator_and_writes_its_run_folder(teacher_file, tmp_path):
     out = tmp_path / "run"
     result = train_adaptive(tiny(teacher_file, epochs=60, lr=1e-2, channels=8, eval_every=2), str(out))
@@ -217,6 +219,7 @@ def test_training_fits_the_estimator_and_writes_its_run_folder(teacher_file, tmp
     assert json.loads((out / "config.json").read_text())["history"] == H
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_a_run_stopped_after_a_checkpoint_resumes_where_it_stopped(teacher_file, tmp_path):
     out = str(tmp_path / "run")
 
@@ -237,6 +240,7 @@ def test_a_run_stopped_after_a_checkpoint_resumes_where_it_stopped(teacher_file,
         train_adaptive(tiny(teacher_file), out)
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_every_evaluation_of_a_run_has_its_episode_length_and_records_it(teacher_file, tmp_path, monkeypatch):
     """The rollouts, the vertex checks and the final evaluation all run max_episode_steps (25) steps at most."""
     lengths = []

@@ -51,6 +51,7 @@ def _tiny(policy_file, out, *extra, render=False):
     ]
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_attack_writes_the_run_folder(policy_file, tmp_path):
     out = tmp_path / "run"
     assert _recipe().main(_tiny(policy_file, out, "--eps", "0.1", render=True)) == 0
@@ -222,6 +223,7 @@ def test_shipped_policies_are_addressed_by_name(tmp_path):
 
 
 @pytest.mark.skipif("walker2d" not in shipped_policies(), reason="no shipped walker2d policy")
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_tiny_attack_on_the_shipped_walker2d_lowers_its_reward_more_than_a_random_body(tmp_path):
     out = tmp_path / "shipped"
     argv = ["--eps", "0.1", "--pop-size", "6", "--generations", "3", "--episodes", "4", "--repeats", "4"]

@@ -59,6 +59,7 @@ def tinybots(tmp_path, monkeypatch):
     sys.modules.pop("tinybots", None)
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_a_registered_robot_trains_evaluates_and_is_attacked_through_the_recipes(tinybots, capsys):
     from torchrl_abs.cli import attack, evaluate
     from torchrl_abs.cli import train as training

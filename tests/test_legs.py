@@ -285,6 +285,7 @@ SIX = {
 
 
 @pytest.mark.parametrize("scene", sorted(SIX))
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_the_six_third_party_robots(scene):
     """Each robot's legs, and a body-shape space over them whose +-5% bodies compile, with link
     lengths and thicknesses as asked (a slanted primitive's section stays round: within 1%)."""

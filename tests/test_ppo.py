@@ -171,6 +171,7 @@ def test_bad_policy_files_are_rejected(tmp_path):
         load_policy(tmp_path / "mismatch.pt")
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_recipe_runs_end_to_end_and_resumes(tmp_path):
     recipe = _recipe()
     out = str(tmp_path / "run")
@@ -189,6 +190,7 @@ def test_recipe_runs_end_to_end_and_resumes(tmp_path):
     assert [row["iteration"] for row in ckpt["history"]] == [1, 2, 3, 4, 5, 6]
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_log_std_cap_is_annealed_and_holds_after_every_update(tmp_path):
     cfg = PPOConfig.from_flat(total_frames=4096, num_worlds=8, rollout_steps=64, minibatch_size=256, final_log_std=-2.0)
     assert cfg.iterations == 8
@@ -206,6 +208,7 @@ def test_log_std_cap_is_annealed_and_holds_after_every_update(tmp_path):
     assert [round(row["train/log_std"], 4) for row in ckpt["history"]][:2] == [-0.5 - 1.5 / 8, -0.5 - 3.0 / 8]
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_resume_lowers_the_cap_of_a_finished_run_and_records_it(tmp_path):
     """``--resume --final-log-std X`` on a finished run: no more updates, the cap projects the
     log std at once, the policy file is rewritten and its results say what changed when."""
@@ -233,6 +236,7 @@ def test_resume_lowers_the_cap_of_a_finished_run_and_records_it(tmp_path):
 @pytest.mark.parametrize(
     ("env", "workers"), [("serial", 1), ("serial", 2), pytest.param("parallel", 2, marks=pytest.mark.slow)]
 )
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_recipe_trains_on_torchrl_serial_and_parallel_envs(tmp_path, env, workers):
     recipe = _recipe()
     out = str(tmp_path / env)

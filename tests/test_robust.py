@@ -114,6 +114,7 @@ def test_collector_episodes_run_on_different_bodies():
         assert torch.equal(changes, changes & done[w, :-1])
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_uniform_training_through_the_recipe(tmp_path):
     out = str(tmp_path / "run")
     assert train_cli.main([*TINY, "--morph", "uniform", "--morph-eps", "0.03", "--out", out]) == 0
@@ -149,6 +150,7 @@ def test_vertex_training_through_the_recipe(tmp_path):
     assert load_policy(os.path.join(out, "policy.pt")).config["morph"]["vertices"] == 1
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_adversarial_training_fills_the_archive_and_resumes_it(tmp_path):
     out = str(tmp_path / "run")
     argv = [*TINY, *ADVERSARIAL, "--total-frames", "1024", "--out", out]  # 2 iterations of 512 frames
@@ -228,6 +230,7 @@ def test_sweep_vertices_runs_every_vertex_on_common_seeds():
         evaluator.close()
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_vertex_sweep_training_keeps_the_worst_vertices(tmp_path, monkeypatch):
     """--morph-optimizer vertices: every sweep runs all 128 vertices of Walker2d's length box on its
     own seeds, and its --morph-top worst join the archive, worst last; resume continues the sweeps."""
@@ -288,6 +291,7 @@ def _attack_result(path, delta, attacked, robot="walker2d", attack="length"):
     return str(path)
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_archive_can_start_from_known_bodies(tmp_path, monkeypatch, capsys):
     """--morph-init-body: bodies of earlier attacks start the archive (iteration -1), the first
     attack starts from them with --morph-seed, and the config records them (delta, fitness, file)."""
@@ -334,6 +338,7 @@ def test_archive_can_start_from_known_bodies(tmp_path, monkeypatch, capsys):
         assert not os.path.exists(tmp_path / "x")
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_init_from_starts_from_another_runs_weights(tmp_path, capsys):
     src, out = str(tmp_path / "src"), str(tmp_path / "fine")
     assert train_cli.main([*TINY, "--total-frames", "512", "--out", src]) == 0
@@ -599,6 +604,7 @@ def test_the_card_says_only_what_ran(tmp_path, monkeypatch):
     assert "on 3 more episodes and the worst of the box's 128 vertices." in card_markdown(card)
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_a_card_of_physical_families_and_latency(tmp_path):
     """The card on an attack of masses with their own bound and the action delay: every measure
     runs (the Gymnasium check with the delay), the strongest body's table names the families."""

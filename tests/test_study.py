@@ -92,6 +92,7 @@ def _files(out) -> dict[str, bytes]:
             for d, _, names in os.walk(out) for f in names}  # fmt: skip
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_a_rerun_with_other_study_settings_reuses_the_attacks_it_shares(study):
     kind, out, ran = study
     member = out / kind.member.format(eps=0.05)

@@ -102,6 +102,7 @@ def _stopped_and_resumed(cfg: PPOConfig, out: str):
         ("ant", "none"),  # a world per MjData (contact forces)
     ],
 )
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_a_run_resumed_after_ctrl_c_is_the_uninterrupted_run_bit_for_bit(tmp_path, robot, morph):
     straight = train(_config(robot, morph), str(tmp_path / "straight"))
     resumed = _stopped_and_resumed(_config(robot, morph), str(tmp_path / "stopped"))

@@ -114,6 +114,7 @@ def test_links_and_the_nominal_model(robot):
     assert thick.measure(thick.apply(d)) == pytest.approx(thick.nominal * (1 + d))
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_exported_body_loads_alone_and_runs_in_upstreams_loop(robot, tmp_path):
     """The adversarial body written by the attack is a complete scene (meshes copied beside it, a
     tilted link's mapped vertices written inline) that reloads bit for bit, and upstream's loop on it
@@ -213,6 +214,7 @@ def _card_params():
 
 
 @pytest.mark.parametrize("rel", _card_params())
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_a_cards_strongest_body_does_the_same_in_upstreams_loop(rel, unitree_root):
     """The strongest body of each committed Unitree card, exported and run in a plain MuJoCo loop
     written as upstream's deploy script: it falls there if it fell in most of the card's episodes,
