@@ -127,6 +127,7 @@ def test_the_estimator_reads_the_last_h_steps_of_its_own_observations_and_action
     assert torch.allclose(policy.estimate(window, rowwise=False), policy.estimate(window), atol=1e-6)
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_episodes_do_not_depend_on_their_batch_and_memory_resets(adaptive_file):
     policy = load_policy(adaptive_file)
     deltas = torch.tensor([[0.0] * 7, [0.05, -0.05, 0.05, -0.05, 0.05, -0.05, 0.05]])

@@ -282,6 +282,7 @@ def test_a_committed_result_is_reproduced_exactly_by_the_code():
         )
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_a_run_stopped_before_its_first_checkpoint_can_start_again(policy_file, tmp_path):
     """run.json and config.json only (it died in its first generation): a rerun or a resume starts it anew."""
     out = tmp_path / "run"

@@ -66,6 +66,7 @@ def test_unitree_rows_name_what_upstream_training_randomised():
     assert "base mass -1 to +3 kg" in diagnosis.TRAINING_RANGES["g1"]["mass"]
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_the_command_line_runs_real_attacks_and_reuses_them(tmp_path, capsys):
     out = tmp_path / "walker"
     argv = ["--families", "mass", "latency", "--eps", "0.1", "--latencies", "2", "--out", str(out)]

@@ -179,6 +179,7 @@ def test_the_command_line(run, tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err and not (tmp_path / "x.xml").exists()
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_a_mesh_robot_with_its_stand_in(unitree_root, tmp_path):
     """The G1 (mesh links, a tilted thigh whose mapped vertices are written inline, the stand-in for the
     snapshot's missing torso mesh): the exported scene loads alone and is the body bit for bit."""

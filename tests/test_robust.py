@@ -173,6 +173,7 @@ def test_adversarial_training_fills_the_archive_and_resumes_it(tmp_path):
     assert load_policy(os.path.join(out, "policy.pt")).config["morph"]["mode"] == "adversarial"
 
 
+@pytest.mark.slow  # minutes of the fast tier (#48): CI runs it in the slow tier
 def test_adversarial_attacks_can_start_from_the_archive(tmp_path, monkeypatch):
     """--morph-seed K: every attack after the first has the K archived bodies with the lowest
     attacked return in DE's initial population."""
