@@ -288,17 +288,23 @@ class ThreadWorlds:
         ``stage``: mjtStage computed at the new state after the step (``mjSTAGE_VEL``: as
         ``mj_step1``, which dm_control's physics step ends with).
         """
+        self._dispatch(worlds, self._step_native, self._step_chunk, ctrl, nstep, stage)
+
+    def _dispatch(self, worlds, native, chunk, *args) -> None:
+        """Step ``worlds`` (default all): ``native(worlds, *args)`` in the C loop, else
+        ``chunk(worlds, *args)`` on this thread or split over the pool's; the arena and the
+        non-finite states checked after."""
         worlds = np.arange(self.num_worlds) if worlds is None else np.asarray(worlds)
         if len(worlds) == 0:
             return
         with _ArenaWatch() as watch:
             if self.native:
-                self._step_native(worlds, ctrl, nstep, stage)
+                native(worlds, *args)
             elif self._pool is None or len(worlds) < 2 * self.num_threads:
-                self._step_chunk(worlds, ctrl, nstep, stage)
+                chunk(worlds, *args)
             else:
                 chunks = np.array_split(worlds, self.num_threads)
-                for f in [self._pool.submit(self._step_chunk, c, ctrl, nstep, stage) for c in chunks]:
+                for f in [self._pool.submit(chunk, c, *args) for c in chunks]:
                     f.result()
         watch.check(self.models)
         _flag_non_finite(self.state, self.unstable, worlds)
@@ -335,27 +341,17 @@ class ThreadWorlds:
         rows of worlds not stepped are ignored). In the C loop the worlds never come back to Python
         between physics steps; ``state``, ``unstable`` and ``stage`` as after :meth:`step`."""
         target = _pd_target(self.pd, target, self.num_worlds)
-        worlds = np.arange(self.num_worlds) if worlds is None else np.asarray(worlds)
-        if len(worlds) == 0:
-            return
-        with _ArenaWatch() as watch:
-            if self.native:
-                job = self._job
-                worlds = np.ascontiguousarray(worlds, dtype=np.int64)
-                job.worlds, job.n, job.pd_target = worlds.ctypes.data, len(worlds), target.ctypes.data
-                job.nstep, job.step1 = int(nstep), int(stage >= _STAGE_VEL)
-                try:
-                    self._lib.tabs_step(ctypes.byref(job), self.num_threads)  # ctypes releases the GIL
-                finally:
-                    job.pd_target = None
-            elif self._pool is None or len(worlds) < 2 * self.num_threads:
-                self._step_chunk_pd(worlds, target, nstep, stage)
-            else:
-                chunks = np.array_split(worlds, self.num_threads)
-                for f in [self._pool.submit(self._step_chunk_pd, c, target, nstep, stage) for c in chunks]:
-                    f.result()
-        watch.check(self.models)
-        _flag_non_finite(self.state, self.unstable, worlds)
+        self._dispatch(worlds, self._step_native_pd, self._step_chunk_pd, target, nstep, stage)
+
+    def _step_native_pd(self, worlds: np.ndarray, target: np.ndarray, nstep: int, stage: int) -> None:
+        job = self._job
+        worlds = np.ascontiguousarray(worlds, dtype=np.int64)
+        job.worlds, job.n, job.pd_target = worlds.ctypes.data, len(worlds), target.ctypes.data
+        job.nstep, job.step1 = int(nstep), int(stage >= _STAGE_VEL)
+        try:
+            self._lib.tabs_step(ctypes.byref(job), self.num_threads)  # ctypes releases the GIL
+        finally:
+            job.pd_target = None
 
     def _step_chunk_pd(self, worlds: np.ndarray, target: np.ndarray, nstep: int, stage: int) -> None:
         """The C loop's PD step of some worlds on a Python thread (the law in numpy)."""
