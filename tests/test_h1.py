@@ -3,6 +3,8 @@ exactly as upstream's deploy script runs them in plain MuJoCo. Skipped without t
 
 from __future__ import annotations
 
+import os
+
 import mujoco
 import numpy as np
 import pytest
@@ -130,7 +132,9 @@ def test_a_tiny_attack_on_h1_end_to_end(h1, unitree_root, tmp_path, capsys):
     assert result["parts"] == ["left thigh", "left shin", "right thigh", "right shin"]
     assert max(abs(d) for d in result["delta_best"]) <= 0.05
     config = json.loads((out / "config.json").read_text())
-    assert config["asset_root"] == unitree_root and config["policy"].startswith("torchscript:")
+    # the asset root is recorded relative to the working directory the run was made in (portable)
+    assert os.path.abspath(config["asset_root"]) == os.path.abspath(unitree_root)
+    assert config["policy"].startswith("torchscript:")
     for name in ("adversarial_body.xml", "body.png", "table.md"):
         assert (out / name).is_file(), name
 
