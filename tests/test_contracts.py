@@ -351,6 +351,8 @@ def test_every_command_runs_a_contract_file_end_to_end(robot, capsys):
     argv += ["--certify-bodies", "4", "--certify-episodes", "1", "--vertex-episodes", "0", "--no-pictures"]
     assert robustness.main(argv) == 0
     assert (cards / "inline-biped" / "card-length-eps0.05.md").is_file()
+    settings = json.loads((cards / "config.json").read_text())  # the folder says which robot and files it measured
+    assert settings["robot"] == "inline-biped" and os.path.abspath(settings["asset_root"]) == path
     assert main.main(["export", str(out), str(folder / "body.xml")]) == 0
     mujoco.MjModel.from_xml_path(str(folder / "body.xml"))
 

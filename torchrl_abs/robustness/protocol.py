@@ -128,7 +128,10 @@ def _run(config: RobustnessConfig, out: str, progress: bool, progress_fn) -> Pro
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # the policies on one thread (the physics has the cores), as evaluate.py runs them
     try:
-        with study.open({"policies": dict(cfg.policies), "attack": cfg.attack, "eps": list(cfg.eps)}):
+        settings = {"policies": dict(cfg.policies), "attack": cfg.attack, "eps": list(cfg.eps), "robot": robot}
+        if asset_root is not None:  # where the robot's files were (recorded portably, as each attack records it)
+            settings["asset_root"] = asset_root
+        with study.open(settings):
             rows, cards = [], {}
             for eps in cfg.eps:
                 attacks = {name: _attack(m, name, eps) for name in cfg.policies}
