@@ -241,15 +241,17 @@ def test_from_config_reruns_an_earlier_run_with_the_new_default(policy_file, tmp
     old = tmp_path / "old"
     assert _recipe().main(_tiny(policy_file, old, "--strategy", "paper")) == 0
     config = json.loads((old / "config.json").read_text())
-    for key in ("strategy", "vertex_share", "vertex_episodes"):
+    for key in ("strategy", "vertex_share", "vertex_race", "vertex_episodes"):
         config.pop(key)
     (old / "config.json").write_text(json.dumps(config))
     new = tmp_path / "new"
     assert _recipe().main(["--from-config", str(old), "--strategy", "corners", "--out", str(new)]) == 0
     a, b = json.loads((old / "config.json").read_text()), json.loads((new / "config.json").read_text())
-    assert b["strategy"] == "corners" and b["vertex_episodes"] >= 1
+    assert b["strategy"] == "corners" and b["vertex_episodes"] >= 1 and b["vertex_race"] == "halving"
     assert {k: v for k, v in a.items() if k != "policy_sha256"} == {
-        k: v for k, v in b.items() if k not in ("strategy", "vertex_share", "vertex_episodes", "policy_sha256")
+        k: v
+        for k, v in b.items()
+        if k not in ("strategy", "vertex_share", "vertex_race", "vertex_episodes", "policy_sha256")
     }
     assert json.loads((new / "result.json").read_text())["budget"]["strategy"] == "corners"
     assert _recipe().main(["--from-config", str(tmp_path / "none"), "--out", str(tmp_path / "x")]) == 2

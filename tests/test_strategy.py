@@ -80,7 +80,8 @@ def _attack(policy_file, evaluator, **kw):
 
 
 def test_the_default_finds_the_worst_corner_that_algorithm_1_misses(policy_file):
-    budget = dict(pop_size=8, generations=10, episodes=2)
+    # the vertex race's first round takes half the stage's share: all 128 vertices fit it at G = 16
+    budget = dict(pop_size=8, generations=16, episodes=2)
     ev = SyntheticEvaluator(corner_well)
     result = _attack(policy_file, ev, **budget)
     assert result.delta_best == (EPS * CORNER).tolist()
@@ -98,7 +99,8 @@ def test_the_default_finds_an_interior_minimum(policy_file):
     ev = SyntheticEvaluator(interior_well)
     result = _attack(policy_file, ev, pop_size=10, generations=30, episodes=1)
     plan = result.budget
-    assert plan["stages"]["vertices"]["bodies"] == 128 and plan["generations"] >= 20
+    # the vertex race spends its share (half the budget), the optimiser the rest: 17 generations of 30
+    assert plan["stages"]["vertices"]["bodies"] == 128 and plan["generations"] >= 15
     assert interior_well(torch.tensor([result.delta_best]))[0] < 1000 - 900 * 0.8
     # the vertices alone are nowhere near it: the optimiser found it
     assert float(interior_well(EPS * torch.as_tensor(box_vertices(7))).min()) > 900
@@ -154,8 +156,8 @@ def test_a_run_stopped_after_the_vertex_stage_resumes_to_the_same_result(policy_
 def test_cmaes_and_random_search_follow_the_vertex_stage(policy_file):
     for optimizer in ("cmaes", "random"):
         result = _attack(
-            policy_file, SyntheticEvaluator(corner_well), optimizer=optimizer, pop_size=8, generations=20, episodes=2
-        )  # their budget, NP G M = 320 episodes, holds every vertex once
+            policy_file, SyntheticEvaluator(corner_well), optimizer=optimizer, pop_size=8, generations=32, episodes=2
+        )  # their budget, NP G M = 512 episodes: the race's first round (half the share) holds every vertex
         assert np.allclose(result.delta_best, (EPS * CORNER).tolist(), rtol=0, atol=1e-3 * EPS), optimizer
         assert result.attacked_reward["mean"] == pytest.approx(100.0, abs=0.01)
         assert result.budget["generations"] >= 1

@@ -335,6 +335,13 @@ def test_the_fitness_plot_names_the_vertex_stage_and_how_the_budget_went():
         assert list(ax.lines[0].get_xdata()) == list(range(-1, 7))
     finally:
         viz.pyplot().close(fig)
+    race = fitness_figure(_corners_history(5), title="w", generations=10, vertices=(128, (1, 2, 4, 8, 16), 8))
+    try:
+        assert race.axes[0].get_title().startswith(
+            "w\nvertex race (128 bodies, halved to 8: 1+2+4+8+16 episodes) + initial population + 5 generations"
+        )
+    finally:
+        viz.pyplot().close(race)
     # Algorithm 1 alone (no stage column): the generations it was given, no note
     paper = [{k: v for k, v in row.items() if k != "stage"} for row in _corners_history(3)[1:]]
     fig = fitness_figure(paper, title="walker2d", generations=3)
@@ -355,7 +362,8 @@ def test_the_fitness_plot_of_a_run_says_what_its_plan_spent(tmp_path, monkeypatc
 
     cfg = AttackConfig(robot="walker2d", preset="quick").resolved().replace(render=False)
     plan = cfg.plan(7)
-    assert (cfg.generations, plan.generations, plan.vertices, plan.vertex_episodes) == (10, 5, 128, 5)
+    assert (cfg.generations, plan.generations, plan.vertices, plan.vertex_episodes) == (10, 5, 128, 1)
+    assert plan.race == ((128, 1), (64, 2), (32, 4), (16, 8), (8, 16))
     seen = {}
     monkeypatch.setattr(attack_run, "plot_fitness", lambda path, history, **kw: seen.update(kw, path=path))
 
@@ -376,7 +384,8 @@ def test_the_fitness_plot_of_a_run_says_what_its_plan_spent(tmp_path, monkeypatc
     )  # fmt: skip
     space = BodyShapeSpace("walker2d", "length", cfg.eps)
     attack_run._write_run_folder(Folder(), cfg, space, None, result, _corners_history(5), None)
-    assert seen["generations"] == 10 and seen["vertices"] == (128, 5) and seen["path"].endswith("fitness.png")
+    assert seen["generations"] == 10 and seen["path"].endswith("fitness.png")
+    assert seen["vertices"] == (128, (1, 2, 4, 8, 16), 8)  # the race: 128 vertices halved to 8
 
 
 # ---------------------------------------------------------------- robots drawn and framed

@@ -34,6 +34,8 @@ OPTIMIZERS = ("de", "random", "cmaes")
 #: then runs the optimiser seeded from the strongest of them; "paper" is Algorithm 1 alone, as
 #: published (uniform initial population, every episode to DE)
 STRATEGIES = ("corners", "paper")
+#: how the vertex stage spends its share: successive halving, or every vertex the same episodes
+RACES = ("halving", "flat")
 #: the initial population of DE: uniform in the box, or the box's vertices first
 INITS = ("uniform", "vertices")
 #: what DE does with a mutant outside the box: draw it again, or clip it to the box

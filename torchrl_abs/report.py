@@ -142,16 +142,17 @@ def fitness_figure(
     title: str,
     clean: float | None = None,
     generations: int | None = None,
-    vertices: tuple[int, int] | None = None,
+    vertices: tuple | None = None,
 ):
     """The figure of :func:`plot_fitness` (open: the caller saves and closes it).
 
     The x axis is the search's rounds: the vertex stage (``stage == "vertices"``, its row's
     ``generation`` is -1) is labelled "vertex stage", round 0 is DE's initial population, then
     the optimiser's generations. ``generations``: the G of the episode budget (the config's);
-    ``vertices``: ``(bodies, episodes each)`` of the vertex stage. With them the title says how
-    the budget was spent, e.g. "vertex stage (128 bodies x 5 episodes) + initial population + 6
-    generations: the episode budget of 10 generations of Algorithm 1".
+    ``vertices``: ``(bodies, episodes each)`` of the vertex stage, or ``(bodies, (episodes of each
+    round, ...), survivors)`` of a race. With them the title says how the budget was spent, e.g.
+    "vertex stage (128 bodies x 5 episodes) + initial population + 6 generations: the episode
+    budget of 10 generations of Algorithm 1".
     """
     from matplotlib.ticker import FixedLocator, FuncFormatter  # noqa: PLC0415 (plotting, after pyplot)
 
@@ -183,8 +184,13 @@ def fitness_figure(
     if vertex_stage or (generations is not None and ran != generations):
         parts = []
         if vertex_stage:
-            size = f" ({_n(vertices[0], 'body')} x {_n(vertices[1], 'episode')})" if vertices else ""
-            parts.append("vertex stage" + size)
+            if vertices and isinstance(vertices[1], tuple | list):  # a race: the episodes of each round
+                rounds = "+".join(map(str, vertices[1]))
+                size = f" ({_n(vertices[0], 'body')}, halved to {vertices[2]}: {rounds} episodes)"
+                parts.append("vertex race" + size)
+            else:
+                size = f" ({_n(vertices[0], 'body')} x {_n(vertices[1], 'episode')})" if vertices else ""
+                parts.append("vertex stage" + size)
         if initial:
             parts.append("initial population")
         parts.append(_n(ran, "generation"))
@@ -212,7 +218,7 @@ def plot_fitness(
     title: str,
     clean: float | None = None,
     generations: int | None = None,
-    vertices: tuple[int, int] | None = None,
+    vertices: tuple | None = None,
 ) -> None:
     """fitness.png of an attack: the best fitness so far and the population per round of the
     search, with the clean return (:func:`fitness_figure` says what the axis and title show)."""

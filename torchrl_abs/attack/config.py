@@ -25,6 +25,7 @@ import os
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from torchrl_abs.attack.race import race_schedule
 from torchrl_abs.choices import (
     ATTACK_HELP,
     BACKENDS,
@@ -33,6 +34,7 @@ from torchrl_abs.choices import (
     INITS,
     MISSING_MESHES,
     OPTIMIZERS,
+    RACES,
     STRATEGIES,
     TARGETS,
 )
@@ -119,10 +121,19 @@ class AttackConfig:
     vertex_share: float = field(
         default=0.5, metadata=_help("corners: share of the search's episode budget for the vertex stage, in (0, 1)")
     )
+    vertex_race: str = field(
+        default="halving",
+        metadata=_help(
+            "corners: how the vertex stage spends its share: halving (successive halving: every vertex a few "
+            "episodes, the stronger half more, ..., down to NP vertices measured on many; torchrl_abs.attack.race) "
+            "or flat (every vertex the same episodes)"
+        ),
+    )
     vertex_episodes: int | None = field(
         default=None,
         metadata=_help(
-            "corners: episodes per vertex, 1 to M (default: as many as the share allows for every vertex, at most M)"
+            "corners: episodes per vertex, 1 to M; flat: every vertex's (default: as many as the share allows for "
+            "every vertex, at most M); halving: at least this many in the first round (default 1)"
         ),
     )
     pop_size: int | None = field(default=None, metadata=_help("NP, candidates per generation (>= 4)"))
@@ -210,6 +221,7 @@ class AttackConfig:
         values.setdefault("select_top", 0)
         values.setdefault("select_episodes", 0)
         values.setdefault("strategy", "paper")  # runs older than the vertex stage ran Algorithm 1 alone
+        values.setdefault("vertex_race", "flat")  # runs older than the race gave every vertex the same episodes
         if values["strategy"] == "paper":
             values.setdefault("vertex_episodes", 0)
         values["register"] = tuple(values.get("register", ()))
@@ -273,12 +285,30 @@ class AttackConfig:
         per_generation = self.candidates_per_round() * M
         # the vertex stage's share, leaving the optimiser at least one generation where it can
         share = min(int(self.vertex_share * budget), max(0, budget - init - per_generation))
-        each = self.vertex_episodes or max(1, min(M, share // total_vertices))
-        count = int(min(total_vertices, max(2, share // each)))
-        left = budget - count * each - init
+        if self.vertex_race == "halving":
+            count, race = self._race(total_vertices, share)
+            spent = sum(n * e for n, e in race)
+            per_round = M * (1 if self.crn else self.candidates_per_round())
+            seed_rounds = max(1, math.ceil(sum(e for _, e in race) / per_round))
+        else:
+            each = self.vertex_episodes or max(1, min(M, share // total_vertices))
+            count = int(min(total_vertices, max(2, share // each)))
+            race, spent, seed_rounds = ((count, each),), count * each, 1
+        left = budget - spent - init
         generations = max(0 if self.optimizer == "de" else 1, left // per_generation)
         rounds = 1 + generations + (1 if self.optimizer == "de" else 0)
-        return SearchPlan(budget, count, each, generations, rounds)
+        return SearchPlan(budget, count, race[0][1], generations, rounds, race, seed_rounds)
+
+    def _race(self, total_vertices: int, share: int) -> tuple[int, tuple[tuple[int, int], ...]]:
+        """The vertex race of ``vertex_race="halving"`` within ``share`` episodes
+        (:func:`~torchrl_abs.attack.race.race_schedule`): the first round every vertex that fits half
+        of it, at least ``vertex_episodes`` and at most M episodes each; the other half raced down
+        to NP vertices, at most 4 M episodes for one."""
+        first, M = self.vertex_episodes or 1, self.episodes
+        race = race_schedule(
+            total_vertices, share, keep=self.pop_size, first=first, most_first=max(first, M), most=max(first, 4 * M)
+        )
+        return race[0][0], race
 
     @property
     def de_kwargs(self) -> dict:
@@ -321,6 +351,8 @@ class AttackConfig:
         _check_real("vertex-share", self.vertex_share, lo=0.0, hi=1.0, open_lo=True, open_hi=True)
         if self.strategy == "paper" and self.vertex_episodes:
             raise ValueError("vertex-episodes sets the vertex stage of strategy 'corners': strategy 'paper' has none")
+        if self.vertex_race not in RACES:
+            raise ValueError(f"vertex-race must be one of {list(RACES)}, got {self.vertex_race!r}")
         if self.init != "uniform" and self.optimizer != "de":
             raise ValueError(f"init {self.init!r} sets DE's initial population: use it with optimizer 'de'")
         if self.backend not in BACKENDS:
@@ -401,8 +433,10 @@ class AttackConfig:
             if cfg.vertex_episodes is not None:
                 _check_int("vertex_episodes", cfg.vertex_episodes, lo=1, hi=cfg.episodes)
 
-            plan = cfg.plan(cfg.space.dim)
-            cfg = cfg.replace(vertex_episodes=plan.vertex_episodes)
+            if cfg.vertex_race == "halving":  # the first round's least (the plan may give more)
+                cfg = cfg.replace(vertex_episodes=cfg.vertex_episodes or 1)
+            else:
+                cfg = cfg.replace(vertex_episodes=cfg.plan(cfg.space.dim).vertex_episodes)
         cfg._check_init_bodies()
         cfg._check_seed_streams()
         return cfg
@@ -431,8 +465,8 @@ class AttackConfig:
 
     def _check_seed_streams(self) -> None:
         per_round = self.episodes * (1 if self.crn else self.candidates_per_round())
-        # strategy "corners": the vertex stage takes round 0's seeds, the optimiser's rounds follow
-        rounds = self.rounds + (1 if self.strategy != "paper" else 0)
+        # strategy "corners": the vertex stage takes the first seed_rounds rounds' seeds, the optimiser's follow
+        rounds = self.rounds + (self.plan(self.space.dim).seed_rounds if self.strategy != "paper" else 0)
         search_end = SEARCH_SEED_BASE + self.seed * SEED_STRIDE + rounds * per_round
         if search_end > FINAL_SEED_BASE:
             raise ValueError(
@@ -450,9 +484,11 @@ class SearchPlan:
     Attributes:
         budget: the episode budget (Algorithm 1's NP, G, M).
         vertices: vertices of the box evaluated first (0: no vertex stage).
-        vertex_episodes: episodes per vertex, on common seeds.
+        vertex_episodes: episodes per vertex on common seeds (of the race's first round).
         generations: the optimiser's generations after its initial population.
         rounds: ask/tell rounds in all (the vertex stage is one).
+        race: the vertex stage's rounds, ``((vertices, episodes each), ...)``: one round when flat.
+        seed_rounds: rounds of the search's seed stream the vertex stage plays (the optimiser's follow).
     """
 
     budget: int
@@ -460,6 +496,8 @@ class SearchPlan:
     vertex_episodes: int
     generations: int
     rounds: int
+    race: tuple[tuple[int, int], ...] = ()
+    seed_rounds: int = 0
 
 
 _KIND_TEXT = {

@@ -31,6 +31,7 @@ from tqdm import tqdm
 
 from torchrl_abs.attack.checks import preflight
 from torchrl_abs.attack.config import AttackConfig
+from torchrl_abs.attack.race import race
 from torchrl_abs.attack.selection import Archive, select_heldout
 from torchrl_abs.attack.vertices import vertex_sample
 from torchrl_abs.checkpoint import ResumableRun, ResumePoint
@@ -399,7 +400,7 @@ class _Attack:
             if self.report:
                 self.report("search", self.step, self.plan.rounds)
             if self.plan.vertices and self.vertices is None:
-                self._vertex_stage()
+                self._vertex_race() if cfg.vertex_race == "halving" else self._vertex_stage()
             opt = self._optimise(state)
             search_wall = self.wall
             search_best_fitness, search_best = _best_so_far(opt, self.vertices)
@@ -471,6 +472,49 @@ class _Attack:
         )
         self._log(row, None, deltas[best])
 
+    def _vertex_race(self) -> None:
+        """Strategy "corners", ``vertex_race="halving"``: the vertices raced (:mod:`~torchrl_abs.attack.race`),
+        each round on new common seeds from round 0 of the search stream on; the last round's
+        vertices go to the archive (the rest were measured on fewer episodes, and left behind)."""
+        cfg, plan = self.cfg, self.plan
+        deltas = torch.as_tensor(cfg.eps * vertex_sample(self.space.names, plan.vertices, seed=cfg.seed))
+        base = int(episode_seeds(cfg, 0, 1)[0, 0])
+        total = sum(n * e for n, e in plan.race)
+        results, steps_before, t_v = [], self.steps, time.perf_counter()
+
+        def play(bodies, episodes: int, first: int) -> torch.Tensor:
+            seeds = (base + first + torch.arange(episodes)).expand(len(bodies), episodes).clone()
+            done = sum(r.numel() for r in results)
+            cb = (lambda n: self.report("vertices", done + n, total)) if self.report else None
+            result = self._evaluate(deltas[torch.as_tensor(bodies)], episodes, seeds, progress=cb)
+            if not results:
+                _check_the_policy_acts(result)
+            results.append(result)
+            return result["return"]
+
+        out = race(len(deltas), play, plan.race)
+        fitness, order = torch.as_tensor(out["mean"]), torch.as_tensor(out["order"])
+        survivors = order[: plan.race[-1][0]]
+        self.archive.add(deltas[survivors], fitness[survivors])
+        self.step = 1
+        self.wall = time.perf_counter() - self.t0
+        self.vertices = {
+            "delta": deltas,
+            "fitness": fitness,
+            "order": order,
+            "played": torch.as_tensor(out["played"]),
+            "race": [list(r) for r in plan.race],
+            "episodes": int(sum(r.numel() for r in results)),
+            "steps": int(self.steps - steps_before),
+            "seconds": time.perf_counter() - t_v,
+        }
+        fell = {"fell": torch.cat([r["fell"].reshape(-1) for r in results])}
+        best = int(order[0])
+        row = _history_row(
+            "vertices", -1, float(fitness[best]), fitness, fitness, fell, self.episodes, self.steps, self.wall
+        )
+        self._log(row, None, deltas[best])
+
     def _optimise(self, state: dict | None):
         """The optimiser's rounds (Algorithm 1 for DE), started from the strongest vertices; returns it."""
         cfg, plan = self.cfg, self.plan
@@ -482,9 +526,10 @@ class _Attack:
         first = 1 if plan.vertices else 0  # the optimiser's rounds come after the vertex stage
         offset = first + (1 if cfg.optimizer == "de" else 0)  # DE's first round is its initial population
         stage = "search" if plan.vertices else None  # Algorithm 1's rows stay as they were
+        shift = max(0, plan.seed_rounds - first)  # the seed rounds a vertex race played beyond its one round
         while self.step < plan.rounds:
             cand = opt.ask()
-            result = self._evaluate(cand["delta"], cfg.episodes, episode_seeds(cfg, self.step, len(cand)))
+            result = self._evaluate(cand["delta"], cfg.episodes, episode_seeds(cfg, self.step + shift, len(cand)))
             if self.step == 0:
                 _check_the_policy_acts(result)
             fitness = result["return"].mean(-1)
@@ -625,10 +670,18 @@ def _best_so_far(opt, vertices: dict | None) -> tuple[float, torch.Tensor]:
     """The lowest single evaluation over every stage: the optimiser's best, or the vertex stage's
     when it is lower (``(fitness, delta)``, the delta in float64)."""
     best, delta = opt.best_fitness, opt.best_delta
-    if vertices is not None and float(vertices["fitness"].min()) < best:
-        i = int(torch.argmin(vertices["fitness"]))
-        best, delta = float(vertices["fitness"][i]), vertices["delta"][i]
+    if vertices is not None:
+        i = _strongest_vertex(vertices)
+        if float(vertices["fitness"][i]) < best:
+            best, delta = float(vertices["fitness"][i]), vertices["delta"][i]
     return best, delta.to(torch.float64)
+
+
+def _strongest_vertex(vertices: dict) -> int:
+    """The vertex stage's strongest body: a race's winner (its ``order``), else the lowest fitness."""
+    if "order" in vertices:
+        return int(vertices["order"][0])
+    return int(torch.argmin(vertices["fitness"]))
 
 
 def _history_row(stage, generation, best, population, candidates, result, episodes, steps, wall) -> dict:
@@ -666,7 +719,9 @@ def _seeded_kwargs(cfg: AttackConfig, vertices: dict | None) -> dict:
     kwargs = dict(cfg.de_kwargs)
     if vertices is None:
         return kwargs
-    order = torch.argsort(vertices["fitness"], stable=True)
+    order = vertices.get("order")
+    if order is None:
+        order = torch.argsort(vertices["fitness"], stable=True)
     if cfg.optimizer == "de":
         known = [list(b) for b in cfg.init_bodies]
         room = max(0, min(cfg.pop_size // 2, cfg.pop_size - len(known)))
@@ -681,10 +736,11 @@ def _budget(cfg, plan, vertices, episodes, steps, seconds, selection, repeats, m
     held-out selection and the final evaluation on top, stage by stage."""
     stages = {}
     if vertices is not None:
-        best = int(torch.argmin(vertices["fitness"]))
+        best = _strongest_vertex(vertices)
         stages["vertices"] = {
             "bodies": len(vertices["delta"]),
             "episodes_each": plan.vertex_episodes,
+            **({"race": vertices["race"]} if "race" in vertices else {}),
             "episodes": vertices["episodes"],
             "env_steps": vertices["steps"],
             "seconds": vertices["seconds"],
@@ -721,6 +777,15 @@ def _in_archive(archive: Archive, delta: torch.Tensor) -> bool:
     return True
 
 
+def _stage_size(cfg: AttackConfig, plan) -> tuple | None:
+    """The vertex stage's size for the fitness chart's title (:func:`~torchrl_abs.report.plot_fitness`)."""
+    if not plan.vertices:
+        return None
+    if cfg.vertex_race == "halving":
+        return plan.vertices, tuple(e for _, e in plan.race), plan.race[-1][0]
+    return plan.vertices, plan.vertex_episodes
+
+
 def _write_run_folder(folder, cfg, space, policy, result: AttackResult, history, report) -> None:
     title = f"{cfg.robot} {cfg.attack} attack, eps = {cfg.eps} ({cfg.optimizer})"
     d = np.asarray(result.delta_best)
@@ -743,7 +808,7 @@ def _write_run_folder(folder, cfg, space, policy, result: AttackResult, history,
         title=title,
         clean=result.clean_reward["mean"],
         generations=cfg.generations,
-        vertices=(plan.vertices, plan.vertex_episodes) if plan.vertices else None,
+        vertices=_stage_size(cfg, plan),
     )
     write_json(folder.path("result.json"), result.to_dict())
     if cfg.render and isinstance(space, BodyShapeSpace):  # the colour code is of parts' shapes

@@ -143,8 +143,9 @@ def config_from_args(args: argparse.Namespace) -> AttackConfig:
     if base is not None:
         if "init_bodies" not in vars(args):
             values["init_bodies"] = base.init_bodies
-        if values.get("strategy", base.strategy) != base.strategy and "vertex_episodes" not in values:
-            values["vertex_episodes"] = None  # the new strategy's own default
+        if values.get("strategy", base.strategy) != base.strategy:  # the new strategy's own defaults
+            values.setdefault("vertex_episodes", None)
+            values.setdefault("vertex_race", AttackConfig.vertex_race)
         return base.replace(policy_sha256=None, robot_sha256=None, **values)
     return AttackConfig(**values)
 
