@@ -19,6 +19,7 @@ nav:
       - Bring your own policy: policies.md
       - Bring your own robot: robots.md
       - Bring your deployed policy: contracts.md
+      - The robustness leaderboard: leaderboard.md
       - Real robots, the Unitree humanoids: unitree.md
       - "Beyond shape: mass, friction, joints, latency": physics.md
       - Pictures, animations and the ε sweep: pictures.md

@@ -16,14 +16,12 @@ as a user would check it in their own simulator:
 from __future__ import annotations
 
 import argparse
-import glob
 import importlib.util
-import json
 import os
 import sys
 import tempfile
 
-from torchrl_abs.io import load_attack_result
+from torchrl_abs.leaderboard.page import certificate_text, read_cards
 from torchrl_abs.morphology.export import export_run
 from torchrl_abs.report import pyplot, save_figure
 
@@ -48,16 +46,10 @@ def _loops():
 
 
 def collect(folders: list[str]) -> list[dict]:
-    """One row per card: the card, its attack's result.json and the card's path."""
-    rows = []
-    for folder in folders:
-        for path in sorted(glob.glob(os.path.join(folder, "**", "card-*.json"), recursive=True)):
-            with open(path) as f:
-                card = json.load(f)
-            attack_dir = os.path.join(os.path.dirname(path), f"{card['attack']}-eps{card['eps']:g}")
-            result = load_attack_result(attack_dir)[1]
-            rows.append({"card": card, "result": result, "path": path})
+    """One row per card: the card, its attack's result.json and the card's path
+    (:func:`torchrl_abs.leaderboard.read_cards`), in the order of :data:`LOOPS`."""
     order = list(LOOPS)
+    rows = read_cards(folders)
     return sorted(rows, key=lambda r: order.index(r["card"]["robot"]) if r["card"]["robot"] in order else 99)
 
 
@@ -94,9 +86,7 @@ def markdown(rows: list[dict]) -> str:
             walk = f"{plain['distance_m']:.2f} m, no fall"
         else:
             walk = f"{plain['distance_m']:.2f} m, falls at {plain['fell_at_s']:.2f} s"
-        keep = (
-            f"≥ {100 * cert['keep_share_lower']:.1f}% ({cert['failures']} of {cert['bodies']} below)" if cert else "—"
-        )
+        keep = certificate_text(cert)
         minutes = row.get("minutes")
         lines.append(
             f"| `{c['robot']}` | {c['clean']['return_mean']:.2f} | {r['random_reward']['mean']:.2f} "

@@ -14,13 +14,12 @@ body once in a plain MuJoCo loop written as upstream's deploy script
 from __future__ import annotations
 
 import argparse
-import glob
 import importlib.util
-import json
 import os
 import sys
 
 from torchrl_abs.io import load_attack_result
+from torchrl_abs.leaderboard.page import certificate_text, read_cards
 from torchrl_abs.report import pyplot, save_figure
 
 
@@ -33,16 +32,9 @@ def _deploy_module():
 
 
 def collect(folders: list[str]) -> list[dict]:
-    """One row per card: robot, attack, eps, the card, and its attack's result.json."""
-    rows = []
-    for folder in folders:
-        for path in sorted(glob.glob(os.path.join(folder, "**", "card-*.json"), recursive=True)):
-            with open(path) as f:
-                card = json.load(f)
-            attack_dir = os.path.join(os.path.dirname(path), f"{card['attack']}-eps{card['eps']:g}")
-            result = load_attack_result(attack_dir)[1]
-            rows.append({"card": card, "result": result, "path": path})
-    return rows
+    """One row per card: the card, its attack's result.json and the card's path
+    (:func:`torchrl_abs.leaderboard.read_cards`)."""
+    return read_cards(folders)
 
 
 def collect_attacks(folders: list[str]) -> list[dict]:
@@ -102,9 +94,7 @@ def markdown(rows: list[dict]) -> str:
             walk = f"{plain['distance_m']:.2f} m, no fall"
         else:
             walk = f"{plain['distance_m']:.2f} m, falls at {plain['fell_at_s']:.2f} s"
-        keep = (
-            f"≥ {100 * cert['keep_share_lower']:.1f}% ({cert['failures']} of {cert['bodies']} below)" if cert else "—"
-        )
+        keep = certificate_text(cert)
         minutes = (r["budget"]["seconds"] + r["selection"]["seconds"] + r["evaluation"]["seconds"]) / 60
         stand_in = " (stand-in)" if c.get("robot_stand_ins") else ""
         lines.append(

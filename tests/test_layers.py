@@ -40,6 +40,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("viz", "card"),  # pictures, videos and cards of evaluated bodies
     ("attack",),  # the attack as a library
     ("robust", "training", "study", "sweep", "diagnosis", "robustness"),  # training, studies: sweep, diagnosis, cards
+    ("leaderboard",),  # boards of many policies, each a robustness card and a diagnosis
     ("cli", "__main__"),  # the command lines
 ]
 

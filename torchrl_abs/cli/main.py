@@ -11,6 +11,7 @@
     torchrl-abs sweep --help
     torchrl-abs diagnose --families mass friction latency   # recipes/diagnose.py
     torchrl-abs export runs/attack body.xml   # a run's strongest body, for any simulator
+    torchrl-abs leaderboard examples/leaderboard/manifest.yaml --out runs/board
 
 Works from any folder (the recipes need the repository); the resume commands the recipes print
 after Ctrl-C are of this form, with the run folder's full path.
@@ -41,6 +42,7 @@ COMMANDS = {
     "sweep": ("torchrl_abs.cli.sweep", "the eps sweep (recipes/sweep.py)"),
     "diagnose": ("torchrl_abs.cli.diagnose", "which physical mismatch fells a policy first (recipes/diagnose.py)"),
     "export": ("torchrl_abs.cli.export", "a run's strongest body as a standalone MJCF, meshes beside it"),
+    "leaderboard": ("torchrl_abs.cli.leaderboard", "walking policies ranked by their robustness cards"),
 }
 
 
