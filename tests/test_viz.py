@@ -337,8 +337,12 @@ def test_the_fitness_plot_names_the_vertex_stage_and_how_the_budget_went():
         viz.pyplot().close(fig)
     race = fitness_figure(_corners_history(5), title="w", generations=10, vertices=(128, (1, 2, 4, 8, 16), 8))
     try:
-        assert race.axes[0].get_title().startswith(
-            "w\nvertex race (128 bodies, halved to 8: 1+2+4+8+16 episodes) + initial population + 5 generations"
+        assert (
+            race.axes[0]
+            .get_title()
+            .startswith(
+                "w\nvertex race (128 bodies, halved to 8: 1+2+4+8+16 episodes) + initial population + 5 generations"
+            )
         )
     finally:
         viz.pyplot().close(race)
