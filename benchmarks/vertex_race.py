@@ -67,7 +67,7 @@ def replay(returns: np.ndarray, schedule, rng: np.random.Generator) -> int:
     return int(race(len(returns), play, schedule)["order"][0])
 
 
-def main(argv: list[str] | None = None) -> int:
+def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="walker2d-robust-blind")
     p.add_argument("--robot", default="walker2d")
@@ -76,7 +76,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, nargs="*", default=[0, 1, 2], help="attack seeds (none: the replay only)")
     p.add_argument("--replays", type=int, default=2000)
     p.add_argument("--json", default=None, help="the measurements (and the cache of the vertex sweep)")
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
     key = {"policy": args.policy, "robot": args.robot, "eps": args.eps, "vertex_episodes": args.vertex_episodes}
     data = {}
     if args.json and os.path.isfile(args.json):
