@@ -102,12 +102,14 @@ BAD = [
     (dict(budget={**TINY, "families": ["mas"]}), r"budget: families must be one of .*got 'mas' \(did you mean 'mass'"),
     (dict(budget={**TINY, "clean_episodes": 0}), r"budget: clean-episodes must be >= 1"),
     (dict(colour="red"), r"manifest: unknown key 'colour'; the keys of a manifest: \['title', 'asset_roots'"),
+    (dict(budget={**TINY, "diagnosis_pop_size": 2}), r"budget: diagnosis_pop_size must be"),
 ]
 
 
 #: what each case of BAD gets wrong
 WRONG = ["trained", "unknown-key", "both", "neither", "no-robot", "twice", "same-folder", "no-file", "missing-meshes"]
 WRONG += ["undeclared-root", "budget-key", "budget-eps", "budget-family", "budget-value", "manifest-key"]
+WRONG += ["diagnosis-budget"]
 
 
 @pytest.mark.parametrize(("manifest", "message"), BAD, ids=WRONG)
@@ -333,6 +335,21 @@ def test_the_command_line_checks_a_manifest_and_prints_each_entrys_commands(tmp_
     assert "error: manifest" in err and "entries[0] (Walker2d): trained must be one of ['here', 'elsewhere']" in err
     assert cli.main([str(path), "--out", str(tmp_path / "out"), "--asset-root", "x"]) == 2
     assert "asset-root must be NAME=DIR" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_diagnosis_runs_its_attacks_at_its_own_budget_and_its_command_says_so(tmp_path):
+    """A board's diagnosis (several attacks per entry) may run at a smaller budget than the card's
+    attack: the ``diagnosis_*`` settings, in the diagnosis's attacks and in its printed command."""
+    budget = {**TINY, "pop_size": 6, "episodes": 2, "diagnosis_pop_size": 4, "diagnosis_episodes": 1}
+    plans = plan_leaderboard(str(_write(tmp_path, budget=budget)), tmp_path / "out")
+    card, base = plans[0].config, plans[0].diagnosis["base"]
+    assert (card.pop_size, card.episodes) == (6, 2) and (base.pop_size, base.episodes) == (4, 1)
+    assert base.generations == card.generations and base.repeats == card.repeats
+    command = plans[0].commands("out")["diagnose"]
+    assert "--pop-size 4" in command and "--episodes 1" in command
+    assert "--pop-size 6" in plans[0].commands("out")["robustness"]
+    assert plans[0].key != plan_leaderboard(str(_write(tmp_path, budget=TINY)), tmp_path / "out")[0].key
     assert not (tmp_path / "out").exists()
 
 

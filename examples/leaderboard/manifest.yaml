@@ -42,6 +42,11 @@ budget:
   families: [mass, friction, latency]
   diagnosis_eps: [0.1, 0.3]
   latencies: [1, 3]
+  # the diagnosis runs up to seven attacks an entry: each at a smaller budget than the card's
+  diagnosis_pop_size: 6
+  diagnosis_generations: 3
+  diagnosis_episodes: 4
+  diagnosis_repeats: 5
 
 entries:
   # the project's own (torchrl-abs train / adapt; training/ holds their run folders)

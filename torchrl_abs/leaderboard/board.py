@@ -264,6 +264,7 @@ def _plan(study: Study, s: BoardSettings, entry: BoardEntry) -> EntryPlan:
     diagnosis = None
     if diagnose:  # the diagnose command's attack settings: AttackConfig's eps (latency's members are named by it)
         base = cfg.attack_config(policy, AttackConfig().eps, robot=robot, asset_root=asset_root)
+        base = base.replace(**s.diagnosis_budget())  # its own, smaller budget where the manifest gives one
         diagnosis = {
             "base": base,
             "families": list(s.families),

@@ -137,6 +137,18 @@ class BoardSettings:
     fall_threshold: float = field(
         default=0.5, metadata=_help("a family fells the policy when this share of the held-out episodes fall")
     )
+    diagnosis_pop_size: int | None = _budget("NP of the diagnosis's attacks (default: the card's)")
+    diagnosis_generations: int | None = _budget("generations of the diagnosis's attacks (default: the card's)")
+    diagnosis_episodes: int | None = _budget("M of the diagnosis's attacks (default: the card's)")
+    diagnosis_repeats: int | None = _budget("R of the diagnosis's attacks (default: the card's)")
+
+    def diagnosis_budget(self) -> dict[str, int]:
+        """The diagnosis's own attack budget: the ``diagnosis_*`` settings given (the rest: the card's)."""
+        return {
+            name: getattr(self, f"diagnosis_{name}")
+            for name in ("pop_size", "generations", "episodes", "repeats")
+            if getattr(self, f"diagnosis_{name}") is not None
+        }
 
     def __post_init__(self):
         for name in ("families", "diagnosis_eps", "latencies"):  # a list given in Python is kept as a tuple
@@ -178,9 +190,10 @@ class BoardSettings:
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
         for name, lo in (("pop_size", 4), ("generations", 1), ("episodes", 1), ("repeats", 1)):
-            value = getattr(self, name)
-            if value is not None:
-                _check_int(name, value, lo)
+            for prefix in ("", "diagnosis_"):
+                value = getattr(self, prefix + name)
+                if value is not None:
+                    _check_int(prefix + name, value, lo)
         _check_int("seed", self.seed, 0, ATTACK_MAX_SEED)
         if self.strategy not in STRATEGIES:
             raise ValueError(f"strategy must be one of {list(STRATEGIES)}, got {self.strategy!r}")
@@ -235,7 +248,17 @@ class BoardSettings:
 
 #: the keys of a manifest's ``budget`` block: the fields of :class:`BoardSettings`
 BUDGET_KEYS = tuple(f.name for f in dataclasses.fields(BoardSettings))
-_DIAGNOSIS_SETTINGS = ("families", "diagnosis_eps", "latencies", "combined_eps", "fall_threshold")
+_DIAGNOSIS_SETTINGS = (
+    "families",
+    "diagnosis_eps",
+    "latencies",
+    "combined_eps",
+    "fall_threshold",
+    "diagnosis_pop_size",
+    "diagnosis_generations",
+    "diagnosis_episodes",
+    "diagnosis_repeats",
+)
 
 
 @dataclass(frozen=True)
