@@ -247,7 +247,8 @@ def test_from_config_reruns_an_earlier_run_with_the_new_default(policy_file, tmp
     new = tmp_path / "new"
     assert _recipe().main(["--from-config", str(old), "--strategy", "corners", "--out", str(new)]) == 0
     a, b = json.loads((old / "config.json").read_text()), json.loads((new / "config.json").read_text())
-    assert b["strategy"] == "corners" and b["vertex_episodes"] >= 1 and b["vertex_race"] == "halving"
+    # a folder recorded before the race keeps the flat vertex stage: the documented reruns give their numbers
+    assert b["strategy"] == "corners" and b["vertex_episodes"] >= 1 and b["vertex_race"] == "flat"
     assert {k: v for k, v in a.items() if k != "policy_sha256"} == {
         k: v
         for k, v in b.items()

@@ -143,9 +143,10 @@ def config_from_args(args: argparse.Namespace) -> AttackConfig:
     if base is not None:
         if "init_bodies" not in vars(args):
             values["init_bodies"] = base.init_bodies
-        if values.get("strategy", base.strategy) != base.strategy:  # the new strategy's own defaults
-            values.setdefault("vertex_episodes", None)
-            values.setdefault("vertex_race", AttackConfig.vertex_race)
+        if values.get("strategy", base.strategy) != base.strategy and "vertex_episodes" not in values:
+            # the new strategy's own default; a run recorded before the race keeps the flat vertex stage
+            # (the results page's reruns give their numbers), --vertex-race halving races its vertices
+            values["vertex_episodes"] = None
         return base.replace(policy_sha256=None, robot_sha256=None, **values)
     return AttackConfig(**values)
 
