@@ -256,6 +256,34 @@ def test_a_killed_entry_resumes_from_its_finished_measures(board, tmp_path, monk
     assert done.read_bytes() == before
 
 
+def test_the_page_of_an_unfinished_board_names_what_is_not_measured_and_runs_nothing(board, tmp_path, monkeypatch):
+    """``page_only`` (``--page-only``): a board with a third entry, not measured, gets the page of the
+    two that are (their numbers as the full board's), the third named as not measured yet."""
+    folder = _copy(board, tmp_path, monkeypatch)
+    third = {"name": "Walker2d adaptive", "policy": "walker2d-adaptive", "robot": "walker2d", "trained": "here"}
+    _write(folder, [*ENTRIES, third])
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("page_only measures nothing")
+
+    monkeypatch.setattr(board_module, "run_protocol", no_run)
+    monkeypatch.setattr(board_module, "run_diagnosis", no_run)
+    result = run_leaderboard("board.yaml", "out", page_only=True)
+    assert [e["name"] for e in result.rows] == [e["name"] for e in board[1].rows]
+    assert [e["strongest"] for e in result.rows] == [e["strongest"] for e in board[1].rows]
+    assert result.summary["not_measured"] == ["Walker2d adaptive"]
+    page = (folder / "out" / "leaderboard.md").read_text()
+    assert "Not measured yet" in page and "- Walker2d adaptive" in page
+    assert not (folder / "out" / "entries" / "walker2d-adaptive").exists()
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    monkeypatch.chdir(empty)
+    _write(empty)
+    with pytest.raises(ValueError, match="page-only: no entry of the board is measured yet"):
+        run_leaderboard("board.yaml", "out", page_only=True)
+    assert not (empty / "out").exists()
+
+
 def test_a_changed_attack_budget_is_refused_before_any_entry_runs(board, tmp_path, monkeypatch):
     folder = _copy(board, tmp_path, monkeypatch)
     before = _files(folder / "out")

@@ -45,6 +45,11 @@ def make_parser() -> argparse.ArgumentParser:
         help="leave out the entries under a root with no folder, named on the page (default: refuse them)",
     )
     p.add_argument(
+        "--page-only",
+        action="store_true",
+        help="measure nothing: the page of the entries measured so far, the others named as not measured yet",
+    )
+    p.add_argument(
         "--check",
         action="store_true",
         help="check every entry and print its commands; nothing runs, nothing is written (default: run)",
@@ -78,7 +83,9 @@ def main(argv: list[str] | None = None) -> int:
                     bar.set_postfix_str(f"{event['entry']}{' (reused)' if event['reused'] else ''}")
                     bar.update(1)
 
-            result = board.run_leaderboard(manifest, args.out, progress=True, progress_fn=progress)
+            result = board.run_leaderboard(
+                manifest, args.out, progress=True, progress_fn=progress, page_only=args.page_only
+            )
         print(f"leaderboard of {len(result.rows)} entries -> {result.out}/leaderboard.md, leaderboard.html")
         return 0
 

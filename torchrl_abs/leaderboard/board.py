@@ -153,6 +153,7 @@ def run_leaderboard(
     asset_roots: Mapping[str, str] | None = None,
     progress: bool = False,
     progress_fn: Callable[[dict], None] | None = None,
+    page_only: bool = False,
 ) -> LeaderboardResult:
     """Measure every entry of ``board`` and rank them; returns ``leaderboard.json``'s summary.
 
@@ -170,21 +171,33 @@ def run_leaderboard(
             protocol's own event: ``measure``, ``result``, ...), ``"diagnosis"`` (``result``: what
             ``diagnosis.json`` holds) or ``"entry"`` (``result``: ``entry.json``; ``reused``: nothing
             of the entry ran).
+        page_only: measure nothing: the page of the entries measured so far (their ``entry.json``
+            made with the same settings), the others named on it as not measured yet (a long board
+            looked at while it is unfinished; the same call without it measures them).
 
     Everything is checked before anything is written (:func:`plan_leaderboard`).
     """
     study, manifest, plans = _prepare(board, out, budget, asset_roots)
     emit = progress_fn or (lambda event: None)
+    pending = []
+    if page_only:
+        pending = [p.entry.name for p in plans if _finished(study, p) is None]
+        plans = [p for p in plans if p.entry.name not in pending]
+        if not plans:
+            raise ValueError("page-only: no entry of the board is measured yet: run it without --page-only first")
     settings = {
         "manifest": manifest.path,
         "asset_roots": manifest.roots,
         "budget": dataclasses.asdict(manifest.settings),
         "entries": [p.entry.name for p in plans],
+        **({"not_measured": pending} if page_only else {}),
     }
     with study.open(settings):
         measured = [_entry(study, plan, progress, emit) for plan in plans]
+        summary = _summary(manifest, plans, measured, study.root)
+        summary["not_measured"] = pending
         # as leaderboard.json holds it (paths portable, io.portable): a rerun's page is the same, byte for byte
-        summary = json.loads(json.dumps(portable(_summary(manifest, plans, measured, study.root))))
+        summary = json.loads(json.dumps(portable(summary)))
         write_json(study.path("leaderboard.json"), summary)
         plot_share(study.path("share.png"), summary)
         atomic_write(study.path("leaderboard.md"), markdown_page(summary))
@@ -305,6 +318,16 @@ def _entry(study: Study, plan: EntryPlan, progress: bool, emit) -> dict:
     data, reused = study.cached(os.path.join(plan.folder, "entry.json"), plan.key, measure)
     emit({"entry": name, "stage": "entry", "reused": reused, "result": data})
     return data
+
+
+def _finished(study: Study, plan: EntryPlan) -> dict | None:
+    """The entry's ``entry.json`` when it was measured with the plan's settings, else ``None`` (read only)."""
+    path = study.path(plan.folder, "entry.json")
+    if not os.path.isfile(path):
+        return None
+    with open(path) as f:
+        data = json.load(f)
+    return data if data.get("key") == portable(plan.key) else None
 
 
 def _card_numbers(plan: EntryPlan, protocol) -> dict:

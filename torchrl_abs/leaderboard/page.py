@@ -229,6 +229,9 @@ def _notes(summary: dict, wrap) -> list[str]:
     if summary["skipped"]:
         lines += ["Not on the board (their files' folder was not given):", ""]
         lines += [f"- {wrap(name)}: {why}" for name, why in summary["skipped"]] + [""]
+    if summary.get("not_measured"):
+        lines += ["Not measured yet (the board's command measures them, every entry above reused):", ""]
+        lines += [f"- {wrap(name)}" for name in summary["not_measured"]] + [""]
     stand_ins = [e for e in summary["entries"] if e.get("robot_stand_ins")]
     if stand_ins:
         lines += ["Run with a stand-in for missing files (their cards say what it changes):", ""]
