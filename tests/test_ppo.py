@@ -316,10 +316,12 @@ def test_ctrl_c_saves_a_checkpoint_and_prints_the_resume_command(tmp_path, env):
         text=True,
         start_new_session=True,  # its own process group, as a terminal's foreground job
     )
-    deadline = time.time() + 120
-    while time.time() < deadline and not (out / "logs").exists():
+    # once training runs (its first checkpoint written): while ParallelEnv's workers start, the run
+    # ignores Ctrl-C, so that a worker still importing torch does not print its own traceback
+    deadline = time.time() + 240
+    while time.time() < deadline and not (out / "checkpoint.pt").exists():
         time.sleep(0.2)
-    time.sleep(3.0 if env == "batched" else 8.0)  # some iterations in
+    time.sleep(1.0)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-2000:]

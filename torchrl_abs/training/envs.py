@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
+import signal
+import threading
 
 from torchrl.envs import EnvBase, EnvCreator, GymEnv, ParallelEnv, SerialEnv, TransformedEnv
 from torchrl.record.loggers import CSVLogger, TensorboardLogger, WandbLogger
@@ -33,8 +36,27 @@ def make_train_env(cfg: PPOConfig, episode: dict, sampler: BodySampler | None = 
         env = make() if e.num_worlds == 1 else SerialEnv(e.num_worlds, make)
     else:
         env = ParallelEnv(e.num_worlds, EnvCreator(make))
+        with _ctrl_c_ignored():  # the workers start deaf to Ctrl-C, before they import anything
+            env.start()
     env.set_seed(cfg.seed)
     return env
+
+
+@contextlib.contextmanager
+def _ctrl_c_ignored():
+    """SIGINT ignored while worker processes are spawned and import torch: a spawned interpreter
+    keeps an ignored SIGINT ignored (Python installs its ``KeyboardInterrupt`` handler only over the
+    default one), so a Ctrl-C then does not print a worker's traceback; the worker stays deaf to it
+    (:func:`_make_gym_env`), the main process stops it. A Ctrl-C in those seconds is ignored: press
+    it again once training has started. In the main thread only (where signal handlers are set)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def body_settings(cfg: PPOConfig) -> dict:
