@@ -49,6 +49,9 @@ def run_folders() -> list[str]:
     for dirpath, dirnames, filenames in os.walk(RESULTS):
         dirnames.sort()
         rel = os.path.relpath(dirpath, RESULTS)
+        if rel == "leaderboard":  # the board's own page indexes its entries (their run folders are not kept)
+            dirnames.clear()
+            continue
         if "result.json" in filenames or "protocol.json" in filenames or "sweep.csv" in filenames:
             found.append(rel)
         for name in sorted(filenames):

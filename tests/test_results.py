@@ -95,8 +95,12 @@ def test_a_listed_folder_is_reproduced_by_todays_code(rel, request):
     assert again["budget"]["episodes"] == recorded["budget"]["episodes"]
 
 
-#: the tracked size of results/ and training/ together (docs/development.md: the repository is code)
+#: the tracked size of results/ and training/ together, the leaderboard apart (docs/development.md: the
+#: repository is code)
 MAX_RUN_FOLDERS_BYTES = 12_000_000
+#: the shipped leaderboard's own budget: its page, and per entry its entry.json and strongest body's picture
+LEADERBOARD = "results/leaderboard/"
+MAX_LEADERBOARD_BYTES = 1_500_000
 
 
 def _tracked(*folders: str) -> list[str]:
@@ -113,9 +117,14 @@ def test_the_run_folders_stay_small():
     files = _tracked("results", "training")
     if not files:
         pytest.skip("results/ and training/ are not part of this checkout")
+    board = [p for p in files if p.startswith(LEADERBOARD)]
+    files = [p for p in files if not p.startswith(LEADERBOARD)]
     size = sum(os.path.getsize(os.path.join(ROOT, p)) for p in files if os.path.isfile(os.path.join(ROOT, p)))
     biggest = sorted(files, key=lambda p: -os.path.getsize(os.path.join(ROOT, p)))[:5]
     assert size <= MAX_RUN_FOLDERS_BYTES, f"results/ + training/ track {size / 1e6:.2f} MB; the largest: {biggest}"
+    board_size = sum(os.path.getsize(os.path.join(ROOT, p)) for p in board)
+    assert board_size <= MAX_LEADERBOARD_BYTES, f"{LEADERBOARD} tracks {board_size / 1e6:.2f} MB"
+    assert not [p for p in board if "/diagnosis/" in p or p.endswith(("result.json", "history.csv", ".html"))]
 
 
 def test_no_shipped_policy_is_kept_twice():

@@ -433,9 +433,14 @@ _RESOLVED = (
 
 def _shown(path: str) -> str:
     """A path (or a policy spec) as the page's commands write it: relative to the working folder
-    where it lies under it, else as it is."""
-    cwd = os.getcwd().rstrip(os.sep) + os.sep
-    return path.replace(cwd, "") if path != cwd.rstrip(os.sep) else "."
+    where it lies under it, an absolute folder beside it (an asset root such as ../shared/...)
+    relative to it, else as it is."""
+    cwd = os.getcwd().rstrip(os.sep)
+    if path == cwd:
+        return "."
+    if os.path.isabs(path) and os.path.isdir(path) and os.path.commonpath([path, cwd]) != os.sep:
+        return os.path.relpath(path, cwd)
+    return path.replace(cwd + os.sep, "")
 
 
 def _budget_flags(cfg: RobustnessConfig) -> list[str]:

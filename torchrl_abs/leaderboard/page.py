@@ -183,7 +183,7 @@ def _budget_line(summary: dict) -> str:
         line += (
             f" The diagnosis: {', '.join(f for f in d['families'] if f != LATENCY)} at ε "
             f"{', '.join(f'{e:g}' for e in d['diagnosis_eps'])}{late}, each until {d['fall_threshold']:.0%} of "
-            "the held-out episodes fall, at the same attack budget."
+            f"the held-out episodes fall, {_diagnosis_budget(d, b)}."
         )
     return line
 
@@ -371,3 +371,12 @@ def plot_share(path: str, summary: dict) -> None:
     fig.tight_layout()
     save_figure(fig, path, dpi=110, bbox_inches="tight")  # the legend above the axes, beside the title
     plt.close(fig)
+
+
+def _diagnosis_budget(d: dict, b: dict) -> str:
+    """The diagnosis's attack budget in words: the card's, or its own (``diagnosis_*``)."""
+    own = {k: d.get(f"diagnosis_{k}") for k in ("pop_size", "generations", "episodes", "repeats")}
+    if all(v is None for v in own.values()):
+        return "at the same attack budget"
+    np_, g, m, r = (b[k] if own[k] is None else own[k] for k in ("pop_size", "generations", "episodes", "repeats"))
+    return f"its attacks at NP {np_}, G {g}, M {m}, R {r}"
