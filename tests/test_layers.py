@@ -21,6 +21,7 @@ LAYERS: list[tuple[str, ...]] = [
     # the facts every layer shares: keys, seeds, choices, files, the MJCF helpers, plots, optimisers
     (
         "version",
+        "lazy",
         "assets",
         "keys",
         "seeds",

@@ -14,7 +14,7 @@ reported body on held-out seeds, evaluates it (Eq. 9) and writes the run folder;
 :func:`final_evaluation` is the Eq. 9 evaluation on its own.
 """
 
-import importlib
+from torchrl_abs import lazy
 
 #: where each name lives, imported on first use: the config alone (``torchrl_abs.attack.config``,
 #: what the command line is built from) loads without the search, TorchRL or MuJoCo
@@ -53,11 +53,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        return getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+__getattr__, __dir__ = lazy.attach(__name__, _LAZY)

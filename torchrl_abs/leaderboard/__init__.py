@@ -15,7 +15,7 @@ on the strongest body found within ε, each with its robustness card and its sim
 Its command line is ``torchrl-abs leaderboard MANIFEST --out DIR`` (:mod:`torchrl_abs.cli.leaderboard`).
 """
 
-import importlib
+from torchrl_abs import lazy
 
 #: where each name lives, imported on first use: the manifest (:mod:`.manifest`, what the command
 #: line checks first) loads without TorchRL, torch or MuJoCo
@@ -47,11 +47,4 @@ _LAZY = {
 __all__ = sorted(_LAZY)
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        return getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+__getattr__, __dir__ = lazy.attach(__name__, _LAZY)

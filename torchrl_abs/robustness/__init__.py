@@ -17,7 +17,7 @@ Its command line is ``recipes/robustness.py`` (:mod:`torchrl_abs.cli.robustness`
 config's fields.
 """
 
-import importlib
+from torchrl_abs import lazy
 
 #: where each name lives, imported on first use: the settings (:mod:`.config`, what the command
 #: line is built from) load without TorchRL, torch or MuJoCo
@@ -56,11 +56,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        return getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+__getattr__, __dir__ = lazy.attach(__name__, _LAZY)

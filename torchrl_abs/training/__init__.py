@@ -13,7 +13,7 @@ run folder; the body sampler and the in-training adversary are pluggable parts.
 Its command line is ``recipes/ppo_train.py`` (:mod:`torchrl_abs.cli.train`).
 """
 
-import importlib
+from torchrl_abs import lazy
 
 #: where each name lives, imported on first use: the settings (:mod:`.config`, what the command
 #: lines are built from) load without TorchRL, torch or MuJoCo
@@ -80,11 +80,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        return getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+__getattr__, __dir__ = lazy.attach(__name__, _LAZY)
