@@ -7,7 +7,6 @@ import sys
 
 import pytest
 
-
 PACKAGES = ["torchrl_abs.attack", "torchrl_abs.robustness", "torchrl_abs.training", "torchrl_abs.leaderboard"]
 
 
