@@ -312,3 +312,20 @@ def test_written_files_get_the_usual_permissions(tmp_path):
 def test_a_sweep_folder_made_before_run_json_is_still_a_sweep(tmp_path):
     (tmp_path / "sweep.csv").write_text("attack,eps\n")
     assert RunFolder(tmp_path, "sweep").recorded_kind() == "sweep"
+
+
+def test_each_phase_opens_its_progress_bar_when_it_starts(policy_file):
+    """A phase reports done = 0 before its first episode (its tqdm bar appears then, not at its end
+    when all its episodes end on the same step), counts up, and ends at its total."""
+    calls = []
+    config = AttackConfig(robot="walker2d", policy=str(policy_file), eps=0.1, **TINY)
+    run_attack(config, progress=lambda phase, done, total: calls.append((phase, done, total)))
+    phases = {}
+    for phase, done, total in calls:
+        phases.setdefault(phase, []).append((done, total))
+    assert {"search", "vertices", "selection", "final"} <= set(phases)
+    for phase in ("vertices", "selection", "final"):
+        seen = phases[phase]
+        assert seen[0][0] == 0, phase
+        assert [d for d, _ in seen] == sorted(d for d, _ in seen), phase
+        assert seen[-1][0] == seen[-1][1] > 0, phase

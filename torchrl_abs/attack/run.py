@@ -432,6 +432,14 @@ class _Attack:
         self.steps += self.evaluator.steps_simulated - steps_before
         return result
 
+    def _progress(self, phase: str, total: int, done: int = 0) -> Callable[[int], None] | None:
+        """The episode callback of one phase's progress bar, the bar shown from now on (a phase whose
+        episodes all end on the same step reports only when they do: its bar would appear at its end)."""
+        if not self.report:
+            return None
+        self.report(phase, done, total)
+        return lambda n: self.report(phase, done + n, total)
+
     def _log(self, row: dict, opt, best_delta: torch.Tensor) -> None:
         """A finished round: its history row, the checkpoint, ``on_generation`` and the progress."""
         self.history.append(row)
@@ -450,7 +458,7 @@ class _Attack:
         # common seeds, round 0 of the search stream: every vertex plays the same episodes
         seeds = (episode_seeds(cfg, 0, 1)[0, 0] + torch.arange(ve)).expand(len(deltas), ve).clone()
         total = len(deltas) * ve
-        cb = (lambda n: self.report("vertices", n, total)) if self.report else None
+        cb = self._progress("vertices", total)
         steps_before = self.steps
         t_v = time.perf_counter()
         result = self._evaluate(deltas, ve, seeds, progress=cb)
@@ -485,7 +493,7 @@ class _Attack:
         def play(bodies, episodes: int, first: int) -> torch.Tensor:
             seeds = (base + first + torch.arange(episodes)).expand(len(bodies), episodes).clone()
             done = sum(r.numel() for r in results)
-            cb = (lambda n: self.report("vertices", done + n, total)) if self.report else None
+            cb = self._progress("vertices", total, done)
             result = self._evaluate(deltas[torch.as_tensor(bodies)], episodes, seeds, progress=cb)
             if not results:
                 _check_the_policy_acts(result)
@@ -554,7 +562,7 @@ class _Attack:
 
             def heldout(deltas: torch.Tensor) -> torch.Tensor:
                 total = len(deltas) * cfg.select_episodes
-                cb = (lambda n: self.report("selection", n, total)) if self.report else None
+                cb = self._progress("selection", total)
                 r = self.evaluator.evaluate(
                     deltas, cfg.select_episodes, seeds=validation_seeds(cfg, len(deltas)), progress=cb
                 )
@@ -587,7 +595,7 @@ class _Attack:
         cfg, evaluator = self.cfg, self.evaluator
         R, M = cfg.repeats, cfg.episodes
         t_eval = time.perf_counter()
-        cb = (lambda n: self.report("final", n, 3 * R * M)) if self.report else None
+        cb = self._progress("final", 3 * R * M)
         summary = final_evaluation(evaluator, self.space, delta_best, R, M, seed=cfg.seed, progress=cb)
         if not torch.equal(delta_best, search_best):
             # what the search alone would have reported, on the same final seeds: the selection's gain
