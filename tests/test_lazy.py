@@ -40,3 +40,13 @@ def test_attach_imports_a_name_only_when_it_is_used(tmp_path, monkeypatch):
     assert "lazypkg.heavy" not in sys.modules
     assert "VALUE" in dir(module)
     assert module.VALUE == 42 and "lazypkg.heavy" in sys.modules
+
+
+def test_the_package_root_also_finds_its_subpackages():
+    import torchrl_abs
+
+    for name, where in torchrl_abs._LAZY.items():
+        assert getattr(torchrl_abs, name) is getattr(importlib.import_module(f"torchrl_abs.{where}"), name)
+    assert torchrl_abs.robots is importlib.import_module("torchrl_abs.robots")
+    with pytest.raises(AttributeError, match="module 'torchrl_abs' has no attribute 'no_such_subpackage'"):
+        torchrl_abs.no_such_subpackage  # noqa: B018

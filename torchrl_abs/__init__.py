@@ -7,7 +7,6 @@ stay light.
 
 from __future__ import annotations
 
-import importlib
 import os
 import sys
 
@@ -17,28 +16,29 @@ import sys
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY") and "mujoco" not in sys.modules:
     os.environ["MUJOCO_GL"] = "egl"
 
+from torchrl_abs.lazy import attach
 from torchrl_abs.version import __version__
 
 _LAZY = {
-    "ATTACKS": "torchrl_abs.morphology",
-    "BodyShapeSpace": "torchrl_abs.morphology",
-    "Part": "torchrl_abs.morphology",
-    "body_model": "torchrl_abs.morphology",
-    "Robot": "torchrl_abs.robots",
-    "get_robot": "torchrl_abs.robots",
-    "register_robot": "torchrl_abs.robots",
-    "robot_names": "torchrl_abs.robots",
-    "load_policy": "torchrl_abs.policies",
-    "save_policy": "torchrl_abs.policies",
-    "MultiBodyEnv": "torchrl_abs.envs",
-    "MorphologyTransform": "torchrl_abs.envs",
-    "Evaluator": "torchrl_abs.evaluation",
-    "DifferentialEvolution": "torchrl_abs.evolution",
-    "CMAES": "torchrl_abs.evolution",
-    "RandomSearch": "torchrl_abs.evolution",
-    "AttackConfig": "torchrl_abs.attack",
-    "AttackResult": "torchrl_abs.attack",
-    "run_attack": "torchrl_abs.attack",
+    "ATTACKS": "morphology",
+    "BodyShapeSpace": "morphology",
+    "Part": "morphology",
+    "body_model": "morphology",
+    "Robot": "robots",
+    "get_robot": "robots",
+    "register_robot": "robots",
+    "robot_names": "robots",
+    "load_policy": "policies",
+    "save_policy": "policies",
+    "MultiBodyEnv": "envs",
+    "MorphologyTransform": "envs",
+    "Evaluator": "evaluation",
+    "DifferentialEvolution": "evolution",
+    "CMAES": "evolution",
+    "RandomSearch": "evolution",
+    "AttackConfig": "attack",
+    "AttackResult": "attack",
+    "run_attack": "attack",
 }
 
 __all__ = [
@@ -65,17 +65,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    if not name.startswith("_"):  # a subpackage not imported yet: torchrl_abs.robots, ...
-        try:
-            return importlib.import_module(f"{__name__}.{name}")
-        except ModuleNotFoundError as e:
-            if e.name != f"{__name__}.{name}":
-                raise
-    raise AttributeError(f"module 'torchrl_abs' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+__getattr__, __dir__ = attach(__name__, _LAZY, submodules=True)

@@ -16,14 +16,23 @@ import sys
 from collections.abc import Callable, Mapping
 
 
-def attach(package: str, table: Mapping[str, str]) -> tuple[Callable[[str], object], Callable[[], list[str]]]:
+def attach(
+    package: str, table: Mapping[str, str], *, submodules: bool = False
+) -> tuple[Callable[[str], object], Callable[[], list[str]]]:
     """``(__getattr__, __dir__)`` for ``package``: ``table`` maps each lazy name to the submodule
-    (relative to ``package``) that defines it. A name outside the table raises AttributeError, as a
-    module's missing attribute does."""
+    (relative to ``package``) that defines it; ``submodules``: any other public name is tried as a
+    subpackage not imported yet (``torchrl_abs.robots``). A name found neither way raises
+    AttributeError, as a module's missing attribute does."""
 
     def __getattr__(name: str) -> object:
         if name in table:
             return getattr(importlib.import_module(f"{package}.{table[name]}"), name)
+        if submodules and not name.startswith("_"):
+            try:
+                return importlib.import_module(f"{package}.{name}")
+            except ModuleNotFoundError as e:
+                if e.name != f"{package}.{name}":
+                    raise
         raise AttributeError(f"module {package!r} has no attribute {name!r}")
 
     def __dir__() -> list[str]:
